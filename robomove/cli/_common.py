@@ -1,0 +1,63 @@
+"""Helpers shared by the sub-commands: reading inputs and reporting errors without tracebacks."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from robomove.errors import DiagnosticError, RobomoveError
+
+EXIT_OK = 0
+EXIT_PROBLEMS = 1
+EXIT_BAD_INPUT = 2
+
+
+def read_input(path: str) -> tuple[str, str]:
+    """Read a text input (``-`` is standard input); return (display name, text).
+
+    Raises RobomoveError with a clear message for a missing, unreadable or binary file.
+    """
+    if path == "-":
+        data = sys.stdin.buffer.read()
+        name = "<stdin>"
+    else:
+        p = Path(path)
+        if not p.exists():
+            raise RobomoveError(f"{path}: no such file")
+        if p.is_dir():
+            raise RobomoveError(f"{path}: is a folder, not a file")
+        try:
+            data = p.read_bytes()
+        except OSError as exc:
+            raise RobomoveError(f"{path}: cannot read: {exc.strerror}") from None
+        name = path
+    if b"\0" in data:
+        raise RobomoveError(f"{name}: looks like a binary file, not text")
+    try:
+        return name, data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise RobomoveError(
+            f"{name}: not UTF-8 text (byte {exc.start} cannot be decoded)"
+        ) from None
+
+
+def report_error(exc: RobomoveError) -> None:
+    """Print a robomove error on standard error."""
+    if isinstance(exc, DiagnosticError):
+        for d in exc.diagnostics:
+            print(d.render(), file=sys.stderr)
+        n = len(exc.diagnostics)
+        if n > 1:
+            print(f"{n} errors", file=sys.stderr)
+    else:
+        print(f"error: {exc}", file=sys.stderr)
+
+
+def guarded(fn: Callable[[], int]) -> int:
+    """Run `fn`; turn a RobomoveError into a message and exit code 2."""
+    try:
+        return fn()
+    except RobomoveError as exc:
+        report_error(exc)
+        return EXIT_BAD_INPUT

@@ -1,0 +1,135 @@
+"""Trajectory: the one currency every planner produces and the checker judges.
+
+For each robot: when it entered and (if removed) left the workspace, and its motion as
+piecewise-linear breakpoints (t, x, y). Between breakpoints the robot moves linearly; waiting
+is a piece with zero velocity; after its last breakpoint it stays put until it leaves. For
+each named wall or block whose presence events change, the intervals during which it stands.
+
+The JSON form (``robomove-trajectory/1``) is documented in docs/trajectory.md.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from robomove.errors import Diagnostic, InputFormatError
+
+FloatArray = npt.NDArray[np.float64]
+FORMAT = "robomove-trajectory/1"
+Interval = tuple[float, float | None]
+
+
+@dataclass(eq=False)
+class Track:
+    """One robot's motion. ``times[0]`` is the moment it entered; `left` is when it was removed."""
+
+    name: str
+    times: FloatArray
+    xy: FloatArray
+    left: float | None = None
+
+    def __post_init__(self) -> None:
+        self.times = np.asarray(self.times, dtype=np.float64).reshape(-1)
+        self.xy = np.asarray(self.xy, dtype=np.float64).reshape(-1, 2)
+        if len(self.times) != len(self.xy):
+            raise ValueError(f"track {self.name}: {len(self.times)} times but {len(self.xy)} points")
+
+    @property
+    def entered(self) -> float | None:
+        return float(self.times[0]) if len(self.times) else None
+
+    @property
+    def end(self) -> float:
+        """Time of the last breakpoint."""
+        return float(self.times[-1]) if len(self.times) else math.nan
+
+    def position(self, t: float) -> tuple[float, float] | None:
+        """Where the robot is at time `t`, or None when it is not in the workspace."""
+        if not len(self.times) or t < self.times[0] or (self.left is not None and t >= self.left):
+            return None
+        x = float(np.interp(t, self.times, self.xy[:, 0]))
+        y = float(np.interp(t, self.times, self.xy[:, 1]))
+        return (x, y)
+
+
+@dataclass(eq=False)
+class Trajectory:
+    """Every robot's track plus the presence intervals of event-driven walls and blocks.
+
+    `obstacles` maps the name of each wall or block touched by an event to its intervals of
+    presence ``(start, end)`` with ``end`` None for "until the end"; walls and blocks not listed
+    stand for the whole run. `end_time` is when the simulation stopped.
+    """
+
+    tracks: dict[str, Track] = field(default_factory=dict)
+    obstacles: dict[str, list[Interval]] = field(default_factory=dict)
+    end_time: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "format": FORMAT,
+            "end_time": self.end_time,
+            "robots": [
+                {
+                    "name": tr.name,
+                    "left": tr.left,
+                    "points": [[float(t), float(x), float(y)] for t, (x, y) in zip(tr.times, tr.xy, strict=True)],
+                }
+                for tr in self.tracks.values()
+            ],
+            "obstacles": [
+                {"name": name, "present": [[a, b] for a, b in spans]}
+                for name, spans in self.obstacles.items()
+            ],
+        }
+
+    def dumps(self) -> str:
+        return json.dumps(self.to_json(), indent=1)
+
+    @classmethod
+    def from_json(cls, data: Any, *, file: str = "<trajectory>") -> Trajectory:
+        """Build from the JSON form; malformed input raises InputFormatError."""
+
+        def fail(msg: str) -> InputFormatError:
+            return InputFormatError([Diagnostic(msg, file, 1, 1)])
+
+        if not isinstance(data, dict) or data.get("format") != FORMAT:
+            raise fail(f'not a robomove trajectory: expected "format": "{FORMAT}"')
+        tracks: dict[str, Track] = {}
+        try:
+            for entry in data.get("robots", []):
+                name = str(entry["name"])
+                pts = np.asarray(entry["points"], dtype=np.float64).reshape(-1, 3)
+                if len(pts) and np.any(np.diff(pts[:, 0]) < 0):
+                    raise fail(f"robot {name}: breakpoint times must not decrease")
+                if not np.all(np.isfinite(pts)):
+                    raise fail(f"robot {name}: breakpoints must be finite numbers")
+                left = entry.get("left")
+                tracks[name] = Track(name, pts[:, 0], pts[:, 1:], None if left is None else float(left))
+            obstacles: dict[str, list[Interval]] = {}
+            for entry in data.get("obstacles", []):
+                obstacles[str(entry["name"])] = [
+                    (float(a), None if b is None else float(b)) for a, b in entry["present"]
+                ]
+            end_time = float(data.get("end_time", 0.0))
+        except InputFormatError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:
+            raise fail(f"malformed trajectory: {exc}") from None
+        return cls(tracks, obstacles, end_time)
+
+    @classmethod
+    def loads(cls, text: str, *, file: str = "<trajectory>") -> Trajectory:
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise InputFormatError(
+                [Diagnostic(f"not valid JSON: {exc.msg}", file, exc.lineno, exc.colno)]
+            ) from None
+        return cls.from_json(data, file=file)
