@@ -1,0 +1,185 @@
+"""MovingAI maps as robomove scenarios: a grid of cells becomes a rectangle with solid blocks.
+
+One map cell is one robot: a cell (x, y) is the square [x S, (x+1) S] x [y S, (y+1) S] with
+S = `robot_size` pixels, and a robot standing on that cell has its top-left corner at
+(x S, y S). The workspace is the map's rectangle; the blocked cells are merged into few
+axis-aligned blocks so the .rmv file stays small and the geometry stays cheap. With the
+default lattice pitch (``grid`` = robot_size) the lattice of the scenario is exactly the set
+of free cells, 4-connected, so a plan on the scenario is a plan on the MovingAI instance.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from robomove import movingai
+from robomove.errors import RobomoveError
+from robomove.model import DEFAULT_ROBOT_SIZE, Block, Robot, Scenario
+
+BoolArray = npt.NDArray[np.bool_]
+Cell = tuple[int, int]
+Rect = tuple[int, int, int, int]  # (col, row, width, height) in cells
+
+
+def merge_rectangles(blocked: BoolArray) -> list[Rect]:
+    """Partition the True cells of a (rows, cols) array into axis-aligned rectangles.
+
+    Greedy: scanning cells in row-major order, each cell not yet covered starts a rectangle
+    that is grown both ways (first right then down, and first down then right) and the larger
+    of the two is kept. Rectangles never overlap and together cover exactly the True cells.
+    Not minimal in general (that is NP-hard for rectangle covers with holes), but on MovingAI
+    maps it gives a few times fewer rectangles than there are blocked runs per row.
+
+    >>> merge_rectangles(np.array([[1, 1, 0], [1, 1, 0], [0, 0, 1]], dtype=bool))
+    [(0, 0, 2, 2), (2, 2, 1, 1)]
+    """
+    todo = np.array(blocked, dtype=bool, copy=True)
+    if todo.ndim != 2:
+        raise ValueError("merge_rectangles expects a 2-d array")
+    cols = todo.shape[1]
+    rects: list[Rect] = []
+    for flat in np.flatnonzero(todo):
+        r, c = divmod(int(flat), cols)
+        if not todo[r, c]:
+            continue
+        # Right first: the run along the row, then rows below while the whole run is free.
+        w1 = _run_length(todo[r, c:])
+        h1 = _run_length(np.all(todo[r:, c : c + w1], axis=1))
+        # Down first: the run down the column, then columns right while the whole run is free.
+        h2 = _run_length(todo[r:, c])
+        w2 = _run_length(np.all(todo[r : r + h2, c:], axis=0))
+        w, h = (w1, h1) if w1 * h1 >= w2 * h2 else (w2, h2)
+        todo[r : r + h, c : c + w] = False
+        rects.append((c, r, w, h))
+    return rects
+
+
+def _run_length(line: BoolArray) -> int:
+    """How many leading entries of a 1-d boolean array are True."""
+    stops = np.flatnonzero(~line)
+    return int(stops[0]) if len(stops) else len(line)
+
+
+def rectangles_mask(rects: Sequence[Rect], shape: tuple[int, int]) -> BoolArray:
+    """The cells covered by `rects` (the inverse of `merge_rectangles`, for checking)."""
+    out = np.zeros(shape, dtype=bool)
+    for c, r, w, h in rects:
+        out[r : r + h, c : c + w] = True
+    return out
+
+
+def grid_to_scenario(
+    free: BoolArray,
+    agents: Sequence[tuple[Cell, Cell]] = (),
+    *,
+    robot_size: float = DEFAULT_ROBOT_SIZE,
+    title: str | None = None,
+) -> Scenario:
+    """A scenario for a grid of free cells (rows, cols) and agents given as (start, goal) cells.
+
+    Cells are (x, y) = (column, row) as in MovingAI files. Agents become robots named
+    ``0 .. N-1`` in the given order. Raises RobomoveError when an agent's start or goal is
+    outside the map or on a blocked cell, or when two agents share a start or a goal.
+    """
+    free = np.asarray(free, dtype=bool)
+    if free.ndim != 2 or free.size == 0:
+        raise RobomoveError("a map needs at least one row and one column")
+    if not robot_size > 0:
+        raise RobomoveError(f"robot size must be positive, got {robot_size}")
+    rows, cols = free.shape
+    s = float(robot_size)
+    blocks = tuple(
+        Block(None, (c * s, r * s), (w * s, h * s)) for c, r, w, h in merge_rectangles(~free)
+    )
+    robots: list[Robot] = []
+    seen: dict[str, dict[Cell, int]] = {"start": {}, "goal": {}}
+    for i, (start, goal) in enumerate(agents):
+        for role, (x, y) in (("start", start), ("goal", goal)):
+            if not (0 <= x < cols and 0 <= y < rows):
+                raise RobomoveError(
+                    f"agent {i}: {role} ({x}, {y}) is outside the {cols} x {rows} map"
+                )
+            if not free[y, x]:
+                raise RobomoveError(f"agent {i}: {role} ({x}, {y}) is on a blocked cell")
+            other = seen[role].setdefault((x, y), i)
+            if other != i:
+                raise RobomoveError(f"agents {other} and {i} have the same {role} ({x}, {y})")
+        robots.append(Robot(str(i), (start[0] * s, start[1] * s), (goal[0] * s, goal[1] * s)))
+    w_px, h_px = cols * s, rows * s
+    return Scenario(
+        workspace=((0.0, 0.0), (w_px, 0.0), (w_px, h_px), (0.0, h_px)),
+        blocks=blocks,
+        robots=tuple(robots),
+        title=title,
+        workspace_size=(w_px, h_px),
+        robot_size_setting=s,
+    )
+
+
+def scenario_cells(scenario: Scenario) -> list[tuple[Cell, Cell]]:
+    """The (start, goal) cells of an imported scenario's robots, in robot order."""
+    s = scenario.robot_size
+    out: list[tuple[Cell, Cell]] = []
+    for rb in scenario.robots:
+        out.append(
+            (
+                (round(rb.start[0] / s), round(rb.start[1] / s)),
+                (round(rb.goal[0] / s), round(rb.goal[1] / s)),
+            )
+        )
+    return out
+
+
+def import_movingai(
+    map_path: str | Path,
+    scen_path: str | Path | None = None,
+    *,
+    agents: int | None = None,
+    robot_size: float = DEFAULT_ROBOT_SIZE,
+) -> Scenario:
+    """Read a MovingAI .map (and optionally a .scen) and build the scenario.
+
+    With a .scen, the first `agents` agents (all of them when None) become robots ``0..N-1``.
+    Raises InputFormatError for malformed files and RobomoveError when the .scen has fewer
+    agents than asked for or was made for a map of another size.
+    """
+    grid = movingai.read_map(map_path)
+    scen = movingai.read_scen(scen_path) if scen_path is not None else None
+    return movingai_to_scenario(grid, scen, agents=agents, robot_size=robot_size)
+
+
+def movingai_to_scenario(
+    grid: movingai.MovingAIMap,
+    scen: movingai.MovingAIScen | None = None,
+    *,
+    agents: int | None = None,
+    robot_size: float = DEFAULT_ROBOT_SIZE,
+) -> Scenario:
+    """The scenario of a map read by robomove.movingai and, optionally, its scen's first agents."""
+    title = grid.name
+    pairs: list[tuple[Cell, Cell]] = []
+    if scen is not None:
+        chosen = scen.agents
+        if agents is not None:
+            if agents < 0:
+                raise RobomoveError(f"the number of agents must not be negative, got {agents}")
+            if agents > len(chosen):
+                raise RobomoveError(
+                    f"{scen.name}: asked for {agents} agents but the file has {len(chosen)}"
+                )
+            chosen = chosen[:agents]
+        for i, a in enumerate(chosen):
+            if (a.map_width, a.map_height) != (grid.width, grid.height):
+                raise RobomoveError(
+                    f"{scen.name}: agent {i} is for a {a.map_width} x {a.map_height} map, "
+                    f"but {grid.name} is {grid.width} x {grid.height}"
+                )
+            pairs.append((a.start, a.goal))
+        title = f"{grid.name}, {scen.name}, {len(pairs)} agents"
+    elif agents:
+        raise RobomoveError("a number of agents needs a scenario file")
+    return grid_to_scenario(grid.free, pairs, robot_size=robot_size, title=title)
