@@ -1,0 +1,598 @@
+"""The one rasterizer: palette-index frames of a run, drawn with numpy.
+
+``Rasterizer(scenario, trajectory, scale=...)`` lays the picture out once and precomputes the
+layers that never change (outside and floor of the workspace, its boundary, walls and blocks
+that stand for the whole run, the red straight line from each start to its goal, the start
+and goal squares). ``frame(t)`` copies that layer and draws only what moves: walls whose
+presence changes with events, the trails of the paths actually taken, the robots, the clock
+and the result box. The GIF writer, the summary picture and the terminal view all consume
+these frames, so they show the same thing.
+
+A frame is a ``uint8`` array of shape (height, width) holding indices into `PALETTE`.
+World coordinates are pixels, y downward (see robomove.model); the frame maps them with
+``col = margin + (x - x0) * scale`` and ``row = header + margin + (y - y0) * scale``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from robomove.model import AddBlock, AddWall, Point, RemoveObstacle, Scenario
+from robomove.render.font import ADVANCE, GLYPH_H, draw_text, text_size
+from robomove.trajectory import Interval, Trajectory
+
+Frame = npt.NDArray[np.uint8]
+IndexArray = npt.NDArray[np.intp]
+
+# Fixed palette entries.
+OUTSIDE = 0
+FLOOR = 1
+BOUNDARY = 2
+WALL = 3
+BLOCK = 4
+PATH_LINE = 5
+TEXT = 6
+PANEL = 7
+PANEL_EDGE = 8
+FLAGGED = 9
+LABEL = 10
+HEADER = 11
+BLOCK_EDGE = 12
+
+# Per-robot colours: HUE_BASE + hue * SHADES + shade.
+HUE_BASE = 16
+SHADES = 4
+SOLID, GOAL, TRAIL, TINT = range(SHADES)
+
+_FIXED: dict[int, tuple[int, int, int]] = {
+    OUTSIDE: (58, 60, 66),
+    FLOOR: (255, 255, 255),
+    BOUNDARY: (0, 0, 0),
+    WALL: (24, 38, 92),
+    BLOCK: (128, 128, 136),
+    PATH_LINE: (225, 30, 30),
+    TEXT: (0, 0, 0),
+    PANEL: (250, 248, 222),
+    PANEL_EDGE: (70, 70, 70),
+    FLAGGED: (255, 0, 0),
+    LABEL: (255, 255, 255),
+    HEADER: (222, 224, 230),
+    BLOCK_EDGE: (60, 60, 66),
+}
+# Distinct hues for robots; red is left out on purpose: it means "straight path" or "flagged".
+_HUES: tuple[tuple[int, int, int], ...] = (
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (188, 189, 34),
+    (23, 190, 207),
+    (57, 59, 121),
+    (0, 128, 128),
+    (204, 160, 0),
+    (160, 0, 160),
+)
+N_HUES = len(_HUES)
+PALETTE_SIZE = 64
+
+
+def _mix(rgb: tuple[int, int, int], white: float) -> tuple[int, int, int]:
+    r, g, b = rgb
+    return (
+        round(r + (255 - r) * white),
+        round(g + (255 - g) * white),
+        round(b + (255 - b) * white),
+    )
+
+
+def _build_palette() -> tuple[tuple[int, int, int], ...]:
+    entries = [(0, 0, 0)] * PALETTE_SIZE
+    for index, rgb in _FIXED.items():
+        entries[index] = rgb
+    for hue, rgb in enumerate(_HUES):
+        base = HUE_BASE + hue * SHADES
+        entries[base + SOLID] = rgb
+        entries[base + GOAL] = _mix(rgb, 0.35)
+        entries[base + TRAIL] = _mix(rgb, 0.15)
+        entries[base + TINT] = _mix(rgb, 0.78)
+    return tuple(entries)
+
+
+PALETTE: tuple[tuple[int, int, int], ...] = _build_palette()
+PALETTE_ARRAY: npt.NDArray[np.uint8] = np.array(PALETTE, dtype=np.uint8)
+
+
+def palette_bytes() -> bytes:
+    """The palette as the flat R, G, B byte string Pillow's ``putpalette`` takes."""
+    return PALETTE_ARRAY.tobytes()
+
+
+def robot_ink(index: int, shade: int) -> int:
+    """Palette index of the robot numbered `index` (declaration order) in a given shade."""
+    return HUE_BASE + (index % N_HUES) * SHADES + shade
+
+
+def to_rgb(frame: Frame) -> npt.NDArray[np.uint8]:
+    """An (H, W, 3) RGB image of a palette-index frame (for PNG files and tests)."""
+    out: npt.NDArray[np.uint8] = PALETTE_ARRAY[frame]
+    return out
+
+
+class ViolationLike(Protocol):
+    """What the rasterizer reads of a checker violation (robomove.verify.Violation)."""
+
+    @property
+    def kind(self) -> str: ...
+
+    @property
+    def subjects(self) -> Sequence[str]: ...
+
+    @property
+    def time(self) -> float: ...
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """One line of the result box: a robot, its priority, its arrival time (None: not yet)."""
+
+    name: str
+    priority: int
+    arrived: float | None
+
+
+def arrivals(scenario: Scenario, trajectory: Trajectory, results: Any = None) -> list[Arrival]:
+    """Each robot's arrival, in declaration order.
+
+    Taken from `results` when given (an object with ``.robots`` or an iterable of rows, each
+    with ``name``, ``priority`` and ``arrived``, as robomove.results makes them); otherwise
+    derived from the trajectory: a robot arrived at the first breakpoint from which it stays
+    on its goal until the end, and was not removed.
+    """
+    if results is not None:
+        rows = getattr(results, "robots", results)
+        out = []
+        for row in rows:
+            when = getattr(row, "arrived", None)
+            out.append(
+                Arrival(
+                    str(row.name),
+                    int(getattr(row, "priority", 0)),
+                    None if when is None else float(when),
+                )
+            )
+        return out
+    out = []
+    for robot in scenario.all_robots():
+        track = trajectory.tracks.get(robot.name)
+        arrived: float | None = None
+        if track is not None and len(track.times) and track.left is None:
+            at_goal = np.all(np.abs(track.xy - np.asarray(robot.goal)) <= 1e-6, axis=1)
+            if at_goal[-1]:
+                away = np.flatnonzero(~at_goal)
+                first = int(away[-1]) + 1 if len(away) else 0
+                arrived = float(track.times[first])
+        out.append(Arrival(robot.name, robot.priority, arrived))
+    return out
+
+
+def _present(intervals: Sequence[Interval], t: float) -> bool:
+    return any(a <= t and (b is None or t < b) for a, b in intervals)
+
+
+def _polygon_mask(
+    poly: Sequence[Point], xs: npt.NDArray[np.float64], ys: npt.NDArray[np.float64]
+) -> npt.NDArray[np.bool_]:
+    """Even-odd point-in-polygon test of the grid of points xs (columns) by ys (rows)."""
+    gx = xs[None, :]
+    gy = ys[:, None]
+    inside = np.zeros((len(ys), len(xs)), dtype=np.bool_)
+    n = len(poly)
+    for i in range(n):
+        (ax, ay), (bx, by) = poly[i], poly[(i + 1) % n]
+        if ay == by:
+            continue
+        crosses = (ay > gy) != (by > gy)
+        x_cross = ax + (gy - ay) * (bx - ax) / (by - ay)
+        inside ^= crosses & (gx < x_cross)
+    return inside
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where everything goes in the frame; computed once by the Rasterizer."""
+
+    scale: float
+    x0: float
+    y0: float
+    margin: int
+    header: int
+    width: int
+    height: int
+    text_scale: int
+    box: tuple[int, int, int, int] | None  # (x, y, w, h) of the result box
+
+    def to_px(self, x: float, y: float) -> tuple[float, float]:
+        """Frame (column, row) of world point (x, y), unrounded."""
+        return (
+            self.margin + (x - self.x0) * self.scale,
+            self.header + self.margin + (y - self.y0) * self.scale,
+        )
+
+
+class Rasterizer:
+    """Draws frames of one run at one scale; build it once, call `frame(t)` many times.
+
+    `results` (optional) feeds the result box (see `arrivals`); `violations` are the
+    checker's findings: each subject robot is drawn red for `flag_seconds` from the
+    violation's time, and a red cross stays where it happened. `show_clock` and `show_box`
+    switch the clock strip and the result box (the terminal view shows both in its panel).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        trajectory: Trajectory,
+        *,
+        scale: float = 1.0,
+        results: Any = None,
+        violations: Iterable[ViolationLike] = (),
+        show_clock: bool = True,
+        show_box: bool = True,
+        trails: bool = True,
+        flag_seconds: float = 1.5,
+    ) -> None:
+        if not (scale > 0 and math.isfinite(scale)):
+            raise ValueError(f"scale must be a positive number, not {scale!r}")
+        self.scenario = scenario
+        self.trajectory = trajectory
+        self.trails = trails
+        self.flag_seconds = flag_seconds
+        self.robots = scenario.all_robots()
+        self._index = {r.name: i for i, r in enumerate(self.robots)}
+        self.arrivals = arrivals(scenario, trajectory, results)
+        self.violations = tuple(violations)
+        self.layout = self._make_layout(scale, show_clock, show_box)
+        self._floor = np.zeros((self.layout.height, self.layout.width), dtype=np.bool_)
+        self._line_w = max(1, round(2 * scale))
+        self._variable: list[tuple[Sequence[Interval], IndexArray, IndexArray, int, int]] = []
+        self.static = self._static_layer()
+        self.static.setflags(write=False)
+        self._trails = [self._trail_samples(r.name) for r in self.robots]
+
+    # -- layout -----------------------------------------------------------------------------
+
+    def _box_text(self) -> tuple[int, int, int]:
+        """Column widths (name, priority, time) of the result box."""
+        nw = max([1, *(len(a.name) for a in self.arrivals)])
+        pw = max([1, *(len(str(a.priority)) for a in self.arrivals)])
+        times = [a.arrived for a in self.arrivals if a.arrived is not None]
+        tw = max([1, *(len(f"{t:.1f}") for t in times)])
+        return nw, pw, tw
+
+    def _make_layout(self, scale: float, show_clock: bool, show_box: bool) -> Layout:
+        x0, y0, x1, y1 = self.scenario.bounds()
+        ts = max(1, round(scale * 1.5))
+        margin = max(2, round(4 * scale))
+        header = (GLYPH_H + 4) * ts if show_clock else 0
+        ww = math.ceil((x1 - x0) * scale) + 1
+        wh = math.ceil((y1 - y0) * scale) + 1
+        width, height = ww + 2 * margin, header + wh + 2 * margin
+        box = None
+        if show_box and self.arrivals:
+            nw, pw, tw = self._box_text()
+            chars = nw + 1 + pw + 1 + tw
+            pad = 2 * ts
+            bw = chars * ADVANCE * ts - ts + 2 * pad
+            bh = (len(self.arrivals) + 1) * (GLYPH_H + 2) * ts + 2 * pad - 2 * ts
+            bx, by = margin + ww - bw, header + margin + wh - bh
+            if bx < margin or by < header + margin or self._box_covers_floor(
+                scale, x0, y0, margin, header, (bx, by, bw, bh)
+            ):
+                # The corner is part of the workspace: give the box a strip of its own.
+                width += bw + margin
+                height = max(height, header + bh + 2 * margin)
+                bx, by = width - margin - bw, height - margin - bh
+            box = (bx, by, bw, bh)
+        return Layout(scale, x0, y0, margin, header, width, height, ts, box)
+
+    def _box_covers_floor(
+        self,
+        scale: float,
+        x0: float,
+        y0: float,
+        margin: int,
+        header: int,
+        box: tuple[int, int, int, int],
+    ) -> bool:
+        bx, by, bw, bh = box
+        cols = x0 + (np.arange(bx, bx + bw, dtype=np.float64) + 0.5 - margin) / scale
+        rows = y0 + (np.arange(by, by + bh, dtype=np.float64) + 0.5 - margin - header) / scale
+        return bool(_polygon_mask(self.scenario.workspace, cols, rows).any())
+
+    # -- primitives -------------------------------------------------------------------------
+
+    def _clip_rect(self, c0: int, r0: int, c1: int, r1: int) -> tuple[int, int, int, int]:
+        h, w = self.layout.height, self.layout.width
+        return (max(c0, 0), max(r0, 0), min(c1, w), min(r1, h))
+
+    def _square_px(self, x: float, y: float, side: float) -> tuple[int, int, int, int]:
+        """Pixel rectangle (c0, r0, c1, r1), end exclusive, of the square at world (x, y)."""
+        lay = self.layout
+        cx, cy = lay.to_px(x, y)
+        c0, r0 = round(cx), round(cy)
+        c1 = max(c0 + 1, round(cx + side * lay.scale))
+        r1 = max(r0 + 1, round(cy + side * lay.scale))
+        return (c0, r0, c1, r1)
+
+    def _line_index(self, p: Point, q: Point, thickness: int) -> IndexArray:
+        """Flat indices of the pixels of a thick line between two world points."""
+        lay = self.layout
+        (pc, pr), (qc, qr) = lay.to_px(*p), lay.to_px(*q)
+        n = max(2, math.ceil(max(abs(qc - pc), abs(qr - pr))) + 1)
+        s = np.linspace(0.0, 1.0, n)
+        cols = np.floor(pc + (qc - pc) * s).astype(np.intp)
+        rows = np.floor(pr + (qr - pr) * s).astype(np.intp)
+        return self._thicken(cols, rows, thickness)
+
+    def _thicken(self, cols: IndexArray, rows: IndexArray, thickness: int) -> IndexArray:
+        """Flat indices of a `thickness`-wide square brush at each (col, row), clipped."""
+        return self._brush(cols, rows, thickness)[0]
+
+    def _brush(
+        self, cols: IndexArray, rows: IndexArray, thickness: int
+    ) -> tuple[IndexArray, IndexArray]:
+        """(flat pixel indices, index of the sample each pixel came from), in sample order."""
+        lo = -(thickness // 2)
+        offs = np.arange(lo, lo + thickness, dtype=np.intp)
+        n = len(cols)
+        cc = np.broadcast_to(cols[:, None, None] + offs[None, None, :], (n, thickness, thickness))
+        rr = np.broadcast_to(rows[:, None, None] + offs[None, :, None], (n, thickness, thickness))
+        cc, rr = cc.reshape(-1), rr.reshape(-1)
+        sample = np.repeat(np.arange(n, dtype=np.intp), thickness * thickness)
+        h, w = self.layout.height, self.layout.width
+        ok = (cc >= 0) & (cc < w) & (rr >= 0) & (rr < h)
+        flat: IndexArray = rr[ok] * w + cc[ok]
+        return flat, sample[ok]
+
+    def _draw_square(
+        self, canvas: Frame, x: float, y: float, fill: int, edge: int | None, label: str,
+        label_ink: int,
+    ) -> None:
+        c0, r0, c1, r1 = self._square_px(x, y, self.scenario.robot_size)
+        k0, q0, k1, q1 = self._clip_rect(c0, r0, c1, r1)
+        if k0 >= k1 or q0 >= q1:
+            return
+        canvas[q0:q1, k0:k1] = fill
+        side = min(c1 - c0, r1 - r0)
+        if edge is not None and side >= 4:
+            canvas[q0:q1, k0] = edge if k0 == c0 else canvas[q0:q1, k0]
+            canvas[q0:q1, k1 - 1] = edge if k1 == c1 else canvas[q0:q1, k1 - 1]
+            canvas[q0, k0:k1] = edge if q0 == r0 else canvas[q0, k0:k1]
+            canvas[q1 - 1, k0:k1] = edge if q1 == r1 else canvas[q1 - 1, k0:k1]
+        if label:
+            for ts in range(self.layout.text_scale, 0, -1):
+                tw, th = text_size(label, ts)
+                if tw <= side - 2 and th <= side - 2:
+                    tx = c0 + (c1 - c0 - tw) // 2
+                    ty = r0 + (r1 - r0 - th + 1) // 2
+                    draw_text(canvas, label, tx, ty, label_ink, ts)
+                    break
+
+    # -- static layer -----------------------------------------------------------------------
+
+    def _static_layer(self) -> Frame:
+        lay, sc = self.layout, self.scenario
+        canvas = np.full((lay.height, lay.width), OUTSIDE, dtype=np.uint8)
+        if lay.header:
+            canvas[: lay.header, :] = HEADER
+        cols = lay.x0 + (np.arange(lay.width, dtype=np.float64) + 0.5 - lay.margin) / lay.scale
+        rows = lay.y0 + (
+            np.arange(lay.height, dtype=np.float64) + 0.5 - lay.margin - lay.header
+        ) / lay.scale
+        self._floor = _polygon_mask(sc.workspace, cols, rows)
+        if lay.header:
+            self._floor[: lay.header, :] = False
+        canvas[self._floor] = FLOOR
+        ws = sc.workspace
+        for i in range(len(ws)):
+            canvas.flat[self._line_index(ws[i], ws[(i + 1) % len(ws)], self._line_w)] = BOUNDARY
+        half = sc.robot_size / 2
+        thin = max(1, round(self.layout.scale))
+        for robot in self.robots:
+            p = (robot.start[0] + half, robot.start[1] + half)
+            q = (robot.goal[0] + half, robot.goal[1] + half)
+            canvas.flat[self._line_index(p, q, thin)] = PATH_LINE
+        # Start and goal squares go on a scratch layer too, so that frames can lay them back
+        # over the trails that pass under them (their numbers stay readable).
+        scratch = np.full_like(canvas, 255)
+        for i, robot in enumerate(self.robots):
+            self._draw_square(
+                scratch, *robot.start, robot_ink(i, TINT), robot_ink(i, GOAL), robot.name,
+                robot_ink(i, GOAL),
+            )
+        for i, robot in enumerate(self.robots):
+            self._draw_square(
+                scratch, *robot.goal, robot_ink(i, GOAL), robot_ink(i, SOLID), robot.name, TEXT
+            )
+        self._marker_idx = np.flatnonzero(scratch != 255).astype(np.intp)
+        self._marker_ink = scratch.reshape(-1)[self._marker_idx]
+        canvas.flat[self._marker_idx] = self._marker_ink
+        variable = self._presence_intervals()
+        blocks = list(sc.blocks) + [
+            e.action.block for e in sc.events if isinstance(e.action, AddBlock)
+        ]
+        walls = list(sc.walls) + [e.action.wall for e in sc.events if isinstance(e.action, AddWall)]
+        for block in blocks:
+            (bx0, by0, bx1, by1) = block.bounds
+            c0, r0 = (round(v) for v in lay.to_px(bx0, by0))
+            c1, r1 = (round(v) for v in lay.to_px(bx1, by1))
+            k0, q0, k1, q1 = self._clip_rect(c0, r0, max(c1, c0 + 1), max(r1, r0 + 1))
+            rr, cc = np.mgrid[q0:q1, k0:k1]
+            inner = (rr * lay.width + cc).reshape(-1).astype(np.intp)
+            edge_mask = (rr == q0) | (rr == q1 - 1) | (cc == k0) | (cc == k1 - 1)
+            edge = (rr[edge_mask] * lay.width + cc[edge_mask]).astype(np.intp)
+            if block.name is not None and block.name in variable:
+                self._variable.append((variable[block.name], inner, edge, BLOCK, BLOCK_EDGE))
+            else:
+                canvas.flat[inner] = BLOCK
+                canvas.flat[edge] = BLOCK_EDGE
+        empty = np.zeros(0, dtype=np.intp)
+        for wall in walls:
+            idx = np.concatenate(
+                [empty] + [self._line_index(a, b, self._line_w) for a, b in wall.segments()]
+            )
+            if wall.name is not None and wall.name in variable:
+                self._variable.append((variable[wall.name], idx, empty, WALL, WALL))
+            else:
+                canvas.flat[idx] = WALL
+        return canvas
+
+    def _presence_intervals(self) -> dict[str, list[Interval]]:
+        """When each event-touched wall or block stands: the trajectory's word, else the events'.
+
+        Obstacles missing from the result stand for the whole run.
+        """
+        sc = self.scenario
+        out: dict[str, list[Interval]] = {k: list(v) for k, v in self.trajectory.obstacles.items()}
+        since: dict[str, float] = {}
+        derived: dict[str, list[Interval]] = {}
+        for name in [w.name for w in sc.walls] + [b.name for b in sc.blocks]:
+            if name is not None:
+                since[name] = 0.0
+        for e in sc.events:
+            act = e.action
+            if isinstance(act, (AddWall, AddBlock)):
+                item = act.wall if isinstance(act, AddWall) else act.block
+                if item.name is not None:
+                    since[item.name] = e.time
+                    derived.setdefault(item.name, [])
+            elif isinstance(act, RemoveObstacle) and act.name in since:
+                derived.setdefault(act.name, []).append((since.pop(act.name), e.time))
+        for name, start in since.items():
+            if name in derived:
+                derived[name].append((start, None))
+        for name, spans in derived.items():
+            out.setdefault(name, spans)
+        return out
+
+    def _trail_samples(self, name: str) -> tuple[npt.NDArray[np.float64], IndexArray]:
+        """Sample times and flat pixel indices of the robot's centre path, about 1 px apart."""
+        track = self.trajectory.tracks.get(name)
+        empty_t = np.zeros(0, dtype=np.float64)
+        if track is None or not len(track.times) or not self.trails:
+            return empty_t, np.zeros(0, dtype=np.intp)
+        lay = self.layout
+        half = self.scenario.robot_size / 2
+        cols = lay.margin + (track.xy[:, 0] + half - lay.x0) * lay.scale
+        rows = lay.header + lay.margin + (track.xy[:, 1] + half - lay.y0) * lay.scale
+        seg_len = np.hypot(np.diff(cols), np.diff(rows))
+        counts = np.maximum(1, np.ceil(seg_len).astype(np.intp))
+        total = int(counts.sum()) + 1
+        piece = np.repeat(np.arange(len(counts), dtype=np.intp), counts)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.intp)
+        frac = (np.arange(total - 1, dtype=np.float64) - np.repeat(starts, counts)) / np.repeat(
+            counts, counts
+        )
+        t = track.times
+        ts = np.concatenate([t[piece] + (t[piece + 1] - t[piece]) * frac, t[-1:]])
+        cs = np.concatenate([cols[piece] + (cols[piece + 1] - cols[piece]) * frac, cols[-1:]])
+        rs = np.concatenate([rows[piece] + (rows[piece + 1] - rows[piece]) * frac, rows[-1:]])
+        thickness = max(1, round(self.layout.scale))
+        flat, sample = self._brush(
+            np.floor(cs).astype(np.intp), np.floor(rs).astype(np.intp), thickness
+        )
+        return ts[sample], flat
+
+    # -- frames -----------------------------------------------------------------------------
+
+    def flagged(self, t: float) -> set[str]:
+        """Names of the robots the checker flags at time `t`."""
+        out: set[str] = set()
+        for v in self.violations:
+            if v.time <= t < v.time + self.flag_seconds:
+                out.update(v.subjects)
+        return out
+
+    def frame(self, t: float, out: Frame | None = None) -> Frame:
+        """The picture at simulated time `t` (into `out` when given, to reuse a buffer)."""
+        if out is None:
+            canvas = self.static.copy()
+        else:
+            np.copyto(out, self.static)
+            canvas = out
+        for intervals, inner, edge, ink, edge_ink in self._variable:
+            if _present(intervals, t):
+                canvas.flat[inner] = ink
+                if len(edge):
+                    canvas.flat[edge] = edge_ink
+        for i, (times, flat) in enumerate(self._trails):
+            k = int(np.searchsorted(times, t, side="right"))
+            if k:
+                canvas.flat[flat[:k]] = robot_ink(i, TRAIL)
+        if self.trails:
+            canvas.flat[self._marker_idx] = self._marker_ink
+        self._draw_crosses(canvas, t)
+        flagged = self.flagged(t) if self.violations else set()
+        for i, robot in enumerate(self.robots):
+            track = self.trajectory.tracks.get(robot.name)
+            pos = track.position(t) if track is not None else None
+            if pos is None:
+                continue
+            fill = FLAGGED if robot.name in flagged else robot_ink(i, SOLID)
+            self._draw_square(canvas, pos[0], pos[1], fill, TEXT, robot.name, LABEL)
+        if self.layout.header:
+            self._draw_clock(canvas, t)
+        if self.layout.box is not None:
+            self._draw_box(canvas, t)
+        return canvas
+
+    def _draw_crosses(self, canvas: Frame, t: float) -> None:
+        arm = max(2, round(self.scenario.robot_size * self.layout.scale / 3))
+        for v in self.violations:
+            where = getattr(v, "where", None)
+            if v.time > t or where is None:
+                continue
+            c, r = self.layout.to_px(float(where[0]), float(where[1]))
+            for dc, dr in ((1, 1), (1, -1)):
+                cols = np.round(c + dc * np.arange(-arm, arm + 1)).astype(np.intp)
+                rows = np.round(r + dr * np.arange(-arm, arm + 1)).astype(np.intp)
+                canvas.flat[self._thicken(cols, rows, max(1, round(self.layout.scale)))] = FLAGGED
+
+    def _draw_clock(self, canvas: Frame, t: float) -> None:
+        ts = self.layout.text_scale
+        draw_text(canvas, f"t = {t:.1f} s", self.layout.margin, 2 * ts, TEXT, ts)
+
+    def box_lines(self, t: float) -> list[str]:
+        """The result box's text at time `t`: a header, then robots in order of arrival."""
+        nw, pw, tw = self._box_text()
+        lines = [f"{'R':>{nw}} {'P':>{pw}} {'T':>{tw}}"]
+        done = sorted(
+            (a for a in self.arrivals if a.arrived is not None and a.arrived <= t),
+            key=lambda a: (a.arrived, self._index.get(a.name, 0)),
+        )
+        lines += [f"{a.name:>{nw}} {a.priority:>{pw}} {a.arrived:>{tw}.1f}" for a in done]
+        return lines
+
+    def _draw_box(self, canvas: Frame, t: float) -> None:
+        assert self.layout.box is not None
+        bx, by, bw, bh = self.layout.box
+        ts = self.layout.text_scale
+        canvas[by : by + bh, bx : bx + bw] = PANEL
+        canvas[by, bx : bx + bw] = PANEL_EDGE
+        canvas[by + bh - 1, bx : bx + bw] = PANEL_EDGE
+        canvas[by : by + bh, bx] = PANEL_EDGE
+        canvas[by : by + bh, bx + bw - 1] = PANEL_EDGE
+        for n, line in enumerate(self.box_lines(t)):
+            draw_text(canvas, line, bx + 2 * ts, by + 2 * ts + n * (GLYPH_H + 2) * ts, TEXT, ts)
+
+    def summary(self) -> Frame:
+        """The final picture: every trail, start, goal and the full result box."""
+        return self.frame(self.trajectory.end_time)
