@@ -23,7 +23,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from robomove.model import AddBlock, AddWall, Point, RemoveObstacle, Scenario
+from robomove.model import AddBlock, AddWall, Block, Point, RemoveObstacle, Scenario, Wall
 from robomove.render.font import ADVANCE, GLYPH_H, draw_text, text_size
 from robomove.trajectory import Interval, Trajectory
 
@@ -205,6 +205,32 @@ def _polygon_mask(
     return inside
 
 
+def _plain_size(scenario: Scenario, scale: float) -> tuple[int, int, int]:
+    """(margin, width, height) in pixels of the workspace area at `scale`."""
+    x0, y0, x1, y1 = scenario.bounds()
+    margin = max(2, round(4 * scale))
+    return margin, math.ceil((x1 - x0) * scale) + 1, math.ceil((y1 - y0) * scale) + 1
+
+
+def fit_scale(scenario: Scenario, width: int, height: int) -> float:
+    """The largest scale at which a frame without clock and result box fits width x height.
+
+    >>> from robomove.model import Scenario
+    >>> s = fit_scale(Scenario(workspace=((0, 0), (640, 0), (640, 480), (0, 480))), 120, 80)
+    >>> round(s, 3)
+    0.156
+    """
+    x0, y0, x1, y1 = scenario.bounds()
+    w, h = max(x1 - x0, 1e-9), max(y1 - y0, 1e-9)
+    scale = max(1e-3, min((width - 5) / w, (height - 5) / h))
+    for _ in range(200):
+        margin, ww, wh = _plain_size(scenario, scale)
+        if ww + 2 * margin <= width and wh + 2 * margin <= height:
+            break
+        scale *= 0.98
+    return scale
+
+
 @dataclass(frozen=True)
 class Layout:
     """Where everything goes in the frame; computed once by the Rasterizer."""
@@ -278,12 +304,10 @@ class Rasterizer:
         return nw, pw, tw
 
     def _make_layout(self, scale: float, show_clock: bool, show_box: bool) -> Layout:
-        x0, y0, x1, y1 = self.scenario.bounds()
+        x0, y0, _, _ = self.scenario.bounds()
         ts = max(1, round(scale * 1.5))
-        margin = max(2, round(4 * scale))
+        margin, ww, wh = _plain_size(self.scenario, scale)
         header = (GLYPH_H + 4) * ts if show_clock else 0
-        ww = math.ceil((x1 - x0) * scale) + 1
-        wh = math.ceil((y1 - y0) * scale) + 1
         width, height = ww + 2 * margin, header + wh + 2 * margin
         box = None
         if show_box and self.arrivals:
@@ -426,11 +450,14 @@ class Rasterizer:
         self._marker_ink = scratch.reshape(-1)[self._marker_idx]
         canvas.flat[self._marker_idx] = self._marker_ink
         variable = self._presence_intervals()
-        blocks = list(sc.blocks) + [
-            e.action.block for e in sc.events if isinstance(e.action, AddBlock)
-        ]
-        walls = list(sc.walls) + [e.action.wall for e in sc.events if isinstance(e.action, AddWall)]
-        for block in blocks:
+        blocks: list[tuple[str | None, Block]] = [(b.name, b) for b in sc.blocks]
+        walls: list[tuple[str | None, Wall]] = [(w.name, w) for w in sc.walls]
+        for i, e in enumerate(sc.events):
+            if isinstance(e.action, AddBlock):
+                blocks.append((e.action.block.name or f"@{i}", e.action.block))
+            elif isinstance(e.action, AddWall):
+                walls.append((e.action.wall.name or f"@{i}", e.action.wall))
+        for key, block in blocks:
             (bx0, by0, bx1, by1) = block.bounds
             c0, r0 = (round(v) for v in lay.to_px(bx0, by0))
             c1, r1 = (round(v) for v in lay.to_px(bx1, by1))
@@ -439,18 +466,18 @@ class Rasterizer:
             inner = (rr * lay.width + cc).reshape(-1).astype(np.intp)
             edge_mask = (rr == q0) | (rr == q1 - 1) | (cc == k0) | (cc == k1 - 1)
             edge = (rr[edge_mask] * lay.width + cc[edge_mask]).astype(np.intp)
-            if block.name is not None and block.name in variable:
-                self._variable.append((variable[block.name], inner, edge, BLOCK, BLOCK_EDGE))
+            if key is not None and key in variable:
+                self._variable.append((variable[key], inner, edge, BLOCK, BLOCK_EDGE))
             else:
                 canvas.flat[inner] = BLOCK
                 canvas.flat[edge] = BLOCK_EDGE
         empty = np.zeros(0, dtype=np.intp)
-        for wall in walls:
+        for key, wall in walls:
             idx = np.concatenate(
                 [empty] + [self._line_index(a, b, self._line_w) for a, b in wall.segments()]
             )
-            if wall.name is not None and wall.name in variable:
-                self._variable.append((variable[wall.name], idx, empty, WALL, WALL))
+            if key is not None and key in variable:
+                self._variable.append((variable[key], idx, empty, WALL, WALL))
             else:
                 canvas.flat[idx] = WALL
         return canvas
@@ -458,7 +485,8 @@ class Rasterizer:
     def _presence_intervals(self) -> dict[str, list[Interval]]:
         """When each event-touched wall or block stands: the trajectory's word, else the events'.
 
-        Obstacles missing from the result stand for the whole run.
+        Keys follow robomove.simulate.obstacle_key: the name, or ``@<event index>`` for an
+        unnamed wall or block added by an event. Obstacles missing here stand all along.
         """
         sc = self.scenario
         out: dict[str, list[Interval]] = {k: list(v) for k, v in self.trajectory.obstacles.items()}
@@ -467,13 +495,13 @@ class Rasterizer:
         for name in [w.name for w in sc.walls] + [b.name for b in sc.blocks]:
             if name is not None:
                 since[name] = 0.0
-        for e in sc.events:
+        for i, e in enumerate(sc.events):
             act = e.action
             if isinstance(act, (AddWall, AddBlock)):
                 item = act.wall if isinstance(act, AddWall) else act.block
-                if item.name is not None:
-                    since[item.name] = e.time
-                    derived.setdefault(item.name, [])
+                key = item.name if item.name is not None else f"@{i}"
+                since[key] = e.time
+                derived.setdefault(key, [])
             elif isinstance(act, RemoveObstacle) and act.name in since:
                 derived.setdefault(act.name, []).append((since.pop(act.name), e.time))
         for name, start in since.items():
