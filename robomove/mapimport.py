@@ -26,20 +26,32 @@ Rect = tuple[int, int, int, int]  # (col, row, width, height) in cells
 
 
 def merge_rectangles(blocked: BoolArray) -> list[Rect]:
-    """Partition the True cells of a (rows, cols) array into axis-aligned rectangles.
+    """Partition the True cells of a (rows, cols) array into few axis-aligned rectangles.
 
-    Greedy: scanning cells in row-major order, each cell not yet covered starts a rectangle
-    that is grown both ways (first right then down, and first down then right) and the larger
-    of the two is kept. Rectangles never overlap and together cover exactly the True cells.
-    Not minimal in general (that is NP-hard for rectangle covers with holes), but on MovingAI
-    maps it gives a few times fewer rectangles than there are blocked runs per row.
+    Three cheap partitions are made and the one with the fewest rectangles is kept: a greedy
+    one (scanning cells in row-major order, each cell not yet covered starts the larger of
+    "grow right, then down" and "grow down, then right"), and the maximal runs of each row
+    (or of each column) stacked with identical runs of the next rows. Rectangles never overlap
+    and together cover exactly the True cells; there are never more of them than maximal
+    runs in the rows. Not minimal in general, but on MovingAI maps a few times fewer
+    rectangles than there are blocked runs.
 
     >>> merge_rectangles(np.array([[1, 1, 0], [1, 1, 0], [0, 0, 1]], dtype=bool))
     [(0, 0, 2, 2), (2, 2, 1, 1)]
     """
-    todo = np.array(blocked, dtype=bool, copy=True)
-    if todo.ndim != 2:
+    cells = np.asarray(blocked, dtype=bool)
+    if cells.ndim != 2:
         raise ValueError("merge_rectangles expects a 2-d array")
+    candidates = [
+        _greedy_rectangles(cells),
+        _stacked_runs(cells),
+        [(c, r, w, h) for r, c, h, w in _stacked_runs(cells.T)],
+    ]
+    return min(candidates, key=len)
+
+
+def _greedy_rectangles(cells: BoolArray) -> list[Rect]:
+    todo = cells.copy()
     cols = todo.shape[1]
     rects: list[Rect] = []
     for flat in np.flatnonzero(todo):
@@ -55,6 +67,28 @@ def merge_rectangles(blocked: BoolArray) -> list[Rect]:
         w, h = (w1, h1) if w1 * h1 >= w2 * h2 else (w2, h2)
         todo[r : r + h, c : c + w] = False
         rects.append((c, r, w, h))
+    return rects
+
+
+def _stacked_runs(cells: BoolArray) -> list[Rect]:
+    """Each row's maximal runs; a run equal to one in the row above extends its rectangle."""
+    rects: list[Rect] = []
+    open_runs: dict[tuple[int, int], int] = {}  # (c0, c1) -> index in rects
+    for r in range(cells.shape[0]):
+        padded = np.concatenate(([False], cells[r], [False]))
+        edges = np.flatnonzero(padded[1:] != padded[:-1])
+        runs = list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
+        still: dict[tuple[int, int], int] = {}
+        for c0, c1 in runs:
+            k = open_runs.get((c0, c1))
+            if k is None:
+                rects.append((c0, r, c1 - c0, 1))
+                k = len(rects) - 1
+            else:
+                c, r0, w, h = rects[k]
+                rects[k] = (c, r0, w, h + 1)
+            still[(c0, c1)] = k
+        open_runs = still
     return rects
 
 

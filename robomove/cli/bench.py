@@ -1,0 +1,241 @@
+"""``robomove import`` (a MovingAI map as a .rmv scenario) and ``robomove bench`` (sweeps)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor
+from contextlib import AbstractContextManager
+
+from robomove import bench
+from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded
+from robomove.errors import RobomoveError
+from robomove.fileio import atomic_write_text
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    imp = subparsers.add_parser(
+        "import",
+        help="turn a MovingAI .map (and .scen) into a .rmv scenario",
+        description=(
+            "Turn a MovingAI .map into a .rmv scenario: one cell is one robot_size square, "
+            "blocked cells become blocks, and with --scen the first N agents become robots "
+            "0..N-1. The scenario goes to standard output unless -o is given."
+        ),
+    )
+    imp.add_argument("map", metavar="MAP", help="a MovingAI .map file")
+    imp.add_argument("--scen", metavar="SCEN", help="a MovingAI .scen file for the robots")
+    imp.add_argument(
+        "--agents", type=int, metavar="N", help="use the first N agents (default: all)"
+    )
+    imp.add_argument(
+        "--robot-size", type=float, default=20.0, metavar="PX", help="pixels per cell (20)"
+    )
+    imp.add_argument("-o", "--output", metavar="OUT.rmv", help="write here instead of stdout")
+    imp.set_defaults(handler=_import_handler)
+
+    b = subparsers.add_parser(
+        "bench",
+        help="run planners on MovingAI instances: table, CSV, solutions, plot",
+        description=(
+            "Run each planner on each map, scenario file and agent count, every run in a "
+            "fresh process under a time limit. A run counts as solved only when the "
+            "independent checker finds nothing and every robot ends on its goal."
+        ),
+    )
+    b.add_argument("maps", nargs="+", metavar="MAP", help="MovingAI .map files")
+    b.add_argument(
+        "-p",
+        "--planners",
+        default="hybrid",
+        help=f"comma-separated, from {', '.join(bench.KNOWN_PLANNERS)} or module:function "
+        "(default hybrid)",
+    )
+    b.add_argument(
+        "--scen",
+        nargs="+",
+        metavar="SCEN",
+        help="scenario files (default: MAP-random-I.scen beside each map, see --scen-ids)",
+    )
+    b.add_argument(
+        "--scen-ids",
+        default="1",
+        metavar="I,J-K",
+        help="which MAP-random-I.scen files to use, e.g. 1,2 or 1-25 (default 1)",
+    )
+    b.add_argument(
+        "-a", "--agents", default="10", metavar="N,...", help="agent counts (default 10)"
+    )
+    b.add_argument(
+        "-t", "--time-limit", type=float, default=10.0, metavar="S", help="seconds per run (10)"
+    )
+    b.add_argument("--seed", type=int, default=0, help="seed of every run's generator (0)")
+    b.add_argument(
+        "-w", "--workers", type=int, default=1, metavar="N", help="parallel runs (default 1)"
+    )
+    b.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on a Dask cluster (tcp://host:8786), or 'local' for a LocalCluster "
+        "of --workers processes; needs robomove[cluster]",
+    )
+    b.add_argument("--memory-limit", type=int, metavar="MB", help="address space cap per run")
+    b.add_argument("--csv", metavar="OUT.csv", help="write every run as a CSV row")
+    b.add_argument(
+        "--solutions", metavar="DIR", help="write solved plans in Kei18's t:(x,y) format"
+    )
+    b.add_argument("--plot", metavar="OUT.png", help="success rate and time against agents")
+    b.set_defaults(handler=_bench_handler)
+
+
+def _import_handler(args: argparse.Namespace) -> int:
+    def go() -> int:
+        from robomove.fmt import format_scenario
+        from robomove.mapimport import import_movingai
+
+        scenario = import_movingai(
+            args.map, args.scen, agents=args.agents, robot_size=args.robot_size
+        )
+        text = format_scenario(scenario)
+        if args.output:
+            atomic_write_text(args.output, text)
+            print(
+                f"{args.output}: {len(scenario.robots)} robots, {len(scenario.blocks)} blocks",
+                file=sys.stderr,
+            )
+        else:
+            sys.stdout.write(text)
+        return EXIT_OK
+
+    return guarded(go)
+
+
+def parse_int_list(text: str, *, what: str) -> list[int]:
+    """``"1,2,5-7"`` -> [1, 2, 5, 6, 7]; RobomoveError for anything else."""
+    out: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        lo, sep, hi = part.partition("-")
+        try:
+            if sep:
+                a, b = int(lo), int(hi)
+                if b < a:
+                    raise ValueError
+                out.extend(range(a, b + 1))
+            else:
+                out.append(int(part))
+        except ValueError:
+            raise RobomoveError(f"{what}: expected numbers like 1,2,5-7, found {part!r}") from None
+    if any(v < 0 for v in out):
+        raise RobomoveError(f"{what}: numbers must not be negative")
+    return out
+
+
+def _bench_handler(args: argparse.Namespace) -> int:
+    return guarded(lambda: _bench(args))
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+    if not planners:
+        raise RobomoveError("--planners: give at least one planner")
+    if args.workers < 1:
+        raise RobomoveError("--workers must be at least 1")
+    if not args.time_limit > 0:
+        raise RobomoveError("--time-limit must be positive")
+    specs = bench.make_specs(
+        args.maps,
+        scens=args.scen,
+        scen_ids=parse_int_list(args.scen_ids, what="--scen-ids"),
+        agents=parse_int_list(args.agents, what="--agents"),
+        planners=planners,
+        time_limit=args.time_limit,
+        seed=args.seed,
+        want_solution=args.solutions is not None,
+        memory_limit_mb=args.memory_limit,
+    )
+    console = Console(stderr=True)
+    executor_cm: AbstractContextManager[Executor]
+    if args.scheduler:
+        executor_cm = bench.dask_executor(args.scheduler, workers=args.workers)
+    else:
+        executor_cm = ProcessPoolExecutor(max_workers=args.workers)
+    with (
+        Progress(
+            "[progress.description]{task.description}",
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            console=console,
+            transient=False,
+        ) as progress,
+        executor_cm as executor,
+    ):
+        task = progress.add_task("bench", total=len(specs))
+
+        def done(record: bench.RunRecord) -> None:
+            progress.update(
+                task,
+                advance=1,
+                description=f"{record.scen} x{record.agents} {record.planner}: {record.status}",
+            )
+
+        records = bench.run_sweep(specs, executor, on_result=done)
+    Console().print(results_table(records))
+    for r in records:
+        if r.status != "solved" and r.message:
+            console.print(f"{r.scen} x{r.agents} {r.planner}: {r.status}: {r.message}")
+    if args.csv:
+        bench.write_csv(args.csv, records)
+        console.print(f"wrote {args.csv}")
+    if args.solutions:
+        files = bench.write_solutions(args.solutions, records)
+        console.print(f"wrote {len(files)} solutions to {args.solutions}")
+    if args.plot:
+        bench.write_plot(args.plot, records)
+        console.print(f"wrote {args.plot}")
+    solved = sum(r.status == "solved" for r in records)
+    bad = [r for r in records if r.status in ("invalid", "error")]
+    console.print(f"{solved} of {len(records)} runs solved")
+    return EXIT_PROBLEMS if bad else EXIT_OK
+
+
+def _fmt(value: float | None, digits: int = 2) -> str:
+    return "" if value is None else f"{value:.{digits}f}"
+
+
+def results_table(records: Sequence[bench.RunRecord]) -> object:
+    """The rich table of a sweep: one row per run."""
+    from rich.table import Table
+
+    style = {
+        "solved": "green",
+        "timeout": "yellow",
+        "incomplete": "yellow",
+        "infeasible": "cyan",
+        "invalid": "bold red",
+        "error": "bold red",
+    }
+    table = Table(title="robomove bench")
+    for name in ("map", "scen", "agents", "planner", "status"):
+        table.add_column(name, justify="right" if name == "agents" else "left")
+    for name in ("seconds", "sum of costs", "makespan", "soc/lb", "peak MB"):
+        table.add_column(name, justify="right")
+    for r in records:
+        table.add_row(
+            r.map,
+            r.scen.removeprefix(f"{r.map}-"),
+            str(r.agents),
+            r.planner,
+            f"[{style.get(r.status, '')}]{r.status}[/]",
+            _fmt(r.seconds, 3),
+            _fmt(r.sum_of_costs, 0 if r.sum_of_costs is None or r.sum_of_costs.is_integer() else 1),
+            _fmt(r.makespan, 0 if r.makespan is None or r.makespan.is_integer() else 1),
+            _fmt(r.soc_over_lb, 3),
+            _fmt(r.peak_mb, 0),
+        )
+    return table
