@@ -1,0 +1,472 @@
+"""LaCAM: complete search over joint configurations with a PIBT configuration generator.
+
+Follows Okumura, "LaCAM: Search-Based Algorithm for Quick Multi-Agent Pathfinding" (AAAI 2023)
+and "Improving LaCAM for Scalable Eventually Optimal Multi-Agent Pathfinding" (IJCAI 2023,
+LaCAM*), in the papers' names:
+
+- a *high-level node* holds a configuration (every agent's node), its parent, the agents'
+  PIBT priorities and ``order``, and a queue ``tree`` of *low-level nodes*;
+- a *low-level node* is a constraint: for the first ``depth`` agents of ``order`` it fixes
+  where they go next (``who``/``where`` tuples, immutable);
+- each expansion pops one low-level node, pushes its children (the next agent of ``order``
+  to each of its candidate nodes), and asks the configuration generator for a successor that
+  respects the constraint. New configurations become high-level nodes on the depth-first
+  ``open`` stack; known ones are pushed again (LaCAM*'s re-insertion).
+
+Every successor of a configuration is reachable through some constraint (a full-depth
+constraint fixes all agents, and the generator returns it when it is valid), so the search is
+complete: it ends with a plan when one exists and with "infeasible" when every configuration
+reachable from the start has been expanded with all its constraints.
+
+The generator is PIBT (Okumura et al., AIJ 2022) under robomove's conflict rules (see
+robomove.graph): no vertex or swap conflicts and, unless ``graph.right_angle_follow``, an agent
+enters a node that another agent leaves only when both move in the same direction. So an agent
+pushed by priority inheritance has exactly one way out, straight on in its pusher's direction;
+chains of pushes are straight trains.
+
+Configurations are hashed as the bytes of int32 arrays. Distances come from one batched BFS
+(robomove.distances); the PIBT loop itself runs in plain Python over lists, with each agent's
+candidates sorted for all agents at once by numpy.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from robomove.distances import distance_table
+from robomove.errors import PlanningError
+from robomove.graph import GridGraph, IntArray, MapfResult
+
+STAY = 4
+FREE = -1
+PUSHED = 8
+BUSY = 5
+_BIG = 1 << 30
+_RESTART_RATE = 0.001
+_CHECK_EVERY = 16
+
+Constraint = tuple[int, tuple[int, ...], tuple[int, ...]]  # (depth, who, where)
+
+
+@dataclass(eq=False)
+class HighLevelNode:
+    """A configuration reached by the search (LaCAM's high-level node)."""
+
+    key: bytes  # int32 node ids of the agents, the hash of the configuration
+    parent: HighLevelNode | None
+    g: int  # LaCAM* cost from the start: agent-steps not spent resting at the goal
+    h: int  # sum of the agents' distances to their goals
+    priorities: npt.NDArray[np.float64]
+    order: list[int]
+    tree: deque[Constraint] = field(default_factory=deque)
+    neighbors: dict[bytes, HighLevelNode] = field(default_factory=dict)
+
+    def config(self) -> IntArray:
+        return np.frombuffer(self.key, dtype=np.int32).astype(np.int64)
+
+
+class _Search:
+    """The state of one LaCAM run: preloaded graph lists, distance tables, the search."""
+
+    def __init__(
+        self,
+        graph: GridGraph,
+        starts: IntArray,
+        goals: IntArray,
+        dist: npt.NDArray[np.int32],
+        rng: np.random.Generator,
+    ) -> None:
+        self.graph = graph
+        self.n = len(starts)
+        self.starts = starts
+        self.goals = goals
+        self.goal_list: list[int] = goals.tolist()
+        self.rng = rng
+        n_nodes = graph.num_nodes
+        nbr5 = np.concatenate(
+            [graph.neighbors, np.arange(n_nodes, dtype=np.int64)[:, None]], axis=1
+        )
+        self.nbr5 = nbr5
+        self.nbr: list[list[int]] = nbr5.tolist()
+        self.dist = dist
+        self.rows = np.arange(self.n)[:, None]
+        self.occ_now: list[int] = [-1] * n_nodes
+        self.occ_next: list[int] = [-1] * n_nodes
+        self.goal_key = goals.astype(np.int32).tobytes()
+        self.right_angle_follow = graph.right_angle_follow
+        self.generated = 0
+        self.side_first = True
+
+    # ----- high-level nodes -----
+
+    def h_value(self, q: IntArray) -> int:
+        return int(self.dist[np.arange(self.n), q].sum())
+
+    def root(self) -> HighLevelNode:
+        q = self.starts
+        d0 = self.dist[np.arange(self.n), q].astype(np.float64)
+        prio = d0 / max(1, self.graph.num_nodes)
+        return self._node(q.astype(np.int32).tobytes(), None, 0, prio, q)
+
+    def _node(
+        self,
+        key: bytes,
+        parent: HighLevelNode | None,
+        g: int,
+        priorities: npt.NDArray[np.float64],
+        q: IntArray,
+    ) -> HighLevelNode:
+        order = np.argsort(-priorities, kind="stable").tolist()
+        node = HighLevelNode(key, parent, g, self.h_value(q), priorities, order)
+        node.tree.append((0, (), ()))
+        return node
+
+    def child(self, parent: HighLevelNode, key: bytes) -> HighLevelNode:
+        q = np.frombuffer(key, dtype=np.int32).astype(np.int64)
+        at_goal = q == self.goals
+        prio = parent.priorities + 1.0
+        prio[at_goal] = parent.priorities[at_goal] - np.floor(parent.priorities[at_goal])
+        g = parent.g + self.edge_cost(parent.key, key)
+        return self._node(key, parent, g, prio, q)
+
+    def edge_cost(self, key_from: bytes, key_to: bytes) -> int:
+        """LaCAM*'s transition cost: agents that are not resting at their goal."""
+        a = np.frombuffer(key_from, dtype=np.int32)
+        b = np.frombuffer(key_to, dtype=np.int32)
+        rest = (a == self.goals) & (b == self.goals)
+        return int(self.n - np.count_nonzero(rest))
+
+    # ----- the configuration generator -----
+
+    def sorted_candidates(self, q: IntArray) -> tuple[list[list[int]], list[list[int]]]:
+        """Per agent, its move directions (0-3, STAY) nearest-to-goal first with random ties,
+        and the distances of those candidates (_BIG where the move does not exist)."""
+        cand = self.nbr5[q]
+        valid = cand >= 0
+        d = self.dist[self.rows, np.where(valid, cand, 0)].astype(np.int64)
+        d[~valid | (d < 0)] = _BIG
+        occupied = np.zeros(self.graph.num_nodes, dtype=bool)
+        occupied[q] = True
+        taken = occupied[np.where(valid, cand, 0)]
+        taken[:, STAY] = False
+        # ties in distance: free nodes first, then at random
+        key = d + 0.5 * taken + 0.5 * self.rng.random(d.shape)
+        order = np.argsort(key, axis=1)
+        return order.tolist(), np.take_along_axis(d, order, axis=1).tolist()
+
+    def generate(self, node: HighLevelNode, constraint: Constraint) -> bytes | None:
+        """PIBT successor of `node` under `constraint`, or None when there is none this way."""
+        q_arr = node.config()
+        q_from: list[int] = q_arr.tolist()
+        n = self.n
+        nbr = self.nbr
+        occ_now = self.occ_now
+        occ_next = self.occ_next
+        q_to = [-1] * n
+        dirs = [-1] * n
+        for i, u in enumerate(q_from):
+            occ_now[u] = i
+        ok = True
+        _, who, where = constraint
+        for c, v in zip(who, where, strict=True):
+            if occ_next[v] >= 0:
+                ok = False
+                break
+            q_to[c] = v
+            dirs[c] = nbr[q_from[c]].index(v)
+            occ_next[v] = c
+        if ok:
+            cand, cdist = self.sorted_candidates(q_arr)
+            follow_any = self.right_angle_follow
+            side_first = self.side_first
+
+            def pibt(i: int, mode: int) -> bool:
+                """Give agent i its next node; True when it leaves its current node.
+
+                mode FREE: any candidate. 0-3: an agent constrained to enter i's node moves
+                that way, so i must go straight on. PUSHED + d: an agent moving in direction d
+                wants i's node: i moves anywhere but back (the pusher follows only when i
+                goes straight on, or at any angle when right_angle_follow)."""
+                u = q_from[i]
+                nu = nbr[u]
+                if mode == FREE:
+                    cands = cand[i]
+                elif mode < PUSHED:
+                    cands = [mode]
+                else:
+                    pd = mode - PUSHED
+                    back = pd ^ 1
+                    ci = cand[i]
+                    di = cdist[i]
+                    cands = [ci[k] for k in range(5) if ci[k] != STAY and ci[k] != back]
+                    if side_first:
+                        dd = [di[k] for k in range(5) if ci[k] != STAY and ci[k] != back]
+                        # among equally near candidates, step aside before going straight on
+                        k0 = cands.index(pd) if pd in cands else -1
+                        if k0 >= 0 and k0 + 1 < len(cands) and dd[k0 + 1] == dd[k0]:
+                            cands[k0], cands[k0 + 1] = cands[k0 + 1], cands[k0]
+                for d in cands:
+                    v = nu[d]
+                    if v < 0 or occ_next[v] >= 0:
+                        continue
+                    if d != STAY:
+                        j = occ_now[v]
+                        if j >= 0:
+                            dj = dirs[j]
+                            if dj < 0:
+                                occ_next[v] = i
+                                q_to[i] = v
+                                dirs[i] = BUSY  # nobody may follow i until this is settled
+                                if pibt(j, PUSHED + d) and (dirs[j] == d or follow_any):
+                                    dirs[i] = d
+                                    return True
+                                # j stays, or leaves at a right angle: v is not for i now
+                                if occ_next[v] == i:
+                                    occ_next[v] = -1
+                                continue
+                            if dj == BUSY or dj == d ^ 1:  # busy, or a swap
+                                continue
+                            if dj != d and not follow_any:
+                                continue
+                    occ_next[v] = i
+                    q_to[i] = v
+                    dirs[i] = d
+                    return d != STAY
+                occ_next[u] = i
+                q_to[i] = u
+                dirs[i] = STAY
+                return False
+
+            for i in node.order:
+                if q_to[i] < 0:
+                    k = occ_next[q_from[i]]
+                    pibt(i, dirs[k] if k >= 0 else FREE)
+            if who:
+                ok = self._valid(q_from, q_to, dirs)
+        for u in q_from:
+            occ_now[u] = -1
+        for v in q_to:
+            if v >= 0:
+                occ_next[v] = -1
+        self.generated += 1
+        if not ok:
+            return None
+        return np.array(q_to, dtype=np.int32).tobytes()
+
+    def _valid(self, q_from: list[int], q_to: list[int], dirs: list[int]) -> bool:
+        """Whether the step q_from -> q_to keeps the conflict rules (occ_now still set)."""
+        if len(set(q_to)) != len(q_to):
+            return False
+        occ_now = self.occ_now
+        for i, v in enumerate(q_to):
+            d = dirs[i]
+            if d == STAY:
+                continue
+            j = occ_now[v]
+            if j < 0:
+                continue
+            dj = dirs[j]
+            if dj == STAY or dj == d ^ 1:  # vertex (j stays) or swap (opposite direction)
+                return False
+            if dj != d and not self.right_angle_follow:
+                return False
+        return True
+
+    # ----- the search -----
+
+    def run(
+        self, deadline: float, anytime: bool, t_start: float
+    ) -> tuple[HighLevelNode | None, str, dict[str, float | int | str]]:
+        rng = self.rng
+        nbr = self.nbr
+        root = self.root()
+        explored: dict[bytes, HighLevelNode] = {root.key: root}
+        open_: list[HighLevelNode] = [root]
+        goal: HighLevelNode | None = None
+        stats: dict[str, float | int | str] = {}
+        iterations = 0
+        status = "infeasible"
+        while open_:
+            iterations += 1
+            if iterations % _CHECK_EVERY == 0 and time.monotonic() > deadline:
+                status = "timeout"
+                break
+            node = open_[-1]
+            if goal is None and node.key == self.goal_key:
+                goal = node
+                stats["first_seconds"] = time.monotonic() - t_start
+                stats["first_sum_of_costs"] = sum_of_costs(_backtrack(node), self.goals)
+                if not anytime:
+                    break
+            if goal is not None and node.g + node.h >= goal.g:
+                open_.pop()
+                continue
+            if not node.tree:
+                open_.pop()
+                continue
+            constraint = node.tree.popleft()
+            depth, who, where = constraint
+            if depth < self.n:
+                i = node.order[depth]
+                u = int(node.config()[i]) if depth == 0 else _agent_node(node.key, i)
+                cands = [v for v in nbr[u] if v >= 0]
+                perm = rng.permutation(len(cands)).tolist()
+                for k in perm:
+                    node.tree.append((depth + 1, (*who, i), (*where, cands[k])))
+            key = self.generate(node, constraint)
+            if key is None:
+                continue
+            found = explored.get(key)
+            if found is None:
+                new = self.child(node, key)
+                explored[key] = new
+                node.neighbors[key] = new
+                open_.append(new)
+            else:
+                node.neighbors[key] = found
+                if anytime:
+                    self._rewrite(node, open_, goal)
+                target = found if rng.random() >= _RESTART_RATE else root
+                if goal is None or target.g + target.h < goal.g:
+                    open_.append(target)
+        else:
+            status = "infeasible" if goal is None else "solved"
+        if goal is not None:
+            status = "solved"
+        stats["iterations"] = iterations
+        stats["high_level_nodes"] = len(explored)
+        stats["generated"] = self.generated
+        return goal, status, stats
+
+    def _rewrite(self, node: HighLevelNode, open_: list[HighLevelNode], goal: HighLevelNode | None) -> None:
+        """LaCAM*: propagate cheaper costs from `node` through the explored graph (Dijkstra
+        on the known edges), re-opening improved nodes that may still lead to a better goal."""
+        queue: deque[HighLevelNode] = deque([node])
+        while queue:
+            a = queue.popleft()
+            for b in a.neighbors.values():
+                g = a.g + self.edge_cost(a.key, b.key)
+                if g < b.g:
+                    b.g = g
+                    b.parent = a
+                    queue.append(b)
+                    if goal is not None and b.g + b.h < goal.g:
+                        open_.append(b)
+
+
+def _agent_node(key: bytes, i: int) -> int:
+    return int.from_bytes(key[4 * i : 4 * i + 4], "little", signed=True)
+
+
+def _backtrack(node: HighLevelNode) -> IntArray:
+    rows: list[IntArray] = []
+    cur: HighLevelNode | None = node
+    while cur is not None:
+        rows.append(cur.config())
+        cur = cur.parent
+    rows.reverse()
+    return np.stack(rows)
+
+
+def sum_of_costs(paths: IntArray, goals: IntArray) -> int:
+    """For each agent, the time step of its final arrival at its goal, summed."""
+    paths = np.asarray(paths)
+    if paths.shape[1] == 0:
+        return 0
+    away = paths != np.asarray(goals)[None, :]
+    # last step at which the agent is away, +1; 0 when it never is
+    t_count = len(paths)
+    last_away = t_count - 1 - np.argmax(away[::-1], axis=0)
+    arrival = np.where(away.any(axis=0), last_away + 1, 0)
+    return int(arrival.sum())
+
+
+def solve_lacam(
+    graph: GridGraph,
+    starts: IntArray,
+    goals: IntArray,
+    *,
+    deadline: float,
+    rng: np.random.Generator,
+    anytime: bool = False,
+) -> MapfResult:
+    """Plan all agents from `starts` to `goals` (node ids) on `graph`, completely.
+
+    Returns "solved" with paths (T+1, n) whose last row is `goals`, "infeasible" (at once, with
+    the agent named, when a goal cannot be reached from its start; else when the search space
+    is exhausted), or "timeout" when `deadline` (a time.monotonic() value) passes first. With
+    `anytime`, LaCAM* goes on improving the first plan until the deadline or until it is
+    proven optimal for its cost; stats then carry the first solution's figures too.
+    Raises PlanningError for malformed input (node ids out of range, two agents on one start).
+    """
+    t_start = time.monotonic()
+    starts = np.asarray(starts, dtype=np.int64).reshape(-1)
+    goals = np.asarray(goals, dtype=np.int64).reshape(-1)
+    n = len(starts)
+    if len(goals) != n:
+        raise PlanningError(f"{n} starts but {len(goals)} goals")
+    n_nodes = graph.num_nodes
+    for label, arr in (("start", starts), ("goal", goals)):
+        bad = np.nonzero((arr < 0) | (arr >= n_nodes))[0]
+        if len(bad):
+            i = int(bad[0])
+            raise PlanningError(f"agent {i}'s {label} {int(arr[i])} is not a node of the graph")
+    uniq, first, counts = np.unique(starts, return_index=True, return_counts=True)
+    if np.any(counts > 1):
+        v = int(uniq[counts > 1][0])
+        who = np.nonzero(starts == v)[0].tolist()
+        raise PlanningError(f"agents {who[0]} and {who[1]} start on the same node {v}")
+    del first
+    stats: dict[str, float | int | str] = {"agents": n}
+    if n == 0:
+        return MapfResult("solved", np.zeros((1, 0), dtype=np.int64), stats=stats)
+    uniq, counts = np.unique(goals, return_counts=True)
+    if np.any(counts > 1):
+        v = int(uniq[counts > 1][0])
+        who = np.nonzero(goals == v)[0].tolist()
+        return MapfResult(
+            "infeasible",
+            None,
+            message=f"agents {who[0]} and {who[1]} have the same goal node {v}",
+            stats=stats,
+        )
+    dist = distance_table(graph, goals)
+    stats["distance_seconds"] = time.monotonic() - t_start
+    d0 = dist[np.arange(n), starts]
+    if np.any(d0 < 0):
+        i = int(np.nonzero(d0 < 0)[0][0])
+        cells = graph.cells
+        return MapfResult(
+            "infeasible",
+            None,
+            message=(
+                f"agent {i} cannot reach its goal: no path from {tuple(cells[starts[i]].tolist())}"
+                f" to {tuple(cells[goals[i]].tolist())}"
+            ),
+            stats=stats,
+        )
+    stats["lower_bound"] = int(d0.sum())
+    search = _Search(graph, starts, goals, dist, rng)
+    goal, status, run_stats = search.run(deadline, anytime, t_start)
+    stats.update(run_stats)
+    stats["seconds"] = time.monotonic() - t_start
+    if goal is None:
+        message = (
+            "the deadline passed before a plan was found"
+            if status == "timeout"
+            else "every reachable configuration was searched: no plan exists"
+        )
+        return MapfResult("timeout" if status == "timeout" else "infeasible", None, message=message,
+                          stats=stats)
+    paths = _backtrack(goal)
+    stats["sum_of_costs"] = sum_of_costs(paths, goals)
+    stats["makespan"] = len(paths) - 1
+    return MapfResult("solved", paths, stats=stats)
+
+
+__all__ = ["HighLevelNode", "solve_lacam", "sum_of_costs"]
