@@ -1,0 +1,180 @@
+"""The lattice planners: `prioritized`, `lacam` and `hybrid` on the simulator's snapshots.
+
+Each `Problem` is the world at one moment (the start, or an event). The adapter builds the
+lattice for the walls and blocks present then (robomove.roadmap, cached per obstacle set),
+joins every robot's position and goal to a node, runs a discrete solver, and times the plan
+(robomove.execute) from T1 = the latest `ready` of all robots: a robot that finished its move
+earlier waits on its node until then, which is safe because the snapshot configuration is
+conflict-free. Tracks start at (ready, position) as robomove.planners.base requires.
+
+`hybrid` runs the fast decoupled solver first and falls back to the complete LaCAM search for
+all robots when some robot could not be planned; ``stats["path"]`` says which answered.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Literal
+
+import numpy as np
+
+from robomove.distances import lower_bound
+from robomove.errors import PlanningError
+from robomove.execute import execute_plan
+from robomove.graph import GridGraph, IntArray, MapfResult
+from robomove.planners.base import PlanResult, Problem, Status
+from robomove.planners.prioritized import solve_prioritized
+from robomove.roadmap import build_lattice
+
+__all__ = ["HybridPlanner", "LacamPlanner", "PrioritizedPlanner", "solve_on_lattice"]
+
+PathName = Literal["prioritized", "lacam"]
+
+
+def _lacam(
+    graph: GridGraph, starts: IntArray, goals: IntArray, deadline: float, rng: np.random.Generator
+) -> MapfResult:
+    from robomove.planners.lacam import solve_lacam  # the centralized core, imported when used
+
+    return solve_lacam(graph, starts, goals, deadline=deadline, rng=rng)
+
+
+def _solve(
+    method: str, graph: GridGraph, starts: IntArray, goals: IntArray,
+    deadline: float, rng: np.random.Generator,
+) -> tuple[MapfResult, PathName]:
+    """Run the discrete solver(s) of `method`; returns the result and which one produced it."""
+    if method == "prioritized":
+        return solve_prioritized(graph, starts, goals, deadline=deadline, rng=rng), "prioritized"
+    if method == "lacam":
+        return _lacam(graph, starts, goals, deadline, rng), "lacam"
+    # hybrid: the decoupled solver gets at most half of the time left, lacam the rest
+    now = time.monotonic()
+    first = solve_prioritized(
+        graph, starts, goals, deadline=now + max(0.0, deadline - now) / 2, rng=rng, partial=False
+    )
+    if first.status in ("solved", "infeasible"):
+        return first, "prioritized"
+    return _lacam(graph, starts, goals, deadline, rng), "lacam"
+
+
+def _sum_of_costs(paths: IntArray, goals: IntArray) -> int:
+    """Sum over robots of the step after which it never leaves its goal again."""
+    away = paths != goals[None, :]
+    rows = np.arange(1, len(paths) + 1)[:, None]
+    return int(np.max(np.where(away, rows, 0), axis=0).sum())
+
+
+def solve_on_lattice(
+    problem: Problem, method: str, *, deadline: float, rng: np.random.Generator
+) -> PlanResult:
+    """Plan `problem` on its lattice with `method` ("prioritized", "lacam" or "hybrid")."""
+    scenario = problem.scenario
+    states = problem.robots
+    if not states:
+        return PlanResult("solved", {}, stats={"path": method if method != "hybrid" else
+                                               "prioritized"})
+    lattice = build_lattice(scenario, problem.walls, problem.blocks)
+    names = [st.robot.name for st in states]
+    starts = np.asarray(
+        [lattice.anchor(st.robot.name, st.position, "position") for st in states], dtype=np.int64
+    )
+    goals = np.asarray(
+        [lattice.anchor(st.robot.name, st.robot.goal, "goal") for st in states], dtype=np.int64
+    )
+    for arr, what in ((starts, "positions"), (goals, "goals")):
+        seen: dict[int, str] = {}
+        for name, v in zip(names, arr.tolist(), strict=True):
+            if v in seen:
+                raise PlanningError(
+                    f"robots {seen[v]} and {name}: their {what} join the same lattice position "
+                    f"{lattice.position(v)}; hint: move one of them, or make `grid` smaller"
+                )
+            seen[v] = name
+    graph = lattice.graph
+    result, path = _solve(method, graph, starts, goals, deadline, rng)
+    stats: dict[str, float | int | str] = {"path": path, "lattice_nodes": graph.num_nodes}
+    stats["lower_bound"] = lower_bound(graph, starts, goals)
+    if result.paths is None:
+        failed = [names[a] for a in result.failed] if result.failed else names
+        return PlanResult(
+            _status(result.status), {}, unplanned=tuple(failed),
+            message=_named(result.message, result.failed, names), stats=stats,
+        )
+    paths = result.paths
+    stats["sum_of_costs"] = _sum_of_costs(paths, goals)
+    stats["makespan"] = len(paths) - 1
+    failed_set = set(result.failed)
+    targets = [
+        None if i in failed_set or lattice.node_at(st.robot.goal) >= 0 else st.robot.goal
+        for i, st in enumerate(states)
+    ]
+    t1 = max([problem.time, *(st.ready for st in states)])
+    run = execute_plan(
+        lattice,
+        paths,
+        start_time=t1,
+        speeds=[st.speed for st in states],
+        origins=[st.position for st in states],
+        targets=targets,
+        names=names,
+    )
+    tracks = {}
+    for st, (times, xy) in zip(states, run.tracks, strict=True):
+        if st.ready < times[0]:
+            times = np.concatenate([[st.ready], times])
+            xy = np.concatenate([np.asarray([st.position], dtype=np.float64), xy])
+        tracks[st.robot.name] = (times, xy)
+    unplanned = sorted(failed_set | set(run.stuck))
+    status: Status = "solved" if result.status == "solved" and not run.stuck else "incomplete"
+    message = _named(result.message, result.failed, names)
+    if run.stuck:
+        message = (message + "; " if message else "") + (
+            "could not take the last leg to an off-lattice goal safely for robot(s) "
+            + ", ".join(names[i] for i in run.stuck)
+        )
+    return PlanResult(
+        status, tracks, unplanned=tuple(names[i] for i in unplanned), message=message, stats=stats
+    )
+
+
+def _status(status: str) -> Status:
+    if status in ("solved", "incomplete", "infeasible", "timeout"):
+        return status  # type: ignore[return-value]
+    return "incomplete"
+
+
+def _named(message: str, failed: tuple[int, ...], names: list[str]) -> str:
+    """The solver's message with agent indices replaced by robot names."""
+    if not failed:
+        return message
+    who = ", ".join(names[a] for a in failed)
+    if "unreachable" in message:
+        return f"goal unreachable from the current position for robot(s) {who}"
+    return f"could not plan robot(s) {who}" + (f" ({message})" if message else "")
+
+
+class _LatticePlanner:
+    name = "hybrid"
+
+    def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
+        """Plan every present robot from the snapshot `problem` (see the module docstring)."""
+        return solve_on_lattice(problem, self.name, deadline=deadline, rng=rng)
+
+
+class PrioritizedPlanner(_LatticePlanner):
+    """Decoupled: space-time A* in priority order with reservations (incomplete, fast)."""
+
+    name = "prioritized"
+
+
+class LacamPlanner(_LatticePlanner):
+    """Centralized and complete: LaCAM over joint configurations."""
+
+    name = "lacam"
+
+
+class HybridPlanner(_LatticePlanner):
+    """Prioritized first; LaCAM for everyone when some robot could not be planned."""
+
+    name = "hybrid"
