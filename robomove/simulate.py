@@ -338,9 +338,7 @@ class _Run:
             for p in self.pending:
                 if p.robot is not None and p.robot.name == name:
                     self.pending.remove(p)
-                    self.messages.append(
-                        f"robot {name} was removed at {t:g} before it could enter"
-                    )
+                    self.messages.append(f"robot {name} was removed at {t:g} before it could enter")
                     return False
             self.messages.append(f"remove robot {name} at {t:g}: it is not in the workspace")
             return False

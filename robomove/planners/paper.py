@@ -287,13 +287,20 @@ class PaperPlanner:
 
     # ----- planning
 
-    def _start_leg(self, name: str, ready: float, goal: Point) -> _Leg:
+    def _start_leg(self, name: str, ready: float, goal: Point, lines: Sequence[Line]) -> _Leg:
+        """The virtual path the robot is on at `ready`, as remembered from earlier plans.
+
+        A waypoint whose line has been removed since is dropped: the robot heads for its goal.
+        """
         history = self._legs.setdefault(name, [])
         while history and history[-1][0] > ready + EPS:
             history.pop()  # that part of the old plan was cut by the replan
-        if history:
-            return history[-1][1]
-        return _Leg(goal, None, frozenset(), frozenset())
+        if not history:
+            return _Leg(goal, None, frozenset(), frozenset())
+        leg = history[-1][1]
+        if leg.line is not None and leg.line not in {ln.key for ln in lines}:
+            return _Leg(goal, None, leg.passed, leg.used)
+        return leg
 
     def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
         """Simulate the method's steps from `problem` until every robot arrived, nobody can move
@@ -306,7 +313,8 @@ class PaperPlanner:
         for rank, st in enumerate(problem.robots):
             name = st.robot.name
             pos = (float(st.position[0]), float(st.position[1]))
-            leg = self._route(pos, self._start_leg(name, st.ready, st.robot.goal), lines, problem)
+            leg = self._start_leg(name, st.ready, st.robot.goal, lines)
+            leg = self._route(pos, leg, lines, problem)
             self._legs[name].append((st.ready, leg))
             w = _Walker(name, rank, st.robot.goal, size / st.speed, pos, leg, [st.ready], [pos])
             walkers[name] = w
@@ -328,9 +336,7 @@ class PaperPlanner:
             if steps % 256 == 0 and time.monotonic() > deadline:
                 return PlanResult("timeout", {}, tuple(walkers), "time limit reached", {})
             new = paper_step(w.pos, w.leg.target, size)
-            blocked = any(
-                dc_collision(new, o.pos, size) for o in walkers.values() if o is not w
-            )
+            blocked = any(dc_collision(new, o.pos, size) for o in walkers.values() if o is not w)
             t1 = t + w.dt
             if blocked:
                 stays += 1
