@@ -143,3 +143,53 @@ class MapfResult:
     failed: tuple[int, ...] = ()
     message: str = ""
     stats: dict[str, float | int | str] = field(default_factory=dict)
+
+
+def fast_plan_violations(graph: GridGraph, paths: IntArray) -> list[str]:
+    """The same list as `plan_violations`, found with numpy one step at a time.
+
+    Each step is screened with array operations (moves of the graph, vertex conflicts, swaps
+    and right-angle following); only the steps that fail the screen are explained by
+    `step_violations`, so the messages are exactly those of `plan_violations`. Use it for big
+    plans (a thousand agents over hundreds of steps).
+    """
+    paths = np.asarray(paths, dtype=np.int64)
+    if paths.ndim != 2:
+        return [f"a plan is a (T+1, n) array, got shape {paths.shape}"]
+    steps, n = paths.shape
+    if steps < 2 or n == 0:
+        return []
+    nbr = graph.neighbors
+    n_nodes = graph.num_nodes
+    if np.any((paths < 0) | (paths >= n_nodes)):
+        bad = np.argwhere((paths < 0) | (paths >= n_nodes))[0]
+        return [f"step {int(bad[0])}: agent {int(bad[1])} is at {int(paths[tuple(bad)])}, "
+                "not a node of the graph"]
+    occ = np.full(n_nodes, -1, dtype=np.int64)
+    agents = np.arange(n)
+    out: list[str] = []
+    for t in range(steps - 1):
+        prev, nxt = paths[t], paths[t + 1]
+        moved = prev != nxt
+        match = nbr[prev] == nxt[:, None]
+        direction = np.where(moved, np.argmax(match, axis=1), -1)
+        bad = bool(np.any(moved & ~match.any(axis=1)))
+        if not bad:
+            bad = len(np.unique(nxt)) != n
+        if not bad:
+            occ[prev] = agents
+            j = occ[nxt]
+            occ[prev] = -1
+            follow = moved & (j >= 0) & (j != agents)
+            if np.any(follow):
+                jj = j[follow]
+                dj = direction[jj]
+                di = direction[follow]
+                swap = nxt[jj] == prev[follow]
+                if graph.right_angle_follow:
+                    bad = bool(np.any(swap | (dj < 0)))
+                else:
+                    bad = bool(np.any(swap | (dj != di)))
+        if bad:
+            out.extend(f"step {t}: {m}" for m in step_violations(graph, prev, nxt))
+    return out

@@ -1,0 +1,124 @@
+"""Benchmark of `solve_lacam` on the MovingAI instances of issue 5 (scenario 1, first N agents).
+
+Prints, per instance: success, planning seconds (distance tables included), sum of costs, the
+lower bound (sum of single-agent shortest paths), their ratio, makespan, and the ratio of the
+C++ LaCAM3 first solution for reference. Every plan is checked with
+`robomove.graph.fast_plan_violations` before it is counted as solved.
+
+    .venv/bin/python bench/mapf_bench.py                      # all instances, 20 s each
+    .venv/bin/python bench/mapf_bench.py --only random den520d --time-limit 30
+    .venv/bin/python bench/mapf_bench.py --anytime 5          # also LaCAM* refinement for 5 s
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from robomove import movingai
+from robomove.graph import fast_plan_violations
+from robomove.planners.lacam import solve_lacam, sum_of_costs
+
+BENCH_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
+
+# (map, agents, C++ LaCAM3 first-solution ratio of sum of costs to the lower bound)
+INSTANCES: tuple[tuple[str, int, float], ...] = (
+    ("random-32-32-10", 100, 1.03),
+    ("random-32-32-10", 200, 1.14),
+    ("random-32-32-10", 400, 1.93),
+    ("room-32-32-4", 200, 2.41),
+    ("maze-32-32-2", 100, 1.52),
+    ("warehouse-10-20-10-2-1", 500, 1.30),
+    ("warehouse-10-20-10-2-1", 1000, 2.02),
+    ("den520d", 500, 1.01),
+    ("den520d", 1000, 1.05),
+)
+
+
+def run_one(
+    bench_dir: Path, map_name: str, agents: int, time_limit: float, seed: int, anytime: float
+) -> dict[str, object]:
+    """Solve one instance; the returned row holds the figures of the table."""
+    grid = movingai.read_map(bench_dir / f"{map_name}.map")
+    scen = movingai.read_scen(bench_dir / f"{map_name}-random-1.scen")
+    graph, starts, goals = movingai.instance(grid, scen, agents)
+    t0 = time.monotonic()
+    result = solve_lacam(
+        graph, starts, goals, deadline=t0 + time_limit, rng=np.random.default_rng(seed)
+    )
+    seconds = time.monotonic() - t0
+    row: dict[str, object] = {
+        "map": map_name,
+        "agents": agents,
+        "status": result.status,
+        "seconds": seconds,
+        "lb": result.stats.get("lower_bound", -1),
+    }
+    if result.paths is not None:
+        violations = fast_plan_violations(graph, result.paths)
+        if violations or not np.array_equal(result.paths[-1], goals):
+            row["status"] = f"INVALID ({len(violations)} violations)"
+        row["soc"] = sum_of_costs(result.paths, goals)
+        row["makespan"] = len(result.paths) - 1
+        if anytime > 0:
+            t1 = time.monotonic()
+            refined = solve_lacam(
+                graph,
+                starts,
+                goals,
+                deadline=t1 + anytime,
+                rng=np.random.default_rng(seed),
+                anytime=True,
+            )
+            if refined.paths is not None and not fast_plan_violations(graph, refined.paths):
+                row["refined_soc"] = sum_of_costs(refined.paths, goals)
+    return row
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--bench-dir", type=Path, default=BENCH_DIR)
+    parser.add_argument("--time-limit", type=float, default=20.0, help="seconds per instance")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--only", nargs="*", default=[], help="substrings of map names to run (default: all)"
+    )
+    parser.add_argument("--max-agents", type=int, default=None, help="skip bigger instances")
+    parser.add_argument(
+        "--anytime", type=float, default=0.0, help="also refine with LaCAM* for this many s"
+    )
+    args = parser.parse_args(argv)
+    header = (
+        f"{'map':<24}{'agents':>7}  {'status':<10}{'seconds':>9}{'SoC':>9}{'LB':>9}"
+        f"{'SoC/LB':>8}{'LaCAM3':>8}{'makespan':>9}"
+    )
+    if args.anytime > 0:
+        header += f"{'refined':>9}"
+    print(header)
+    print("-" * len(header))
+    for map_name, agents, ref in INSTANCES:
+        if args.only and not any(s in map_name for s in args.only):
+            continue
+        if args.max_agents is not None and agents > args.max_agents:
+            continue
+        row = run_one(args.bench_dir, map_name, agents, args.time_limit, args.seed, args.anytime)
+        soc = row.get("soc")
+        lb = row["lb"]
+        ratio = f"{int(soc) / int(lb):.2f}" if isinstance(soc, int) and isinstance(lb, int) and lb > 0 else "-"  # noqa: E501
+        line = (
+            f"{map_name:<24}{agents:>7}  {row['status']!s:<10}{row['seconds']:>9.2f}"
+            f"{soc if soc is not None else '-':>9}{lb!s:>9}{ratio:>8}{ref:>8.2f}"
+            f"{row.get('makespan', '-')!s:>9}"
+        )
+        if args.anytime > 0:
+            line += f"{row.get('refined_soc', '-')!s:>9}"
+        print(line, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
