@@ -150,3 +150,35 @@ def test_import_shipped_maps(name: str) -> None:
     if name != "random-32-32-10":  # solid areas: far fewer blocks than blocked cells
         assert len(s.blocks) * 10 < int(blocked.sum())
     assert len(s.robots) == 50
+
+
+def test_round_trip_parse_plan_check(tmp_path: Path) -> None:
+    """A small map with walls and a door: imported, written as .rmv, parsed back, planned by
+    the default planner and judged by the checker."""
+    from robomove.dsl import parse
+    from robomove.fmt import format_scenario
+    from robomove.planners import get_planner
+    from robomove.simulate import simulate
+    from robomove.verify import verify
+
+    m = write_map(
+        tmp_path / "rooms.map",
+        ["..@....", "..@....", ".......", "..@@.@@", "......."],
+    )
+    sc = write_scen(
+        tmp_path / "rooms-1.scen",
+        "rooms.map",
+        (7, 5),
+        [(0, 0, 6, 4), (6, 0, 0, 4), (1, 4, 4, 0), (6, 4, 0, 1)],
+    )
+    scenario = import_movingai(m, sc)
+    text = format_scenario(scenario)
+    again = parse(text, file="rooms.rmv")
+    assert again == scenario
+    assert format_scenario(again) == text
+    outcome = simulate(again, get_planner("hybrid"), time_limit=10.0, rng=np.random.default_rng(1))
+    assert outcome.status == "solved"
+    assert verify(again, outcome.trajectory) == []
+    for robot in again.robots:
+        end = outcome.trajectory.tracks[robot.name].xy[-1]
+        assert tuple(end) == robot.goal

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import sys
 from collections.abc import Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -163,8 +164,9 @@ def _bench(args: argparse.Namespace) -> int:
     if args.scheduler:
         executor_cm = bench.dask_executor(args.scheduler, workers=args.workers)
     else:
-        executor_cm = ProcessPoolExecutor(max_workers=args.workers)
+        executor_cm = _local_pool(args.workers)
     with (
+        executor_cm as executor,
         Progress(
             "[progress.description]{task.description}",
             BarColumn(),
@@ -173,7 +175,6 @@ def _bench(args: argparse.Namespace) -> int:
             console=console,
             transient=False,
         ) as progress,
-        executor_cm as executor,
     ):
         task = progress.add_task("bench", total=len(specs))
 
@@ -185,7 +186,10 @@ def _bench(args: argparse.Namespace) -> int:
             )
 
         records = bench.run_sweep(specs, executor, on_result=done)
-    Console().print(results_table(records))
+    out = Console()
+    if not out.is_terminal:
+        out = Console(width=140)  # a file or a pipe: no need to squeeze the table
+    out.print(results_table(records))
     for r in records:
         if r.status != "solved" and r.message:
             console.print(f"{r.scen} x{r.agents} {r.planner}: {r.status}: {r.message}")
@@ -204,12 +208,20 @@ def _bench(args: argparse.Namespace) -> int:
     return EXIT_PROBLEMS if bad else EXIT_OK
 
 
+def _local_pool(workers: int) -> ProcessPoolExecutor:
+    """A process pool whose workers are forked now, before the progress bar starts a thread
+    (forking a process that runs threads can deadlock the child)."""
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"))
+    pool.submit(int).result()  # with fork, the first submit starts every worker
+    return pool
+
+
 def _fmt(value: float | None, digits: int = 2) -> str:
     return "" if value is None else f"{value:.{digits}f}"
 
 
 def results_table(records: Sequence[bench.RunRecord]) -> object:
-    """The rich table of a sweep: one row per run."""
+    """The rich table of a sweep: one row per run (a scen column when several were used)."""
     from rich.table import Table
 
     style = {
@@ -220,15 +232,21 @@ def results_table(records: Sequence[bench.RunRecord]) -> object:
         "invalid": "bold red",
         "error": "bold red",
     }
+    with_scen = len({(r.map, r.scen) for r in records}) > len({r.map for r in records})
     table = Table(title="robomove bench")
-    for name in ("map", "scen", "agents", "planner", "status"):
-        table.add_column(name, justify="right" if name == "agents" else "left")
+    table.add_column("map")
+    if with_scen:
+        table.add_column("scen")
+    table.add_column("agents", justify="right")
+    table.add_column("planner")
+    table.add_column("status")
     for name in ("seconds", "sum of costs", "makespan", "soc/lb", "peak MB"):
         table.add_column(name, justify="right")
     for r in records:
-        table.add_row(
-            r.map,
-            r.scen.removeprefix(f"{r.map}-"),
+        cells = [r.map]
+        if with_scen:
+            cells.append(r.scen.removeprefix(f"{r.map}-"))
+        cells += [
             str(r.agents),
             r.planner,
             f"[{style.get(r.status, '')}]{r.status}[/]",
@@ -237,5 +255,6 @@ def results_table(records: Sequence[bench.RunRecord]) -> object:
             _fmt(r.makespan, 0 if r.makespan is None or r.makespan.is_integer() else 1),
             _fmt(r.soc_over_lb, 3),
             _fmt(r.peak_mb, 0),
-        )
+        ]
+        table.add_row(*cells)
     return table

@@ -1,0 +1,344 @@
+"""The benchmark engine: figures from trajectories, lower bounds, sweeps on any executor, CSV,
+Kei18 solutions, the plot, and `robomove bench` end to end (process pool and Dask)."""
+
+from __future__ import annotations
+
+import collections
+import csv
+import os
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from robomove import bench
+from robomove.cli import main
+from robomove.errors import RobomoveError
+from robomove.graph import GridGraph
+from robomove.mapimport import grid_to_scenario
+from robomove.model import Scenario
+from robomove.trajectory import Track, Trajectory
+
+HERE = Path(__file__).resolve().parent
+
+
+# ---------------------------------------------------------------------------------------------
+# Helpers: a tiny empty-8-8 instance written to a temporary folder, and test planners that the
+# fresh worker processes import by name (``test_bench:...`` with this folder on PYTHONPATH).
+
+
+def write_instance(folder: Path, agents: int = 6, seed: int = 3) -> tuple[Path, Path]:
+    """empty-8-8 and a scenario file of `agents` agents with distinct starts and goals."""
+    m = folder / "empty-8-8.map"
+    m.write_text("type octile\nheight 8\nwidth 8\nmap\n" + "........\n" * 8, encoding="utf-8")
+    rng = np.random.default_rng(seed)
+    starts = rng.permutation(64)[:agents]
+    goals = rng.permutation(64)[:agents]
+    lines = ["version 1"]
+    for s, g in zip(starts, goals, strict=True):
+        lines.append(f"0\tempty-8-8.map\t8\t8\t{s % 8}\t{s // 8}\t{g % 8}\t{g // 8}\t1.0")
+    sc = folder / "empty-8-8-random-1.scen"
+    sc.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return m, sc
+
+
+def stay_put(scenario: Scenario, time_limit: float, rng: np.random.Generator) -> bench.Attempt:
+    """Claims success but nobody moves: the bench must not count it as solved."""
+    tracks = {r.name: Track(r.name, [0.0], [r.start]) for r in scenario.robots}
+    return bench.Attempt("solved", Trajectory(tracks, {}, 0.0), 0.0)
+
+
+def teleport(scenario: Scenario, time_limit: float, rng: np.random.Generator) -> bench.Attempt:
+    """Claims success and jumps every robot to its goal in a millisecond (far too fast)."""
+    tracks = {r.name: Track(r.name, [0.0, 0.001], [r.start, r.goal]) for r in scenario.robots}
+    return bench.Attempt("solved", Trajectory(tracks, {}, 0.001), 0.0)
+
+
+def crash(scenario: Scenario, time_limit: float, rng: np.random.Generator) -> bench.Attempt:
+    raise ZeroDivisionError("planner bug")
+
+
+@pytest.fixture
+def importable_tests(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Let worker processes import this module as ``test_bench``."""
+    old = os.environ.get("PYTHONPATH")
+    monkeypatch.setenv("PYTHONPATH", str(HERE) + (os.pathsep + old if old else ""))
+
+
+# ---------------------------------------------------------------------------------------------
+# Figures
+
+
+def bfs(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> int:
+    """Plain breadth-first search, the oracle for `lower_bounds`."""
+    rows, cols = free.shape
+    dist = {start: 0}
+    queue = collections.deque([start])
+    while queue:
+        x, y = queue.popleft()
+        if (x, y) == goal:
+            return dist[(x, y)]
+        for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
+            if 0 <= nx < cols and 0 <= ny < rows and free[ny, nx] and (nx, ny) not in dist:
+                dist[(nx, ny)] = dist[(x, y)] + 1
+                queue.append((nx, ny))
+    return -1
+
+
+@st.composite
+def grid_and_pairs(
+    draw: st.DrawFn,
+) -> tuple[np.ndarray, list[tuple[tuple[int, int], tuple[int, int]]]]:
+    rows, cols = draw(st.integers(1, 9)), draw(st.integers(1, 9))
+    free = np.array(
+        draw(
+            st.lists(
+                st.lists(st.booleans(), min_size=cols, max_size=cols), min_size=rows, max_size=rows
+            )
+        )
+    )
+    cells = [(x, y) for y in range(rows) for x in range(cols)]
+    free_cells = [c for c in cells if free[c[1], c[0]]]
+    if not free_cells:  # constructive: make one cell free rather than filter
+        free[0, 0] = True
+        free_cells = [(0, 0)]
+    pick = st.sampled_from(free_cells)
+    pairs = draw(st.lists(st.tuples(pick, pick), min_size=1, max_size=6))
+    return free, pairs
+
+
+@given(grid_and_pairs())
+@settings(max_examples=80)
+def test_lower_bounds_equal_plain_bfs(
+    case: tuple[np.ndarray, list[tuple[tuple[int, int], tuple[int, int]]]],
+) -> None:
+    free, pairs = case
+    got = bench.lower_bounds(free, pairs).tolist()
+    assert got == [bfs(free, s, g) for s, g in pairs]
+
+
+def test_grid_trajectory_and_figures() -> None:
+    free = np.ones((1, 4), dtype=bool)
+    s = grid_to_scenario(free, [((0, 0), (2, 0)), ((3, 0), (3, 0))])
+    graph = GridGraph.from_free(free)
+    # robot 0 waits one step, then walks two cells; robot 1 stays on its goal
+    paths = np.array([[0, 3], [0, 3], [1, 3], [2, 3], [2, 3]])
+    traj = bench.grid_trajectory(s, graph, paths)
+    assert traj.tracks["0"].times.tolist() == [0.0, 1.0, 2.0, 3.0]  # trailing wait dropped
+    assert traj.tracks["0"].xy[:, 0].tolist() == [0.0, 0.0, 20.0, 40.0]
+    assert traj.tracks["1"].times.tolist() == [0.0]
+    assert bench.arrival_times(s, traj) == {"0": 3.0, "1": 0.0}
+    assert (
+        bench.kei18_solution(s, traj)
+        == "0:(0,0),(3,0),\n1:(0,0),(3,0),\n2:(1,0),(3,0),\n3:(2,0),(3,0),\n"
+    )
+    # leaving the goal and coming back: the arrival is the final one
+    back = Trajectory(
+        {"0": Track("0", [0, 1, 2, 3], [(40, 0), (40, 0), (20, 0), (40, 0)]), "1": traj.tracks["1"]}
+    )
+    s2 = grid_to_scenario(free, [((2, 0), (2, 0)), ((3, 0), (3, 0))])
+    assert bench.arrival_times(s2, back)["0"] == 3.0
+    # not ending on the goal: no arrival; off the cell corners: no Kei18 text
+    off = Trajectory({"0": Track("0", [0, 1.5], [(0, 0), (30, 0)]), "1": traj.tracks["1"]})
+    assert bench.arrival_times(s, off)["0"] is None
+    assert bench.kei18_solution(s, off) is None
+
+
+# ---------------------------------------------------------------------------------------------
+# Specs, sweeps, CSV, plot
+
+
+def test_make_specs(tmp_path: Path) -> None:
+    m, sc = write_instance(tmp_path)
+    specs = bench.make_specs([m], agents=[2, 4], planners=["lacam", "prioritized"], time_limit=3)
+    assert [(s.scen_name, s.agents, s.planner) for s in specs] == [
+        ("empty-8-8-random-1", 2, "lacam"),
+        ("empty-8-8-random-1", 2, "prioritized"),
+        ("empty-8-8-random-1", 4, "lacam"),
+        ("empty-8-8-random-1", 4, "prioritized"),
+    ]
+    assert bench.make_specs([m], scens=[sc], agents=[1], planners=["hybrid"], time_limit=1)[
+        0
+    ].scen_path == str(sc)
+    with pytest.raises(RobomoveError, match="unknown planner 'astar'"):
+        bench.make_specs([m], agents=[1], planners=["astar"], time_limit=1)
+    with pytest.raises(RobomoveError, match="no such scenario file"):
+        bench.make_specs([m], scen_ids=[2], agents=[1], planners=["lacam"], time_limit=1)
+    with pytest.raises(RobomoveError, match="no such map file"):
+        bench.make_specs([tmp_path / "nope.map"], agents=[1], planners=["lacam"], time_limit=1)
+
+
+def fake_runner(spec: bench.RunSpec) -> bench.RunRecord:
+    """An in-process runner for the plumbing: solved for even agent counts, crashes on 3."""
+    if spec.agents == 3:
+        raise RuntimeError("worker lost")
+    record = bench.RunRecord.for_spec(spec, "solved" if spec.agents % 2 == 0 else "timeout")
+    record.seconds = spec.agents / 10
+    return record
+
+
+def test_run_sweep_keeps_spec_order_and_reports_failures(tmp_path: Path) -> None:
+    m, _ = write_instance(tmp_path)
+    specs = bench.make_specs([m], agents=[1, 2, 3, 4], planners=["lacam"], time_limit=1)
+    seen: list[int] = []
+    with ThreadPoolExecutor(max_workers=3) as ex:
+        records = bench.run_sweep(
+            specs, ex, runner=fake_runner, on_result=lambda r: seen.append(r.agents)
+        )
+    assert sorted(seen) == [1, 2, 3, 4]
+    assert [(r.agents, r.status) for r in records] == [
+        (1, "timeout"),
+        (2, "solved"),
+        (3, "error"),
+        (4, "solved"),
+    ]
+    assert "RuntimeError: worker lost" in records[2].message
+
+
+def test_csv_and_plot(tmp_path: Path) -> None:
+    m, _ = write_instance(tmp_path)
+    specs = bench.make_specs([m], agents=[2, 4, 6], planners=["lacam", "hybrid"], time_limit=1)
+    with ThreadPoolExecutor(max_workers=2) as ex:
+        records = bench.run_sweep(specs, ex, runner=fake_runner)
+    records[0].sum_of_costs, records[0].lower_bound, records[0].soc_over_lb = 12.0, 10, 1.2
+    records[0].message = 'a "quoted", message'
+    out = tmp_path / "runs.csv"
+    bench.write_csv(out, records)
+    rows = bench.read_csv(out)
+    assert list(rows[0]) == list(bench.CSV_FIELDS)
+    assert [(r["agents"], r["planner"], r["status"]) for r in rows] == [
+        ("2", "lacam", "solved"),
+        ("2", "hybrid", "solved"),
+        ("4", "lacam", "solved"),
+        ("4", "hybrid", "solved"),
+        ("6", "lacam", "solved"),
+        ("6", "hybrid", "solved"),
+    ]
+    assert rows[0]["sum_of_costs"] == "12" and rows[0]["soc_over_lb"] == "1.2"
+    assert rows[0]["message"] == 'a "quoted", message' and rows[1]["sum_of_costs"] == ""
+    summary = bench.summarize(records)
+    assert [p.success_rate for p in summary["empty-8-8"]["lacam"]] == [1.0, 1.0, 1.0]
+    png = tmp_path / "plot.png"
+    bench.write_plot(png, records)
+    from PIL import Image
+
+    with Image.open(png) as img:
+        assert img.format == "PNG" and img.size[0] == 880
+        colors = {c for _, c in img.convert("RGB").getcolors(1 << 20) or []}
+    assert bench.PLOT_COLORS[0] in colors and bench.PLOT_COLORS[1] in colors
+
+
+# ---------------------------------------------------------------------------------------------
+# Real runs: every run in a fresh process, judged by the checker
+
+
+def test_claimed_solutions_are_checked(tmp_path: Path, importable_tests: None) -> None:
+    m, _sc = write_instance(tmp_path, agents=4)
+    specs = bench.make_specs(
+        [m],
+        agents=[4],
+        planners=["test_bench:stay_put", "test_bench:teleport", "test_bench:crash"],
+        time_limit=5,
+    )
+    with ThreadPoolExecutor(max_workers=3) as ex:
+        stay, tele, boom = bench.run_sweep(specs, ex)
+    assert stay.status == "invalid" and "do not end on their goals" in stay.message
+    assert tele.status == "invalid" and tele.violations and "violations" in tele.message
+    assert boom.status == "error" and "ZeroDivisionError: planner bug" in boom.message
+    assert stay.sum_of_costs is None and tele.sum_of_costs is None
+    assert stay.peak_mb is not None and stay.peak_mb > 1
+
+
+def check_csv(path: Path, planners: list[str], agents: list[int]) -> list[dict[str, str]]:
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(int(r["agents"]), r["planner"]) for r in rows] == [
+        (n, p) for n in agents for p in planners
+    ]
+    for r in rows:
+        assert r["map"] == "empty-8-8" and r["scen"] == "empty-8-8-random-1"
+        assert r["status"] == "solved", r["message"]
+        assert r["violations"] == "0"
+        soc, lb = float(r["sum_of_costs"]), int(r["lower_bound"])
+        assert soc >= lb and float(r["soc_over_lb"]) == pytest.approx(soc / lb, rel=1e-5)
+        assert float(r["makespan"]) <= soc
+        assert float(r["seconds"]) <= 5.0 * 1.05 + 0.5
+        assert float(r["peak_mb"]) > 1
+    return rows
+
+
+def test_bench_cli_process_pool(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    m, _sc = write_instance(tmp_path)
+    out, sol = tmp_path / "runs.csv", tmp_path / "solutions"
+    code = main(
+        [
+            "bench",
+            str(m),
+            "-p",
+            "grid-lacam,lacam",
+            "-a",
+            "3,6",
+            "-t",
+            "5",
+            "-w",
+            "2",
+            "--csv",
+            str(out),
+            "--solutions",
+            str(sol),
+            "--plot",
+            str(tmp_path / "p.png"),
+        ]
+    )
+    assert code == 0
+    rows = check_csv(out, ["grid-lacam", "lacam"], [3, 6])
+    # the same lower bound whichever planner ran
+    assert rows[0]["lower_bound"] == rows[1]["lower_bound"]
+    text = (sol / "empty-8-8-random-1-6-grid-lacam.txt").read_text(encoding="utf-8")
+    lines = text.splitlines()
+    assert lines[0].startswith("0:") and lines[0].count("(") == 6
+    assert len(lines) == int(float(rows[2]["makespan"])) + 1
+    assert (tmp_path / "p.png").stat().st_size > 1000
+    shown = capsys.readouterr().out
+    assert "empty-8-8" in shown and "solved" in shown
+
+
+def test_bench_on_dask_local_cluster(tmp_path: Path) -> None:
+    from dask.distributed import Client, LocalCluster
+
+    m, _ = write_instance(tmp_path, agents=4)
+    specs = bench.make_specs([m], agents=[2, 4], planners=["grid-lacam"], time_limit=5)
+    with (
+        LocalCluster(
+            n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        records = bench.run_sweep(specs, client.get_executor(pure=False))
+    out = tmp_path / "dask.csv"
+    bench.write_csv(out, records)
+    check_csv(out, ["grid-lacam"], [2, 4])
+
+
+def test_process_pool_executor_directly(tmp_path: Path) -> None:
+    m, _ = write_instance(tmp_path, agents=2)
+    specs = bench.make_specs([m], agents=[2], planners=["grid-lacam"], time_limit=5)
+    with ProcessPoolExecutor(max_workers=1) as ex:
+        (record,) = bench.run_sweep(specs, ex)
+    assert record.status == "solved", record.message
+
+
+def test_import_cli_round_trip(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from robomove.dsl import parse
+    from robomove.mapimport import import_movingai
+
+    m, sc = write_instance(tmp_path, agents=5)
+    assert main(["import", str(m), "--scen", str(sc), "--agents", "3"]) == 0
+    text = capsys.readouterr().out
+    assert parse(text) == import_movingai(m, sc, agents=3)
+    assert main(["import", str(m), "--agents", "3"]) == 2
+    assert "needs a scenario file" in capsys.readouterr().err
+    assert main(["import", str(tmp_path / "missing.map")]) == 2
