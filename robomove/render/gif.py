@@ -205,6 +205,7 @@ def encode_gif(
             duration=list(durations_ms),
             loop=0,
             optimize=False,
+            palette=pal,  # one global colour table, no local ones
             disposal=1,
         )
     return len(images)

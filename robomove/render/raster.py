@@ -25,7 +25,7 @@ import numpy.typing as npt
 
 from robomove.model import AddBlock, AddWall, Block, Point, RemoveObstacle, Scenario, Wall
 from robomove.render.font import ADVANCE, GLYPH_H, draw_text, text_size
-from robomove.trajectory import Interval, Trajectory
+from robomove.trajectory import Interval, Track, Trajectory
 
 Frame = npt.NDArray[np.uint8]
 IndexArray = npt.NDArray[np.intp]
@@ -53,7 +53,7 @@ SOLID, GOAL, TRAIL, TINT = range(SHADES)
 _FIXED: dict[int, tuple[int, int, int]] = {
     OUTSIDE: (58, 60, 66),
     FLOOR: (255, 255, 255),
-    BOUNDARY: (0, 0, 0),
+    BOUNDARY: (16, 16, 16),
     WALL: (24, 38, 92),
     BLOCK: (128, 128, 136),
     PATH_LINE: (225, 30, 30),
@@ -61,7 +61,7 @@ _FIXED: dict[int, tuple[int, int, int]] = {
     PANEL: (250, 248, 222),
     PANEL_EDGE: (70, 70, 70),
     FLAGGED: (255, 0, 0),
-    LABEL: (255, 255, 255),
+    LABEL: (254, 254, 254),
     HEADER: (222, 224, 230),
     BLOCK_EDGE: (60, 60, 66),
 }
@@ -94,7 +94,9 @@ def _mix(rgb: tuple[int, int, int], white: float) -> tuple[int, int, int]:
 
 
 def _build_palette() -> tuple[tuple[int, int, int], ...]:
-    entries = [(0, 0, 0)] * PALETTE_SIZE
+    # Unused entries get distinct near-black greys: every entry is unique, so a GIF encoder
+    # that maps colours back to indices finds each index again.
+    entries = [(i + 1, i + 1, i + 2) for i in range(PALETTE_SIZE)]
     for index, rgb in _FIXED.items():
         entries[index] = rgb
     for hue, rgb in enumerate(_HUES):
@@ -521,6 +523,9 @@ class Rasterizer:
         half = self.scenario.robot_size / 2
         cols = lay.margin + (track.xy[:, 0] + half - lay.x0) * lay.scale
         rows = lay.header + lay.margin + (track.xy[:, 1] + half - lay.y0) * lay.scale
+        if len(track.times) == 1:
+            cols, rows = np.concatenate([cols, cols]), np.concatenate([rows, rows])
+            track = Track(track.name, np.concatenate([track.times, track.times]), track.xy[[0, 0]])
         seg_len = np.hypot(np.diff(cols), np.diff(rows))
         counts = np.maximum(1, np.ceil(seg_len).astype(np.intp))
         total = int(counts.sum()) + 1
