@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import difflib
 import functools
+import gc
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -81,7 +82,7 @@ _TERMINAL_WORDS: dict[str, str] = {
     "NUMBER": "a number",
     "IDENT": "a name",
     "STRING": 'a "quoted" string',
-    "_ARROW": "'->'",
+    "ARROW_POINT": "'->' and a point",
     "_NL": "the end of the line",
     "$END": "the end of the file",
 }
@@ -159,9 +160,35 @@ def _span(first: Located, last: Located) -> Span:
 
 
 def _point(tok: Any) -> Point:
-    m = _POINT_RE.fullmatch(tok)
+    """The value of a POINT or ARROW_POINT token."""
+    m = _POINT_RE.search(tok)
     assert m is not None  # the terminal's own pattern
     return (float(m.group(1)), float(m.group(2)))
+
+
+class _PointPart:
+    """Where the point of an ARROW_POINT token ``-> (x,y)`` stands (after the arrow)."""
+
+    __slots__ = ("_tok",)
+
+    def __init__(self, tok: Any) -> None:
+        self._tok = tok
+
+    @property
+    def line(self) -> int:
+        return int(self._tok.line)
+
+    @property
+    def column(self) -> int:
+        return int(self._tok.column) + str(self._tok).index("(")
+
+    @property
+    def end_line(self) -> int:
+        return int(self._tok.end_line)
+
+    @property
+    def end_column(self) -> int:
+        return int(self._tok.end_column)
 
 
 def _size(tok: Any) -> tuple[float, float]:
@@ -224,8 +251,9 @@ class _Builder(lark.Transformer[Any, Any]):
             name = _name(rest[0])
             parts["name"] = rest[0]
             rest = rest[1:]
-        for i, t in enumerate(rest):
-            parts[f"p{i}"] = t
+        parts["p0"] = rest[0]
+        for i, t in enumerate(rest[1:], start=1):
+            parts[f"p{i}"] = _PointPart(t)
         span = _span(c[0], c[-1])
         return Statement(Wall(name, tuple(_point(t) for t in rest), span), span, parts)
 
@@ -239,7 +267,7 @@ class _Builder(lark.Transformer[Any, Any]):
         return Statement(Block(name, _point(c[-2]), _size(c[-1]), span), span, parts)
 
     def robot(self, c: list[Any]) -> Statement:
-        parts: Parts = {"keyword": c[0], "name": c[1], "start": c[2], "goal": c[3]}
+        parts: Parts = {"keyword": c[0], "name": c[1], "start": c[2], "goal": _PointPart(c[3])}
         problems: list[tuple[str, Located, str | None]] = []
         priority = 0
         speed: float | None = None
@@ -307,7 +335,7 @@ def _parser() -> lark.Lark:
         resources.grammar_path().read_text(encoding="utf-8"),
         parser="lalr",
         lexer="contextual",
-        propagate_positions=True,
+        propagate_positions=False,
         maybe_placeholders=False,
         transformer=_Builder(),
     )
@@ -329,6 +357,10 @@ def parse_statements(text: str, *, file: str = "<scenario>") -> ParsedFile:
             [Diagnostic("this looks like a binary file, not a .rmv text", file, 1, 1)]
         )
     source = text if text.endswith("\n") else text + "\n"
+    # Parsing allocates many small objects and no cycles; pausing the cyclic garbage
+    # collector meanwhile saves a fifth of the time on big files.
+    paused = gc.isenabled()
+    gc.disable()
     try:
         statements = cast(list[Statement], _parser().parse(source))
     except VisitError as exc:  # a transformer error, wrapped by lark
@@ -340,6 +372,9 @@ def parse_statements(text: str, *, file: str = "<scenario>") -> ParsedFile:
         raise _line_error(exc, file, lines) from None
     except UnexpectedInput as exc:
         raise _syntax_error(exc, file, lines) from None
+    finally:
+        if paused:
+            gc.enable()
     return ParsedFile(file, lines, tuple(statements))
 
 
@@ -581,14 +616,21 @@ def _syntax_error(exc: UnexpectedInput, file: str, lines: tuple[str, ...]) -> Sc
         return diag(f"unknown word '{word}'", start_col, len(word), hint)
 
     # 3. A missing parenthesis or comma in a point.
+    rest = text[col0:]
+    if "ARROW_POINT" in expected and rest.startswith("->"):
+        after = len(rest) - len(rest[2:].lstrip()) if rest[2:].strip() else -1
+        if after < 0:
+            return diag("the line ends too early: expected a point after '->'", col0, 2, None)
+        col0, rest = col0 + after, rest[after:]
+        expected.add("POINT")
     if "POINT" in expected:
-        problem = _point_problem(text[col0:])
+        problem = _point_problem(rest)
         if problem is not None:
             message, offset, hint = problem
             return diag(message, col0 + offset, 1, hint)
 
     # 4. A missing arrow between two points.
-    if "_ARROW" in expected and found_type == "POINT":
+    if "ARROW_POINT" in expected and found_type == "POINT":
         return diag(
             "missing '->' between the two points",
             col0,

@@ -163,8 +163,9 @@ def check(scenario: Scenario, source: Source | None = None) -> list[Diagnostic]:
     _check_events(scenario, r)
     size_ok = scenario.robot_size > 0
     if size_ok:
-        _check_placements(scenario, r, ws_ok)
-        _check_robot_overlaps(scenario, r)
+        starts, goals = _squares(scenario)
+        _check_placements(scenario, r, ws_ok, starts + goals)
+        _check_robot_overlaps(scenario, r, starts, goals)
     return r.diagnostics
 
 
@@ -489,11 +490,11 @@ def _cells(lo: float, hi: float, cell: float) -> range:
     return range(math.floor(lo / cell), math.floor(hi / cell) + 1)
 
 
-def _check_placements(s: Scenario, r: _Reporter, workspace_ok: bool) -> None:
+def _check_placements(
+    s: Scenario, r: _Reporter, workspace_ok: bool, squares: list[_Square]
+) -> None:
     """Start and goal squares inside the workspace and clear of walls and blocks."""
     size = s.robot_size
-    starts, goals = _squares(s)
-    squares = starts + goals
     if not squares:
         return
     hint_wall = (
@@ -529,16 +530,25 @@ def _check_placements(s: Scenario, r: _Reporter, workspace_ok: bool) -> None:
         for cx in xs:
             for cy in ys:
                 buckets[(cx, cy)].append(i)
+    boxes = [ob.bbox() for ob in obstacles]
     hits: dict[int, int] = {}  # square index -> first obstacle it meets
+    floor = math.floor
     for k, sq in enumerate(squares):
         x, y = sq.p
+        x1, y1 = x + size, y + size
+        # cell >= size, so a square spans at most two buckets along each axis
+        cxs = {floor(x / cell), floor(x1 / cell)}
+        cys = {floor(y / cell), floor(y1 / cell)}
         found: set[int] = set()
-        for cx in _cells(x, x + size, cell):
-            for cy in _cells(y, y + size, cell):
+        for cx in cxs:
+            for cy in cys:
                 b = buckets.get((cx, cy))
                 if b:
                     found.update(b)
         for i in sorted(found):
+            bx0, by0, bx1, by1 = boxes[i]
+            if bx0 >= x1 or bx1 <= x or by0 >= y1 or by1 <= y:
+                continue  # the bounding boxes at most touch: no wall crosses the interior
             ob = obstacles[i]
             if ob.added <= sq.entered < ob.removed and ob.meets(sq.p, size):
                 hits[k] = i
@@ -591,9 +601,10 @@ def _overlapping_pairs(points: Iterable[Point], size: float) -> list[tuple[int, 
     return sorted(pairs)
 
 
-def _check_robot_overlaps(s: Scenario, r: _Reporter) -> None:
+def _check_robot_overlaps(
+    s: Scenario, r: _Reporter, starts: list[_Square], goals: list[_Square]
+) -> None:
     size = s.robot_size
-    starts, goals = _squares(s)
     for squares in (starts, goals):
         for i, j in _overlapping_pairs((sq.p for sq in squares), size):
             a, b = squares[i], squares[j]
