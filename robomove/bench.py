@@ -472,7 +472,13 @@ def _run_spec(spec: RunSpec) -> RunRecord:
             if spec.want_solution:
                 record.solution = kei18_solution(scenario, attempt.trajectory)
     record.status = status
+    record.message = clip(record.message)
     return _with_memory(record)
+
+
+def clip(text: str, limit: int = 200) -> str:
+    """`text` cut to `limit` characters (an ellipsis marks the cut), for tables and CSV."""
+    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def _with_memory(record: RunRecord) -> RunRecord:
@@ -677,6 +683,59 @@ def read_csv(path: str | Path) -> list[dict[str, str]]:
     """The rows of a CSV written by `write_csv`, as dicts of strings."""
     with open(path, newline="", encoding="utf-8") as fh:
         return list(csv.DictReader(fh))
+
+
+_STATUSES = ("solved", "timeout", "infeasible", "incomplete", "invalid", "error")
+
+
+def read_records(path: str | Path) -> list[RunRecord]:
+    """Records back from a CSV written by `write_csv` (solutions are not in the CSV).
+
+    Raises RobomoveError naming the file and row when a row is not one of ours.
+    """
+    try:
+        rows = read_csv(path)
+    except OSError as exc:
+        raise RobomoveError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except (csv.Error, UnicodeDecodeError) as exc:
+        raise RobomoveError(f"{path}: not a CSV file: {exc}") from None
+    out: list[RunRecord] = []
+    for k, row in enumerate(rows, start=2):
+        try:
+            status = row["status"]
+            if status not in _STATUSES:
+                raise ValueError(f"unknown status {status!r}")
+
+            def num(name: str, row: dict[str, str] = row) -> float | None:
+                v = row[name]
+                return float(v) if v != "" else None
+
+            lb = num("lower_bound")
+            violations = num("violations")
+            out.append(
+                RunRecord(
+                    map=row["map"],
+                    scen=row["scen"],
+                    agents=int(row["agents"]),
+                    planner=row["planner"],
+                    time_limit=float(row["time_limit"]),
+                    seed=int(row["seed"]),
+                    status=status,  # type: ignore[arg-type]
+                    seconds=num("seconds"),
+                    plan_seconds=num("plan_seconds"),
+                    verify_seconds=num("verify_seconds"),
+                    sum_of_costs=num("sum_of_costs"),
+                    makespan=num("makespan"),
+                    lower_bound=None if lb is None else int(lb),
+                    soc_over_lb=num("soc_over_lb"),
+                    peak_mb=num("peak_mb"),
+                    violations=None if violations is None else int(violations),
+                    message=row["message"],
+                )
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise RobomoveError(f"{path}: row {k} is not a robomove bench row: {exc}") from None
+    return out
 
 
 def solution_filename(record: RunRecord) -> str:

@@ -219,6 +219,12 @@ def test_csv_and_plot(tmp_path: Path) -> None:
     ]
     assert rows[0]["sum_of_costs"] == "12" and rows[0]["soc_over_lb"] == "1.2"
     assert rows[0]["message"] == 'a "quoted", message' and rows[1]["sum_of_costs"] == ""
+    again = bench.read_records(out)
+    assert [r.csv_row() for r in again] == [r.csv_row() for r in records]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("map,status\nx,maybe\n", encoding="utf-8")
+    with pytest.raises(RobomoveError, match="row 2 is not a robomove bench row"):
+        bench.read_records(bad)
     summary = bench.summarize(records)
     assert [p.success_rate for p in summary["empty-8-8"]["lacam"]] == [1.0, 1.0, 1.0]
     png = tmp_path / "plot.png"

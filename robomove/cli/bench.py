@@ -9,6 +9,8 @@ from collections.abc import Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from contextlib import AbstractContextManager
 
+from rich.console import Console
+
 from robomove import bench
 from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded
 from robomove.errors import RobomoveError
@@ -45,7 +47,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
             "independent checker finds nothing and every robot ends on its goal."
         ),
     )
-    b.add_argument("maps", nargs="+", metavar="MAP", help="MovingAI .map files")
+    b.add_argument("maps", nargs="*", metavar="MAP", help="MovingAI .map files")
     b.add_argument(
         "-p",
         "--planners",
@@ -87,6 +89,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--solutions", metavar="DIR", help="write solved plans in Kei18's t:(x,y) format"
     )
     b.add_argument("--plot", metavar="OUT.png", help="success rate and time against agents")
+    b.add_argument(
+        "--from-csv",
+        nargs="+",
+        metavar="CSV",
+        help="run nothing: read earlier runs from these CSV files (for the table, --csv, --plot)",
+    )
     b.set_defaults(handler=_bench_handler)
 
 
@@ -138,7 +146,38 @@ def _bench_handler(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from rich.console import Console
+    console = Console(stderr=True)
+    if args.from_csv:
+        if args.maps:
+            raise RobomoveError("give either maps to run or --from-csv, not both")
+        records = [r for path in args.from_csv for r in bench.read_records(path)]
+    else:
+        if not args.maps:
+            raise RobomoveError("give at least one MovingAI .map file (or --from-csv)")
+        records = _run(args, console)
+    out = Console()
+    if not out.is_terminal:
+        out = Console(width=140)  # a file or a pipe: no need to squeeze the table
+    out.print(results_table(records))
+    for r in records:
+        if r.status != "solved" and r.message:
+            console.print(f"{r.scen} x{r.agents} {r.planner}: {r.status}: {r.message}")
+    if args.csv:
+        bench.write_csv(args.csv, records)
+        console.print(f"wrote {args.csv}")
+    if args.solutions:
+        files = bench.write_solutions(args.solutions, records)
+        console.print(f"wrote {len(files)} solutions to {args.solutions}")
+    if args.plot:
+        bench.write_plot(args.plot, records)
+        console.print(f"wrote {args.plot}")
+    solved = sum(r.status == "solved" for r in records)
+    bad = [r for r in records if r.status in ("invalid", "error")]
+    console.print(f"{solved} of {len(records)} runs solved")
+    return EXIT_PROBLEMS if bad else EXIT_OK
+
+
+def _run(args: argparse.Namespace, console: Console) -> list[bench.RunRecord]:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
@@ -159,7 +198,6 @@ def _bench(args: argparse.Namespace) -> int:
         want_solution=args.solutions is not None,
         memory_limit_mb=args.memory_limit,
     )
-    console = Console(stderr=True)
     executor_cm: AbstractContextManager[Executor]
     if args.scheduler:
         executor_cm = bench.dask_executor(args.scheduler, workers=args.workers)
@@ -185,27 +223,7 @@ def _bench(args: argparse.Namespace) -> int:
                 description=f"{record.scen} x{record.agents} {record.planner}: {record.status}",
             )
 
-        records = bench.run_sweep(specs, executor, on_result=done)
-    out = Console()
-    if not out.is_terminal:
-        out = Console(width=140)  # a file or a pipe: no need to squeeze the table
-    out.print(results_table(records))
-    for r in records:
-        if r.status != "solved" and r.message:
-            console.print(f"{r.scen} x{r.agents} {r.planner}: {r.status}: {r.message}")
-    if args.csv:
-        bench.write_csv(args.csv, records)
-        console.print(f"wrote {args.csv}")
-    if args.solutions:
-        files = bench.write_solutions(args.solutions, records)
-        console.print(f"wrote {len(files)} solutions to {args.solutions}")
-    if args.plot:
-        bench.write_plot(args.plot, records)
-        console.print(f"wrote {args.plot}")
-    solved = sum(r.status == "solved" for r in records)
-    bad = [r for r in records if r.status in ("invalid", "error")]
-    console.print(f"{solved} of {len(records)} runs solved")
-    return EXIT_PROBLEMS if bad else EXIT_OK
+        return bench.run_sweep(specs, executor, on_result=done)
 
 
 def _local_pool(workers: int) -> ProcessPoolExecutor:
