@@ -54,6 +54,7 @@ def run_scenario(
     from robomove.dsl import load
     from robomove.planners import get_planner
     from robomove.simulate import simulate
+    from robomove.verify import verify
 
     source = str(resources.scenario_path()) if path is None else path
     if not Path(source).is_file():
@@ -61,12 +62,7 @@ def run_scenario(
     scenario = load(source)
     name = planner or scenario.planner
     outcome = simulate(scenario, get_planner(name), time_limit=time_limit)
-    violations: list[Any] = []
-    checked = False
-    verify_mod = _optional("robomove.verify")
-    if verify_mod is not None:
-        violations = list(verify_mod.verify(scenario, outcome.trajectory))
-        checked = True
+    violations = verify(scenario, outcome.trajectory)
     results = None
     results_mod = _optional("robomove.results")
     if results_mod is not None and hasattr(results_mod, "compute_results"):
@@ -80,7 +76,7 @@ def run_scenario(
         stats=dict(outcome.stats),
         results=results,
         violations=violations,
-        checked=checked,
+        checked=True,
         messages=list(getattr(outcome, "messages", [])),
     )
 

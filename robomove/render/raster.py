@@ -362,7 +362,8 @@ class Rasterizer:
         """Flat indices of the pixels of a thick line between two world points."""
         lay = self.layout
         (pc, pr), (qc, qr) = lay.to_px(*p), lay.to_px(*q)
-        n = max(2, math.ceil(max(abs(qc - pc), abs(qr - pr))) + 1)
+        # Two samples per pixel of length: floor() of samples exactly 1 px apart can skip one.
+        n = max(2, 2 * math.ceil(max(abs(qc - pc), abs(qr - pr))) + 1)
         s = np.linspace(0.0, 1.0, n)
         cols = np.floor(pc + (qc - pc) * s).astype(np.intp)
         rows = np.floor(pr + (qr - pr) * s).astype(np.intp)
@@ -514,7 +515,7 @@ class Rasterizer:
         return out
 
     def _trail_samples(self, name: str) -> tuple[npt.NDArray[np.float64], IndexArray]:
-        """Sample times and flat pixel indices of the robot's centre path, about 1 px apart."""
+        """Sample times and flat pixel indices of the robot's centre path, half a pixel apart."""
         track = self.trajectory.tracks.get(name)
         empty_t = np.zeros(0, dtype=np.float64)
         if track is None or not len(track.times) or not self.trails:
@@ -527,7 +528,7 @@ class Rasterizer:
             cols, rows = np.concatenate([cols, cols]), np.concatenate([rows, rows])
             track = Track(track.name, np.concatenate([track.times, track.times]), track.xy[[0, 0]])
         seg_len = np.hypot(np.diff(cols), np.diff(rows))
-        counts = np.maximum(1, np.ceil(seg_len).astype(np.intp))
+        counts = np.maximum(1, np.ceil(2 * seg_len).astype(np.intp))  # two samples per px
         total = int(counts.sum()) + 1
         piece = np.repeat(np.arange(len(counts), dtype=np.intp), counts)
         starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.intp)
