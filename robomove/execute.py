@@ -21,7 +21,8 @@ A plan is (T+1, n) node ids. Execution has three phases:
    (those nodes are reserved for it from then on). Legs that could interfere with one another,
    or with a robot parked nearby, are taken at the end in rounds, each round checked exactly.
 
-Pieces with the same velocity are merged so that trajectories stay small.
+Consecutive waits are merged so that trajectories stay small; moving pieces are not merged
+across nodes (see `compress`).
 """
 
 from __future__ import annotations
@@ -59,27 +60,41 @@ def _linf(a: Point, b: Point) -> float:
     return max(abs(a[0] - b[0]), abs(a[1] - b[1]))
 
 
-def compress(times: FloatArray, xy: FloatArray) -> tuple[FloatArray, FloatArray]:
+def compress(
+    times: FloatArray, xy: FloatArray, *, merge_moves: bool = False
+) -> tuple[FloatArray, FloatArray]:
     """Drop breakpoints that do not change the motion: repeated instants and joints between two
-    pieces of the same velocity (collinear, same speed)."""
+    waits; with `merge_moves`, also joints between two moving pieces of the same velocity.
+
+    Execution keeps a breakpoint at every lattice node a robot passes (``merge_moves=False``):
+    the simulator lets a robot finish the linear piece it is on when an event comes, and
+    that is only safe when no piece runs beyond the next node of the plan.
+
+    >>> t, xy = compress(np.array([0., 1, 2, 3]), np.array([[0., 0], [0, 0], [0, 0], [20, 0]]))
+    >>> t.tolist(), xy.tolist()
+    ([0.0, 2.0, 3.0], [[0.0, 0.0], [0.0, 0.0], [20.0, 0.0]])
+    """
     times = np.asarray(times, dtype=np.float64)
     xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
     if len(times) <= 1:
         return times.copy(), xy.copy()
     dt = np.diff(times)
     dxy = np.diff(xy, axis=0)
-    # zero-length instants that do not move are dropped first
     keep = np.ones(len(times), dtype=bool)
-    keep[1:] = ~((dt <= 0) & np.all(dxy == 0, axis=1))
+    keep[1:] = ~((dt <= 0) & np.all(dxy == 0, axis=1))  # repeated instants, same place
     times, xy = times[keep], xy[keep]
     if len(times) <= 2:
         return times, xy
     dt = np.diff(times)
     dxy = np.diff(xy, axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        vel = dxy / dt[:, None]
-    scale = 1e-9 * max(1.0, float(np.max(np.abs(vel[np.isfinite(vel)]), initial=0.0)))
-    same = np.all(np.abs(vel[1:] - vel[:-1]) <= scale, axis=1) & (dt[1:] > 0) & (dt[:-1] > 0)
+    still = np.all(dxy == 0, axis=1)
+    same = still[1:] & still[:-1]
+    if merge_moves:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            vel = dxy / dt[:, None]
+        finite = vel[np.isfinite(vel)]
+        scale = 1e-9 * max(1.0, float(np.max(np.abs(finite), initial=0.0)))
+        same |= np.all(np.abs(vel[1:] - vel[:-1]) <= scale, axis=1) & (dt[1:] > 0) & (dt[:-1] > 0)
     keep = np.ones(len(times), dtype=bool)
     keep[1:-1] = ~same
     return times[keep], xy[keep]

@@ -17,8 +17,9 @@ import time
 from typing import Literal
 
 import numpy as np
+import numpy.typing as npt
 
-from robomove.distances import lower_bound
+from robomove.distances import distance_table
 from robomove.errors import PlanningError
 from robomove.execute import execute_plan
 from robomove.graph import GridGraph, IntArray, MapfResult
@@ -41,17 +42,19 @@ def _lacam(
 
 def _solve(
     method: str, graph: GridGraph, starts: IntArray, goals: IntArray,
-    deadline: float, rng: np.random.Generator,
+    deadline: float, rng: np.random.Generator, dist: npt.NDArray[np.int32],
 ) -> tuple[MapfResult, PathName]:
     """Run the discrete solver(s) of `method`; returns the result and which one produced it."""
     if method == "prioritized":
-        return solve_prioritized(graph, starts, goals, deadline=deadline, rng=rng), "prioritized"
+        res = solve_prioritized(graph, starts, goals, deadline=deadline, rng=rng, distances=dist)
+        return res, "prioritized"
     if method == "lacam":
         return _lacam(graph, starts, goals, deadline, rng), "lacam"
     # hybrid: the decoupled solver gets at most half of the time left, lacam the rest
     now = time.monotonic()
     first = solve_prioritized(
-        graph, starts, goals, deadline=now + max(0.0, deadline - now) / 2, rng=rng, partial=False
+        graph, starts, goals, deadline=now + max(0.0, deadline - now) / 2, rng=rng,
+        partial=False, distances=dist,
     )
     if first.status in ("solved", "infeasible"):
         return first, "prioritized"
@@ -92,9 +95,20 @@ def solve_on_lattice(
                 )
             seen[v] = name
     graph = lattice.graph
-    result, path = _solve(method, graph, starts, goals, deadline, rng)
+    dist = distance_table(graph, goals)
+    alone = dist[np.arange(len(states)), starts]
+    # a robot that cannot reach its goal even alone (a closed door, a sealed room) holds its
+    # place and the others are planned around it; the answer says it is infeasible
+    unreachable = np.nonzero(alone < 0)[0].tolist()
+    if unreachable:
+        goals = goals.copy()
+        goals[unreachable] = starts[unreachable]
+        dist = distance_table(graph, goals)
+    result, path = _solve(method, graph, starts, goals, deadline, rng, dist)
     stats: dict[str, float | int | str] = {"path": path, "lattice_nodes": graph.num_nodes}
-    stats["lower_bound"] = lower_bound(graph, starts, goals)
+    stats["lower_bound"] = int(dist[np.arange(len(states)), starts].sum())
+    if unreachable:
+        stats["unreachable"] = len(unreachable)
     if result.paths is None:
         failed = [names[a] for a in result.failed] if result.failed else names
         return PlanResult(
@@ -104,7 +118,7 @@ def solve_on_lattice(
     paths = result.paths
     stats["sum_of_costs"] = _sum_of_costs(paths, goals)
     stats["makespan"] = len(paths) - 1
-    failed_set = set(result.failed)
+    failed_set = set(result.failed) | set(unreachable)
     targets = [
         None if i in failed_set or lattice.node_at(st.robot.goal) >= 0 else st.robot.goal
         for i, st in enumerate(states)
@@ -128,6 +142,12 @@ def solve_on_lattice(
     unplanned = sorted(failed_set | set(run.stuck))
     status: Status = "solved" if result.status == "solved" and not run.stuck else "incomplete"
     message = _named(result.message, result.failed, names)
+    if unreachable:
+        status = "infeasible"
+        message = (message + "; " if message else "") + (
+            "goal unreachable from the current position for robot(s) "
+            + ", ".join(names[i] for i in unreachable) + " (they hold their places)"
+        )
     if run.stuck:
         message = (message + "; " if message else "") + (
             "could not take the last leg to an off-lattice goal safely for robot(s) "

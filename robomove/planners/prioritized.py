@@ -168,13 +168,15 @@ def solve_prioritized(
     order: Sequence[int] | None = None,
     partial: bool = True,
     max_attempts: int = 4,
+    distances: npt.NDArray[np.int32] | None = None,
 ) -> MapfResult:
     """Plan agents one at a time in `order` (default: index order, i.e. priority order).
 
     Status: "solved" with every path; "incomplete" with `failed` agents (when `partial`, the
     plan keeps them at their starts and is valid for all agents, else `paths` is None);
     "infeasible" when some goal cannot be reached from its start even alone; "timeout".
-    `rng` shuffles the order of later retries.
+    `rng` shuffles the order of later retries. `distances`, if given, is
+    ``robomove.distances.distance_table(graph, goals)`` computed already by the caller.
     """
     s_arr = np.asarray(starts, dtype=np.int64).reshape(-1)
     g_arr = np.asarray(goals, dtype=np.int64).reshape(-1)
@@ -184,7 +186,7 @@ def solve_prioritized(
         return MapfResult("solved", np.zeros((1, 0), dtype=np.int64))
     if len(set(s_arr.tolist())) < n or len(set(g_arr.tolist())) < n:
         return MapfResult("infeasible", None, message="two agents share a start or a goal")
-    dist = distance_table(graph, g_arr)
+    dist = distance_table(graph, g_arr) if distances is None else distances
     d0 = dist[np.arange(n), s_arr]
     unreachable = np.nonzero(d0 < 0)[0].tolist()
     if unreachable:
