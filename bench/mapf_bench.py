@@ -108,7 +108,11 @@ def main(argv: list[str] | None = None) -> int:
         row = run_one(args.bench_dir, map_name, agents, args.time_limit, args.seed, args.anytime)
         soc = row.get("soc")
         lb = row["lb"]
-        ratio = f"{int(soc) / int(lb):.2f}" if isinstance(soc, int) and isinstance(lb, int) and lb > 0 else "-"  # noqa: E501
+        ratio = (
+            f"{int(soc) / int(lb):.2f}"
+            if isinstance(soc, int) and isinstance(lb, int) and lb > 0
+            else "-"
+        )
         line = (
             f"{map_name:<24}{agents:>7}  {row['status']!s:<10}{row['seconds']:>9.2f}"
             f"{soc if soc is not None else '-':>9}{lb!s:>9}{ratio:>8}{ref:>8.2f}"

@@ -72,7 +72,9 @@ def distance_table(graph: GridGraph, goals: IntArray) -> Int32Array:
 
 def distances_from(graph: GridGraph, goal: int) -> Int32Array:
     """(V,) int32 distances from every node to `goal` (-1 where unreachable)."""
-    return distance_table(graph, np.array([goal], dtype=np.int64))[0]
+    table = distance_table(graph, np.array([goal], dtype=np.int64))
+    row: Int32Array = table[0]
+    return row
 
 
 def lower_bound(graph: GridGraph, starts: IntArray, goals: IntArray) -> int:

@@ -45,7 +45,7 @@ class GridGraph:
 
     @property
     def num_nodes(self) -> int:
-        return int(len(self.cells))
+        return len(self.cells)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -163,8 +163,10 @@ def fast_plan_violations(graph: GridGraph, paths: IntArray) -> list[str]:
     n_nodes = graph.num_nodes
     if np.any((paths < 0) | (paths >= n_nodes)):
         bad = np.argwhere((paths < 0) | (paths >= n_nodes))[0]
-        return [f"step {int(bad[0])}: agent {int(bad[1])} is at {int(paths[tuple(bad)])}, "
-                "not a node of the graph"]
+        return [
+            f"step {int(bad[0])}: agent {int(bad[1])} is at {int(paths[tuple(bad)])}, "
+            "not a node of the graph"
+        ]
     occ = np.full(n_nodes, -1, dtype=np.int64)
     agents = np.arange(n)
     out: list[str] = []

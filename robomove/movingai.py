@@ -64,7 +64,11 @@ class MovingAIScen:
 
 def _error(path: str, line_no: int, line: str, message: str, hint: str | None = None) -> None:
     raise InputFormatError(
-        [Diagnostic(message, path, line_no, 1, source_line=line, width=max(1, len(line)), hint=hint)]
+        [
+            Diagnostic(
+                message, path, line_no, 1, source_line=line, width=max(1, len(line)), hint=hint
+            )
+        ]
     )
 
 
@@ -73,9 +77,7 @@ def _read_text(path: str | Path) -> tuple[str, list[str]]:
     try:
         text = Path(path).read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
-        raise InputFormatError(
-            [Diagnostic(f"not a text file ({exc.reason})", name, 1, 1)]
-        ) from exc
+        raise InputFormatError([Diagnostic(f"not a text file ({exc.reason})", name, 1, 1)]) from exc
     except OSError as exc:
         raise RobomoveError(f"cannot read {name}: {exc.strerror or exc}") from exc
     return name, text.splitlines()
@@ -126,7 +128,9 @@ def _parse_map_lines(name: str, lines: list[str]) -> MovingAIMap:
         except ValueError:
             value = -1
         if value <= 0:
-            _error(name, i, lines[i - 1], f"{key} must be a positive integer, found {header[key]!r}")
+            _error(
+                name, i, lines[i - 1], f"{key} must be a positive integer, found {header[key]!r}"
+            )
         dims[key] = value
     height, width = dims["height"], dims["width"]
     body = lines[i : i + height]
@@ -140,7 +144,9 @@ def _parse_map_lines(name: str, lines: list[str]) -> MovingAIMap:
     for k, row in enumerate(body):
         row_no = i + k + 1
         if len(row) != width:
-            _error(name, row_no, row, f"expected {width} characters in map row {k}, found {len(row)}")
+            _error(
+                name, row_no, row, f"expected {width} characters in map row {k}, found {len(row)}"
+            )
         bad = set(row) - FREE_TERRAIN - BLOCKED_TERRAIN
         if bad:
             ch = sorted(bad)[0]
@@ -286,4 +292,3 @@ def write_solution(path: str | Path, graph: GridGraph, paths: IntArray) -> None:
     from robomove.fileio import atomic_write_text
 
     atomic_write_text(Path(path), format_solution(graph, paths))
-

@@ -343,7 +343,9 @@ class _Search:
         stats["generated"] = self.generated
         return goal, status, stats
 
-    def _rewrite(self, node: HighLevelNode, open_: list[HighLevelNode], goal: HighLevelNode | None) -> None:
+    def _rewrite(
+        self, node: HighLevelNode, open_: list[HighLevelNode], goal: HighLevelNode | None
+    ) -> None:
         """LaCAM*: propagate cheaper costs from `node` through the explored graph (Dijkstra
         on the known edges), re-opening improved nodes that may still lead to a better goal."""
         queue: deque[HighLevelNode] = deque([node])
@@ -461,8 +463,9 @@ def solve_lacam(
             if status == "timeout"
             else "every reachable configuration was searched: no plan exists"
         )
-        return MapfResult("timeout" if status == "timeout" else "infeasible", None, message=message,
-                          stats=stats)
+        return MapfResult(
+            "timeout" if status == "timeout" else "infeasible", None, message=message, stats=stats
+        )
     paths = _backtrack(goal)
     stats["sum_of_costs"] = sum_of_costs(paths, goals)
     stats["makespan"] = len(paths) - 1

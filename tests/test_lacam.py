@@ -1,0 +1,276 @@
+"""LaCAM: solved plans pass the checker; infeasible and unreachable cases end quickly."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from robomove import movingai
+from robomove.errors import PlanningError
+from robomove.graph import GridGraph, plan_violations, step_violations
+from robomove.planners.lacam import solve_lacam, sum_of_costs
+
+BENCH = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
+
+
+def solve(
+    g: GridGraph, starts: list[int], goals: list[int], seconds: float = 10.0, seed: int = 0
+) -> tuple[str, np.ndarray | None, str]:
+    r = solve_lacam(
+        g,
+        np.array(starts, dtype=np.int64),
+        np.array(goals, dtype=np.int64),
+        deadline=time.monotonic() + seconds,
+        rng=np.random.default_rng(seed),
+    )
+    return r.status, r.paths, r.message
+
+
+def assert_valid(g: GridGraph, paths: np.ndarray, starts: list[int], goals: list[int]) -> None:
+    assert paths[0].tolist() == starts
+    assert paths[-1].tolist() == goals
+    assert plan_violations(g, paths) == []
+
+
+@st.composite
+def solvable(draw: st.DrawFn) -> tuple[GridGraph, list[int], list[int]]:
+    """A grid with random blocked cells, robots, and goals reached from the starts by random
+    single-robot moves into free neighbours (always valid steps), so a plan exists."""
+    rows = draw(st.integers(2, 6))
+    cols = draw(st.integers(2, 6))
+    cells = rows * cols
+    free = np.array(draw(st.lists(st.booleans(), min_size=cells, max_size=cells)))
+    free = free.reshape(rows, cols) | (np.arange(cells).reshape(rows, cols) % 3 == 0)
+    g = GridGraph.from_free(free, right_angle_follow=draw(st.booleans()))
+    n = draw(st.integers(1, max(1, min(8, g.num_nodes - 1))))
+    starts = draw(st.permutations(range(g.num_nodes)))[:n]
+    q = list(starts)
+    for _ in range(draw(st.integers(0, 25))):
+        i = draw(st.integers(0, n - 1))
+        taken = set(q)
+        options = [v for v in g.neighbors[q[i]].tolist() if v >= 0 and v not in taken]
+        if options:
+            q[i] = options[draw(st.integers(0, len(options) - 1))]
+    return g, list(starts), q
+
+
+@settings(max_examples=60, deadline=None)
+@given(solvable(), st.integers(0, 3))
+def test_solvable_instances_are_solved(
+    case: tuple[GridGraph, list[int], list[int]], seed: int
+) -> None:
+    g, starts, goals = case
+    status, paths, _ = solve(g, starts, goals, seed=seed)
+    assert status == "solved"
+    assert paths is not None
+    assert_valid(g, paths, starts, goals)
+
+
+def brute_force_feasible(g: GridGraph, starts: list[int], goals: list[int]) -> bool:
+    """Breadth-first search over all joint configurations, steps judged by step_violations."""
+    from itertools import product
+
+    start, goal = tuple(starts), tuple(goals)
+    seen = {start}
+    frontier = [start]
+    while frontier:
+        nxt = []
+        for q in frontier:
+            options = [[u] + [v for v in g.neighbors[u].tolist() if v >= 0] for u in q]
+            for q2 in product(*options):
+                if q2 in seen or step_violations(g, np.array(q), np.array(q2)):
+                    continue
+                if q2 == goal:
+                    return True
+                seen.add(q2)
+                nxt.append(q2)
+        frontier = nxt
+    return start == goal
+
+
+@st.composite
+def tiny(draw: st.DrawFn) -> tuple[GridGraph, list[int], list[int]]:
+    rows = draw(st.integers(1, 3))
+    cols = draw(st.integers(2, 3))
+    cells = rows * cols
+    free = np.array(draw(st.lists(st.booleans(), min_size=cells, max_size=cells)))
+    free = free.reshape(rows, cols)
+    free[0, :2] = True
+    g = GridGraph.from_free(free, right_angle_follow=draw(st.booleans()))
+    n = draw(st.integers(1, min(3, g.num_nodes)))
+    starts = draw(st.permutations(range(g.num_nodes)))[:n]
+    goals = draw(st.permutations(range(g.num_nodes)))[:n]
+    return g, list(starts), list(goals)
+
+
+@settings(max_examples=60, deadline=None)
+@given(tiny())
+def test_complete_on_tiny_graphs(case: tuple[GridGraph, list[int], list[int]]) -> None:
+    """Solved exactly when a brute-force search finds a plan; infeasible otherwise."""
+    g, starts, goals = case
+    status, paths, _ = solve(g, starts, goals)
+    feasible = brute_force_feasible(g, starts, goals)
+    assert status == ("solved" if feasible else "infeasible")
+    if paths is not None:
+        assert_valid(g, paths, starts, goals)
+
+
+def test_three_agents_rotate_in_a_square() -> None:
+    # a sliding puzzle: the right-angle rule forbids rotating all at once
+    g = GridGraph.from_free(np.ones((2, 2), dtype=bool))
+    starts = [0, 1, 3]
+    goals = [1, 3, 0]
+    status, paths, _ = solve(g, starts, goals)
+    assert status == "solved"
+    assert paths is not None
+    assert_valid(g, paths, starts, goals)
+
+
+def test_full_square_cannot_rotate() -> None:
+    g = GridGraph.from_free(np.ones((2, 2), dtype=bool))
+    status, paths, message = solve(g, [0, 1, 3, 2], [1, 3, 2, 0])
+    assert (status, paths) == ("infeasible", None)
+    assert "no plan exists" in message
+    # with right-angle following allowed the rotation is one step
+    g2 = GridGraph.from_free(np.ones((2, 2), dtype=bool), right_angle_follow=True)
+    status, paths, _ = solve(g2, [0, 1, 3, 2], [1, 3, 2, 0])
+    assert status == "solved"
+    assert paths is not None and len(paths) == 2
+    assert_valid(g2, paths, [0, 1, 3, 2], [1, 3, 2, 0])
+
+
+def test_dead_end_swap_is_infeasible() -> None:
+    # a one-wide dead end: two robots inside must trade places, which nothing allows
+    g = GridGraph.from_free(np.ones((1, 4), dtype=bool))
+    t0 = time.monotonic()
+    status, _, message = solve(g, [1, 2], [2, 1])
+    assert status == "infeasible"
+    assert "no plan exists" in message
+    # the dead end off a T-junction, blocked by a third robot that must stay at the junction
+    free = np.array([[True, True, True], [False, True, False], [False, True, False]])
+    g2 = GridGraph.from_free(free)
+    a, b, j = int(g2.index[1, 1]), int(g2.index[2, 1]), int(g2.index[0, 1])
+    left, right = int(g2.index[0, 0]), int(g2.index[0, 2])
+    status, _, _ = solve(g2, [a, b, left, right], [b, a, left, right])
+    assert status == "infeasible"
+    del j, right
+    # with longer arms there is room to pass
+    free3 = np.array(
+        [[True] * 5, [False, False, True, False, False], [False, False, True, False, False]]
+    )
+    g3 = GridGraph.from_free(free3)
+    a, b, left = int(g3.index[1, 2]), int(g3.index[2, 2]), int(g3.index[0, 0])
+    status, paths, _ = solve(g3, [a, b, left], [b, a, left])
+    assert status == "solved"
+    assert paths is not None
+    assert_valid(g3, paths, [a, b, left], [b, a, left])
+    assert time.monotonic() - t0 < 5
+
+
+def test_corridor_passing_with_a_side_pocket() -> None:
+    free = np.array([[True, True, True, True, True], [False, False, True, False, False]])
+    g = GridGraph.from_free(free)
+    starts = [int(g.index[0, 0]), int(g.index[0, 4])]
+    goals = starts[::-1]
+    status, paths, _ = solve(g, starts, goals)
+    assert status == "solved"
+    assert paths is not None
+    assert_valid(g, paths, starts, goals)
+
+
+def test_goal_in_sealed_room_named_at_once() -> None:
+    free = np.ones((5, 5), dtype=bool)
+    free[2, :] = False  # a wall across the map
+    g = GridGraph.from_free(free)
+    starts = [int(g.index[0, 0]), int(g.index[0, 4])]
+    goals = [int(g.index[0, 1]), int(g.index[4, 4])]
+    status, paths, message = solve(g, starts, goals)
+    assert (status, paths) == ("infeasible", None)
+    assert "agent 1 cannot reach its goal" in message
+    assert "(4, 0)" in message and "(4, 4)" in message
+
+
+def test_same_goal_is_infeasible() -> None:
+    g = GridGraph.from_free(np.ones((2, 2), dtype=bool))
+    status, _, message = solve(g, [0, 1], [3, 3])
+    assert status == "infeasible"
+    assert "same goal" in message
+
+
+def test_bad_input_raises() -> None:
+    g = GridGraph.from_free(np.ones((2, 2), dtype=bool))
+    with pytest.raises(PlanningError, match="same node"):
+        solve(g, [0, 0], [1, 2])
+    with pytest.raises(PlanningError, match="not a node"):
+        solve(g, [0, 9], [1, 2])
+    with pytest.raises(PlanningError, match="2 starts but 1 goals"):
+        solve(g, [0, 1], [2])
+
+
+def test_no_agents_and_already_there() -> None:
+    g = GridGraph.from_free(np.ones((2, 2), dtype=bool))
+    status, paths, _ = solve(g, [], [])
+    assert status == "solved" and paths is not None and paths.shape == (1, 0)
+    status, paths, _ = solve(g, [0, 3], [0, 3])
+    assert status == "solved" and paths is not None and paths.tolist() == [[0, 3]]
+
+
+def test_timeout_when_deadline_passed() -> None:
+    g = GridGraph.from_free(np.ones((6, 6), dtype=bool))
+    rng = np.random.default_rng(1)
+    starts = rng.permutation(36)[:30]
+    goals = rng.permutation(36)[:30]
+    r = solve_lacam(g, starts, goals, deadline=time.monotonic() - 1, rng=rng)
+    assert r.status == "timeout"
+    assert r.paths is None
+
+
+def test_sum_of_costs_counts_final_arrival() -> None:
+    paths = np.array([[0, 5], [1, 5], [2, 4], [1, 5]])
+    # agent 0 reaches 1 at step 1, leaves, returns at 3; agent 1 is back at 5 at step 3
+    assert sum_of_costs(paths, np.array([1, 5])) == 6
+    assert sum_of_costs(paths[:1], np.array([0, 5])) == 0
+
+
+@pytest.mark.skipif(not BENCH.is_dir(), reason="MovingAI files not present")
+@pytest.mark.parametrize("agents", [8, 24, 32])
+def test_empty_8_8(agents: int) -> None:
+    grid = movingai.read_map(BENCH / "empty-8-8.map")
+    scen = movingai.read_scen(BENCH / "empty-8-8-random-1.scen")
+    g, starts, goals = movingai.instance(grid, scen, agents)
+    r = solve_lacam(g, starts, goals, deadline=time.monotonic() + 20, rng=np.random.default_rng(0))
+    assert r.status == "solved"
+    assert r.paths is not None
+    assert_valid(g, r.paths, starts.tolist(), goals.tolist())
+    assert r.stats["sum_of_costs"] == sum_of_costs(r.paths, goals)
+    assert r.stats["sum_of_costs"] >= r.stats["lower_bound"]
+
+
+def test_anytime_is_no_worse() -> None:
+    g = GridGraph.from_free(np.ones((4, 4), dtype=bool))
+    starts = [0, 1, 2, 3, 4]
+    goals = [15, 14, 13, 12, 11]
+    first = solve_lacam(
+        g,
+        np.array(starts),
+        np.array(goals),
+        deadline=time.monotonic() + 5,
+        rng=np.random.default_rng(0),
+    )
+    refined = solve_lacam(
+        g,
+        np.array(starts),
+        np.array(goals),
+        deadline=time.monotonic() + 1,
+        rng=np.random.default_rng(0),
+        anytime=True,
+    )
+    assert first.paths is not None and refined.paths is not None
+    assert_valid(g, refined.paths, starts, goals)
+    assert refined.stats["first_sum_of_costs"] == first.stats["sum_of_costs"]
+    assert refined.stats["sum_of_costs"] <= first.stats["sum_of_costs"]
