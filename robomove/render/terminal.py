@@ -51,7 +51,9 @@ class HalfBlockCanvas:
     so a frame costs a few hundred segments rather than one per cell.
     """
 
-    _styles: dict[tuple[int, int], Style] = {}  # noqa: RUF012 - a cache shared on purpose
+    # Styles per (upper, lower, colour system): rich caches a style's escape codes for the
+    # first colour system it is rendered with, so one style must not serve two systems.
+    _styles: dict[tuple[int, int, str | None], Style] = {}  # noqa: RUF012 - shared cache
 
     def __init__(
         self, pixels: Frame, palette: Sequence[tuple[int, int, int]] = PALETTE
@@ -70,18 +72,18 @@ class HalfBlockCanvas:
         """Height in text lines."""
         return int(self.pixels.shape[0]) // 2
 
-    def _style(self, top: int, bottom: int) -> Style:
-        key = (top, bottom)
+    def _style(self, top: int, bottom: int, system: str | None) -> Style:
         if self.palette is not PALETTE:
             return Style(color=_hex(self.palette[top]), bgcolor=_hex(self.palette[bottom]))
+        key = (top, bottom, system)
         style = self._styles.get(key)
         if style is None:
             style = Style(color=_hex(PALETTE[top]), bgcolor=_hex(PALETTE[bottom]))
             self._styles[key] = style
         return style
 
-    def lines(self) -> list[list[Segment]]:
-        """The canvas as rich segment lines (no newlines)."""
+    def lines(self, color_system: str | None = "truecolor") -> list[list[Segment]]:
+        """The canvas as rich segment lines (no newlines), for a console of that system."""
         px = self.pixels.astype(np.uint16)
         keys = px[0::2] * 256 + px[1::2]
         out: list[list[Segment]] = []
@@ -93,15 +95,16 @@ class HalfBlockCanvas:
                 k = int(row[a])
                 top, bottom = k >> 8, k & 0xFF
                 if top == bottom:
-                    line.append(Segment(" " * (b - a), self._style(bottom, bottom)))
+                    line.append(Segment(" " * (b - a), self._style(bottom, bottom, color_system)))
                 else:
-                    line.append(Segment(UPPER_HALF * (b - a), self._style(top, bottom)))
+                    style = self._style(top, bottom, color_system)
+                    line.append(Segment(UPPER_HALF * (b - a), style))
             out.append(line)
         return out
 
     def __rich_console__(self, console: Console, options: ConsoleOptions) -> RenderResult:
         new_line = Segment.line()
-        for line in self.lines():
+        for line in self.lines(console.color_system):
             yield from line
             yield new_line
 
@@ -238,8 +241,12 @@ class TerminalView:
                 ("t = ", "dim"),
                 (f"{t:6.1f} s", "bold"),
                 (f" / {self.trajectory.end_time:.1f} s", "dim"),
-                (f"  x{playback.speed:g}  ", ""),
+            )
+        )
+        grid.add_row(
+            Text.assemble(
                 (state, "yellow" if playback.paused else "green"),
+                (f"  speed x{playback.speed:g}", ""),
             )
         )
         if self.info.planner:
@@ -292,7 +299,7 @@ class Screen:
         self.height = height
 
     def __rich_console__(self, console: Console, options: ConsoleOptions) -> RenderResult:
-        left = self.canvas.lines()
+        left = self.canvas.lines(console.color_system)
         right: list[list[Segment]] = []
         if self.panel_width > 0:
             right = console.render_lines(

@@ -1,0 +1,180 @@
+"""The terminal view: frames rendered into recorded consoles of fixed size."""
+
+from __future__ import annotations
+
+import io
+import re
+from dataclasses import dataclass
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from rich.console import Console
+
+from robomove.model import Robot, Scenario
+from robomove.render import raster as R
+from robomove.render.terminal import (
+    SPEEDS,
+    UPPER_HALF,
+    HalfBlockCanvas,
+    Playback,
+    RunInfo,
+    TerminalView,
+)
+from robomove.trajectory import Track, Trajectory
+
+RECT = ((0.0, 0.0), (400.0, 0.0), (400.0, 200.0), (0.0, 200.0))
+ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
+@dataclass(frozen=True)
+class FakeViolation:
+    kind: str
+    subjects: tuple[str, ...]
+    time: float
+    where: tuple[float, float] = (0.0, 0.0)
+
+
+def make_run() -> tuple[Scenario, Trajectory]:
+    sc = Scenario(
+        workspace=RECT,
+        robots=(
+            Robot("0", (20.0, 20.0), (300.0, 20.0), priority=2),
+            Robot("7", (20.0, 150.0), (100.0, 150.0), priority=1),
+        ),
+        title="Two on a line",
+    )
+    tr = Trajectory(end_time=16.0)
+    tr.tracks["0"] = Track("0", [0.0, 14.0], [[20.0, 20.0], [300.0, 20.0]])
+    tr.tracks["7"] = Track("7", [0.0, 4.0], [[20.0, 150.0], [100.0, 150.0]])
+    return sc, tr
+
+
+def render(renderable: object, width: int, height: int, system: str = "truecolor") -> str:
+    out = io.StringIO()
+    console = Console(
+        file=out, width=width, height=height, color_system=system, force_terminal=True  # type: ignore[arg-type]
+    )
+    console.print(renderable)
+    return out.getvalue()
+
+
+def plain(text: str) -> list[str]:
+    return ANSI.sub("", text).rstrip("\n").split("\n")
+
+
+def test_canvas_two_pixels_per_cell_with_exact_colours() -> None:
+    pixels = np.array([[R.FLOOR, R.WALL, R.FLOOR], [R.FLOOR, R.FLAGGED, R.OUTSIDE]], np.uint8)
+    text = render(HalfBlockCanvas(pixels), 10, 5)
+    assert plain(text) == [" " + UPPER_HALF + UPPER_HALF]
+    r, g, b = R.PALETTE[R.WALL]
+    assert f"38;2;{r};{g};{b}" in text  # the upper pixel is the foreground
+    r, g, b = R.PALETTE[R.FLAGGED]
+    assert f"48;2;{r};{g};{b}" in text  # the lower pixel is the background
+    r, g, b = R.PALETTE[R.FLOOR]
+    assert f"48;2;{r};{g};{b}" in text  # equal pixels: a space on that background
+
+
+def test_canvas_pads_an_odd_height_and_measures_its_width() -> None:
+    canvas = HalfBlockCanvas(np.zeros((5, 7), np.uint8))
+    assert canvas.height == 3 and canvas.width == 7
+    assert len(plain(render(canvas, 20, 10))) == 3
+
+
+def test_standard_colours_have_no_truecolor_codes() -> None:
+    sc, tr = make_run()
+    view = TerminalView(sc, tr)
+    text = render(view.screen(Playback(16.0), 80, 20), 80, 20, "standard")
+    assert "38;2;" not in text and "48;2;" not in text
+    assert UPPER_HALF in text
+
+
+def test_screen_fits_the_console_and_fills_the_results_in() -> None:
+    sc, tr = make_run()
+    view = TerminalView(sc, tr, info=RunInfo("hybrid", 0.25, "solved"))
+    early = plain(render(view.screen(Playback(16.0, time=2.0), 100, 24), 100, 24))
+    assert 0 < len(early) <= 24
+    assert all(len(line) <= 100 for line in early)
+    joined = "\n".join(early)
+    assert "Two on a line" in joined
+    assert "t =    2.0 s / 16.0 s" in joined
+    assert "planner: hybrid (0.25 s), solved" in joined
+    assert "checker: verified, no violations" in joined
+    assert "arrived 0 of 2" in joined
+    assert not re.search(r"\b4\.0\b", joined)
+    later = "\n".join(plain(render(view.screen(Playback(16.0, time=5.0), 100, 24), 100, 24)))
+    assert re.search(r"7\s+1\s+4\.0", later)
+    assert "arrived 1 of 2" in later
+    final = "\n".join(plain(render(view.screen(Playback(16.0, time=16.0), 100, 24), 100, 24)))
+    assert re.search(r"0\s+2\s+14\.0", final) and "finished" in final
+
+
+def test_canvas_shows_the_robot_colour_where_it_is() -> None:
+    sc, tr = make_run()
+    view = TerminalView(sc, tr)
+    raster = view.raster_for(60, 15)
+    frame = raster.frame(0.0)
+    c, r = raster.layout.to_px(30.0, 30.0)  # inside robot 0's square at t = 0
+    assert frame[int(r), int(c)] == R.robot_ink(0, R.SOLID)
+    text = render(view.screen(Playback(16.0), 60 + 37, 15), 60 + 37, 15)
+    rgb = R.PALETTE[R.robot_ink(0, R.SOLID)]
+    assert "{};{};{}".format(*rgb) in text
+
+
+def test_violations_in_the_panel() -> None:
+    sc, tr = make_run()
+    v = FakeViolation("robot-robot", ("0", "7"), 3.0)
+    view = TerminalView(sc, tr, violations=[v])
+    text = "\n".join(plain(render(view.screen(Playback(16.0, time=3.2), 100, 30), 100, 30)))
+    assert "checker: 1 violation(s)" in text
+    assert "robot-robot 0, 7 at 3.0 s" in text
+
+
+def test_rasterizer_rebuilt_only_on_resize() -> None:
+    sc, tr = make_run()
+    view = TerminalView(sc, tr)
+    a = view.raster_for(80, 20)
+    assert view.raster_for(80, 20) is a
+    b = view.raster_for(120, 40)
+    assert b is not a and b.layout.width > a.layout.width
+
+
+def test_playback_keys() -> None:
+    pb = Playback(end_time=10.0)
+    pb.advance(1.0)
+    assert pb.time == 1.0
+    assert pb.handle_key(" ") and pb.paused
+    pb.advance(5.0)
+    assert pb.time == 1.0  # paused: the clock stands
+    pb.handle_key(".")
+    assert pb.time == 1.25
+    pb.handle_key("+")
+    assert pb.speed == 2.0
+    pb.handle_key(".")
+    assert pb.time == 1.75
+    pb.handle_key(" ")
+    pb.advance(100.0)
+    assert pb.time == 10.0 and pb.finished
+    pb.handle_key("r")
+    assert pb.time == 0.0
+    pb.handle_key("-")
+    pb.handle_key("-")
+    assert pb.speed == 0.5
+    assert not pb.handle_key("q")
+
+
+def test_step_only_while_paused() -> None:
+    pb = Playback(end_time=10.0)
+    pb.handle_key(".")
+    assert pb.time == 0.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.sampled_from([" ", ".", "+", "-", "r", "x"]), max_size=30))
+def test_speed_stays_on_the_ladder_and_time_in_range(keys: list[str]) -> None:
+    pb = Playback(end_time=3.0)
+    for key in keys:
+        assert pb.handle_key(key)
+        pb.advance(0.4)
+        assert pb.speed in SPEEDS
+        assert 0.0 <= pb.time <= 3.0
