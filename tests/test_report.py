@@ -1,0 +1,129 @@
+"""Reports: run.gif, summary.png and report.md of one run."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from robomove.errors import RobomoveError
+from robomove.model import Robot, Scenario
+from robomove.render import raster as R
+from robomove.report import RunRecord, markdown, quality, robot_rows, write_report
+from robomove.trajectory import Track, Trajectory
+
+L_SHAPE = ((0.0, 0.0), (300.0, 0.0), (300.0, 100.0), (200.0, 100.0), (200.0, 200.0), (0.0, 200.0))
+
+
+@dataclass(frozen=True)
+class FakeViolation:
+    kind: str
+    subjects: tuple[str, ...]
+    time: float
+    where: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class FakeRow:
+    name: str
+    priority: int
+    entered: float | None
+    arrived: float | None
+    distance: float
+    waiting: float
+    status: str
+
+
+@dataclass(frozen=True)
+class FakeResults:
+    robots: list[FakeRow]
+    makespan: float
+    sum_of_arrival_times: float
+
+
+def make_record(**kw: object) -> RunRecord:
+    sc = Scenario(
+        workspace=L_SHAPE,
+        robots=(
+            Robot("0", (20.0, 20.0), (260.0, 20.0), priority=1),
+            Robot("1", (20.0, 160.0), (20.0, 60.0)),
+            Robot("2", (100.0, 160.0), (160.0, 160.0)),
+        ),
+        title="Report test",
+        source="scenarios/report-test.rmv",
+    )
+    tr = Trajectory(end_time=12.0)
+    tr.tracks["0"] = Track("0", [0.0, 12.0], [[20.0, 20.0], [260.0, 20.0]])
+    tr.tracks["1"] = Track("1", [0.0, 2.0, 7.0], [[20.0, 160.0], [20.0, 160.0], [20.0, 60.0]])
+    tr.tracks["2"] = Track("2", [0.0, 3.0], [[100.0, 160.0], [130.0, 160.0]], left=4.0)
+    args: dict[str, object] = {"planner": "hybrid", "status": "incomplete", "plan_seconds": 0.125}
+    args.update(kw)
+    return RunRecord(sc, tr, **args)  # type: ignore[arg-type]
+
+
+def test_rows_and_quality_from_the_trajectory() -> None:
+    rec = make_record()
+    rows = {r.name: r for r in robot_rows(rec)}
+    assert rows["0"].arrived == 12.0 and rows["0"].status == "arrived"
+    assert rows["0"].distance == pytest.approx(240.0)
+    assert rows["1"].arrived == 7.0 and rows["1"].distance == pytest.approx(100.0)
+    assert rows["2"].arrived is None and rows["2"].status == "removed"
+    assert quality(rec) == {"makespan": 12.0, "sum_of_arrival_times": 19.0}
+
+
+def test_rows_and_quality_from_results_when_given() -> None:
+    res = FakeResults([FakeRow("0", 1, 0.0, 11.0, 240.0, 1.0, "arrived")], 11.0, 11.0)
+    rec = make_record(results=res)
+    assert [r.arrived for r in robot_rows(rec)] == [11.0]
+    assert quality(rec)["makespan"] == 11.0
+    assert "| 0 | 1 | 0.0 | 11.0 | 240.0 | 1.0 | arrived |" in markdown(rec)
+
+
+def test_markdown_content() -> None:
+    v = FakeViolation("robot-robot", ("0", "1"), 1.5, (30.0, 40.0))
+    rec = make_record(violations=[v], stats={"sum_of_costs": 41})
+    md = markdown(rec)
+    assert md.startswith("# Report test\n")
+    assert "planner: `hybrid`" in md and "status: **incomplete**" in md
+    assert "| robot | priority | entered (s) | arrived (s) |" in md
+    assert "| 2 | 0 | 0.0 |  | 30.0 |  | removed |" in md
+    assert "- makespan: 12.0 s" in md and "- sum of arrival times: 19.0 s" in md
+    assert "- planning time: 0.125 s" in md
+    assert "- sum_of_costs: 41" in md
+    assert "**1 violation(s)**" in md
+    assert "| robot-robot | 0, 1 | 1.50 | (30.0, 40.0) |" in md
+    assert "![animation of the run](run.gif)" in md
+    assert "(summary.png)" in md
+    assert "**verified: no violations**" in markdown(make_record())
+
+
+def test_write_report_writes_three_files(tmp_path: Path) -> None:
+    rec = make_record()
+    files = write_report(rec, tmp_path / "out" / "deep", fps=10)
+    assert files.gif.is_file() and files.png.is_file() and files.markdown.is_file()
+    with Image.open(files.gif) as im:
+        assert im.n_frames == files.gif_info.frames > 10
+    raster = R.Rasterizer(rec.scenario, rec.trajectory, scale=1.0)
+    with Image.open(files.png) as im:
+        assert im.format == "PNG"
+        picture = np.asarray(im.convert("RGB"))
+    # The summary is the final frame: every trail, start, goal and the full result box.
+    assert np.array_equal(picture, R.to_rgb(raster.summary()))
+    assert raster.box_lines(rec.trajectory.end_time)[1:] == ["1 0  7.0", "0 1 12.0"]
+    assert files.markdown.read_text().startswith("# Report test")
+
+
+def test_report_folder_that_is_a_file(tmp_path: Path) -> None:
+    target = tmp_path / "taken"
+    target.write_text("x")
+    with pytest.raises(RobomoveError, match="not a folder"):
+        write_report(make_record(), target)
+
+
+def test_verdict_words() -> None:
+    assert make_record().verdict() == "verified: no violations"
+    assert make_record(checked=False).verdict() == "not checked"
+    assert not make_record(checked=False).verified
