@@ -184,7 +184,11 @@ def waypoint_candidates(line: Line, pos: Point, target: Point, size: float) -> l
 
 @dataclass(frozen=True)
 class _Leg:
-    """What a robot is heading for: a waypoint (with the line it detours) or its goal."""
+    """What a robot is heading for: a waypoint (with the line it detours) or its goal.
+
+    `passed` are the lines of the waypoints it has reached (never detoured again), `used`
+    those waypoints (never chosen again).
+    """
 
     target: Point
     line: LineKey | None
@@ -273,13 +277,17 @@ class PaperPlanner:
     def _route(self, pos: Point, leg: _Leg, lines: Sequence[Line], problem: Problem) -> _Leg:
         """Set the next waypoint while the straight path to the target meets a line."""
         size = problem.scenario.robot_size
+        chain = set(leg.used)  # reached before, or chosen earlier in this chain
+        if leg.line is not None:
+            chain.add(leg.target)
         for _ in range(MAX_NESTED_WAYPOINTS):
             line = self._first_line(pos, leg.target, size, lines, leg.passed)
             if line is None:
                 return leg
             for wp in waypoint_candidates(line, pos, leg.target, size):
-                if self._usable(wp, pos, leg.used, problem):
-                    leg = _Leg(wp, line.key, leg.passed, leg.used | {wp})
+                if self._usable(wp, pos, frozenset(chain), problem):
+                    leg = _Leg(wp, line.key, leg.passed, leg.used)
+                    chain.add(wp)
                     break
             else:
                 return leg  # no usable waypoint: head straight on (docs/paper.md)
@@ -351,7 +359,8 @@ class PaperPlanner:
                     o.failed = False
                 if self._at(new, w.leg.target):
                     if w.leg.line is not None:  # reached a waypoint: again head for the goal
-                        leg = _Leg(w.goal, None, w.leg.passed | {w.leg.line}, w.leg.used)
+                        passed = w.leg.passed | {w.leg.line}
+                        leg = _Leg(w.goal, None, passed, w.leg.used | {w.leg.target})
                         w.leg = self._route(new, leg, lines, problem)
                         self._legs[name].append((t1, w.leg))
                     if self._at(new, w.goal):
