@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import importlib
 import os
 import select
 import sys
@@ -37,22 +36,13 @@ DEFAULT_VIEW_FPS = 30.0
 # --------------------------------------------------------------------------- the run itself
 
 
-def _optional(module: str) -> Any:
-    """A robomove module that may not be installed in this build (None when missing)."""
-    try:
-        return importlib.import_module(module)
-    except ModuleNotFoundError as exc:
-        if exc.name == module:
-            return None
-        raise
-
-
 def run_scenario(
     path: str | None, *, planner: str | None = None, time_limit: float = 60.0
 ) -> RunRecord:
     """Load, plan, simulate and check one scenario file (None: the bundled paper scenario)."""
     from robomove.dsl import load
     from robomove.planners import get_planner
+    from robomove.results import compute_results
     from robomove.simulate import simulate
     from robomove.verify import verify
 
@@ -63,10 +53,16 @@ def run_scenario(
     name = planner or scenario.planner
     outcome = simulate(scenario, get_planner(name), time_limit=time_limit)
     violations = verify(scenario, outcome.trajectory)
-    results = None
-    results_mod = _optional("robomove.results")
-    if results_mod is not None and hasattr(results_mod, "compute_results"):
-        results = results_mod.compute_results(scenario, outcome.trajectory)
+    results = compute_results(
+        scenario,
+        outcome.trajectory,
+        violations=violations,
+        status=str(outcome.status),
+        planner=name,
+        plan_seconds=float(outcome.plan_seconds),
+        stats=outcome.stats,
+        messages=outcome.messages,
+    )
     return RunRecord(
         scenario=scenario,
         trajectory=outcome.trajectory,
@@ -77,7 +73,7 @@ def run_scenario(
         results=results,
         violations=violations,
         checked=True,
-        messages=list(getattr(outcome, "messages", [])),
+        messages=list(outcome.messages),
     )
 
 
@@ -87,13 +83,12 @@ def exit_code(record: RunRecord) -> int:
 
 
 def results_table(record: RunRecord) -> Table:
-    """The results as a rich table (robomove.results' own when it provides one)."""
-    results_mod = _optional("robomove.results")
-    if record.results is not None and results_mod is not None:
-        maker = getattr(results_mod, "results_table", None)
-        if maker is not None:
-            table: Table = maker(record.results)
-            return table
+    """The results as a rich table (robomove.results' own for a real run)."""
+    from robomove.results import Results
+    from robomove.results import results_table as make_table
+
+    if isinstance(record.results, Results):
+        return make_table(record.results)
     table = Table(title=record.title)
     for col in ("robot", "priority", "entered", "arrived", "distance", "status"):
         table.add_column(col, justify="left" if col in ("robot", "status") else "right")
@@ -106,20 +101,19 @@ def results_table(record: RunRecord) -> Table:
             "" if r.distance is None else f"{r.distance:.0f}",
             r.status.replace("_", " "),
         )
+    q = quality(record)
+    makespan = "-" if q["makespan"] is None else f"{q['makespan']:.1f}"
+    total = "-" if q["sum_of_arrival_times"] is None else f"{q['sum_of_arrival_times']:.1f}"
+    table.caption = (
+        f"{record.planner or '-'}: {record.status or '-'}; makespan {makespan} s; "
+        f"sum of arrival times {total} s; {record.verdict()}"
+    )
     return table
 
 
 def print_summary(record: RunRecord, console: Console) -> None:
-    """The non-terminal output: the results table, the quality figures and the verdict."""
+    """The non-terminal output: the results table (its caption: figures and verdict)."""
     console.print(results_table(record))
-    q = quality(record)
-    makespan = "-" if q["makespan"] is None else f"{q['makespan']:.1f} s"
-    total = "-" if q["sum_of_arrival_times"] is None else f"{q['sum_of_arrival_times']:.1f} s"
-    console.print(
-        f"planner {record.planner or '-'}: {record.status or '-'}; makespan {makespan}; "
-        f"sum of arrival times {total}; checker: {record.verdict()}",
-        highlight=False,
-    )
     for v in record.violations:
         console.print(f"  {v.kind}: {', '.join(v.subjects)} at {v.time:.2f} s", highlight=False)
 
