@@ -19,15 +19,12 @@ from typing import Any
 
 import numpy as np
 from rich.console import Console
-from rich.table import Table
 
 from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded, read_input
 from robomove.errors import RobomoveError
 from robomove.model import PLANNERS, Scenario
+from robomove.results import Results, compute_results, results_table, violations_table
 from robomove.simulate import RunOutcome
-from robomove.verify import Violation
-
-RESULTS_FORMAT = "robomove-results/1"
 
 
 def _positive(text: str) -> float:
@@ -95,19 +92,15 @@ def register(subparsers: Any) -> None:
 
 @dataclass
 class RunReport:
-    """Everything ``robomove run`` shows: the outcome, its checked violations, the source."""
+    """Everything ``robomove run`` shows: the simulated outcome and its results (the
+    checker's violations included)."""
 
-    source: str
     outcome: RunOutcome
-    violations: list[Violation]
-
-    @property
-    def scenario(self) -> Scenario:
-        return self.outcome.scenario
+    results: Results
 
     @property
     def verified(self) -> bool:
-        return not self.violations
+        return self.results.verified
 
     @property
     def exit_code(self) -> int:
@@ -115,18 +108,22 @@ class RunReport:
 
 
 def load_scenario(file: str | None) -> tuple[str, Scenario]:
-    """Read and parse `file` (None: the bundled paper scenario); errors are RobomoveErrors."""
+    """Read and parse `file` (None: the bundled paper scenario); errors are RobomoveErrors.
+
+    Returns the name to show for it and the scenario.
+    """
     from robomove import dsl
     from robomove.resources import scenario_path
 
     if file is None:
         path = scenario_path()
-        name, text = str(path), path.read_text(encoding="utf-8")
-        display = "scenarios/paper.rmv"
-    else:
-        name, text = read_input(file)
-        display = name
-    return display, dsl.parse(text, file=name)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise RobomoveError(f"{path}: cannot read: {exc.strerror}") from None
+        return "scenarios/paper.rmv", dsl.parse(text, file=str(path))
+    name, text = read_input(file)
+    return name, dsl.parse(text, file=name)
 
 
 def run_file(
@@ -143,152 +140,48 @@ def run_file(
     from robomove.verify import verify
 
     source, scenario = load_scenario(file)
-    chosen = planner or scenario.planner
     outcome = simulate(
         scenario,
-        get_planner(chosen),
+        get_planner(planner or scenario.planner),
         horizon=horizon,
         time_limit=time_limit,
         rng=np.random.default_rng(seed),
     )
-    return RunReport(source, outcome, verify(scenario, outcome.trajectory))
+    results = compute_results(
+        scenario,
+        outcome.trajectory,
+        violations=verify(scenario, outcome.trajectory),
+        status=outcome.status,
+        planner=outcome.planner,
+        plan_seconds=outcome.plan_seconds,
+        stats=outcome.stats,
+        messages=outcome.messages,
+    )
+    results.scenario = source
+    rank = {name: i for i, name in enumerate(outcome.priority)}
+    results.robots.sort(key=lambda r: rank.get(r.name, len(rank)))
+    return RunReport(outcome, results)
 
 
-# --------------------------------------------------------------------------- results
-
-
-def robot_rows(outcome: RunOutcome) -> list[dict[str, Any]]:
-    """Per robot, in priority order: the results-json.md fields."""
-    sc = outcome.scenario
-    traj = outcome.trajectory
-    robots = {r.name: r for r in sc.all_robots()}
-    rows = []
-    for name in outcome.priority:
-        robot = robots[name]
-        tr = traj.tracks.get(name)
-        row: dict[str, Any] = {
-            "name": name,
-            "priority": robot.priority,
-            "entered": None,
-            "arrived": None,
-            "distance": 0.0,
-            "waiting": 0.0,
-            "status": "never_entered",
-        }
-        if tr is None or not len(tr.times):
-            rows.append(row)
-            continue
-        times, xy = tr.times, tr.xy
-        row["entered"] = float(times[0])
-        steps = np.diff(xy, axis=0)
-        row["distance"] = float(np.sum(np.hypot(steps[:, 0], steps[:, 1])))
-        at_goal = np.all(np.abs(xy - np.asarray(robot.goal)) <= 1e-6, axis=1)
-        if tr.left is not None:
-            row["status"] = "removed"
-            stop = tr.left
-        elif at_goal[-1]:
-            k = len(at_goal) - 1
-            while k > 0 and at_goal[k - 1]:
-                k -= 1
-            row["arrived"] = float(times[k])
-            row["status"] = "arrived"
-            stop = float(times[k])
-        else:
-            row["status"] = "not_arrived"
-            stop = traj.end_time
-        still = np.all(np.abs(steps) <= 1e-12, axis=1)
-        dts = np.diff(np.minimum(times, stop))
-        waiting = float(np.sum(dts[still]))
-        if tr.left is None and not at_goal[-1]:
-            waiting += max(0.0, traj.end_time - float(times[-1]))  # standing still to the end
-        row["waiting"] = waiting
-        rows.append(row)
-    return rows
-
-
-def results_json(report: RunReport) -> dict[str, Any]:
-    """The object of results-json.md."""
-    out = report.outcome
-    rows = robot_rows(out)
-    arrivals = [r["arrived"] for r in rows if r["arrived"] is not None]
-    return {
-        "format": RESULTS_FORMAT,
-        "scenario": report.source,
-        "title": report.scenario.title,
-        "planner": out.planner,
-        "status": out.status,
-        "plan_seconds": round(out.plan_seconds, 6),
-        "makespan": max(arrivals) if arrivals else None,
-        "sum_of_arrival_times": float(sum(arrivals)),
-        "robots": rows,
-        "violations": [v.to_json() for v in report.violations],
-        "verified": report.verified,
-    }
-
-
-def _t(value: float | None) -> str:
-    return "-" if value is None else f"{value:.2f}"
-
-
-def results_table(report: RunReport) -> Table:
-    """The results as a rich table, one row per robot in priority order."""
-    out = report.outcome
-    title = report.scenario.title or report.source
-    table = Table(title=f"{title} — planner {out.planner}")
-    for col, justify in (
-        ("robot", "left"),
-        ("priority", "right"),
-        ("entered", "right"),
-        ("arrived", "right"),
-        ("distance", "right"),
-        ("waiting", "right"),
-        ("status", "left"),
-    ):
-        table.add_column(col, justify=justify)  # type: ignore[arg-type]
-    styles = {"arrived": "green", "removed": "cyan", "not_arrived": "red", "never_entered": "red"}
-    for r in robot_rows(out):
-        table.add_row(
-            r["name"],
-            str(r["priority"]),
-            _t(r["entered"]),
-            _t(r["arrived"]),
-            f"{r['distance']:.1f}",
-            f"{r['waiting']:.2f}",
-            f"[{styles[r['status']]}]{r['status']}[/]",
-        )
-    return table
+# --------------------------------------------------------------------------- output
 
 
 def print_report(report: RunReport, console: Console) -> None:
-    """The table, the run's figures, the messages and the checker's verdict."""
+    """The results table, the run's figures, the messages and the checker's verdict."""
     out = report.outcome
-    data = results_json(report)
-    console.print(results_table(report))
-    makespan = _t(data["makespan"])
+    title = f"{report.results.title or report.results.scenario} — planner {out.planner}"
+    console.print(results_table(report.results, title=title))
     console.print(
-        f"status [bold]{out.status}[/]  makespan {makespan}  "
-        f"sum of arrival times {data['sum_of_arrival_times']:.2f}  "
-        f"planning {out.plan_seconds:.3f} s ({out.replans} plans)  "
-        f"ended at {out.trajectory.end_time:.2f}"
+        f"status [bold]{out.status}[/]; planning {out.plan_seconds:.3f} s over "
+        f"{out.replans} plan(s); the run ended at {out.trajectory.end_time:.2f} s"
     )
     for m in out.messages:
         console.print(f"  {m}", markup=False, highlight=False)
     if report.verified:
         console.print("checker: [green]verified[/], no violations")
-        return
-    console.print(f"checker: [red]{len(report.violations)} violation(s)[/]")
-    vt = Table(show_header=True)
-    for col in ("kind", "subjects", "time", "where", "detail"):
-        vt.add_column(col)
-    for v in report.violations:
-        vt.add_row(
-            v.kind,
-            ", ".join(v.subjects),
-            f"{v.time:.3f}",
-            f"({v.where[0]:.1f}, {v.where[1]:.1f})",
-            v.detail,
-        )
-    console.print(vt)
+    else:
+        console.print(f"checker: [red]{len(report.results.violations)} violation(s)[/]")
+        console.print(violations_table(report.results.violations))
 
 
 def export_outputs(args: argparse.Namespace, report: RunReport) -> None:
@@ -319,7 +212,7 @@ def handle_run(args: argparse.Namespace) -> int:
         )
         export_outputs(args, report)
         if args.json:
-            print(json.dumps(results_json(report), indent=1))
+            print(json.dumps(report.results.to_json(), indent=1))
             for m in report.outcome.messages:
                 print(m, file=sys.stderr)
         else:
