@@ -99,7 +99,7 @@ def test_screen_fits_the_console_and_fills_the_results_in() -> None:
     assert "Two on a line" in joined
     assert "t =    2.0 s / 16.0 s" in joined
     assert "planner: hybrid (0.25 s), solved" in joined
-    assert "checker: verified, no violations" in joined
+    assert "checker: verified" in joined
     assert "arrived 0 of 2" in joined
     assert not re.search(r"\b4\.0\b", joined)
     later = "\n".join(plain(render(view.screen(Playback(16.0, time=5.0), 100, 24), 100, 24)))

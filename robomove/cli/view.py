@@ -161,8 +161,13 @@ def play_interactive(
     speed: float = 1.0,
     fps: float = DEFAULT_VIEW_FPS,
     trails: bool = True,
+    hold_at_end: float = 3.0,
 ) -> None:
-    """Play the run in the terminal until "q" (or its end, when no keyboard is attached)."""
+    """Play the run in the terminal until "q".
+
+    Without a keyboard (standard input not a terminal) it ends by itself `hold_at_end`
+    seconds after the end of the run.
+    """
     view = TerminalView(
         record.scenario,
         record.trajectory,
@@ -181,6 +186,11 @@ def play_interactive(
         while True:
             width, height = console.size
             live.update(view.screen(playback, width, height), refresh=True)
+            if fd is None and playback.finished:
+                # No keyboard: hold the last picture a moment, then end by ourselves.
+                finished_at = last if finished_at is None else finished_at
+                if time.monotonic() - finished_at >= hold_at_end:
+                    return
             keys = _read_keys(fd, last + period - time.monotonic())
             for key in keys:
                 if not playback.handle_key(key):
@@ -188,11 +198,6 @@ def play_interactive(
             now = time.monotonic()
             playback.advance(now - last)
             last = now
-            if fd is None and playback.finished:
-                # No keyboard: hold the last picture a moment, then end by ourselves.
-                finished_at = now if finished_at is None else finished_at
-                if now - finished_at > 3.0:
-                    return
 
 
 # --------------------------------------------------------------------------- sub-commands

@@ -260,7 +260,7 @@ class TerminalView:
                     Text(f"  {v.kind} {', '.join(v.subjects)} at {v.time:.1f} s", style="red")
                 )
         else:
-            grid.add_row(Text("checker: verified, no violations", style="green"))
+            grid.add_row(Text("checker: verified", style="green"))
         table = Table(
             "robot", "pri", "arrived", box=None, pad_edge=False, header_style="bold", expand=False
         )
