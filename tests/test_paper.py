@@ -15,7 +15,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from robomove import geometry
-from robomove.model import AddBlock, Block, Event, RemoveObstacle, Robot, Scenario, Wall
+from robomove.model import (
+    AddBlock,
+    AddRobot,
+    AddWall,
+    Block,
+    Event,
+    RemoveObstacle,
+    RemoveRobot,
+    Robot,
+    Scenario,
+    Wall,
+)
 from robomove.planners.paper import (
     Line,
     PaperPlanner,
@@ -25,6 +36,7 @@ from robomove.planners.paper import (
 )
 from robomove.simulate import RunOutcome, simulate
 from robomove.trajectory import Trajectory
+from robomove.verify import verify
 
 BOX = ((0.0, 0.0), (640.0, 0.0), (640.0, 480.0), (0.0, 480.0))
 
@@ -194,6 +206,11 @@ def test_rule_forward_into_vertical_line() -> None:
     ]
     assert points(out, "r")[-1] == (12.0, 200, 200)
     assert out.status == "solved"
+    # faithful to a fault: from (80, 80) the diagonal step sweeps the square across the
+    # line's top end (100, 100); the checker reports it (docs/paper.md, section 6)
+    [v] = verify(sc, out.trajectory)
+    assert (v.kind, v.subjects) == ("robot-wall", ("r", "w"))
+    assert v.time == pytest.approx(6.0)
 
 
 def test_rule_backward_into_vertical_line() -> None:
@@ -228,6 +245,7 @@ def test_rule_forward_into_horizontal_line() -> None:
     expected += [(400 + 20 * k, 280 + 16 * k) for k in range(1, 6)]
     assert moves(out, "r") == expected
     assert wall_hits(out.trajectory, sc) == []
+    assert verify(sc, out.trajectory) == []
 
 
 def test_rule_backward_into_horizontal_line() -> None:
@@ -239,6 +257,7 @@ def test_rule_backward_into_horizontal_line() -> None:
     expected += [(180 - 20 * k, 280 + 20 * k) for k in range(1, 5)]
     assert moves(out, "r") == expected
     assert wall_hits(out.trajectory, sc) == []
+    assert verify(sc, out.trajectory) == []
 
 
 def test_waypoint_candidates_follow_the_four_rules() -> None:
@@ -321,9 +340,11 @@ def test_separate_lanes_all_arrive_and_nothing_overlaps() -> None:
         Robot(str(i), (20, 20 + 40 * i), (580, 20 + 40 * i), priority=i % 2) for i in range(5)
     )
     robots += (Robot("5", (600, 300), (40, 300), speed=40),)
-    out = run(scenario(*robots))
+    sc = scenario(*robots)
+    out = run(sc)
     assert out.status == "solved"
     assert out.not_arrived == ()
+    assert verify(sc, out.trajectory) == []
     assert robot_overlaps(out.trajectory, 20) == []
     # 560 px in 20 px steps of 1 s each
     assert points(out, "0")[-1] == (28.0, 580, 20)
@@ -360,9 +381,12 @@ def test_two_corner_check_misses_an_overlap_and_the_checker_sees_it() -> None:
     sc = scenario(Robot("A", (0, 20), (100, 20)), Robot("B", (50, 10), (50, 10)))
     out = run(sc)
     assert moves(out, "A") == [(0, 20), (20, 20), (40, 20)]
-    hits = robot_overlaps(out.trajectory, 20)
-    assert [(a, b) for a, b, _t in hits] == [("A", "B")]
+    [v] = verify(sc, out.trajectory)
+    assert v.kind == "robot-robot" and sorted(v.subjects) == ["A", "B"]
     # A's square reaches x = 50 halfway through its second step: t = 1.5
+    assert v.time == pytest.approx(1.5)
+    hits = robot_overlaps(out.trajectory, 20)  # the small local check agrees
+    assert [(a, b) for a, b, _t in hits] == [("A", "B")]
     assert hits[0][2] == pytest.approx(1.5)
     assert out.status == "incomplete"
     assert out.not_arrived == ("A",)
@@ -410,12 +434,36 @@ def test_random_separate_lanes_always_arrive_cleanly(lanes: list[int], data: st.
         robots.append(
             Robot(f"r{i}", (x0, y), (x1, y), priority=data.draw(st.integers(0, 2)), speed=speed)
         )
-    out = run(scenario(*robots))
+    sc = scenario(*robots)
+    out = run(sc)
     assert out.status == "solved"
-    assert robot_overlaps(out.trajectory, 20) == []
+    assert verify(sc, out.trajectory) == []
     for r in robots:
         tr = out.trajectory.tracks[r.name]
         assert tuple(tr.xy[-1]) == r.goal
         steps = math.ceil(abs(r.goal[0] - r.start[0]) / 20)
         assert tr.times[-1] == pytest.approx(steps * 20 / (r.speed or 20))
         assert np.all(np.diff(tr.times) > 0)
+
+
+def test_events_with_the_paper_method() -> None:
+    """a steps along y = 0 (x = 20 k at t = k). c is added at 4.5 onto (100, 0), while a is
+    moving over it; a wall is added at 2.5 across a's way at x = 70; b is removed at 3."""
+    sc = scenario(
+        Robot("a", (0, 0), (200, 0)),
+        Robot("b", (0, 200), (400, 200)),
+        events=(
+            Event(2.5, AddWall(Wall("w", ((70, -10), (70, 30))))),
+            Event(3.0, RemoveRobot("b")),
+            Event(4.5, AddRobot(Robot("c", (100, 0), (100, 300)))),
+        ),
+    )
+    out = run(sc)
+    # the wall x = 70 is clear once a's left edge passes 70: t = 3.5
+    assert out.raised["w"] == pytest.approx(3.5, abs=1e-6)
+    # c's square [100, 120] is clear once a stands at x = 120 (touching): t = 6
+    assert out.entered["c"] == pytest.approx(6.0)
+    assert out.trajectory.tracks["b"].left == 3.0
+    assert out.trajectory.tracks["b"].xy.tolist()[-1] == [60.0, 200.0]
+    assert out.status == "solved"
+    assert verify(sc, out.trajectory) == []
