@@ -5,20 +5,22 @@ piecewise-linear breakpoints (t, x, y). Between breakpoints the robot moves line
 is a piece with zero velocity; after its last breakpoint it stays put until it leaves. For
 each named wall or block whose presence events change, the intervals during which it stands.
 
-The JSON form (``robomove-trajectory/1``) is documented in docs/trajectory.md.
+The JSON form (``robomove-trajectory/1``) is documented in docs/checker.md.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from robomove.errors import Diagnostic, InputFormatError
+from robomove.errors import Diagnostic, InputFormatError, RobomoveError
 
 FloatArray = npt.NDArray[np.float64]
 FORMAT = "robomove-trajectory/1"
@@ -38,7 +40,9 @@ class Track:
         self.times = np.asarray(self.times, dtype=np.float64).reshape(-1)
         self.xy = np.asarray(self.xy, dtype=np.float64).reshape(-1, 2)
         if len(self.times) != len(self.xy):
-            raise ValueError(f"track {self.name}: {len(self.times)} times but {len(self.xy)} points")
+            raise ValueError(
+                f"track {self.name}: {len(self.times)} times but {len(self.xy)} points"
+            )
 
     @property
     def entered(self) -> float | None:
@@ -79,7 +83,10 @@ class Trajectory:
                 {
                     "name": tr.name,
                     "left": tr.left,
-                    "points": [[float(t), float(x), float(y)] for t, (x, y) in zip(tr.times, tr.xy, strict=True)],
+                    "points": [
+                        [float(t), float(x), float(y)]
+                        for t, (x, y) in zip(tr.times, tr.xy, strict=True)
+                    ],
                 }
                 for tr in self.tracks.values()
             ],
@@ -110,19 +117,45 @@ class Trajectory:
                     raise fail(f"robot {name}: breakpoint times must not decrease")
                 if not np.all(np.isfinite(pts)):
                     raise fail(f"robot {name}: breakpoints must be finite numbers")
+                if name in tracks:
+                    raise fail(f"robot {name} appears twice")
                 left = entry.get("left")
-                tracks[name] = Track(name, pts[:, 0], pts[:, 1:], None if left is None else float(left))
+                if left is not None and not math.isfinite(float(left)):
+                    raise fail(f"robot {name}: left must be a finite number or null")
+                left_at = None if left is None else float(left)
+                tracks[name] = Track(name, pts[:, 0], pts[:, 1:], left_at)
             obstacles: dict[str, list[Interval]] = {}
             for entry in data.get("obstacles", []):
                 obstacles[str(entry["name"])] = [
                     (float(a), None if b is None else float(b)) for a, b in entry["present"]
                 ]
             end_time = float(data.get("end_time", 0.0))
+            if not math.isfinite(end_time):
+                raise fail("end_time must be a finite number")
+            for name, spans in obstacles.items():
+                if any(not math.isfinite(a) or (b is not None and not b >= a) for a, b in spans):
+                    raise fail(f"obstacle {name}: each interval is [start, end or null], "
+                               "finite, with end >= start")
         except InputFormatError:
             raise
         except (KeyError, TypeError, ValueError) as exc:
             raise fail(f"malformed trajectory: {exc}") from None
         return cls(tracks, obstacles, end_time)
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the JSON form to `path` atomically."""
+        from robomove.fileio import atomic_write_text
+
+        atomic_write_text(path, self.dumps() + "\n")
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Trajectory:
+        """Read a trajectory file; unreadable or malformed files raise RobomoveError."""
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise RobomoveError(f"{path}: cannot read trajectory: {exc}") from None
+        return cls.loads(text, file=str(path))
 
     @classmethod
     def loads(cls, text: str, *, file: str = "<trajectory>") -> Trajectory:

@@ -410,3 +410,54 @@ def test_json_roundtrip_of_violations_and_kinds() -> None:
     assert set(v.to_json()) == {"kind", "subjects", "time", "where"}
     assert "presence" in KINDS and len(KINDS) == 7
     assert not math.isnan(v.time)
+
+
+# ----------------------------------------------------------------- the command line
+
+SCENARIO_TEXT = """workspace 400 x 400
+wall w (50,90) -> (50,130)
+robot a (0,100) -> (100,100)
+robot b (0,200) -> (100,200)
+"""
+
+
+def _files(tmp_path, points_a):
+    sc = tmp_path / "s.rmv"
+    sc.write_text(SCENARIO_TEXT)
+    tr = Trajectory({"a": track("a", *points_a), "b": track("b", (0, 0, 200), (5, 100, 200))},
+                    {}, 5.0)
+    path = tmp_path / "t.json"
+    tr.save(path)
+    return str(sc), str(path)
+
+
+def test_cli_clean_and_dirty(tmp_path, capsys) -> None:
+    from robomove.cli import main
+
+    sc, tr = _files(tmp_path, [(0, 0, 100), (5, 0, 200 - 20)])  # along the left edge, clean
+    assert main(["verify", sc, tr]) == 0
+    assert "verified" in capsys.readouterr().out
+    sc, tr = _files(tmp_path, [(0, 0, 100), (5, 100, 100)])  # through wall w
+    assert main(["verify", sc, tr]) == 1
+    assert "robot-wall" in capsys.readouterr().out
+    assert main(["verify", sc, tr, "--json"]) == 1
+    data = json.loads(capsys.readouterr().out)
+    assert data["verified"] is False
+    assert data["violations"][0]["kind"] == "robot-wall"
+    assert data["violations"][0]["subjects"] == ["a", "w"]
+    assert data["violations"][0]["time"] == pytest.approx(1.5, abs=1e-6)
+
+
+def test_cli_bad_input_is_exit_2_without_traceback(tmp_path, capsys) -> None:
+    from robomove.cli import main
+
+    sc, tr = _files(tmp_path, [(0, 0, 100)])
+    assert main(["verify", sc, str(tmp_path / "missing.json")]) == 2
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    assert main(["verify", sc, str(bad)]) == 2
+    bad_sc = tmp_path / "bad.rmv"
+    bad_sc.write_text("workspace 400 x\n")
+    assert main(["verify", str(bad_sc), tr]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "error" in err
