@@ -80,6 +80,8 @@ _TERMINAL_WORDS: dict[str, str] = {
     "POINT": "a point such as (20,40)",
     "SIZE": "a size such as 640 x 480",
     "NUMBER": "a number",
+    "INT": "an integer",
+    "NAT": "a name",
     "IDENT": "a name",
     "STRING": 'a "quoted" string',
     "ARROW_POINT": "'->' and a point",
@@ -90,7 +92,6 @@ _TERMINAL_WORDS: dict[str, str] = {
 _NUMBER = r"-?[0-9]+(?:\.[0-9]+)?"
 _POINT_RE = re.compile(rf"\(\s*({_NUMBER})\s*,\s*({_NUMBER})\s*\)")
 _SIZE_RE = re.compile(rf"({_NUMBER})\s*x\s*({_NUMBER})")
-_NAME_INT_RE = re.compile(r"[0-9]+")
 _WORD_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*")
 _UNESCAPE_RE = re.compile(r"\\([\"\\])")
 
@@ -141,17 +142,6 @@ class ParsedFile:
         )
 
 
-class _LineError(Exception):
-    """Raised inside the transformer for a value the grammar lets through but the language
-    does not (a decimal priority, a negative name); turned into a ScenarioSyntaxError."""
-
-    def __init__(self, message: str, where: Located, hint: str | None = None) -> None:
-        super().__init__(message)
-        self.message = message
-        self.where = where
-        self.hint = hint
-
-
 # --------------------------------------------------------------------------- values of tokens
 
 
@@ -198,12 +188,6 @@ def _size(tok: Any) -> tuple[float, float]:
 
 
 def _name(tok: Any) -> str:
-    if tok.type == "NUMBER" and not _NAME_INT_RE.fullmatch(tok):
-        raise _LineError(
-            f"'{tok}' is not a name",
-            tok,
-            "a name is an identifier such as r1 or a non-negative integer such as 0",
-        )
     return str(tok)
 
 
@@ -278,12 +262,6 @@ class _Builder(lark.Transformer[Any, Any]):
             parts[word] = value
             parts[word + "_keyword"] = key
             if key.type == "PRIORITY":
-                if "." in value:
-                    raise _LineError(
-                        f"priority must be an integer, not {value}",
-                        value,
-                        "for example: priority 2",
-                    )
                 priority = int(value)
             else:
                 speed = float(value)
@@ -351,7 +329,11 @@ def parse_statements(text: str, *, file: str = "<scenario>") -> ParsedFile:
     """
     if text.startswith("\ufeff"):
         text = text[1:]
-    lines = tuple(text.splitlines())
+    # Lines as the grammar counts them: only "\n" ends a line (str.splitlines would also split
+    # at form feeds and other separators, which are spaces or string characters here).
+    lines = tuple(line.removesuffix("\r") for line in text.split("\n"))
+    if text.endswith("\n"):
+        lines = lines[:-1]
     if "\0" in text:
         raise ScenarioSyntaxError(
             [Diagnostic("this looks like a binary file, not a .rmv text", file, 1, 1)]
@@ -363,13 +345,10 @@ def parse_statements(text: str, *, file: str = "<scenario>") -> ParsedFile:
     gc.disable()
     try:
         statements = cast(list[Statement], _parser().parse(source))
-    except VisitError as exc:  # a transformer error, wrapped by lark
-        orig = exc.orig_exc
-        if isinstance(orig, _LineError):
-            raise _line_error(orig, file, lines) from None
+    except VisitError as exc:  # lark wraps what a transformer raises; show the real error
+        if isinstance(exc.orig_exc, RobomoveError):
+            raise exc.orig_exc from None
         raise
-    except _LineError as exc:
-        raise _line_error(exc, file, lines) from None
     except UnexpectedInput as exc:
         raise _syntax_error(exc, file, lines) from None
     finally:
@@ -502,10 +481,6 @@ def _diagnostic(
     return validate.diagnostic(message, where, file, lines, hint)
 
 
-def _line_error(exc: _LineError, file: str, lines: tuple[str, ...]) -> ScenarioSyntaxError:
-    return ScenarioSyntaxError([_diagnostic(exc.message, exc.where, file, lines, exc.hint)])
-
-
 def _describe(terminals: Iterator[str] | set[str] | frozenset[str]) -> list[str]:
     """Human words for a set of terminal names, keywords first, sorted, no duplicates."""
     words: set[str] = set()
@@ -606,7 +581,8 @@ def _syntax_error(exc: UnexpectedInput, file: str, lines: tuple[str, ...]) -> Sc
 
     # 2. A misspelt keyword inside the line.
     keywords = [_KEYWORD_TERMINALS[t] for t in expected if t in _KEYWORD_TERMINALS]
-    if word and keywords and found_type not in ("POINT", "NUMBER", "SIZE", "STRING"):
+    numeric = found_type in ("NUMBER", "INT", "NAT")
+    if word and keywords and not numeric and found_type not in ("POINT", "SIZE", "STRING"):
         close = difflib.get_close_matches(word.lower(), keywords, n=1, cutoff=0.5)
         hint = (
             f"did you mean '{close[0]}'?"
@@ -638,7 +614,20 @@ def _syntax_error(exc: UnexpectedInput, file: str, lines: tuple[str, ...]) -> Sc
             "write the start, an arrow and the goal: (20,20) -> (300,40)",
         )
 
-    # 5. A line that ends too early, or anything else.
+    # 5. A number where a name or an integer belongs.
+    if numeric and "NAT" in expected:
+        return diag(
+            f"'{found}' is not a name",
+            col0,
+            len(found),
+            "a name is an identifier such as r1 or a non-negative integer such as 0",
+        )
+    if numeric and expected == {"INT"}:
+        return diag(
+            f"priority must be an integer, not {found}", col0, len(found), "for example: priority 2"
+        )
+
+    # 6. A line that ends too early, or anything else.
     want = _join(_describe(expected))
     if found_type in ("_NL", "$END"):
         return diag(f"the line ends too early: expected {want}", col0, 1, None)
@@ -647,10 +636,8 @@ def _syntax_error(exc: UnexpectedInput, file: str, lines: tuple[str, ...]) -> Sc
         shown = word
     width = len(found) if found else 1
     hint = None
-    if "SIZE" in expected and found_type == "NUMBER":
+    if "SIZE" in expected and numeric:
         hint = "a size is written W x H, for example 640 x 480"
-    elif found_type == "NUMBER" and "." in found and ("IDENT" in expected):
-        hint = "a name is an identifier or a non-negative integer"
     if shown:
         return diag(f"unexpected '{shown}': expected {want}", col0, width, hint)
     return diag(f"expected {want}", col0, width, hint)
