@@ -629,7 +629,9 @@ def run_sweep(
 
 
 @contextlib.contextmanager
-def dask_executor(address: str, *, workers: int = 1) -> Iterator[Executor]:
+def dask_executor(
+    address: str, *, workers: int = 1, connect_timeout: float = 10.0
+) -> Iterator[Executor]:
     """An Executor running on the Dask cluster at `address` (``local`` starts a LocalCluster).
 
     Needs the optional extra ``robomove[cluster]``; every worker needs robomove installed and
@@ -652,7 +654,7 @@ def dask_executor(address: str, *, workers: int = 1) -> Iterator[Executor]:
         else:
             try:
                 client = stack.enter_context(
-                    Client(address, timeout="10s")  # type: ignore[no-untyped-call]
+                    Client(address, timeout=f"{connect_timeout}s")  # type: ignore[no-untyped-call]
                 )
             except OSError as exc:
                 raise RobomoveError(

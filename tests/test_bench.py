@@ -313,20 +313,28 @@ def test_bench_cli_process_pool(tmp_path: Path, capsys: pytest.CaptureFixture[st
 
 
 def test_bench_on_dask_local_cluster(tmp_path: Path) -> None:
+    """The same sweep on a Dask cluster: its executor directly, and `--scheduler ADDRESS`."""
     from dask.distributed import Client, LocalCluster
 
     m, _ = write_instance(tmp_path, agents=4)
     specs = bench.make_specs([m], agents=[2, 4], planners=["grid-lacam"], time_limit=5)
-    with (
-        LocalCluster(
-            n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
-        ) as cluster,
-        Client(cluster) as client,
-    ):
-        records = bench.run_sweep(specs, client.get_executor(pure=False))
     out = tmp_path / "dask.csv"
-    bench.write_csv(out, records)
-    check_csv(out, ["grid-lacam"], [2, 4])
+    with LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
+    ) as cluster:
+        with Client(cluster) as client:
+            records = bench.run_sweep(specs, client.get_executor(pure=False))
+        bench.write_csv(out, records)
+        check_csv(out, ["grid-lacam"], [2, 4])
+        cli_out = tmp_path / "dask-cli.csv"
+        args = ["bench", str(m), "-p", "lacam", "-a", "2,4", "-t", "5", "--csv", str(cli_out)]
+        assert main([*args, "--scheduler", cluster.scheduler_address]) == 0
+    check_csv(cli_out, ["lacam"], [2, 4])
+    with (
+        pytest.raises(RobomoveError, match="cannot reach the Dask scheduler"),
+        bench.dask_executor("tcp://127.0.0.1:9", connect_timeout=0.5),
+    ):
+        pass
 
 
 def test_process_pool_executor_directly(tmp_path: Path) -> None:
