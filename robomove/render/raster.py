@@ -399,7 +399,7 @@ class Rasterizer:
             return
         canvas[q0:q1, k0:k1] = fill
         side = min(c1 - c0, r1 - r0)
-        if edge is not None and side >= 4:
+        if edge is not None and side >= 8:  # on tiny squares a border would drown the fill
             canvas[q0:q1, k0] = edge if k0 == c0 else canvas[q0:q1, k0]
             canvas[q0:q1, k1 - 1] = edge if k1 == c1 else canvas[q0:q1, k1 - 1]
             canvas[q0, k0:k1] = edge if q0 == r0 else canvas[q0, k0:k1]
