@@ -235,11 +235,19 @@ def write_gif(
     """
     if not (scale > 0 and math.isfinite(scale)):
         raise RobomoveError(f"scale must be a positive number, not {scale}")
-    raster = Rasterizer(
-        scenario, trajectory, scale=scale, results=results, violations=violations, trails=trails
-    )
     schedule, used_speed = frame_schedule(
         trajectory, fps=fps, speed=speed, hold=hold, idle_cap=idle_cap, max_frames=max_frames
+    )
+    # A flagged robot stays red for at least two frames, however fast the playback.
+    flag = max(1.5, 2.0 * used_speed * frame_delay_cs(fps) / 100.0)
+    raster = Rasterizer(
+        scenario,
+        trajectory,
+        scale=scale,
+        results=results,
+        violations=violations,
+        trails=trails,
+        flag_seconds=flag,
     )
     frames = (raster.frame(f.time) for f in schedule)
     count = encode_gif(frames, [f.duration_ms for f in schedule], path)
