@@ -192,3 +192,26 @@ def test_bad_arguments_are_robomove_errors(tmp_path: Path) -> None:
         G.write_gif(sc, tr, tmp_path / "x.gif", fps=0)
     with pytest.raises(RobomoveError):
         G.encode_gif([], [], tmp_path / "x.gif")
+
+
+def test_flagged_robot_is_red_in_some_frame_even_when_fast(tmp_path: Path) -> None:
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class V:
+        kind: str
+        subjects: tuple[str, ...]
+        time: float
+        where: tuple[float, float]
+
+    sc, tr = run(moves_until=40.0, end=40.0)
+    out = tmp_path / "flag.gif"
+    G.write_gif(sc, tr, out, fps=2, speed=8.0, violations=[V("too-fast", ("0",), 13.0, (0, 0))])
+    red = R.PALETTE[R.FLAGGED]
+    robot_red = 0
+    with Image.open(out) as im:
+        for i in range(im.n_frames):
+            im.seek(i)
+            rgb = np.asarray(im.convert("RGB"))
+            robot_red += int(np.all(rgb == red, axis=2).sum() > 200)  # a square, not a cross
+    assert robot_red >= 1
