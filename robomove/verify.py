@@ -186,11 +186,25 @@ def _expand(los: Sequence[IntArray], his: Sequence[IntArray]) -> tuple[IntArray,
     return owner, comps
 
 
-def _combine(comps: Sequence[IntArray], base: Sequence[int], size: Sequence[int]) -> IntArray:
-    key = np.zeros(len(comps[0]), dtype=np.int64)
-    for c, b, s in zip(comps, base, size, strict=True):
-        key = key * s + (c - b)
-    return key
+def _keys(comps: Sequence[IntArray], base: Sequence[int], size: Sequence[int]) -> IntArray:
+    """One integer per cell: mixed-radix when it fits in 62 bits, else a dense relabelling."""
+    if math.prod(size) < 2**62:
+        key = np.zeros(len(comps[0]), dtype=np.int64)
+        for c, b, s in zip(comps, base, size, strict=True):
+            key = key * s + (c - b)
+        return key
+    _, inverse = np.unique(np.stack(comps, axis=1), axis=0, return_inverse=True)
+    return inverse.reshape(-1).astype(np.int64)
+
+
+def _first_common_cell(cell: Sequence[IntArray], lo_a: Sequence[IntArray],
+                       lo_b: Sequence[IntArray]) -> BoolArray:
+    """Whether `cell` is the first cell two boxes share (the maximum of their low corners),
+    so that a pair found in several shared cells is kept once."""
+    keep = np.ones(len(cell[0]), dtype=np.bool_)
+    for c, a, b in zip(cell, lo_a, lo_b, strict=True):
+        keep &= c == np.maximum(a, b)
+    return keep
 
 
 def _self_join(
@@ -202,7 +216,7 @@ def _self_join(
     base = [int(lo.min()) for lo in los]
     size = [int(hi.max()) - b + 1 for hi, b in zip(his, base, strict=True)]
     owner, comps = _expand(los, his)
-    keys = _combine(comps, base, size)
+    keys = _keys(comps, base, size)
     order = np.argsort(keys, kind="stable")
     k, o = keys[order], owner[order]
     n = len(k)
@@ -213,10 +227,9 @@ def _self_join(
     first = np.repeat(np.arange(n, dtype=np.int64), count)
     second = first + 1 + (np.arange(len(first), dtype=np.int64)
                           - np.repeat(np.cumsum(count) - count, count))
-    a, b, kk = o[first], o[second], k[first]
-    # keep each pair only in the first cell both boxes cover (their lo corners' maximum)
-    common = _combine([np.maximum(lo[a], lo[b]) for lo in los], base, size)
-    keep = common == kk
+    a, b = o[first], o[second]
+    cell = [c[order][first] for c in comps]
+    keep = _first_common_cell(cell, [lo[a] for lo in los], [lo[b] for lo in los])
     return a[keep], b[keep]
 
 
@@ -231,8 +244,10 @@ def _cross_join(
             for x, y, bb in zip(a_his, b_his, base, strict=True)]
     a_owner, a_comps = _expand(a_los, a_his)
     b_owner, b_comps = _expand(b_los, b_his)
-    a_keys = _combine(a_comps, base, size)
-    b_keys = _combine(b_comps, base, size)
+    n_a = len(a_owner)
+    both = _keys([np.concatenate((x, y)) for x, y in zip(a_comps, b_comps, strict=True)],
+                 base, size)
+    a_keys, b_keys = both[:n_a], both[n_a:]
     order = np.argsort(a_keys, kind="stable")
     a_sorted, a_own = a_keys[order], a_owner[order]
     start = np.searchsorted(a_sorted, b_keys, side="left")
@@ -241,10 +256,9 @@ def _cross_join(
     jb = np.repeat(np.arange(len(b_keys), dtype=np.int64), count)
     pos = np.repeat(start, count) + (np.arange(len(jb), dtype=np.int64)
                                      - np.repeat(np.cumsum(count) - count, count))
-    ia, ib, kk = a_own[pos], b_owner[jb], b_keys[jb]
-    common = _combine([np.maximum(x[ia], y[ib]) for x, y in zip(a_los, b_los, strict=True)],
-                      base, size)
-    keep = common == kk
+    ia, ib = a_own[pos], b_owner[jb]
+    cell = [c[jb] for c in b_comps]
+    keep = _first_common_cell(cell, [x[ia] for x in a_los], [y[ib] for y in b_los])
     return ia[keep], ib[keep]
 
 
@@ -504,16 +518,16 @@ class _Checker:
         dt = pc.t1 - pc.t0
         pos = dt[dt > 0]
         b = float(np.median(pos)) if len(pos) else 1.0
-        while True:
+        for _ in range(40):  # coarsen until the replicated entries fit (a bounded number)
             nx = np.ceil((np.maximum(pc.x0, pc.x1) + self.s) / c) - np.floor(
                 np.minimum(pc.x0, pc.x1) / c)
             ny = np.ceil((np.maximum(pc.y0, pc.y1) + self.s) / c) - np.floor(
                 np.minimum(pc.y0, pc.y1) / c)
             nt = np.ceil(pc.t1 / b) - np.floor(pc.t0 / b) + 1
-            total = float(np.sum(nx * ny * nt))
-            if total <= _MAX_ENTRIES or not len(pc):
-                return c, b
+            if float(np.sum(nx * ny * nt)) <= _MAX_ENTRIES:
+                break
             c, b = c * 2, b * 2
+        return c, b
 
     def robot_robot(self, pc: _Pieces) -> None:
         moving = np.flatnonzero(pc.t1 > pc.t0)

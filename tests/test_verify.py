@@ -461,3 +461,56 @@ def test_cli_bad_input_is_exit_2_without_traceback(tmp_path, capsys) -> None:
     assert main(["verify", str(bad_sc), tr]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and "error" in err
+
+
+# ----------------------------------------------------------------- pruning loses nothing
+
+
+@st.composite
+def crowds(draw: st.DrawFn) -> list[list[tuple[float, float, float]]]:
+    """Several robots with pieces of very different lengths in time and space."""
+    n = draw(st.integers(2, 7))
+    out = []
+    for _ in range(n):
+        k = draw(st.integers(1, 5))
+        t = float(draw(st.integers(0, 3)))
+        pts = []
+        for _ in range(k):
+            pts.append((t, float(draw(st.integers(-60, 200))), float(draw(st.integers(-60, 200)))))
+            t += draw(st.sampled_from([0.25, 0.5, 1.0, 3.0, 10.0]))
+        out.append(pts)
+    return out
+
+
+def _all_pairs_reference(ms, end: float) -> dict[tuple[str, str], float]:
+    found = {}
+    for i in range(len(ms)):
+        for j in range(i + 1, len(ms)):
+            t = _geometry_pair_verdict(ms[i], ms[j], end)
+            if t is not None:
+                found[(str(i), str(j))] = t
+    return found
+
+
+@pytest.mark.parametrize("max_entries", [None, 5])
+@settings(max_examples=60, deadline=None)
+@given(ms=crowds())
+def test_grid_hash_finds_every_colliding_pair(max_entries, ms) -> None:
+    import robomove.verify as rv
+
+    old = rv._MAX_ENTRIES
+    if max_entries is not None:
+        rv._MAX_ENTRIES = max_entries  # force the coarsening path
+    try:
+        robots = [Robot(str(i), m[0][1:], m[-1][1:]) for i, m in enumerate(ms)]
+        sc = scen(*robots, speed=1e6, workspace=((-100.0, -100.0), (300.0, -100.0),
+                                                 (300.0, 300.0), (-100.0, 300.0)))
+        end = max(m[-1][0] for m in ms) + 1
+        vs = verify(sc, traj(*(track(str(i), *m) for i, m in enumerate(ms)), end=end))
+    finally:
+        rv._MAX_ENTRIES = old
+    got = {v.subjects: v.time for v in vs if v.kind == "robot-robot"}
+    want = _all_pairs_reference(ms, end)
+    assert set(got) == set(want)
+    for k, t in want.items():
+        assert got[k] == pytest.approx(t, abs=1e-6)
