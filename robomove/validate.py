@@ -237,7 +237,7 @@ def _check_workspace(s: Scenario, r: _Reporter) -> bool:
             "list the corners in order, for example: workspace (0,0) (640,0) (640,480) (0,480)",
         )
         return False
-    if geometry.polygon_signed_area(poly) == 0:
+    if geometry.polygon_signed_area(poly) == 0 and _collinear(poly):
         r.add(
             "the workspace polygon has zero area",
             where,
@@ -253,6 +253,15 @@ def _check_workspace(s: Scenario, r: _Reporter) -> bool:
         )
         return False
     return True
+
+
+def _collinear(points: tuple[Point, ...]) -> bool:
+    """Whether all the points lie on one line (or coincide)."""
+    a = points[0]
+    b = next((p for p in points if p != a), None)
+    if b is None:
+        return True
+    return all((b[0] - a[0]) * (p[1] - a[1]) == (b[1] - a[1]) * (p[0] - a[0]) for p in points)
 
 
 def _named_obstacles(s: Scenario) -> list[tuple[Wall | Block, Event | None]]:
