@@ -175,3 +175,16 @@ def test_horizon_option_stops_the_run(tmp_path: Path, capsys: pytest.CaptureFixt
     assert code == 1
     assert data["status"] == "incomplete"
     assert {r["status"] for r in data["robots"]} == {"not_arrived"}
+
+
+def test_gif_option_writes_an_animation(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from PIL import Image
+
+    out = tmp_path / "lanes.gif"
+    code = main(["run", write(tmp_path, LANES), "--gif", str(out), "--fps", "5", "--scale", "0.5"])
+    capsys.readouterr()
+    assert code == 0
+    with Image.open(out) as im:
+        assert im.size[0] <= 400  # scale 0.5 of a 640 px wide workspace (plus the result strip)
+        assert getattr(im, "n_frames", 1) > 5
+        assert im.info["duration"] == 200

@@ -1,5 +1,6 @@
 """``robomove run [FILE] [--planner P] [--time-limit S] [--horizon S] [--json]
-[--trajectory OUT.json] [--seed N]``: simulate a scenario headless and judge the result.
+[--trajectory OUT.json] [--gif OUT.gif [--fps N] [--scale K]] [--seed N]``:
+simulate a scenario headless and judge the result.
 
 Prints the results table (robot, priority, entered, arrived, distance, waiting, status) and
 the independent checker's verdict with every violation; with ``--json`` prints exactly the
@@ -84,6 +85,13 @@ def register(subparsers: Any) -> None:
         metavar="OUT.json",
         help="also write the trajectory (robomove-trajectory/1) to this file",
     )
+    p.add_argument("--gif", metavar="OUT.gif", help="also write an animated GIF of the run")
+    p.add_argument(
+        "--fps", type=_positive, default=10.0, metavar="N", help="GIF frames a second (default 10)"
+    )
+    p.add_argument(
+        "--scale", type=_positive, default=1.0, metavar="K", help="GIF pixels per px (default 1)"
+    )
     p.set_defaults(handler=handle_run)
 
 
@@ -97,6 +105,7 @@ class RunReport:
 
     outcome: RunOutcome
     results: Results
+    scenario: Scenario
 
     @property
     def verified(self) -> bool:
@@ -160,7 +169,7 @@ def run_file(
     results.scenario = source
     rank = {name: i for i, name in enumerate(outcome.priority)}
     results.robots.sort(key=lambda r: rank.get(r.name, len(rank)))
-    return RunReport(outcome, results)
+    return RunReport(outcome, results, scenario)
 
 
 # --------------------------------------------------------------------------- output
@@ -197,6 +206,21 @@ def export_outputs(args: argparse.Namespace, report: RunReport) -> None:
             atomic_write_text(args.trajectory, report.outcome.trajectory.dumps() + "\n")
         except OSError as exc:
             raise RobomoveError(f"{args.trajectory}: cannot write: {exc.strerror}") from None
+    if getattr(args, "gif", None):
+        from robomove.render.gif import write_gif
+
+        try:
+            write_gif(
+                report.scenario,
+                report.outcome.trajectory,
+                args.gif,
+                fps=args.fps,
+                scale=args.scale,
+                results=report.results,
+                violations=report.results.violations,
+            )
+        except OSError as exc:
+            raise RobomoveError(f"{args.gif}: cannot write: {exc.strerror}") from None
 
 
 def handle_run(args: argparse.Namespace) -> int:
