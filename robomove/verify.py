@@ -74,7 +74,7 @@ class Violation:
     subjects: tuple[str, ...]
     time: float
     where: tuple[float, float]
-    detail: str = field(default="", compare=False)
+    detail: str = field(default="", compare=False, repr=False)
 
     def to_json(self) -> dict[str, Any]:
         """``{"kind", "subjects", "time", "where"}`` as in the results JSON."""
@@ -804,6 +804,19 @@ def verify(scenario: Scenario, trajectory: Trajectory) -> list[Violation]:
     Each (kind, subjects) appears once, at the first moment it happens. Kinds: robot-robot,
     robot-wall, robot-block, outside-workspace, too-fast, wrong-start, presence.
     An empty list means the trajectory is valid.
+
+    >>> from robomove.model import Robot, Scenario
+    >>> from robomove.trajectory import Track, Trajectory
+    >>> sc = Scenario(workspace=((0, 0), (200, 0), (200, 200), (0, 200)),
+    ...               robots=(Robot("a", (0, 0), (100, 0)), Robot("b", (100, 0), (0, 0))))
+    >>> head_on = Trajectory({"a": Track("a", [0, 5], [[0, 0], [100, 0]]),
+    ...                       "b": Track("b", [0, 5], [[100, 0], [0, 0]])}, {}, 5.0)
+    >>> [(v.kind, v.subjects, round(v.time, 6)) for v in verify(sc, head_on)]
+    [('robot-robot', ('a', 'b'), 2.0)]
+    >>> side_by_side = Trajectory({"a": Track("a", [0, 5], [[0, 0], [100, 0]]),
+    ...                            "b": Track("b", [0, 5], [[100, 20], [0, 20]])}, {}, 5.0)
+    >>> verify(sc, side_by_side)  # b starts off its start (100, 0): only that is wrong
+    [Violation(kind='wrong-start', subjects=('b',), time=0.0, where=(110.0, 30.0))]
     """
     return _Checker(scenario, trajectory).run()
 

@@ -71,6 +71,22 @@ def test_robot_robot_head_on() -> None:
                                "time": vs[0].time, "where": [60.0, 110.0]}
 
 
+@pytest.mark.parametrize("size", [7.5, 20.0, 33.0])
+def test_robot_size_is_honoured(size: float) -> None:
+    sc = Scenario(workspace=BOX, robots=(Robot("a", (0, 100), (100, 100)),
+                                         Robot("b", (100, 100), (0, 100))),
+                  robot_size_setting=size)
+    vs = verify(sc, traj(track("a", (0, 0, 100), (5, 100, 100)),
+                         track("b", (0, 100, 100), (5, 0, 100))))
+    assert only(vs, "robot-robot").time == pytest.approx((100 - size) / 40, abs=1e-6)
+    # side by side at exactly one robot size apart: touching, clean
+    sc2 = Scenario(workspace=BOX, robots=(Robot("a", (0, 0), (100, 0)),
+                                          Robot("b", (0, size), (100, size))),
+                   robot_size_setting=size)
+    assert verify(sc2, traj(track("a", (0, 0, 0), (5, 100, 0)),
+                            track("b", (0, 0, size), (5, 100, size)))) == []
+
+
 def test_robot_robot_between_breakpoints_is_found() -> None:
     # they cross at right angles in the middle of one long piece each: no sample is needed
     sc = scen(Robot("a", (0, 100), (200, 100)), Robot("b", (100, 0), (100, 200)))
