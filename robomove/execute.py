@@ -115,6 +115,12 @@ class _Builder:
         self.t.append(t1)
         self.p.append(p1)
 
+    def wait_until(self, t: float) -> None:
+        """Stay where it is until t."""
+        if t > self.t[-1]:
+            self.t.append(t)
+            self.p.append(self.p[-1])
+
     @property
     def now(self) -> float:
         return self.t[-1]
@@ -125,31 +131,6 @@ class _Builder:
 
     def arrays(self) -> tuple[FloatArray, FloatArray]:
         return compress(np.asarray(self.t), np.asarray(self.p, dtype=np.float64))
-
-
-def _moving_pairs_conflict(
-    moves: Sequence[tuple[Point, Point]], size: float, reach: float
-) -> list[tuple[int, int]]:
-    """Pairs of squares moving linearly over one common interval that overlap at some instant.
-    `reach` bounds how far apart two squares that can meet start (a bucket size)."""
-    cell = max(reach, size)
-    buckets: dict[tuple[int, int], list[int]] = {}
-    for k, (a, _b) in enumerate(moves):
-        buckets.setdefault((math.floor(a[0] / cell), math.floor(a[1] / cell)), []).append(k)
-    out: list[tuple[int, int]] = []
-    for k, (a0, a1) in enumerate(moves):
-        bx, by = math.floor(a0[0] / cell), math.floor(a0[1] / cell)
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                for m in buckets.get((bx + dx, by + dy), ()):
-                    if m <= k:
-                        continue
-                    b0, b1 = moves[m]
-                    if a0 == a1 and b0 == b1:
-                        continue  # two parked robots: the configuration is checked elsewhere
-                    if geometry.moving_squares_overlap(a0, a1, b0, b1, size) is not None:
-                        out.append((k, m))
-    return out
 
 
 def execute_plan(
@@ -177,21 +158,18 @@ def execute_plan(
     node_xy = [lattice.position(int(v)) for v in paths[0]]
     builders = [_Builder(start_time, tuple(map(float, origins[i]))) for i in range(n)]  # type: ignore[arg-type]
 
-    # 1. start legs, all over one common interval
-    legs = [_linf(origins[i], node_xy[i]) / speeds[i] for i in range(n)]
-    t2 = start_time + max(legs, default=0.0)
-    if t2 > start_time:
-        moves = [(builders[i].here, node_xy[i]) for i in range(n)]
-        clash = _moving_pairs_conflict(moves, s, p + s)
-        if clash:
-            a, b = clash[0]
-            raise PlanningError(
-                f"robots {label[a]} and {label[b]}: their straight legs to the lattice would "
-                "collide; hint: move one of them onto a lattice position, or change `grid`"
-            )
-        for i in range(n):
-            if legs[i] > 0:
-                builders[i].move(start_time, t2, node_xy[i])
+    # 1. start legs, all over one common interval when that is clean, else in rounds
+    dest = {i: node_xy[i] for i in range(n) if builders[i].here != node_xy[i]}
+    t2, stuck = _legs_in_rounds(builders, dest, speeds, start_time, s, 2 * (p + s))
+    if stuck:
+        others = [label[j] for j in range(n) if j not in set(stuck)]
+        raise PlanningError(
+            f"robot {label[stuck[0]]}: its straight leg to the lattice would collide with a "
+            f"robot nearby{' (' + ', '.join(others[:3]) + ')' if others else ''}; hint: move "
+            "it onto a lattice position, or change `grid`"
+        )
+    for b in builders:  # nobody starts the plan (or a goal leg) before every leg is done
+        b.wait_until(t2)
 
     # 2. the lattice plan
     leave_log: dict[int, list[tuple[int, float]]] = {}  # node -> [(robot, end of leaving)]
@@ -382,32 +360,65 @@ def _goal_legs(
                     t0 = max(t0, t_left)
         builders[i].move(t0, t0 + _linf(builders[i].here, g) / speeds[i], g)
     # the rest at the end, in rounds that are checked exactly
-    pending = [i for i in order if i in deferred]
-    clock = max(b.now for b in builders)
-    reach = 2 * (lattice.pitch + s)
+    pending = {i: goal[i] for i in order if i in deferred}
+    _t, stuck = _legs_in_rounds(
+        builders, pending, speeds, max(b.now for b in builders), s, 2 * (lattice.pitch + s)
+    )
+    return stuck
+
+
+def _legs_in_rounds(
+    builders: list[_Builder],
+    dest: dict[int, Point],
+    speeds: Sequence[float],
+    clock: float,
+    size: float,
+    reach: float,
+) -> tuple[float, list[int]]:
+    """Move the robots of `dest` straight to their points from `clock` on: all together over
+    one common interval when no two squares ever overlap that way, else in rounds of robots
+    that can (everyone else standing still). Returns the end time and the robots that could
+    not move at all."""
+    pending = list(dest)
     while pending:
         here = np.asarray([b.here for b in builders], dtype=np.float64)
         moving: list[int] = []
-        for i in pending:
-            a0, a1 = builders[i].here, goal[i]
-            near = np.nonzero(np.max(np.abs(here - np.asarray(a0)), axis=1) < reach)[0].tolist()
-            ok = True
-            for j in near:
-                if j == i:
-                    continue
-                b0 = builders[j].here
-                b1 = goal[j] if j in moving else b0
-                if geometry.moving_squares_overlap(a0, a1, b0, b1, s) is not None:
-                    ok = False
-                    break
-            if ok:
-                moving.append(i)
+        if _round_clear(builders, dest, pending, here, size, reach):
+            moving = list(pending)
+        else:
+            for i in pending:
+                if _round_clear(builders, dest, [*moving, i], here, size, reach):
+                    moving.append(i)
         if not moving:
-            return pending
-        dur = max(_linf(builders[k].here, goal[k]) / speeds[k] for k in moving)
+            return clock, pending
+        dur = max(_linf(builders[k].here, dest[k]) / speeds[k] for k in moving)
         for k in moving:
-            builders[k].move(clock, clock + dur, goal[k])
+            builders[k].move(clock, clock + dur, dest[k])
         clock += dur
         done = set(moving)
         pending = [i for i in pending if i not in done]
-    return []
+    return clock, []
+
+
+def _round_clear(
+    builders: list[_Builder],
+    goal: dict[int, Point],
+    moving: list[int],
+    here: FloatArray,
+    size: float,
+    reach: float,
+) -> bool:
+    """Whether the robots `moving` can all take their goal legs over one common interval while
+    everyone else stands still."""
+    mset = set(moving)
+    for i in moving:
+        a0, a1 = builders[i].here, goal[i]
+        near = np.nonzero(np.max(np.abs(here - np.asarray(a0)), axis=1) < reach)[0].tolist()
+        for j in near:
+            if j == i:
+                continue
+            b0 = builders[j].here
+            b1 = goal[j] if j in mset else b0
+            if geometry.moving_squares_overlap(a0, a1, b0, b1, size) is not None:
+                return False
+    return True

@@ -1,0 +1,170 @@
+"""The lattice planners end to end: the card's own properties, judged by the checker.
+
+Scenarios come from tests/strategies_mapf.py (solvable by construction); whole runs go through
+robomove.simulate and are judged by robomove.verify, which shares no code with the planners.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from robomove import validate
+from robomove.errors import PlanningError
+from robomove.model import Block, Robot, Scenario, Wall
+from robomove.planners import get_planner
+from robomove.planners.base import Problem, RobotState
+from robomove.resources import bundled_scenarios
+from robomove.simulate import simulate
+from robomove.verify import verify
+from tests.strategies_mapf import Generated, solvable_scenarios
+
+FAST = settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+
+
+def _run(scenario: Scenario, planner: str) -> tuple[str, tuple[str, ...], list[str], dict[str, object]]:
+    assert validate.check(scenario) == [], validate.check(scenario)
+    out = simulate(scenario, get_planner(planner), time_limit=20.0, rng=np.random.default_rng(0))
+    violations = [f"{v.kind} {v.subjects} at {v.time:g}" for v in verify(scenario, out.trajectory)]
+    return out.status, out.not_arrived, violations, dict(out.stats)
+
+
+@FAST
+@given(solvable_scenarios(), st.sampled_from(["hybrid", "lacam"]))
+def test_complete_planners_solve_solvable_scenarios(gen: Generated, planner: str) -> None:
+    status, not_arrived, violations, stats = _run(gen.scenario, planner)
+    assert violations == []
+    assert status == "solved", (status, not_arrived, stats)
+    assert not_arrived == ()
+    if planner == "hybrid":
+        assert stats["path"] in ("prioritized", "lacam")
+    else:
+        assert stats["path"] == "lacam"
+
+
+@FAST
+@given(solvable_scenarios())
+def test_prioritized_is_clean_whatever_it_says(gen: Generated) -> None:
+    status, not_arrived, violations, _stats = _run(gen.scenario, "prioritized")
+    assert violations == []
+    if status == "solved":
+        assert not_arrived == ()
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.one_of(
+        solvable_scenarios(max_robots=12, events="remove"),
+        solvable_scenarios(max_robots=12, events="add", off_lattice=False),
+    ),
+    st.sampled_from(["hybrid", "lacam"]),
+)
+def test_events_keep_runs_solved_and_clean(gen: Generated, planner: str) -> None:
+    status, not_arrived, violations, stats = _run(gen.scenario, planner)
+    assert violations == []
+    assert status == "solved", (status, not_arrived, stats)
+
+
+def _problem(scenario: Scenario) -> Problem:
+    states = tuple(
+        RobotState(r, r.start, 0.0, scenario.speed_of(r)) for r in scenario.priority_order()
+    )
+    return Problem(scenario, 0.0, states, scenario.walls, scenario.blocks, 1e6)
+
+
+@pytest.mark.parametrize("planner", ["hybrid", "lacam", "prioritized"])
+def test_two_robots_cannot_pass_in_a_one_wide_dead_end(planner: str) -> None:
+    # a corridor one robot wide, closed at both ends: the robots would have to swap
+    sc = Scenario(
+        workspace=((0, 0), (100, 0), (100, 20), (0, 20)),
+        robots=(Robot("a", (0, 0), (80, 0)), Robot("b", (80, 0), (0, 0))),
+    )
+    t0 = time.monotonic()
+    res = get_planner(planner).plan(
+        _problem(sc), deadline=time.monotonic() + 30, rng=np.random.default_rng(0)
+    )
+    assert time.monotonic() - t0 < 10  # reported, not hung (the bound is generous on purpose)
+    if planner == "prioritized":
+        assert res.status == "incomplete"
+        assert res.unplanned
+    else:
+        assert res.status == "infeasible"
+        assert res.stats["path"] == "lacam"
+
+
+@pytest.mark.parametrize("planner", ["hybrid", "lacam", "prioritized"])
+def test_goal_in_a_sealed_room_is_infeasible_and_named(planner: str) -> None:
+    room = Wall("room", ((100, 60), (160, 60), (160, 120), (100, 120), (100, 60)))
+    sc = Scenario(
+        workspace=((0, 0), (200, 0), (200, 200), (0, 200)),
+        walls=(room,),
+        robots=(Robot("in", (0, 0), (120, 80)), Robot("other", (0, 20), (40, 180))),
+    )
+    res = get_planner(planner).plan(
+        _problem(sc), deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
+    )
+    assert res.status == "infeasible"
+    assert "in" in res.unplanned and "other" not in res.unplanned
+    assert "robot(s) in" in res.message
+    # the other robot still gets where it is going
+    times, xy = res.tracks["other"]
+    assert xy[-1].tolist() == [40.0, 180.0]
+
+
+def test_blocked_leg_names_the_robot_and_hints() -> None:
+    sc = Scenario(
+        workspace=((0, 0), (200, 0), (200, 200), (0, 200)),
+        walls=(Wall("w", ((30, 0), (30, 100))),),
+        robots=(Robot("lost", (32, 40), (100, 100)),),  # rounds to (40, 40): fine
+    )
+    res = get_planner("hybrid").plan(
+        _problem(sc), deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
+    )
+    assert res.status == "solved"
+    bad = Scenario(
+        workspace=sc.workspace,
+        walls=(Wall("w", ((30, 0), (30, 100))), Wall("v", ((40, 30), (60, 30)))),
+        robots=(Robot("lost", (32, 28), (100, 100)),),  # rounds to (40, 20): through wall v
+    )
+    with pytest.raises(PlanningError, match=r"robot lost.*grid"):
+        get_planner("hybrid").plan(
+            _problem(bad), deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
+        )
+
+
+def test_tracks_start_at_ready_and_stats_are_reported() -> None:
+    sc = Scenario(
+        workspace=((0, 0), (200, 0), (200, 100), (0, 100)),
+        blocks=(Block("b", (60, 20), (40, 40)),),
+        robots=(Robot("a", (0, 0), (180, 80)), Robot("b", (180, 0), (0, 80), speed=35)),
+    )
+    states = (
+        RobotState(sc.robots[0], (0.0, 0.0), 1.5, 20.0),
+        RobotState(sc.robots[1], (180.0, 0.0), 2.0, 35.0),
+    )
+    pb = Problem(sc, 1.0, states, sc.walls, sc.blocks, 1e6)
+    res = get_planner("hybrid").plan(pb, deadline=time.monotonic() + 5, rng=np.random.default_rng(0))
+    assert res.status == "solved"
+    for st_ in states:
+        times, xy = res.tracks[st_.robot.name]
+        assert times[0] == st_.ready and tuple(xy[0]) == st_.position
+        assert times[1] >= 2.0  # nobody moves before the last robot is ready
+    assert res.stats["path"] == "prioritized"
+    assert int(res.stats["sum_of_costs"]) >= int(res.stats["lower_bound"]) == 26
+    assert int(res.stats["makespan"]) >= 13
+
+
+@pytest.mark.parametrize("planner", ["prioritized", "lacam", "hybrid"])
+def test_every_bundled_scenario_is_checker_clean(planner: str) -> None:
+    from robomove.dsl import load
+
+    for path in bundled_scenarios():
+        sc = load(path)
+        out = simulate(sc, get_planner(planner), time_limit=20.0, rng=np.random.default_rng(0))
+        assert verify(sc, out.trajectory) == [], path
