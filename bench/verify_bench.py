@@ -3,7 +3,8 @@
 Each robot walks at random (steps of one cell at full speed, or waits) inside its own 3 x 3
 block of lattice cells; blocks are separated by walls along their borders, so robots slide
 along walls and along each other's edges (touching, which is clean) without colliding. A
-second run adds a few deliberate collisions to time the reporting path.
+second run adds a few deliberate collisions to time the reporting path; a third, off the
+lattice, mixes piece durations from 0.05 s to 50 s.
 
 Usage: python bench/verify_bench.py [--robots N] [--pieces K] [--repeat R]
 """
@@ -66,6 +67,27 @@ def build(n_robots: int, n_pieces: int, rng: np.random.Generator) -> tuple[Scena
     return sc, Trajectory(tracks, {}, end)
 
 
+def build_mixed(n_robots: int, n_pieces: int, rng: np.random.Generator
+                ) -> tuple[Scenario, Trajectory]:
+    """Off-lattice random walks with piece durations from 0.05 s to 50 s (long waits among
+    short steps): the case a single time bucket handles badly."""
+    side = 3000.0
+    robots, tracks = [], {}
+    for i in range(n_robots):
+        dt = rng.choice([0.05, 1.0, 50.0], size=n_pieces, p=[0.6, 0.35, 0.05])
+        times = np.concatenate([[0.0], np.cumsum(dt)])
+        xy = np.cumsum(rng.normal(0, 0.5, size=(n_pieces + 1, 2)), axis=0)
+        xy = np.clip(xy + rng.uniform(0, side, 2), 0, side)
+        name = str(i)
+        robots.append(Robot(name, (float(xy[0, 0]), float(xy[0, 1])),
+                            (float(xy[-1, 0]), float(xy[-1, 1]))))
+        tracks[name] = Track(name, times, xy)
+    ws = ((0.0, 0.0), (side + SIZE, 0.0), (side + SIZE, side + SIZE), (0.0, side + SIZE))
+    sc = Scenario(workspace=ws, robots=tuple(robots), robot_size_setting=SIZE,
+                  speed_setting=100.0)
+    return sc, Trajectory(tracks, {}, max(float(t.times[-1]) for t in tracks.values()))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", type=int, default=1000)
@@ -92,6 +114,11 @@ def main() -> None:
     t0 = time.perf_counter()
     found = list(verify(sc, tr2))
     print(f"broken run: {time.perf_counter() - t0:.3f} s, {len(found)} violations")
+    sc3, tr3 = build_mixed(args.robots, args.pieces, rng)
+    t0 = time.perf_counter()
+    found = list(verify(sc3, tr3))
+    print(f"mixed durations (0.05 s to 50 s pieces, off-lattice): "
+          f"{time.perf_counter() - t0:.3f} s, {len(found)} violations")
 
 
 if __name__ == "__main__":

@@ -513,7 +513,7 @@ class _Checker:
     # ---------------------------------------------------------------- robot vs robot
 
     def grid(self, pc: _Pieces) -> tuple[float, float]:
-        """Cell size (pixels) and time bucket (seconds) for the grid hash."""
+        """Cell size (pixels) and base time bucket (seconds) for the grid hash."""
         c = max(self.s, 1e-9)
         dt = pc.t1 - pc.t0
         pos = dt[dt > 0]
@@ -523,28 +523,60 @@ class _Checker:
                 np.minimum(pc.x0, pc.x1) / c)
             ny = np.ceil((np.maximum(pc.y0, pc.y1) + self.s) / c) - np.floor(
                 np.minimum(pc.y0, pc.y1) / c)
-            nt = np.ceil(pc.t1 / b) - np.floor(pc.t0 / b) + 1
-            if float(np.sum(nx * ny * nt)) <= _MAX_ENTRIES:
+            if 2.0 * float(np.sum(nx * ny)) <= _MAX_ENTRIES:
                 break
-            c, b = c * 2, b * 2
+            c *= 2
         return c, b
+
+    def candidate_pairs(self, pc: _Pieces, idx: IntArray) -> tuple[IntArray, IntArray]:
+        """Pairs of pieces (rows of `pc` among `idx`) whose (t, x, y) boxes share a cell.
+
+        A hierarchical grid: a piece lives at the level whose time bucket (the base bucket
+        times 4 to the level) is at least its duration, so it spans at most two buckets there.
+        Each level is joined with itself and with every finer piece re-bucketed at that level,
+        so a long wait is neither replicated over thousands of buckets nor compared with
+        everything.
+        """
+        c, b = self.grid(pc)
+        s = self.s
+        t0, t1 = pc.t0[idx], pc.t1[idx]
+        x0, x1, y0, y1 = pc.x0[idx], pc.x1[idx], pc.y0[idx], pc.y1[idx]
+        cx = _cells(np.minimum(x0, x1), np.maximum(x0, x1) + s, c, closed=False)
+        cy = _cells(np.minimum(y0, y1), np.maximum(y0, y1) + s, c, closed=False)
+        ratio = np.maximum((t1 - t0) / b, 1.0)
+        level = np.ceil(np.log(ratio) / math.log(4.0) - 1e-9).astype(np.int64)
+        level = np.maximum(level, 0)
+        level += (t1 - t0) > b * 4.0 ** level
+        out_a: list[IntArray] = []
+        out_b: list[IntArray] = []
+        for lev in np.unique(level).tolist():
+            bucket = b * 4.0 ** lev
+            here = np.flatnonzero(level == lev)
+            th = _cells(t0[here], t1[here], bucket, closed=False)
+            ia, ib = _self_join([th[0], cx[0][here], cy[0][here]],
+                                [th[1], cx[1][here], cy[1][here]])
+            out_a.append(here[ia])
+            out_b.append(here[ib])
+            finer = np.flatnonzero(level < lev)
+            if len(finer):
+                tf = _cells(t0[finer], t1[finer], bucket, closed=False)
+                # the coarse side is the smaller one: it is sorted, the finer side searched
+                jc, jf = _cross_join([th[0], cx[0][here], cy[0][here]],
+                                     [th[1], cx[1][here], cy[1][here]],
+                                     [tf[0], cx[0][finer], cy[0][finer]],
+                                     [tf[1], cx[1][finer], cy[1][finer]])
+                out_a.append(here[jc])
+                out_b.append(finer[jf])
+        a = np.concatenate(out_a) if out_a else np.empty(0, np.int64)
+        bb = np.concatenate(out_b) if out_b else np.empty(0, np.int64)
+        return idx[a], idx[bb]
 
     def robot_robot(self, pc: _Pieces) -> None:
         moving = np.flatnonzero(pc.t1 > pc.t0)
         if len(moving) < 2:
             return
-        c, b = self.grid(pc)
         s = self.s
-        x0, x1, y0, y1 = pc.x0[moving], pc.x1[moving], pc.y0[moving], pc.y1[moving]
-        t0, t1 = pc.t0[moving], pc.t1[moving]
-        los, his = [], []
-        for lo, hi, size in ((t0, t1, b), (np.minimum(x0, x1), np.maximum(x0, x1) + s, c),
-                             (np.minimum(y0, y1), np.maximum(y0, y1) + s, c)):
-            ilo, ihi = _cells(lo, hi, size, closed=False)
-            los.append(ilo)
-            his.append(ihi)
-        ia, ib = _self_join(los, his)
-        i, j = moving[ia], moving[ib]
+        i, j = self.candidate_pairs(pc, moving)
         keep = pc.robot[i] != pc.robot[j]
         i, j = i[keep], j[keep]
         lo = np.maximum(pc.t0[i], pc.t0[j])
