@@ -90,6 +90,9 @@ _TERMINAL_WORDS: dict[str, str] = {
 }
 
 _NUMBER = r"-?[0-9]+(?:\.[0-9]+)?"
+# Coordinates, sizes, speeds and times are limited to this magnitude (a billion pixels or
+# seconds), so that the geometry never meets overflowing or infinite values.
+MAX_NUMBER = 1e9
 _POINT_RE = re.compile(rf"\(\s*({_NUMBER})\s*,\s*({_NUMBER})\s*\)")
 _SIZE_RE = re.compile(rf"({_NUMBER})\s*x\s*({_NUMBER})")
 _WORD_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*")
@@ -149,11 +152,26 @@ def _span(first: Located, last: Located) -> Span:
     return Span(first.line, first.column, last.end_line, last.end_column)
 
 
+class _TooLarge(Exception):
+    """Raised inside the transformer for a number beyond MAX_NUMBER."""
+
+    def __init__(self, where: Any) -> None:
+        super().__init__(str(where))
+        self.where = where
+
+
+def _float(text: str, tok: Any) -> float:
+    value = float(text)
+    if not -MAX_NUMBER <= value <= MAX_NUMBER:
+        raise _TooLarge(tok)
+    return value
+
+
 def _point(tok: Any) -> Point:
     """The value of a POINT or ARROW_POINT token."""
     m = _POINT_RE.search(tok)
     assert m is not None  # the terminal's own pattern
-    return (float(m.group(1)), float(m.group(2)))
+    return (_float(m.group(1), tok), _float(m.group(2), tok))
 
 
 class _PointPart:
@@ -184,7 +202,7 @@ class _PointPart:
 def _size(tok: Any) -> tuple[float, float]:
     m = _SIZE_RE.fullmatch(tok)
     assert m is not None
-    return (float(m.group(1)), float(m.group(2)))
+    return (_float(m.group(1), tok), _float(m.group(2), tok))
 
 
 def _name(tok: Any) -> str:
@@ -219,7 +237,7 @@ class _Builder(lark.Transformer[Any, Any]):
         return Statement(st.item, st.span, parts)
 
     def robot_size(self, c: list[Any]) -> Statement:
-        return self._setting(c, float(c[1]))
+        return self._setting(c, _float(c[1], c[1]))
 
     speed = robot_size
     grid = robot_size
@@ -264,7 +282,7 @@ class _Builder(lark.Transformer[Any, Any]):
             if key.type == "PRIORITY":
                 priority = int(value)
             else:
-                speed = float(value)
+                speed = _float(value, value)
         span = _span(c[0], c[-1])
         robot = Robot(_name(c[1]), _point(c[2]), _point(c[3]), priority, speed, span)
         return Statement(robot, span, parts, tuple(problems))
@@ -303,7 +321,7 @@ class _Builder(lark.Transformer[Any, Any]):
             else:
                 action = RemoveObstacle(name, "wall" if kind.type == "WALL" else "block")
         span = _span(at, last)
-        return Statement(Event(float(time), action, span), span, parts, problems)
+        return Statement(Event(_float(time, time), action, span), span, parts, problems)
 
 
 @functools.cache
@@ -349,6 +367,19 @@ def parse_statements(text: str, *, file: str = "<scenario>") -> ParsedFile:
         if isinstance(exc.orig_exc, RobomoveError):
             raise exc.orig_exc from None
         raise
+    except _TooLarge as exc:
+        where = exc.where
+        raise ScenarioSyntaxError(
+            [
+                _diagnostic(
+                    "this number is too large",
+                    where,
+                    file,
+                    lines,
+                    f"numbers must lie between -{MAX_NUMBER:.0f} and {MAX_NUMBER:.0f}",
+                )
+            ]
+        ) from None
     except UnexpectedInput as exc:
         raise _syntax_error(exc, file, lines) from None
     finally:

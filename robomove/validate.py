@@ -23,7 +23,7 @@ from __future__ import annotations
 import difflib
 import math
 from collections import defaultdict
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -586,28 +586,40 @@ def _check_placements(
         )
 
 
-def _overlapping_pairs(points: Iterable[Point], size: float) -> list[tuple[int, int]]:
-    """Index pairs (i < j) of squares that overlap with positive area, via buckets of side
-    `size` (overlapping squares sit in the same or neighbouring buckets)."""
+def _first_overlaps(squares: list[_Square], size: float) -> dict[int, int]:
+    """For each square, the first earlier square (lower index) that overlaps it with positive
+    area while both robots are present; squares with no such partner are left out.
+
+    Buckets of side `size`: overlapping squares sit in the same or neighbouring buckets, so
+    each square looks at nine buckets of earlier squares and stops at its first partner (a
+    file with all robots on one spot costs O(n), not O(n^2) reports).
+    """
     buckets: dict[tuple[int, int], list[int]] = defaultdict(list)
-    pts = list(points)
-    for i, (x, y) in enumerate(pts):
-        buckets[(math.floor(x / size), math.floor(y / size))].append(i)
-    pairs: list[tuple[int, int]] = []
-    for (cx, cy), members in buckets.items():
-        for dx, dy in ((0, 0), (1, -1), (1, 0), (1, 1), (0, 1)):
-            other = members if (dx, dy) == (0, 0) else buckets.get((cx + dx, cy + dy))
-            if not other:
-                continue
-            for a in members:
-                ax, ay = pts[a]
-                for b in other:
-                    if (dx, dy) == (0, 0) and b <= a:
-                        continue
-                    bx, by = pts[b]
-                    if abs(ax - bx) < size and abs(ay - by) < size:
-                        pairs.append((min(a, b), max(a, b)))
-    return sorted(pairs)
+    found: dict[int, int] = {}
+    floor = math.floor
+    for j, b in enumerate(squares):
+        bx, by = b.p
+        cx, cy = floor(bx / size), floor(by / size)
+        best: int | None = None
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                for i in buckets.get((cx + dx, cy + dy), ()):
+                    if best is not None and i >= best:
+                        break
+                    a = squares[i]
+                    ax, ay = a.p
+                    if (
+                        abs(ax - bx) < size
+                        and abs(ay - by) < size
+                        and a.entered < b.left
+                        and b.entered < a.left
+                    ):
+                        best = i
+                        break
+        if best is not None:
+            found[j] = best
+        buckets[(cx, cy)].append(j)
+    return found
 
 
 def _check_robot_overlaps(
@@ -615,13 +627,12 @@ def _check_robot_overlaps(
 ) -> None:
     size = s.robot_size
     for squares in (starts, goals):
-        for i, j in _overlapping_pairs((sq.p for sq in squares), size):
+        for j, i in sorted(_first_overlaps(squares, size).items()):
             a, b = squares[i], squares[j]
-            if a.entered < b.left and b.entered < a.left:  # present at the same time
-                r.add(
-                    f"the {b.which} square of robot '{b.robot.name}' at {pt(b.p)} overlaps the "
-                    f"{a.which} of robot '{a.robot.name}' at {pt(a.p)}{r.line_of(a.robot.span)}",
-                    r.where(b.robot.span, b.which),
-                    f"robots are {num(size)} x {num(size)} squares; two robots present at the "
-                    "same time need start squares (and goal squares) that do not overlap",
-                )
+            r.add(
+                f"the {b.which} square of robot '{b.robot.name}' at {pt(b.p)} overlaps the "
+                f"{a.which} of robot '{a.robot.name}' at {pt(a.p)}{r.line_of(a.robot.span)}",
+                r.where(b.robot.span, b.which),
+                f"robots are {num(size)} x {num(size)} squares; two robots present at the "
+                "same time need start squares (and goal squares) that do not overlap",
+            )

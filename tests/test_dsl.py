@@ -244,6 +244,9 @@ SYNTAX_ERRORS = [
     (WS + 'title "unterminated\n', 2, 7, "unexpected", ""),
     (WS + "at 6 add (0,0)\n", 2, 10, "unexpected '(0,0)'", ""),
     ("\0\1\2", 1, 1, "binary", ""),
+    (WS + "robot 0 (0,0) -> (20," + "9" * 400 + ")\n", 2, 15, "too large", "between"),
+    (WS + "at 10000000000 remove robot 0\n", 2, 4, "too large", "between"),
+    (WS + "speed -2000000000\n", 2, 7, "too large", "between"),
 ]
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -351,19 +353,37 @@ coords = st.integers(-10, 120).map(float)
 
 @settings(max_examples=120, deadline=None)
 @given(
-    st.lists(st.tuples(coords, coords), min_size=1, max_size=25),
+    st.lists(st.tuples(coords, coords, st.sampled_from([0.0, 2.0, 5.0])), min_size=1, max_size=25),
     st.sampled_from([10.0, 20.0, 7.5]),
 )
-def test_overlapping_pairs_match_brute_force(
-    points: list[tuple[float, float]], size: float
+def test_robot_overlaps_match_brute_force(
+    robots: list[tuple[float, float, float]], size: float
 ) -> None:
-    expected = [
-        (i, j)
-        for i in range(len(points))
-        for j in range(i + 1, len(points))
-        if geometry.square_overlaps_square(points[i], points[j], size)
+    """Each robot is reported once, against the first earlier robot it overlaps while both
+    are present (robots enter at 0, 2 or 5 s; the one at 2 s leaves at 5 s)."""
+    squares = [
+        validate._Square(
+            Robot(str(k), (x, y), (0.0, 0.0)), "start", (x, y), t, 5.0 if t == 2.0 else math.inf
+        )
+        for k, (x, y, t) in enumerate(robots)
     ]
-    assert validate._overlapping_pairs(points, size) == expected
+    expected = {}
+    for j, b in enumerate(squares):
+        for i in range(j):
+            a = squares[i]
+            together = a.entered < b.left and b.entered < a.left
+            if together and geometry.square_overlaps_square(a.p, b.p, size):
+                expected[j] = i
+                break
+    assert validate._first_overlaps(squares, size) == expected
+
+
+def test_many_robots_on_one_spot_are_reported_once_each() -> None:
+    text = WS + "".join(
+        f"robot r{i} (100,100) -> ({i * 20 % 600},{i // 30 * 20})\n" for i in range(600)
+    )
+    ds = errors(text)
+    assert len(ds) == 599 and all("overlaps the start of robot 'r0'" in d.message for d in ds)
 
 
 segments = st.tuples(coords, coords, coords, coords)
