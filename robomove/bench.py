@@ -780,6 +780,7 @@ class CurvePoint:
     runs: int
     solved: int
     median_seconds: float | None
+    median_soc_over_lb: float | None = None
 
     @property
     def success_rate(self) -> float:
@@ -787,17 +788,23 @@ class CurvePoint:
 
 
 def summarize(records: Iterable[RunRecord]) -> dict[str, dict[str, list[CurvePoint]]]:
-    """``{map: {planner: [CurvePoint by agents]}}``: success rate and median solved seconds."""
+    """``{map: {planner: [CurvePoint by agents]}}``: success rate, medians over solved runs."""
     groups: dict[tuple[str, str, int], list[RunRecord]] = {}
     for r in records:
         groups.setdefault((r.map, r.planner, r.agents), []).append(r)
     out: dict[str, dict[str, list[CurvePoint]]] = {}
     for (m, p, n), runs in sorted(groups.items()):
-        solved = [r.seconds for r in runs if r.status == "solved" and r.seconds is not None]
-        median = float(np.median(solved)) if solved else None
-        out.setdefault(m, {}).setdefault(p, []).append(
-            CurvePoint(n, len(runs), len(solved), median)
+        ok = [r for r in runs if r.status == "solved"]
+        secs = [r.seconds for r in ok if r.seconds is not None]
+        ratios = [r.soc_over_lb for r in ok if r.soc_over_lb is not None]
+        point = CurvePoint(
+            n,
+            len(runs),
+            len(ok),
+            float(np.median(secs)) if secs else None,
+            float(np.median(ratios)) if ratios else None,
         )
+        out.setdefault(m, {}).setdefault(p, []).append(point)
     return out
 
 
@@ -880,7 +887,9 @@ def render_plot(records: Iterable[RunRecord]) -> Any:
             draw.rectangle([x0, y0, x1, y1], outline="black")
             tw = draw.textlength("agents", font=small)
             draw.text(((x0 + x1) / 2 - tw / 2, y1 + 22), "agents", fill="black", font=small)
-            for p in planners:
+            for k, p in enumerate(planners):
+                # earlier planners are drawn wider, so a line hidden under a later one shows
+                width = 2 + 2 * (len(planners) - 1 - k)
                 pts = by_planner.get(p, [])
                 if col == 0:
                     xy = [(axes.px(pt.agents), axes.py(pt.success_rate)) for pt in pts]
@@ -891,9 +900,10 @@ def render_plot(records: Iterable[RunRecord]) -> Any:
                         if pt.median_seconds
                     ]
                 if len(xy) > 1:
-                    draw.line(xy, fill=color[p], width=2)
+                    draw.line(xy, fill=color[p], width=width, joint="curve")
+                r = 1 + width
                 for cx, cy in xy:
-                    draw.ellipse([cx - 3, cy - 3, cx + 3, cy + 3], fill=color[p])
+                    draw.ellipse([cx - r, cy - r, cx + r, cy + r], fill=color[p])
     return img
 
 

@@ -159,6 +159,8 @@ def _bench(args: argparse.Namespace) -> int:
     if not out.is_terminal:
         out = Console(width=140)  # a file or a pipe: no need to squeeze the table
     out.print(results_table(records))
+    if len({(r.map, r.planner, r.agents) for r in records}) < len(records):
+        out.print(summary_table(records))
     for r in records:
         if r.status != "solved" and r.message:
             console.print(f"{r.scen} x{r.agents} {r.planner}: {r.status}: {r.message}")
@@ -275,4 +277,29 @@ def results_table(records: Sequence[bench.RunRecord]) -> object:
             _fmt(r.peak_mb, 0),
         ]
         table.add_row(*cells)
+    return table
+
+
+def summary_table(records: Sequence[bench.RunRecord]) -> object:
+    """Per map, planner and agent count over all scenario files: solved share and medians."""
+    from rich.table import Table
+
+    table = Table(title="summary over scenario files (medians of solved runs)")
+    table.add_column("map")
+    table.add_column("planner")
+    table.add_column("agents", justify="right")
+    table.add_column("solved", justify="right")
+    table.add_column("seconds", justify="right")
+    table.add_column("soc/lb", justify="right")
+    for m, by_planner in bench.summarize(records).items():
+        for p, points in by_planner.items():
+            for pt in points:
+                table.add_row(
+                    m,
+                    p,
+                    str(pt.agents),
+                    f"{pt.solved}/{pt.runs}",
+                    _fmt(pt.median_seconds, 3),
+                    _fmt(pt.median_soc_over_lb, 3),
+                )
     return table
