@@ -95,7 +95,8 @@ _NUMBER = r"-?[0-9]+(?:\.[0-9]+)?"
 MAX_NUMBER = 1e9
 _POINT_RE = re.compile(rf"\(\s*({_NUMBER})\s*,\s*({_NUMBER})\s*\)")
 _SIZE_RE = re.compile(rf"({_NUMBER})\s*x\s*({_NUMBER})")
-_WORD_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*")
+# Words as a user sees them (any letters, so that a misspelling with an accent is one word).
+_WORD_RE = re.compile(r"[^\W\d][\w-]*")
 _UNESCAPE_RE = re.compile(r"\\([\"\\])")
 
 Parts = dict[str, Located]
@@ -581,6 +582,9 @@ def _syntax_error(exc: UnexpectedInput, file: str, lines: tuple[str, ...]) -> Sc
     col0 = col - 1
     start_col, word = _word_at(text, col0)
     hint: str | None
+    found_width = len(found)
+    if not found.isprintable():
+        found = found.encode("unicode_escape").decode("ascii")
 
     def diag(message: str, column0: int, width: int, hint: str | None) -> ScenarioSyntaxError:
         where = Span(line_no, column0 + 1, line_no, column0 + 1 + max(1, width))
@@ -658,17 +662,37 @@ def _syntax_error(exc: UnexpectedInput, file: str, lines: tuple[str, ...]) -> Sc
             f"priority must be an integer, not {found}", col0, len(found), "for example: priority 2"
         )
 
-    # 6. A line that ends too early, or anything else.
+    # 6. Strings: unquoted or not closed.
+    if "STRING" in expected:
+        if found.startswith('"'):
+            return diag(
+                "this string is not closed",
+                col0,
+                len(text) - col0,
+                'a string is written in double quotes on one line: "text"',
+            )
+        return diag(
+            f"unexpected '{word or found}': expected a \"quoted\" string",
+            col0,
+            len(word or found) or 1,
+            f'write the title in double quotes: title "{text[col0:].strip()}"',
+        )
+
+    # 7. A line that ends too early, or anything else.
     want = _join(_describe(expected))
     if found_type in ("_NL", "$END"):
         return diag(f"the line ends too early: expected {want}", col0, 1, None)
     shown = found if found else text[col0 : col0 + 1]
     if found_type == "" and word:
         shown = word
-    width = len(found) if found else 1
+    width = found_width or 1
     hint = None
     if "SIZE" in expected and numeric:
         hint = "a size is written W x H, for example 640 x 480"
+    elif found == "\\r":
+        hint = "lines end with a line feed (\\n) or \\r\\n, not a lone carriage return"
+    elif found and not found.isascii():
+        hint = "names and keywords use the ASCII letters, digits, '_' and '-'"
     if shown:
         return diag(f"unexpected '{shown}': expected {want}", col0, width, hint)
     return diag(f"expected {want}", col0, width, hint)
