@@ -617,7 +617,6 @@ class _Checker:
     def obstacles(self) -> list[_Obstacle]:
         """Every wall and block with its actual presence, checking it against the events."""
         sc, listed = self.sc, dict(self.tr.obstacles)
-        adds: dict[str, float] = {}
         removes: dict[str, float] = {}
         items: list[tuple[str, Wall | None, Block | None, float | None]] = []
         for i, w in enumerate(sc.walls):
@@ -629,15 +628,13 @@ class _Checker:
             if isinstance(act, AddWall):
                 label = act.wall.name if act.wall.name is not None else f"@{ei}"
                 items.append((label, act.wall, None, e.time))
-                adds.setdefault(label, e.time)
             elif isinstance(act, AddBlock):
                 label = act.block.name if act.block.name is not None else f"@{ei}"
                 items.append((label, None, act.block, e.time))
-                adds.setdefault(label, e.time)
             elif isinstance(act, RemoveObstacle):
                 removes.setdefault(act.name, e.time)
         out: list[_Obstacle] = []
-        known = set()
+        known: set[str] = set()
         for label, wall, block, t_add in items:
             known.add(label)
             t_rem = removes.get(label, math.inf)

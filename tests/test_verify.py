@@ -234,6 +234,20 @@ def test_presence_walls() -> None:
     assert only(vs, "robot-wall").subjects == ("a", "over")
 
 
+def test_presence_wall_lowered_early_or_unknown() -> None:
+    w = Wall("w", ((300, 0), (300, 50)))
+    plain = Wall("plain", ((350, 0), (350, 50)))
+    sc = scen(Robot("a", (0, 100), (0, 100)), walls=[w, plain],
+              events=[Event(6.0, RemoveObstacle("w"))])
+    vs = verify(sc, traj(track("a", (0, 0, 100)), end=10, obstacles={
+        "w": [(0.0, 4.0)],             # lowered at 4 s, its removal is at 6 s
+        "plain": [(0.0, 2.0), (3.0, None)],  # no events, yet missing from 2 s to 3 s
+        "ghost": [(1.0, None)]}))      # not in the scenario
+    got = {v.subjects: v.time for v in vs}
+    assert got == {("w",): 4.0, ("plain",): 2.0, ("ghost",): 1.0}
+    assert {v.kind for v in vs} == {"presence"}
+
+
 def test_event_wall_presence_respected() -> None:
     # the wall stands only from 4 s on; the robot passes it at 1.5 s: clean. Not listed: never
     # raised, also clean.
