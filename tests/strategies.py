@@ -6,6 +6,9 @@ each other and the walls (walls run along lattice lines), blocks take lattice ce
 robot uses, every robot gets its own start cell and its own goal cell, and events only remove
 what is present at their time.
 
+Valid is not solvable: walls may close a robot off from its goal. Draw small cases with the
+keyword arguments (``scenarios(max_robots=3, max_walls=0, max_events=0)``).
+
 Import it from other test files with ``from strategies import scenarios`` (pytest puts the
 tests folder on the path).
 """
