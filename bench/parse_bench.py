@@ -1,8 +1,9 @@
 """How long parsing and checking a generated 10,000-statement .rmv file takes.
 
 Run: ``.venv/bin/python bench/parse_bench.py [--statements N] [--repeat R]``. Prints the time of
-each stage (syntax, building the Scenario, the semantic checks) and the total, best and median
-of R runs. Target: total under 0.5 s for 10,000 statements.
+``dsl.parse`` (syntax and every check: what each command does) and, measured separately, of
+its stages (syntax, building the Scenario, the semantic checks), best and median of R runs.
+Target: total under 0.5 s for 10,000 statements.
 
 The file is valid, so every check runs to the end: robots on a 20 px lattice with distinct
 starts and goals, walls along lattice lines, blocks on free cells, and events that add and
@@ -12,6 +13,7 @@ remove robots and walls.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
@@ -76,9 +78,12 @@ def main() -> None:
     rows: dict[str, list[float]] = {"syntax": [], "build": [], "checks": [], "total": []}
     for _ in range(args.repeat):
         t0 = time.perf_counter()
+        scenario = dsl.parse(text, file="bench.rmv")  # what every command does
+        rows["total"].append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
         parsed = dsl.parse_statements(text, file="bench.rmv")
         t1 = time.perf_counter()
-        scenario, problems = dsl.build(parsed)
+        _, problems = dsl.build(parsed)
         t2 = time.perf_counter()
         problems += validate.check(scenario, parsed.source())
         t3 = time.perf_counter()
@@ -86,12 +91,12 @@ def main() -> None:
         rows["syntax"].append(t1 - t0)
         rows["build"].append(t2 - t1)
         rows["checks"].append(t3 - t2)
-        rows["total"].append(t3 - t0)
     print(
         f"parse + check of {n_lines} statements ({len(text) / 1e6:.2f} MB): "
         f"{len(scenario.all_robots())} robots, {len(scenario.walls)} walls, "
         f"{len(scenario.blocks)} blocks, {len(scenario.events)} events"
     )
+    print(f"  (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     for name, values in rows.items():
         print(f"  {name:7s} best {min(values):.3f} s   median {statistics.median(values):.3f} s")
     verdict = "meets" if min(rows["total"]) < 0.5 else "MISSES"

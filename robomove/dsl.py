@@ -14,6 +14,7 @@ missing ``->``); lark's token names never reach the user.
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 import functools
 import gc
@@ -325,6 +326,20 @@ class _Builder(lark.Transformer[Any, Any]):
         return Statement(Event(_float(time, time), action, span), span, parts, problems)
 
 
+@contextlib.contextmanager
+def _gc_paused() -> Iterator[None]:
+    """Pause the cyclic garbage collector. Parsing and checking allocate many small objects
+    and no reference cycles, and on a big file the collector's passes over them cost a fifth
+    of the time."""
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
 @functools.cache
 def _parser() -> lark.Lark:
     """The grammar, loaded once per process.
@@ -363,12 +378,9 @@ def parse_statements(text: str, *, file: str = "<scenario>") -> ParsedFile:
             [Diagnostic("this looks like a binary file, not a .rmv text", file, 1, 1)]
         )
     source = text if text.endswith("\n") else text + "\n"
-    # Parsing allocates many small objects and no cycles; pausing the cyclic garbage
-    # collector meanwhile saves a fifth of the time on big files.
-    paused = gc.isenabled()
-    gc.disable()
     try:
-        statements = cast(list[Statement], _parser().parse(source))
+        with _gc_paused():
+            statements = cast(list[Statement], _parser().parse(source))
     except VisitError as exc:  # lark wraps what a transformer raises; show the real error
         if isinstance(exc.orig_exc, RobomoveError):
             raise exc.orig_exc from None
@@ -388,9 +400,6 @@ def parse_statements(text: str, *, file: str = "<scenario>") -> ParsedFile:
         ) from None
     except UnexpectedInput as exc:
         raise _syntax_error(exc, file, lines) from None
-    finally:
-        if paused:
-            gc.enable()
     return ParsedFile(file, lines, tuple(statements))
 
 
@@ -484,9 +493,10 @@ def parse(text: str, *, file: str = "<scenario>", check: bool = True) -> Scenari
     ScenarioError listing every semantic problem of the file, in line order.
     """
     parsed = parse_statements(text, file=file)
-    scenario, diags = build(parsed)
-    if check:
-        diags.extend(validate.check(scenario, parsed.source()))
+    with _gc_paused():
+        scenario, diags = build(parsed)
+        if check:
+            diags.extend(validate.check(scenario, parsed.source()))
     if diags:
         diags.sort(key=lambda d: (d.line, d.column))
         raise ScenarioError(diags)
