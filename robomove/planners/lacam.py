@@ -20,9 +20,22 @@ reachable from the start has been expanded with all its constraints.
 
 The generator is PIBT (Okumura et al., AIJ 2022) under robomove's conflict rules (see
 robomove.graph): no vertex or swap conflicts and, unless ``graph.right_angle_follow``, an agent
-enters a node that another agent leaves only when both move in the same direction. So an agent
-pushed by priority inheritance has exactly one way out, straight on in its pusher's direction;
-chains of pushes are straight trains.
+enters a node that another agent leaves only when both move in the same direction. Adapted so:
+
+- priority inheritance: an agent i that wants the node of an undecided agent j pushes it; j
+  then picks its best way out other than back and staying. Only if j goes straight on may i
+  follow it this step; if j steps aside, i tries its next candidates (often waiting, to enter
+  the freed node next step). Among equally good ways out, j goes straight on when that is its
+  own way and steps aside when it is being pushed away from its goal (so an agent resting at
+  its goal is not shoved along the pusher's whole path). While j decides, i is marked busy so
+  no third agent follows i into a node i may not leave after all;
+- LaCAM3's swap emulation (Okumura, AAMAS 2024) for head-on meetings in corridors: the agent
+  retreats and pulls the other behind it, used only where the pull is a straight move;
+- candidates are ordered by distance to the goal, ties going to free nodes, then at random.
+
+Every PIBT step is checked against the rules when constraints are present (constrained agents
+are placed first and may clash); without constraints PIBT keeps them by construction, and the
+tests check every returned plan with `robomove.graph.plan_violations`.
 
 Configurations are hashed as the bytes of int32 arrays. Distances come from one batched BFS
 (robomove.distances); the PIBT loop itself runs in plain Python over lists, with each agent's
@@ -100,7 +113,9 @@ class _Search:
         self.goal_key = goals.astype(np.int32).tobytes()
         self.right_angle_follow = graph.right_angle_follow
         self.generated = 0
-        self.side_first = True
+        self.use_swap = True  # LaCAM3's swap emulation in PIBT
+        self.pibt_runs = 1  # PIBT runs per low-level node, the best (g + h) kept (LaCAM3: 10)
+        self.degree: list[int] = (graph.neighbors >= 0).sum(axis=1).tolist()
 
     # ----- high-level nodes -----
 
@@ -133,6 +148,11 @@ class _Search:
         prio[at_goal] = parent.priorities[at_goal] - np.floor(parent.priorities[at_goal])
         g = parent.g + self.edge_cost(parent.key, key)
         return self._node(key, parent, g, prio, q)
+
+    def edge_cost_arrays(self, a: IntArray, b: IntArray) -> int:
+        """`edge_cost` of two configurations given as arrays."""
+        rest = (a == self.goals) & (b == self.goals)
+        return int(self.n - np.count_nonzero(rest))
 
     def edge_cost(self, key_from: bytes, key_to: bytes) -> int:
         """LaCAM*'s transition cost: agents that are not resting at their goal."""
@@ -167,96 +187,201 @@ class _Search:
         nbr = self.nbr
         occ_now = self.occ_now
         occ_next = self.occ_next
-        q_to = [-1] * n
-        dirs = [-1] * n
         for i, u in enumerate(q_from):
             occ_now[u] = i
-        ok = True
         _, who, where = constraint
-        for c, v in zip(who, where, strict=True):
-            if occ_next[v] >= 0:
-                ok = False
+        q_to: list[int] = []
+        dirs: list[int] = []
+        cand: list[list[int]] = []
+        cdist: list[list[int]] = []
+        follow_any = self.right_angle_follow
+
+        dist = self.dist
+        deg = self.degree
+        goal_list = self.goal_list
+        use_swap = self.use_swap
+
+        def others(v: int, came: int) -> tuple[int, int]:
+            """Neighbours of v other than `came` and than dead ends where an agent rests at
+            its goal: how many, and the last one."""
+            count = 0
+            last = -1
+            for w in nbr[v][:4]:
+                if w < 0 or w == came:
+                    continue
+                a = occ_now[w]
+                if deg[w] == 1 and a >= 0 and goal_list[a] == w:
+                    continue
+                count += 1
+                last = w
+            return count, last
+
+        def swap_required(pusher: int, puller: int, v_pusher: int, v_puller: int) -> bool:
+            """Whether pushing the puller back is hopeless: behind it a corridor without
+            branches runs the way the pusher must go (LaCAM3's swap test)."""
+            dp = dist[pusher]
+            while dp[v_puller] < dp[v_pusher]:
+                count, nxt = others(v_puller, v_pusher)
+                if count >= 2:
+                    return False
+                if count == 0:
+                    break
+                v_pusher, v_puller = v_puller, nxt
+            dq = dist[puller]
+            return bool(
+                dq[v_pusher] < dq[v_puller] and (dp[v_pusher] == 0 or dp[v_puller] < dp[v_pusher])
+            )
+
+        def swap_possible(v_pusher: int, v_puller: int) -> bool:
+            """Whether retreating from v_pusher through v_puller reaches a branch."""
+            origin = v_pusher
+            while v_puller != origin:
+                count, nxt = others(v_puller, v_pusher)
+                if count >= 2:
+                    return True
+                if count == 0:
+                    return False
+                v_pusher, v_puller = v_puller, nxt
+            return False
+
+        def swap_partner(i: int, u: int, best: int) -> int:
+            """The agent i should swap with by retreating and pulling it, or -1."""
+            j = occ_now[best]
+            if j >= 0 and dirs[j] < 0 and swap_required(i, j, u, best) and swap_possible(best, u):
+                return j
+            for w in nbr[u][:4]:
+                if w < 0 or w == best:
+                    continue
+                k = occ_now[w]
+                if k >= 0 and swap_required(k, i, u, best) and swap_possible(best, u):
+                    return k
+            return -1
+
+        def pibt(i: int, mode: int) -> bool:
+            """Give agent i its next node; True when it leaves its current node.
+
+            mode FREE: any candidate. 0-3: an agent constrained to enter i's node moves
+            that way, so i must go straight on. PUSHED + d: an agent moving in direction d
+            wants i's node: i moves anywhere but back (the pusher follows only when i
+            goes straight on, or at any angle when right_angle_follow)."""
+            u = q_from[i]
+            nu = nbr[u]
+            partner = -1
+            if mode == FREE:
+                cands = cand[i]
+                if use_swap and cands[0] != STAY:
+                    partner = swap_partner(i, u, nu[cands[0]])
+                    if partner >= 0:
+                        cands = cands[::-1]
+                        if not follow_any:
+                            # the pull works only if i retreats straight away from the
+                            # partner; otherwise the retreat gains nothing
+                            first = next(d for d in cands if d == STAY or nu[d] >= 0)
+                            ds = nbr[q_from[partner]].index(u)
+                            if first != ds:
+                                cands = cand[i]
+                                partner = -1
+            elif mode < PUSHED:
+                cands = [mode]
+            else:
+                pd = mode - PUSHED
+                back = pd ^ 1
+                ci = cand[i]
+                di = cdist[i]
+                stay_d = di[ci.index(STAY)]
+                straight_d = _BIG
+                for k in range(5):
+                    if ci[k] == pd:
+                        straight_d = di[k]
+                # among equally near ways out, go straight on (the pusher follows) when
+                # that is the agent's own way, else step aside out of the pusher's path
+                flag = 1 if straight_d > stay_d else -1
+                ranked = sorted(
+                    (di[k], flag if ci[k] == pd else 0, k, ci[k])
+                    for k in range(5)
+                    if ci[k] != STAY and ci[k] != back
+                )
+                cands = [r[3] for r in ranked]
+            for d in cands:
+                v = nu[d]
+                if v < 0 or occ_next[v] >= 0:
+                    continue
+                if d != STAY:
+                    j = occ_now[v]
+                    if j >= 0:
+                        dj = dirs[j]
+                        if dj < 0:
+                            occ_next[v] = i
+                            q_to[i] = v
+                            dirs[i] = BUSY  # nobody may follow i until this is settled
+                            if pibt(j, PUSHED + d) and (dirs[j] == d or follow_any):
+                                dirs[i] = d
+                                return True
+                            # j stays, or leaves at a right angle: v is not for i now
+                            if occ_next[v] == i:
+                                occ_next[v] = -1
+                            continue
+                        if dj == BUSY or dj == d ^ 1:  # busy, or a swap
+                            continue
+                        if dj != d and not follow_any:
+                            continue
+                occ_next[v] = i
+                q_to[i] = v
+                dirs[i] = d
+                if partner >= 0 and d != STAY and dirs[partner] < 0 and occ_next[u] < 0:
+                    # LaCAM3's swap: pull the partner into the node i leaves
+                    ds = nbr[q_from[partner]].index(u)
+                    if ds == d or follow_any:
+                        occ_next[u] = partner
+                        q_to[partner] = u
+                        dirs[partner] = ds
+                return d != STAY
+            occ_next[u] = i
+            q_to[i] = u
+            dirs[i] = STAY
+            return False
+
+        best: IntArray | None = None
+        best_f = -1
+        for _run in range(self.pibt_runs):
+            q_to = [-1] * n
+            dirs = [-1] * n
+            ok = True
+            for c, v in zip(who, where, strict=True):
+                if occ_next[v] >= 0:
+                    ok = False
+                    break
+                q_to[c] = v
+                dirs[c] = nbr[q_from[c]].index(v)
+                occ_next[v] = c
+            if ok:
+                cand, cdist = self.sorted_candidates(q_arr)
+                for i in node.order:
+                    if q_to[i] < 0:
+                        k = occ_next[q_from[i]]
+                        pibt(i, dirs[k] if k >= 0 else FREE)
+                if who:
+                    ok = self._valid(q_from, q_to, dirs)
+            for v in q_to:
+                if v >= 0:
+                    occ_next[v] = -1
+            self.generated += 1
+            if not ok:
+                if len(set(where)) != len(where):
+                    break  # the constraint itself is a vertex conflict
+                continue
+            arr = np.array(q_to, dtype=np.int64)
+            if self.pibt_runs == 1:
+                best = arr
                 break
-            q_to[c] = v
-            dirs[c] = nbr[q_from[c]].index(v)
-            occ_next[v] = c
-        if ok:
-            cand, cdist = self.sorted_candidates(q_arr)
-            follow_any = self.right_angle_follow
-            side_first = self.side_first
-
-            def pibt(i: int, mode: int) -> bool:
-                """Give agent i its next node; True when it leaves its current node.
-
-                mode FREE: any candidate. 0-3: an agent constrained to enter i's node moves
-                that way, so i must go straight on. PUSHED + d: an agent moving in direction d
-                wants i's node: i moves anywhere but back (the pusher follows only when i
-                goes straight on, or at any angle when right_angle_follow)."""
-                u = q_from[i]
-                nu = nbr[u]
-                if mode == FREE:
-                    cands = cand[i]
-                elif mode < PUSHED:
-                    cands = [mode]
-                else:
-                    pd = mode - PUSHED
-                    back = pd ^ 1
-                    ci = cand[i]
-                    di = cdist[i]
-                    cands = [ci[k] for k in range(5) if ci[k] != STAY and ci[k] != back]
-                    if side_first:
-                        dd = [di[k] for k in range(5) if ci[k] != STAY and ci[k] != back]
-                        # among equally near candidates, step aside before going straight on
-                        k0 = cands.index(pd) if pd in cands else -1
-                        if k0 >= 0 and k0 + 1 < len(cands) and dd[k0 + 1] == dd[k0]:
-                            cands[k0], cands[k0 + 1] = cands[k0 + 1], cands[k0]
-                for d in cands:
-                    v = nu[d]
-                    if v < 0 or occ_next[v] >= 0:
-                        continue
-                    if d != STAY:
-                        j = occ_now[v]
-                        if j >= 0:
-                            dj = dirs[j]
-                            if dj < 0:
-                                occ_next[v] = i
-                                q_to[i] = v
-                                dirs[i] = BUSY  # nobody may follow i until this is settled
-                                if pibt(j, PUSHED + d) and (dirs[j] == d or follow_any):
-                                    dirs[i] = d
-                                    return True
-                                # j stays, or leaves at a right angle: v is not for i now
-                                if occ_next[v] == i:
-                                    occ_next[v] = -1
-                                continue
-                            if dj == BUSY or dj == d ^ 1:  # busy, or a swap
-                                continue
-                            if dj != d and not follow_any:
-                                continue
-                    occ_next[v] = i
-                    q_to[i] = v
-                    dirs[i] = d
-                    return d != STAY
-                occ_next[u] = i
-                q_to[i] = u
-                dirs[i] = STAY
-                return False
-
-            for i in node.order:
-                if q_to[i] < 0:
-                    k = occ_next[q_from[i]]
-                    pibt(i, dirs[k] if k >= 0 else FREE)
-            if who:
-                ok = self._valid(q_from, q_to, dirs)
+            f = self.h_value(arr) + self.edge_cost_arrays(q_arr, arr)
+            if best is None or f < best_f:
+                best, best_f = arr, f
         for u in q_from:
             occ_now[u] = -1
-        for v in q_to:
-            if v >= 0:
-                occ_next[v] = -1
-        self.generated += 1
-        if not ok:
+        if best is None:
             return None
-        return np.array(q_to, dtype=np.int32).tobytes()
+        return best.astype(np.int32).tobytes()
 
     def _valid(self, q_from: list[int], q_to: list[int], dirs: list[int]) -> bool:
         """Whether the step q_from -> q_to keeps the conflict rules (occ_now still set)."""
