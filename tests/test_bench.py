@@ -356,3 +356,12 @@ def test_import_cli_round_trip(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert main(["import", str(m), "--agents", "3"]) == 2
     assert "needs a scenario file" in capsys.readouterr().err
     assert main(["import", str(tmp_path / "missing.map")]) == 2
+
+
+def test_memory_limit_is_reported(tmp_path: Path) -> None:
+    m, _ = write_instance(tmp_path, agents=2)
+    (spec,) = bench.make_specs(
+        [m], agents=[2], planners=["lacam"], time_limit=5, memory_limit_mb=120
+    )
+    record = bench.run_isolated(spec)
+    assert record.status == "error" and "out of memory" in record.message
