@@ -542,7 +542,18 @@ def _check_placements(
     boxes = [ob.bbox() for ob in obstacles]
     hits: dict[int, int] = {}  # square index -> first obstacle it meets
     floor = math.floor
-    for k, sq in enumerate(squares):
+    # Only squares with an obstacle in one of their (at most four) buckets need a closer look;
+    # find them with numpy (bucket keys as complex numbers: exact for these integers).
+    pts = np.array([sq.p for sq in squares], dtype=np.float64)
+    occupied = np.array([complex(cx, cy) for cx, cy in buckets], dtype=np.complex128)
+    fx = (np.floor(pts[:, 0] / cell), np.floor((pts[:, 0] + size) / cell))
+    fy = (np.floor(pts[:, 1] / cell), np.floor((pts[:, 1] + size) / cell))
+    near = np.zeros(len(squares), dtype=np.bool_)
+    for kx in fx:
+        for ky in fy:
+            near |= np.isin(kx + 1j * ky, occupied)
+    for k in np.flatnonzero(near).tolist():
+        sq = squares[k]
         x, y = sq.p
         x1, y1 = x + size, y + size
         # cell >= size, so a square spans at most two buckets along each axis
@@ -594,8 +605,21 @@ def _first_overlaps(squares: list[_Square], size: float) -> dict[int, int]:
     each square looks at nine buckets of earlier squares and stops at its first partner (a
     file with all robots on one spot costs O(n), not O(n^2) reports).
     """
-    buckets: dict[tuple[int, int], list[int]] = defaultdict(list)
     found: dict[int, int] = {}
+    pts = np.array([sq.p for sq in squares], dtype=np.float64).reshape(-1, 2)
+    if np.all(np.mod(pts, size) == 0):
+        # Fast path: on the lattice of pitch `size`, squares overlap only when they coincide.
+        by_position: dict[Point, list[int]] = {}
+        for j, b in enumerate(squares):
+            earlier = by_position.setdefault(b.p, [])
+            for i in earlier:
+                a = squares[i]
+                if a.entered < b.left and b.entered < a.left:
+                    found[j] = i
+                    break
+            earlier.append(j)
+        return found
+    buckets: dict[tuple[int, int], list[int]] = defaultdict(list)
     floor = math.floor
     for j, b in enumerate(squares):
         bx, by = b.p

@@ -378,6 +378,40 @@ def test_robot_overlaps_match_brute_force(
     assert validate._first_overlaps(squares, size) == expected
 
 
+@settings(max_examples=80, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.integers(0, 4), st.integers(0, 4), st.sampled_from([0.0, 2.0, 5.0])),
+        min_size=1,
+        max_size=25,
+    )
+)
+def test_robot_overlaps_on_the_lattice_match_brute_force(
+    robots: list[tuple[int, int, float]],
+) -> None:
+    """The lattice fast path (every coordinate a multiple of the size) agrees too."""
+    size = 20.0
+    squares = [
+        validate._Square(
+            Robot(str(k), (x * size, y * size), (0.0, 0.0)),
+            "goal",
+            (x * size, y * size),
+            t,
+            5.0 if t == 2.0 else math.inf,
+        )
+        for k, (x, y, t) in enumerate(robots)
+    ]
+    expected = {}
+    for j, b in enumerate(squares):
+        for i in range(j):
+            a = squares[i]
+            together = a.entered < b.left and b.entered < a.left
+            if together and geometry.square_overlaps_square(a.p, b.p, size):
+                expected[j] = i
+                break
+    assert validate._first_overlaps(squares, size) == expected
+
+
 def test_many_robots_on_one_spot_are_reported_once_each() -> None:
     text = WS + "".join(
         f"robot r{i} (100,100) -> ({i * 20 % 600},{i // 30 * 20})\n" for i in range(600)
