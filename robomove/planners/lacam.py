@@ -58,6 +58,8 @@ from robomove.graph import GridGraph, IntArray, MapfResult
 STAY = 4
 FREE = -1
 PUSHED = 8
+CHAINED = 16
+FREE_PUSH = PUSHED
 BUSY = 5
 _BIG = 1 << 30
 _RESTART_RATE = 0.001
@@ -283,6 +285,9 @@ class _Search:
                                 partner = -1
             elif mode < PUSHED:
                 cands = [mode]
+            elif mode >= CHAINED:
+                pd = mode - CHAINED
+                cands = [pd] + [c for c in cand[i] if c != STAY and c != pd and c != pd ^ 1]
             else:
                 pd = mode - PUSHED
                 back = pd ^ 1
@@ -314,7 +319,8 @@ class _Search:
                             occ_next[v] = i
                             q_to[i] = v
                             dirs[i] = BUSY  # nobody may follow i until this is settled
-                            if pibt(j, PUSHED + d) and (dirs[j] == d or follow_any):
+                            push = (FREE_PUSH if mode == FREE or follow_any else CHAINED) + d
+                            if pibt(j, push) and (dirs[j] == d or follow_any):
                                 dirs[i] = d
                                 return True
                             # j stays, or leaves at a right angle: v is not for i now
