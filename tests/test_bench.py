@@ -310,6 +310,12 @@ def test_bench_cli_process_pool(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert (tmp_path / "p.png").stat().st_size > 1000
     shown = capsys.readouterr().out
     assert "empty-8-8" in shown and "solved" in shown
+    # the runs read back: the same table, merged CSV
+    merged = tmp_path / "merged.csv"
+    assert main(["bench", "--from-csv", str(out), str(out), "--csv", str(merged)]) == 0
+    assert len(bench.read_records(merged)) == 8
+    assert "summary over scenario files" in capsys.readouterr().out
+    assert main(["bench", str(m), "--from-csv", str(out)]) == 2
 
 
 def test_bench_on_dask_local_cluster(tmp_path: Path) -> None:
@@ -356,6 +362,10 @@ def test_import_cli_round_trip(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert main(["import", str(m), "--agents", "3"]) == 2
     assert "needs a scenario file" in capsys.readouterr().err
     assert main(["import", str(tmp_path / "missing.map")]) == 2
+    out = tmp_path / "inst.rmv"
+    assert main(["import", str(m), "--scen", str(sc), "-o", str(out)]) == 0
+    assert parse(out.read_text(encoding="utf-8")) == import_movingai(m, sc)
+    assert "5 robots, 0 blocks" in capsys.readouterr().err
 
 
 def test_memory_limit_is_reported(tmp_path: Path) -> None:
