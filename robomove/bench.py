@@ -482,10 +482,24 @@ def clip(text: str, limit: int = 200) -> str:
 
 
 def _with_memory(record: RunRecord) -> RunRecord:
-    # ru_maxrss is in kilobytes on Linux (bytes on macOS).
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    record.peak_mb = rss / (1024.0 * 1024.0 if sys.platform == "darwin" else 1024.0)
+    record.peak_mb = peak_memory_mb()
     return record
+
+
+def peak_memory_mb() -> float:
+    """Peak resident memory of this process, in MB.
+
+    On Linux this is VmHWM of /proc/self/status: the peak of this program's own memory since
+    it started. (``ru_maxrss`` is not used there: it survives exec, so a child would report at
+    least the size its parent had when it forked.) Elsewhere ``ru_maxrss``.
+    """
+    with contextlib.suppress(OSError, ValueError):
+        for line in Path("/proc/self/status").read_text(encoding="ascii").splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    # ru_maxrss is in kilobytes on Linux, bytes on macOS
+    return rss / (1024.0 * 1024.0 if sys.platform == "darwin" else 1024.0)
 
 
 def child_main(argv: Sequence[str]) -> int:
