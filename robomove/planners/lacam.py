@@ -60,6 +60,8 @@ FREE = -1
 PUSHED = 8
 CHAINED = 16
 FREE_PUSH = PUSHED
+CANCEL_SWAP = False
+BOOST_SWAP = True
 BUSY = 5
 _BIG = 1 << 30
 _RESTART_RATE = 0.001
@@ -115,6 +117,7 @@ class _Search:
         self.goal_key = goals.astype(np.int32).tobytes()
         self.right_angle_follow = graph.right_angle_follow
         self.generated = 0
+        self.boosts: list[tuple[int, int]] = []  # of the last generated configuration
         self.use_swap = True  # LaCAM3's swap emulation in PIBT
         self.pibt_runs = 1  # PIBT runs per low-level node, the best (g + h) kept (LaCAM3: 10)
         self.degree: list[int] = (graph.neighbors >= 0).sum(axis=1).tolist()
@@ -148,6 +151,9 @@ class _Search:
         at_goal = q == self.goals
         prio = parent.priorities + 1.0
         prio[at_goal] = parent.priorities[at_goal] - np.floor(parent.priorities[at_goal])
+        for p, i in self.boosts:
+            if not at_goal[p]:
+                prio[p] = max(prio[p], prio[i] + 1.0)
         g = parent.g + self.edge_cost(parent.key, key)
         return self._node(key, parent, g, prio, q)
 
@@ -202,6 +208,7 @@ class _Search:
         deg = self.degree
         goal_list = self.goal_list
         use_swap = self.use_swap
+        cancel_swap = CANCEL_SWAP
 
         def others(v: int, came: int) -> tuple[int, int]:
             """Neighbours of v other than `came` and than dead ends where an agent rests at
@@ -275,7 +282,7 @@ class _Search:
                     partner = swap_partner(i, u, nu[cands[0]])
                     if partner >= 0:
                         cands = cands[::-1]
-                        if not follow_any:
+                        if not follow_any and cancel_swap:
                             # the pull works only if i retreats straight away from the
                             # partner; otherwise the retreat gains nothing
                             first = next(d for d in cands if d == STAY or nu[d] >= 0)
@@ -341,6 +348,10 @@ class _Search:
                         occ_next[u] = partner
                         q_to[partner] = u
                         dirs[partner] = ds
+                    elif boost_swap:
+                        # i stepped aside but the partner may not follow at a right angle:
+                        # let the partner go first next step, before i comes back
+                        boosts.append((partner, i))
                 return d != STAY
             occ_next[u] = i
             q_to[i] = u
@@ -349,7 +360,10 @@ class _Search:
 
         best: IntArray | None = None
         best_f = -1
+        best_boosts: list[tuple[int, int]] = []
+        boost_swap = BOOST_SWAP
         for _run in range(self.pibt_runs):
+            boosts: list[tuple[int, int]] = []
             q_to = [-1] * n
             dirs = [-1] * n
             ok = True
@@ -378,16 +392,18 @@ class _Search:
                 continue
             arr = np.array(q_to, dtype=np.int64)
             if self.pibt_runs == 1:
-                best = arr
+                best, best_boosts = arr, boosts
                 break
             f = self.h_value(arr) + self.edge_cost_arrays(q_arr, arr)
             if best is None or f < best_f:
-                best, best_f = arr, f
+                best, best_f, best_boosts = arr, f, boosts
         for u in q_from:
             occ_now[u] = -1
         if best is None:
             return None
-        return best.astype(np.int32).tobytes()
+        key = best.astype(np.int32).tobytes()
+        self.boosts = best_boosts
+        return key
 
     def _valid(self, q_from: list[int], q_to: list[int], dirs: list[int]) -> bool:
         """Whether the step q_from -> q_to keeps the conflict rules (occ_now still set)."""
