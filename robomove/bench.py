@@ -40,6 +40,7 @@ import numpy.typing as npt
 from robomove.errors import RobomoveError
 from robomove.fileio import atomic_write_text
 from robomove.graph import GridGraph
+from robomove.mapimport import scenario_cells, scenario_free
 from robomove.model import DEFAULT_ROBOT_SIZE, PLANNERS, Scenario
 from robomove.movingai import format_solution
 from robomove.trajectory import Track, Trajectory
@@ -206,9 +207,9 @@ def plan_on_grid(name: str) -> PlanFunction:
     """
 
     def run(scenario: Scenario, time_limit: float, rng: np.random.Generator) -> Attempt:
-        free = free_cells(scenario)
+        free = scenario_free(scenario)
         graph = GridGraph.from_free(free)
-        pairs = _robot_cells(scenario)
+        pairs = scenario_cells(scenario)
         starts = np.array([graph.index[y, x] for (x, y), _ in pairs], dtype=np.int64)
         goals = np.array([graph.index[y, x] for _, (x, y) in pairs], dtype=np.int64)
         t0 = time.monotonic()
@@ -249,24 +250,6 @@ def resolve_planner(name: str) -> PlanFunction:
         f"unknown planner {name!r}; choose one of {', '.join(KNOWN_PLANNERS)}"
         " or give package.module:function"
     )
-
-
-def free_cells(scenario: Scenario) -> BoolArray:
-    """The free-cell grid of an imported scenario (cells of side robot_size, blocks removed)."""
-    s = scenario.robot_size
-    x0, y0, x1, y1 = scenario.bounds()
-    cols, rows = round((x1 - x0) / s), round((y1 - y0) / s)
-    free = np.ones((rows, cols), dtype=bool)
-    for b in scenario.blocks:
-        bx0, by0, bx1, by1 = b.bounds
-        free[round(by0 / s) : round(by1 / s), round(bx0 / s) : round(bx1 / s)] = False
-    return free
-
-
-def _robot_cells(scenario: Scenario) -> list[tuple[tuple[int, int], tuple[int, int]]]:
-    from robomove.mapimport import scenario_cells
-
-    return scenario_cells(scenario)
 
 
 def grid_trajectory(scenario: Scenario, graph: GridGraph, paths: IntArray) -> Trajectory:
@@ -392,7 +375,7 @@ def kei18_solution(scenario: Scenario, trajectory: Trajectory) -> str | None:
         if np.any(np.abs(grid * s - xy) > 1e-6):
             return None
         cells[:, i] = grid.astype(np.int64)
-    graph = GridGraph.from_free(free_cells(scenario))
+    graph = GridGraph.from_free(scenario_free(scenario))
     nodes = graph.index[cells[:, :, 1], cells[:, :, 0]]
     if np.any(nodes < 0):
         return None
@@ -424,7 +407,7 @@ def run_spec(spec: RunSpec) -> RunRecord:
 
 
 def _run_spec(spec: RunSpec) -> RunRecord:
-    from robomove.mapimport import import_movingai, scenario_cells
+    from robomove.mapimport import import_movingai
     from robomove.verify import verify
 
     plan = resolve_planner(spec.planner)
@@ -433,7 +416,7 @@ def _run_spec(spec: RunSpec) -> RunRecord:
     )
     rng = np.random.default_rng(spec.seed)
     record = RunRecord.for_spec(spec, "error")
-    lb = lower_bounds(free_cells(scenario), scenario_cells(scenario))
+    lb = lower_bounds(scenario_free(scenario), scenario_cells(scenario))
     record.lower_bound = int(lb.sum()) if np.all(lb >= 0) else None
 
     t0 = time.monotonic()

@@ -168,6 +168,25 @@ def scenario_cells(scenario: Scenario) -> list[tuple[Cell, Cell]]:
     return out
 
 
+def scenario_free(scenario: Scenario) -> BoolArray:
+    """The free-cell grid (rows, cols) of an imported scenario: the inverse of the blocks.
+
+    Cells have side robot_size and start at the workspace's top-left corner; a cell is blocked
+    when a block covers it.
+    """
+    s = scenario.robot_size
+    x0, y0, x1, y1 = scenario.bounds()
+    cols, rows = round((x1 - x0) / s), round((y1 - y0) / s)
+    free = np.ones((rows, cols), dtype=bool)
+    for b in scenario.blocks:
+        bx0, by0, bx1, by1 = b.bounds
+        free[
+            round((by0 - y0) / s) : round((by1 - y0) / s),
+            round((bx0 - x0) / s) : round((bx1 - x0) / s),
+        ] = False
+    return free
+
+
 def import_movingai(
     map_path: str | Path,
     scen_path: str | Path | None = None,

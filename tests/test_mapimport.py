@@ -16,6 +16,7 @@ from robomove.mapimport import (
     merge_rectangles,
     rectangles_mask,
     scenario_cells,
+    scenario_free,
 )
 
 MOVINGAI = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
@@ -60,6 +61,39 @@ def test_rectangles_partition_the_blocked_cells(cells: list[list[bool]]) -> None
     # never more rectangles than horizontal runs of blocked cells
     runs = int(blocked[:, 0].sum() + (blocked[:, 1:] & ~blocked[:, :-1]).sum())
     assert len(rects) <= runs
+
+
+@given(grids, st.sampled_from([10.0, 20.0, 32.0]))
+@settings(max_examples=60)
+def test_imported_lattice_is_the_grid(cells: list[list[bool]], size: float) -> None:
+    """The roadmap robomove builds from the imported geometry is exactly the map's 4-connected
+    grid of free cells: a plan of the scenario is a plan of the MovingAI instance."""
+    from robomove.graph import GridGraph
+    from robomove.roadmap import build_lattice
+
+    free = np.array(cells, dtype=bool)
+    s = grid_to_scenario(free, robot_size=size)
+    assert np.array_equal(scenario_free(s), free)
+    lattice = build_lattice(s, s.walls, s.blocks)
+    expected = GridGraph.from_free(free)
+    got = lattice.graph
+    rows, cols = free.shape
+    index = np.full((rows, cols), -1, dtype=np.int64)
+    r0, c0 = lattice.ky0, lattice.kx0
+    gr, gc = got.shape
+    index[r0 : r0 + gr, c0 : c0 + gc] = got.index
+    assert np.array_equal(index >= 0, free)
+    # the same moves: map each node's neighbours to cells and compare
+    for v in range(got.num_nodes):
+        col, row = got.cells[v]
+        u = expected.index[row + r0, col + c0]
+        for d in range(4):
+            w = got.neighbors[v, d]
+            w_cell = None if w < 0 else tuple(got.cells[w] + (c0, r0))
+            e = expected.neighbors[u, d]
+            e_cell = None if e < 0 else tuple(expected.cells[e])
+            assert w_cell == e_cell
+    assert got.right_angle_follow is False
 
 
 def test_rectangles_merge_solid_areas() -> None:
@@ -150,6 +184,13 @@ def test_import_shipped_maps(name: str) -> None:
     if name != "random-32-32-10":  # solid areas: far fewer blocks than blocked cells
         assert len(s.blocks) * 10 < int(blocked.sum())
     assert len(s.robots) == 50
+    from robomove.roadmap import build_lattice
+
+    graph = build_lattice(s, s.walls, s.blocks).graph
+    assert graph.num_nodes == int(grid.free.sum())
+    assert int((graph.neighbors >= 0).sum()) == int(
+        (movingai.map_to_graph(grid).neighbors >= 0).sum()
+    )
 
 
 def test_round_trip_parse_plan_check(tmp_path: Path) -> None:
