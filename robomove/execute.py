@@ -3,8 +3,9 @@
 A plan is (T+1, n) node ids. Execution has three phases:
 
 1. Start legs: robots that are not on a node move straight to the node they were joined to,
-   all together over one common interval (every robot at the same fraction of its leg), which
-   keeps apart any two squares that are apart at both ends along one axis.
+   all together over one common interval (every robot at the same fraction of its leg) when
+   that is clean, which it always is when the pitch equals the robot size (two squares apart
+   along one axis at both ends stay apart along it), else in rounds checked exactly.
 2. The lattice plan. With one speed for all, steps are synchronous, each pitch / speed seconds.
    With different speeds, each robot moves at its own speed and the plan's order of visits to
    every node is kept (an action-dependency-graph execution): a robot enters node v only after
@@ -12,10 +13,12 @@ A plan is (T+1, n) node ids. Execution has three phases:
    direction as the leader in the same plan step may move with it as long as it starts no
    earlier and arrives no earlier (then it is always at most as far along as the leader and the
    two squares never overlap). Right-angle following (allowed by the plan only when
-   pitch >= 2 * size) waits until the leader is size / pitch of the way out while the follower
-   is at most 1 - size / pitch of the way in. Rotations (cycles of followers) move in lockstep
-   at the slowest member's speed. Two robots on lattice edges that share no node never overlap
-   (pitch >= size), so these rules cover every pair.
+   pitch >= 2 * size) starts no earlier than the leader and late enough that the leader is
+   size / pitch of the way out before the follower is 1 - size / pitch of the way in. Starting
+   no earlier than the previous occupant matters for events too: a robot that the simulator
+   lets finish its move never ends on a node that someone still holds. Rotations (cycles of
+   followers) move in lockstep at the slowest member's speed. Two robots on lattice edges that
+   share no node never overlap (pitch >= size), so these rules cover every pair.
 3. Goal legs: a robot whose goal is off the lattice leaves its last node once it is there for
    good and no other robot will ever again stand on a node whose square its leg could touch
    (those nodes are reserved for it from then on). Legs that could interfere with one another,
@@ -278,7 +281,7 @@ def _step_times(
                 if 2 * b == a + c:  # same direction: start no earlier, arrive no earlier
                     s0 = max(s0, sj, ej - dur[i])
                 else:  # right angle (plans for pitch >= 2 size): leader out of reach first
-                    s0 = max(s0, sj + frac * (ej - sj) - (1 - frac) * dur[i])
+                    s0 = max(s0, sj, sj + frac * (ej - sj) - (1 - frac) * dur[i])
             times[i] = (s0, s0 + dur[i])
     return times
 
@@ -298,8 +301,12 @@ def _touched_nodes(lattice: Lattice, node: int, target: Point) -> set[int]:
             u = lattice.node_of_cell(kx + dx, ky + dy)
             if u >= 0 and u != node:
                 near.append(u)
-                if geometry.moving_squares_overlap(here, target, lattice.position(u),
-                                                   lattice.position(u), s) is not None:
+                if (
+                    geometry.moving_squares_overlap(
+                        here, target, lattice.position(u), lattice.position(u), s
+                    )
+                    is not None
+                ):
                     out.add(u)
     if p > s:  # a robot between two nodes sweeps the gap between their squares too
         nbr = lattice.graph.neighbors

@@ -156,9 +156,7 @@ def _fmt(p: Point) -> str:
     return f"{p[0]:g}, {p[1]:g}"
 
 
-def build_lattice(
-    scenario: Scenario, walls: Sequence[Wall], blocks: Sequence[Block]
-) -> Lattice:
+def build_lattice(scenario: Scenario, walls: Sequence[Wall], blocks: Sequence[Block]) -> Lattice:
     """The lattice of `scenario`'s workspace with these walls and blocks present.
 
     Cached per (workspace, robot size, pitch, walls, blocks): a replanning event that does not
@@ -250,9 +248,9 @@ def _build_cached(
         free, blocked_moves=blocked, right_angle_follow=right_angle_follow_is_safe(pitch, size)
     )
     cells: IntArray = graph.cells
-    positions = np.stack(
-        [(kx0 + cells[:, 0]) * pitch, (ky0 + cells[:, 1]) * pitch], axis=1
-    ).astype(np.float64)
+    positions = np.stack([(kx0 + cells[:, 0]) * pitch, (ky0 + cells[:, 1]) * pitch], axis=1).astype(
+        np.float64
+    )
     return Lattice(graph, pitch, size, kx0, ky0, positions, polygon, segments, rects)
 
 

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from strategies_mapf import Generated, solvable_scenarios
 
 from robomove import validate
 from robomove.errors import PlanningError
@@ -21,16 +22,18 @@ from robomove.planners.base import Problem, RobotState
 from robomove.resources import bundled_scenarios
 from robomove.simulate import simulate
 from robomove.verify import verify
-from tests.strategies_mapf import Generated, solvable_scenarios
 
-FAST = settings(
-    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow]
-)
+FAST = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
-def _run(scenario: Scenario, planner: str) -> tuple[str, tuple[str, ...], list[str], dict[str, object]]:
+def _run(
+    scenario: Scenario, planner: str
+) -> tuple[str, tuple[str, ...], list[str], dict[str, object]]:
     assert validate.check(scenario) == [], validate.check(scenario)
-    out = simulate(scenario, get_planner(planner), time_limit=20.0, rng=np.random.default_rng(0))
+    # a generous horizon: the property is about arriving, not about the default time bound
+    out = simulate(
+        scenario, get_planner(planner), horizon=1e5, time_limit=20.0, rng=np.random.default_rng(0)
+    )
     violations = [f"{v.kind} {v.subjects} at {v.time:g}" for v in verify(scenario, out.trajectory)]
     return out.status, out.not_arrived, violations, dict(out.stats)
 
@@ -113,7 +116,7 @@ def test_goal_in_a_sealed_room_is_infeasible_and_named(planner: str) -> None:
     assert "in" in res.unplanned and "other" not in res.unplanned
     assert "robot(s) in" in res.message
     # the other robot still gets where it is going
-    times, xy = res.tracks["other"]
+    _times, xy = res.tracks["other"]
     assert xy[-1].tolist() == [40.0, 180.0]
 
 
@@ -149,7 +152,9 @@ def test_tracks_start_at_ready_and_stats_are_reported() -> None:
         RobotState(sc.robots[1], (180.0, 0.0), 2.0, 35.0),
     )
     pb = Problem(sc, 1.0, states, sc.walls, sc.blocks, 1e6)
-    res = get_planner("hybrid").plan(pb, deadline=time.monotonic() + 5, rng=np.random.default_rng(0))
+    res = get_planner("hybrid").plan(
+        pb, deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
+    )
     assert res.status == "solved"
     for st_ in states:
         times, xy = res.tracks[st_.robot.name]

@@ -41,8 +41,13 @@ def _lacam(
 
 
 def _solve(
-    method: str, graph: GridGraph, starts: IntArray, goals: IntArray,
-    deadline: float, rng: np.random.Generator, dist: npt.NDArray[np.int32],
+    method: str,
+    graph: GridGraph,
+    starts: IntArray,
+    goals: IntArray,
+    deadline: float,
+    rng: np.random.Generator,
+    dist: npt.NDArray[np.int32],
 ) -> tuple[MapfResult, PathName]:
     """Run the discrete solver(s) of `method`; returns the result and which one produced it."""
     if method == "prioritized":
@@ -53,8 +58,13 @@ def _solve(
     # hybrid: the decoupled solver gets at most half of the time left, lacam the rest
     now = time.monotonic()
     first = solve_prioritized(
-        graph, starts, goals, deadline=now + max(0.0, deadline - now) / 2, rng=rng,
-        partial=False, distances=dist,
+        graph,
+        starts,
+        goals,
+        deadline=now + max(0.0, deadline - now) / 2,
+        rng=rng,
+        partial=False,
+        distances=dist,
     )
     if first.status in ("solved", "infeasible"):
         return first, "prioritized"
@@ -75,8 +85,9 @@ def solve_on_lattice(
     scenario = problem.scenario
     states = problem.robots
     if not states:
-        return PlanResult("solved", {}, stats={"path": method if method != "hybrid" else
-                                               "prioritized"})
+        return PlanResult(
+            "solved", {}, stats={"path": method if method != "hybrid" else "prioritized"}
+        )
     lattice = build_lattice(scenario, problem.walls, problem.blocks)
     names = [st.robot.name for st in states]
     starts = np.asarray(
@@ -112,8 +123,11 @@ def solve_on_lattice(
     if result.paths is None:
         failed = [names[a] for a in result.failed] if result.failed else names
         return PlanResult(
-            _status(result.status), {}, unplanned=tuple(failed),
-            message=_named(result.message, result.failed, names), stats=stats,
+            _status(result.status),
+            {},
+            unplanned=tuple(failed),
+            message=_named(result.message, result.failed, names),
+            stats=stats,
         )
     paths = result.paths
     stats["sum_of_costs"] = _sum_of_costs(paths, goals)
@@ -146,7 +160,8 @@ def solve_on_lattice(
         status = "infeasible"
         message = (message + "; " if message else "") + (
             "goal unreachable from the current position for robot(s) "
-            + ", ".join(names[i] for i in unreachable) + " (they hold their places)"
+            + ", ".join(names[i] for i in unreachable)
+            + " (they hold their places)"
         )
     if run.stuck:
         message = (message + "; " if message else "") + (

@@ -222,7 +222,9 @@ def solve_prioritized(
         failed_set = set(best[1])
         if not partial:
             return MapfResult(
-                "incomplete", None, failed=tuple(sorted(failed_set)),
+                "incomplete",
+                None,
+                failed=tuple(sorted(failed_set)),
                 message=f"could not plan agent(s) {sorted(failed_set)}",
                 stats={"attempts": attempts},
             )
@@ -256,6 +258,8 @@ def _attempt(
     for i in order:
         if i in static:
             continue
+        if time.monotonic() > deadline:
+            raise _Timeout
         h = dist[i].tolist()
         path = _search(world, i, s_list[i], int(goals[i]), h, deadline, budget)
         if path is None:

@@ -1,0 +1,122 @@
+"""solve_prioritized on random grid graphs: every plan it returns obeys the conflict rules."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from robomove.distances import distance_table
+from robomove.graph import GridGraph, plan_violations
+from robomove.planners.prioritized import solve_prioritized
+
+
+@st.composite
+def instances(draw: st.DrawFn) -> tuple[GridGraph, np.ndarray, np.ndarray]:
+    rows, cols = draw(st.integers(2, 9)), draw(st.integers(2, 9))
+    cells = draw(st.lists(st.booleans(), min_size=rows * cols, max_size=rows * cols))
+    free = np.array(cells, dtype=bool).reshape(rows, cols)
+    free |= np.random.default_rng(draw(st.integers(0, 2**16))).random((rows, cols)) < 0.6
+    graph = GridGraph.from_free(free, right_angle_follow=draw(st.booleans()))
+    n = draw(st.integers(1, max(1, min(25, graph.num_nodes - 1))))
+    perm = draw(st.permutations(range(graph.num_nodes)))
+    goals_perm = draw(st.permutations(range(graph.num_nodes)))
+    return graph, np.asarray(perm[:n]), np.asarray(goals_perm[:n])
+
+
+@settings(max_examples=80, deadline=None)
+@given(instances())
+def test_every_returned_plan_is_valid(inst: tuple[GridGraph, np.ndarray, np.ndarray]) -> None:
+    graph, starts, goals = inst
+    res = solve_prioritized(
+        graph, starts, goals, deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
+    )
+    reachable = distance_table(graph, goals)[np.arange(len(starts)), starts] >= 0
+    if res.status == "infeasible":
+        assert not reachable.all()
+        assert set(res.failed) == set(np.nonzero(~reachable)[0].tolist())
+        return
+    assert reachable.all()
+    assert res.paths is not None
+    assert plan_violations(graph, res.paths) == []
+    assert res.paths[0].tolist() == starts.tolist()
+    failed = set(res.failed)
+    for i in range(len(starts)):
+        if i in failed:  # a robot it could not plan stands still at its start
+            assert (res.paths[:, i] == starts[i]).all()
+        else:
+            assert res.paths[-1, i] == goals[i]
+    assert (res.status == "solved") == (not failed)
+
+
+def test_first_robot_takes_a_shortest_path_and_parks() -> None:
+    free = np.ones((5, 8), dtype=bool)
+    graph = GridGraph.from_free(free)
+    idx = graph.index
+    starts = np.array([idx[2, 0], idx[0, 7]])
+    goals = np.array([idx[2, 7], idx[4, 0]])
+    res = solve_prioritized(
+        graph, starts, goals, deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
+    )
+    assert res.status == "solved" and res.paths is not None
+    arrive0 = int(np.nonzero(res.paths[:, 0] == goals[0])[0][0])
+    assert arrive0 == 7
+    assert plan_violations(graph, res.paths) == []
+
+
+def test_a_parked_goal_is_not_crossed() -> None:
+    # a corridor with one bay: robot 0 parks in the corridor at once; robot 1 must not pass it
+    free = np.zeros((2, 5), dtype=bool)
+    free[0, :] = True
+    free[1, 4] = True
+    graph = GridGraph.from_free(free)
+    idx = graph.index
+    starts = np.array([idx[0, 2], idx[0, 0]])
+    goals = np.array([idx[0, 2], idx[1, 4]])
+    res = solve_prioritized(
+        graph,
+        starts,
+        goals,
+        deadline=time.monotonic() + 5,
+        rng=np.random.default_rng(0),
+        max_attempts=1,
+    )
+    # robot 0 is first and already home; robot 1 could only get by through it
+    assert res.status == "incomplete" and res.failed == (1,)
+    assert res.paths is not None and plan_violations(graph, res.paths) == []
+
+
+def test_right_angle_following_only_when_allowed() -> None:
+    # an L of three cells: robot 0 at the corner leaves east while robot 1 enters from the north
+    free = np.array([[1, 0], [1, 1]], dtype=bool)
+    for raf in (False, True):
+        graph = GridGraph.from_free(free, right_angle_follow=raf)
+        idx = graph.index
+        starts = np.array([idx[1, 0], idx[0, 0]])
+        goals = np.array([idx[1, 1], idx[1, 0]])
+        res = solve_prioritized(
+            graph, starts, goals, deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
+        )
+        assert res.status == "solved" and res.paths is not None
+        assert plan_violations(graph, res.paths) == []
+        assert len(res.paths) - 1 == (1 if raf else 2)
+
+
+def test_deadline_in_the_past_times_out() -> None:
+    graph = GridGraph.from_free(np.ones((20, 20), dtype=bool))
+    rng = np.random.default_rng(1)
+    starts = rng.permutation(graph.num_nodes)[:50]
+    goals = rng.permutation(graph.num_nodes)[:50]
+    res = solve_prioritized(graph, starts, goals, deadline=time.monotonic() - 1, rng=rng)
+    assert res.status == "timeout" and res.paths is None
+
+
+def test_unreachable_goal_is_infeasible_at_once() -> None:
+    free = np.array([[1, 1, 0, 1]], dtype=bool)
+    graph = GridGraph.from_free(free)
+    res = solve_prioritized(
+        graph, [0, 1], [2, 0], deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
+    )
+    assert res.status == "infeasible" and res.failed == (0,)
