@@ -613,15 +613,21 @@ def run_sweep(
         executor.submit(runner, spec): i for i, spec in enumerate(specs)
     }
     records: list[RunRecord | None] = [None] * len(specs)
-    for fut in as_completed(futures):
-        i = futures[fut]
-        try:
-            record = fut.result()
-        except Exception as exc:
-            record = RunRecord.for_spec(specs[i], "error", f"{type(exc).__name__}: {exc}")
-        records[i] = record
-        if on_result is not None:
-            on_result(record)
+    try:
+        for fut in as_completed(futures):
+            i = futures[fut]
+            try:
+                record = fut.result()
+            except Exception as exc:
+                record = RunRecord.for_spec(specs[i], "error", f"{type(exc).__name__}: {exc}")
+            records[i] = record
+            if on_result is not None:
+                on_result(record)
+    except BaseException:
+        # interrupted (Ctrl-C) or a callback failed: do not start the runs still queued
+        for fut in futures:
+            fut.cancel()
+        raise
     return [r for r in records if r is not None]
 
 

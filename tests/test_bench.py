@@ -6,6 +6,7 @@ from __future__ import annotations
 import collections
 import csv
 import os
+import time
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
@@ -375,3 +376,21 @@ def test_memory_limit_is_reported(tmp_path: Path) -> None:
     )
     record = bench.run_isolated(spec)
     assert record.status == "error" and "out of memory" in record.message
+
+
+def test_interrupted_sweep_starts_no_more_runs(tmp_path: Path) -> None:
+    m, _ = write_instance(tmp_path)
+    specs = bench.make_specs([m], agents=[2, 4, 6, 8, 10, 12], planners=["lacam"], time_limit=1)
+    started: list[int] = []
+
+    def runner(spec: bench.RunSpec) -> bench.RunRecord:
+        started.append(spec.agents)
+        time.sleep(0.05)  # long enough for the main thread to see the first result
+        return bench.RunRecord.for_spec(spec, "solved")
+
+    def stop(record: bench.RunRecord) -> None:
+        raise KeyboardInterrupt
+
+    with ThreadPoolExecutor(max_workers=1) as ex, pytest.raises(KeyboardInterrupt):
+        bench.run_sweep(specs, ex, runner=runner, on_result=stop)
+    assert len(started) < len(specs)
