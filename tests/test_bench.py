@@ -317,6 +317,8 @@ def test_bench_cli_process_pool(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert len(bench.read_records(merged)) == 8
     assert "summary over scenario files" in capsys.readouterr().out
     assert main(["bench", str(m), "--from-csv", str(out)]) == 2
+    assert main(["bench", str(m), "--csv", str(tmp_path / "no" / "such.csv")]) == 2
+    assert "its folder does not exist" in capsys.readouterr().err
 
 
 def test_bench_on_dask_local_cluster(tmp_path: Path) -> None:

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import multiprocessing
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from contextlib import AbstractContextManager
+from pathlib import Path
 
 from rich.console import Console
 
@@ -108,7 +110,8 @@ def _import_handler(args: argparse.Namespace) -> int:
         )
         text = format_scenario(scenario)
         if args.output:
-            atomic_write_text(args.output, text)
+            with _writing(args.output):
+                atomic_write_text(args.output, text)
             print(
                 f"{args.output}: {len(scenario.robots)} robots, {len(scenario.blocks)} blocks",
                 file=sys.stderr,
@@ -118,6 +121,15 @@ def _import_handler(args: argparse.Namespace) -> int:
         return EXIT_OK
 
     return guarded(go)
+
+
+@contextlib.contextmanager
+def _writing(target: str) -> Iterator[None]:
+    """Turn a failing write (missing folder, no permission, full disk) into a clear error."""
+    try:
+        yield
+    except OSError as exc:
+        raise RobomoveError(f"{target}: cannot write: {exc.strerror or exc}") from None
 
 
 def parse_int_list(text: str, *, what: str) -> list[int]:
@@ -165,13 +177,16 @@ def _bench(args: argparse.Namespace) -> int:
         if r.status != "solved" and r.message:
             console.print(f"{r.scen} x{r.agents} {r.planner}: {r.status}: {r.message}")
     if args.csv:
-        bench.write_csv(args.csv, records)
+        with _writing(args.csv):
+            bench.write_csv(args.csv, records)
         console.print(f"wrote {args.csv}")
     if args.solutions:
-        files = bench.write_solutions(args.solutions, records)
+        with _writing(args.solutions):
+            files = bench.write_solutions(args.solutions, records)
         console.print(f"wrote {len(files)} solutions to {args.solutions}")
     if args.plot:
-        bench.write_plot(args.plot, records)
+        with _writing(args.plot):
+            bench.write_plot(args.plot, records)
         console.print(f"wrote {args.plot}")
     solved = sum(r.status == "solved" for r in records)
     bad = [r for r in records if r.status in ("invalid", "error")]
@@ -200,6 +215,9 @@ def _run(args: argparse.Namespace, console: Console) -> list[bench.RunRecord]:
         want_solution=args.solutions is not None,
         memory_limit_mb=args.memory_limit,
     )
+    for target in (args.csv, args.plot):
+        if target and not Path(target).resolve().parent.is_dir():
+            raise RobomoveError(f"{target}: cannot write: its folder does not exist")
     executor_cm: AbstractContextManager[Executor]
     if args.scheduler:
         executor_cm = bench.dask_executor(args.scheduler, workers=args.workers)
@@ -217,8 +235,13 @@ def _run(args: argparse.Namespace, console: Console) -> list[bench.RunRecord]:
         ) as progress,
     ):
         task = progress.add_task("bench", total=len(specs))
+        finished: list[bench.RunRecord] = []
 
         def done(record: bench.RunRecord) -> None:
+            finished.append(record)
+            if args.csv:  # keep what is done so far, should the sweep be interrupted
+                with _writing(args.csv):
+                    bench.write_csv(args.csv, finished)
             progress.update(
                 task,
                 advance=1,
