@@ -266,6 +266,20 @@ class _Search:
                     return k
             return -1
 
+        def pull(i: int, u: int, d: int, partner: int) -> None:
+            """LaCAM3's swap: i leaves u in direction d; pull the partner into u."""
+            if dirs[partner] >= 0 or occ_next[u] >= 0:
+                return
+            ds = nbr[q_from[partner]].index(u)
+            if ds == d or follow_any:
+                occ_next[u] = partner
+                q_to[partner] = u
+                dirs[partner] = ds
+            elif boost_swap:
+                # i stepped aside but the partner may not follow at a right angle: let the
+                # partner go first next step, before i comes back
+                boosts.append((partner, i))
+
         def pibt(i: int, mode: int) -> bool:
             """Give agent i its next node; True when it leaves its current node.
 
@@ -329,6 +343,8 @@ class _Search:
                             push = (FREE_PUSH if mode == FREE or follow_any else CHAINED) + d
                             if pibt(j, push) and (dirs[j] == d or follow_any):
                                 dirs[i] = d
+                                if partner >= 0:
+                                    pull(i, u, d, partner)
                                 return True
                             # j stays, or leaves at a right angle: v is not for i now
                             if occ_next[v] == i:
@@ -341,17 +357,8 @@ class _Search:
                 occ_next[v] = i
                 q_to[i] = v
                 dirs[i] = d
-                if partner >= 0 and d != STAY and dirs[partner] < 0 and occ_next[u] < 0:
-                    # LaCAM3's swap: pull the partner into the node i leaves
-                    ds = nbr[q_from[partner]].index(u)
-                    if ds == d or follow_any:
-                        occ_next[u] = partner
-                        q_to[partner] = u
-                        dirs[partner] = ds
-                    elif boost_swap:
-                        # i stepped aside but the partner may not follow at a right angle:
-                        # let the partner go first next step, before i comes back
-                        boosts.append((partner, i))
+                if partner >= 0 and d != STAY:
+                    pull(i, u, d, partner)
                 return d != STAY
             occ_next[u] = i
             q_to[i] = u
