@@ -274,3 +274,23 @@ def test_anytime_is_no_worse() -> None:
     assert_valid(g, refined.paths, starts, goals)
     assert refined.stats["first_sum_of_costs"] == first.stats["sum_of_costs"]
     assert refined.stats["sum_of_costs"] <= first.stats["sum_of_costs"]
+
+
+def test_precomputed_distances_are_used() -> None:
+    from robomove.distances import distance_table
+
+    g = GridGraph.from_free(np.ones((3, 4), dtype=bool))
+    starts, goals = np.array([0, 1, 2]), np.array([11, 10, 9])
+    table = distance_table(g, goals)
+    a = solve_lacam(
+        g,
+        starts,
+        goals,
+        deadline=time.monotonic() + 5,
+        rng=np.random.default_rng(3),
+        distances=table,
+    )
+    b = solve_lacam(g, starts, goals, deadline=time.monotonic() + 5, rng=np.random.default_rng(3))
+    assert a.paths is not None and b.paths is not None
+    assert a.paths.tolist() == b.paths.tolist()
+    assert_valid(g, a.paths, starts.tolist(), goals.tolist())

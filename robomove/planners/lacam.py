@@ -550,6 +550,7 @@ def solve_lacam(
     deadline: float,
     rng: np.random.Generator,
     anytime: bool = False,
+    distances: npt.NDArray[np.int32] | None = None,
 ) -> MapfResult:
     """Plan all agents from `starts` to `goals` (node ids) on `graph`, completely.
 
@@ -558,7 +559,9 @@ def solve_lacam(
     is exhausted), or "timeout" when `deadline` (a time.monotonic() value) passes first. With
     `anytime`, LaCAM* goes on improving the first plan until the deadline or until it is
     proven optimal for its cost; stats then carry the first solution's figures too.
-    Raises PlanningError for malformed input (node ids out of range, two agents on one start).
+    `distances`, if given, is ``robomove.distances.distance_table(graph, goals)`` computed
+    already by the caller. Raises PlanningError for malformed input (node ids out of range,
+    two agents on one start).
     """
     t_start = time.monotonic()
     starts = np.asarray(starts, dtype=np.int64).reshape(-1)
@@ -591,7 +594,10 @@ def solve_lacam(
             message=f"agents {who[0]} and {who[1]} have the same goal node {v}",
             stats=stats,
         )
-    dist = distance_table(graph, goals)
+    if distances is not None and distances.shape == (n, n_nodes):
+        dist = distances
+    else:
+        dist = distance_table(graph, goals)
     stats["distance_seconds"] = time.monotonic() - t_start
     d0 = dist[np.arange(n), starts]
     if np.any(d0 < 0):
