@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from robomove import movingai
 from robomove.errors import PlanningError
 from robomove.graph import GridGraph, plan_violations, step_violations
-from robomove.planners.lacam import solve_lacam, sum_of_costs
+from robomove.planners.lacam import LacamOptions, solve_lacam, sum_of_costs
 
 BENCH = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
 
@@ -294,3 +294,53 @@ def test_precomputed_distances_are_used() -> None:
     assert a.paths is not None and b.paths is not None
     assert a.paths.tolist() == b.paths.tolist()
     assert_valid(g, a.paths, starts.tolist(), goals.tolist())
+
+
+options = st.builds(
+    LacamOptions,
+    swap=st.booleans(),
+    swap_priority=st.booleans(),
+    scatter=st.booleans(),
+    scatter_goal_weight=st.integers(0, 10),
+    pibt_runs=st.integers(1, 3),
+    restart_rate=st.sampled_from([0.0, 0.001, 0.5, 1.0]),
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(tiny(), options)
+def test_every_option_set_is_complete(
+    case: tuple[GridGraph, list[int], list[int]], opts: LacamOptions
+) -> None:
+    """The generator's switches change the plans, never the verdict."""
+    g, starts, goals = case
+    r = solve_lacam(
+        g,
+        np.array(starts, dtype=np.int64),
+        np.array(goals, dtype=np.int64),
+        deadline=time.monotonic() + 10,
+        rng=np.random.default_rng(0),
+        options=opts,
+    )
+    assert r.status == ("solved" if brute_force_feasible(g, starts, goals) else "infeasible")
+    if r.paths is not None:
+        assert_valid(g, r.paths, starts, goals)
+
+
+@settings(max_examples=30, deadline=None)
+@given(solvable(), options)
+def test_every_option_set_solves(
+    case: tuple[GridGraph, list[int], list[int]], opts: LacamOptions
+) -> None:
+    g, starts, goals = case
+    r = solve_lacam(
+        g,
+        np.array(starts, dtype=np.int64),
+        np.array(goals, dtype=np.int64),
+        deadline=time.monotonic() + 10,
+        rng=np.random.default_rng(1),
+        options=opts,
+    )
+    assert r.status == "solved"
+    assert r.paths is not None
+    assert_valid(g, r.paths, starts, goals)

@@ -57,17 +57,36 @@ from robomove.graph import GridGraph, IntArray, MapfResult
 
 STAY = 4
 FREE = -1
-PUSHED = 8
-CHAINED = 16
-FREE_PUSH = PUSHED
-CANCEL_SWAP = False
-BOOST_SWAP = True
+PUSHED = 8  # mode PUSHED + d: pushed by an agent moving in direction d, may step aside
+CHAINED = 16  # mode CHAINED + d: pushed by a pushed agent, straight on first
 BUSY = 5
 _BIG = 1 << 30
-_RESTART_RATE = 0.001
 _CHECK_EVERY = 16
 
 Constraint = tuple[int, tuple[int, ...], tuple[int, ...]]  # (depth, who, where)
+
+
+@dataclass(frozen=True)
+class LacamOptions:
+    """Switches of the configuration generator and the search; the defaults are the measured
+    best on the MovingAI benchmark (bench/mapf_bench.py). Completeness does not depend on them.
+
+    - swap: LaCAM3's swap emulation for head-on meetings in corridors;
+    - swap_priority: when a swap retreat steps aside and the partner may not follow at a right
+      angle, the partner gets priority over the retreating agent next step;
+    - scatter: spread the agents' shortest paths apart and let PIBT prefer them among equally
+      short moves; scatter_goal_weight is how much a path avoids resting agents' goals;
+    - pibt_runs: PIBT runs per low-level node, the one with the least g + h kept (LaCAM3: 10);
+    - restart_rate: chance that a known configuration sends the search back to the start
+      instead of re-inserting the known node (LaCAM*).
+    """
+
+    swap: bool = True
+    swap_priority: bool = True
+    scatter: bool = True
+    scatter_goal_weight: int = 8
+    pibt_runs: int = 1
+    restart_rate: float = 0.001
 
 
 @dataclass(eq=False)
@@ -97,6 +116,7 @@ class _Search:
         goals: IntArray,
         dist: npt.NDArray[np.int32],
         rng: np.random.Generator,
+        options: LacamOptions,
     ) -> None:
         self.graph = graph
         self.n = len(starts)
@@ -118,9 +138,53 @@ class _Search:
         self.right_angle_follow = graph.right_angle_follow
         self.generated = 0
         self.boosts: list[tuple[int, int]] = []  # of the last generated configuration
-        self.use_swap = True  # LaCAM3's swap emulation in PIBT
-        self.pibt_runs = 1  # PIBT runs per low-level node, the best (g + h) kept (LaCAM3: 10)
+        self.scatter: list[dict[int, int]] = []  # per agent: node -> direction of its path
+        self.options = options
         self.degree: list[int] = (graph.neighbors >= 0).sum(axis=1).tolist()
+
+    def build_scatter(self, deadline: float, rounds: int = 2) -> None:
+        """Spread the agents' shortest paths apart (after LaCAM3's scatter, without its detours):
+        each agent follows its distance table down to the goal, choosing among equally short
+        moves the one least used by the other agents' paths, and most of all avoiding moves
+        that others make the opposite way (head-on meetings in corridors). The paths only
+        break ties among PIBT's candidates."""
+        nbr = self.nbr
+        n_nodes = self.graph.num_nodes
+        edge_use = [0] * (4 * n_nodes)
+        node_use = [0] * n_nodes
+        for g in self.goal_list:
+            node_use[g] += (
+                self.options.scatter_goal_weight
+            )  # agents rest there: pass elsewhere when as short
+        paths: list[list[tuple[int, int]]] = [[] for _ in range(self.n)]
+        starts: list[int] = self.starts.tolist()
+        for _round in range(rounds):
+            for i in range(self.n):
+                if time.monotonic() > deadline:
+                    return
+                for u, d in paths[i]:
+                    edge_use[4 * u + d] -= 1
+                    node_use[nbr[u][d]] -= 1
+                row = self.dist[i]
+                goal = self.goal_list[i]
+                u = starts[i]
+                path: list[tuple[int, int]] = []
+                while u != goal:
+                    here = row[u]
+                    best_d, best_w, best_c = -1, -1, -1
+                    for d in range(4):
+                        w = nbr[u][d]
+                        if w < 0 or row[w] != here - 1:
+                            continue
+                        c = 4 * edge_use[4 * w + (d ^ 1)] + node_use[w]
+                        if best_d < 0 or c < best_c:
+                            best_d, best_w, best_c = d, w, c
+                    path.append((u, best_d))
+                    edge_use[4 * u + best_d] += 1
+                    node_use[best_w] += 1
+                    u = best_w
+                paths[i] = path
+        self.scatter = [dict(p) for p in paths]
 
     # ----- high-level nodes -----
 
@@ -184,6 +248,12 @@ class _Search:
         taken[:, STAY] = False
         # ties in distance: free nodes first, then at random
         key = d + 0.5 * taken + 0.5 * self.rng.random(d.shape)
+        if self.scatter:
+            # LaCAM3's scatter: the next node of the agent's spread-out path comes first
+            q_list: list[int] = q.tolist()
+            sdir = np.array([m.get(u, -1) for m, u in zip(self.scatter, q_list, strict=True)])
+            hit = np.nonzero(sdir >= 0)[0]
+            key[hit, sdir[hit]] = d[hit, sdir[hit]] - 0.5
         order = np.argsort(key, axis=1)
         return order.tolist(), np.take_along_axis(d, order, axis=1).tolist()
 
@@ -207,8 +277,7 @@ class _Search:
         dist = self.dist
         deg = self.degree
         goal_list = self.goal_list
-        use_swap = self.use_swap
-        cancel_swap = CANCEL_SWAP
+        use_swap = self.options.swap
 
         def others(v: int, came: int) -> tuple[int, int]:
             """Neighbours of v other than `came` and than dead ends where an agent rests at
@@ -296,14 +365,6 @@ class _Search:
                     partner = swap_partner(i, u, nu[cands[0]])
                     if partner >= 0:
                         cands = cands[::-1]
-                        if not follow_any and cancel_swap:
-                            # the pull works only if i retreats straight away from the
-                            # partner; otherwise the retreat gains nothing
-                            first = next(d for d in cands if d == STAY or nu[d] >= 0)
-                            ds = nbr[q_from[partner]].index(u)
-                            if first != ds:
-                                cands = cand[i]
-                                partner = -1
             elif mode < PUSHED:
                 cands = [mode]
             elif mode >= CHAINED:
@@ -340,7 +401,7 @@ class _Search:
                             occ_next[v] = i
                             q_to[i] = v
                             dirs[i] = BUSY  # nobody may follow i until this is settled
-                            push = (FREE_PUSH if mode == FREE or follow_any else CHAINED) + d
+                            push = (PUSHED if mode == FREE or follow_any else CHAINED) + d
                             if pibt(j, push) and (dirs[j] == d or follow_any):
                                 dirs[i] = d
                                 if partner >= 0:
@@ -368,8 +429,8 @@ class _Search:
         best: IntArray | None = None
         best_f = -1
         best_boosts: list[tuple[int, int]] = []
-        boost_swap = BOOST_SWAP
-        for _run in range(self.pibt_runs):
+        boost_swap = self.options.swap_priority
+        for _run in range(self.options.pibt_runs):
             boosts: list[tuple[int, int]] = []
             q_to = [-1] * n
             dirs = [-1] * n
@@ -398,7 +459,7 @@ class _Search:
                     break  # the constraint itself is a vertex conflict
                 continue
             arr = np.array(q_to, dtype=np.int64)
-            if self.pibt_runs == 1:
+            if self.options.pibt_runs == 1:
                 best, best_boosts = arr, boosts
                 break
             f = self.h_value(arr) + self.edge_cost_arrays(q_arr, arr)
@@ -485,7 +546,7 @@ class _Search:
                 node.neighbors[key] = found
                 if anytime:
                     self._rewrite(node, open_, goal)
-                target = found if rng.random() >= _RESTART_RATE else root
+                target = found if rng.random() >= self.options.restart_rate else root
                 if goal is None or target.g + target.h < goal.g:
                     open_.append(target)
         else:
@@ -551,6 +612,7 @@ def solve_lacam(
     rng: np.random.Generator,
     anytime: bool = False,
     distances: npt.NDArray[np.int32] | None = None,
+    options: LacamOptions | None = None,
 ) -> MapfResult:
     """Plan all agents from `starts` to `goals` (node ids) on `graph`, completely.
 
@@ -559,11 +621,12 @@ def solve_lacam(
     is exhausted), or "timeout" when `deadline` (a time.monotonic() value) passes first. With
     `anytime`, LaCAM* goes on improving the first plan until the deadline or until it is
     proven optimal for its cost; stats then carry the first solution's figures too.
-    `distances`, if given, is ``robomove.distances.distance_table(graph, goals)`` computed
-    already by the caller. Raises PlanningError for malformed input (node ids out of range,
-    two agents on one start).
+    `options` tunes the configuration generator (see LacamOptions). `distances`, if given,
+    is ``robomove.distances.distance_table(graph, goals)`` computed already by the caller.
+    Raises PlanningError for malformed input (node ids out of range, two agents on one start).
     """
     t_start = time.monotonic()
+    opts = LacamOptions() if options is None else options
     starts = np.asarray(starts, dtype=np.int64).reshape(-1)
     goals = np.asarray(goals, dtype=np.int64).reshape(-1)
     n = len(starts)
@@ -613,7 +676,10 @@ def solve_lacam(
             stats=stats,
         )
     stats["lower_bound"] = int(d0.sum())
-    search = _Search(graph, starts, goals, dist, rng)
+    search = _Search(graph, starts, goals, dist, rng, opts)
+    if opts.scatter:
+        search.build_scatter(t_start + (deadline - t_start) / 4)
+        stats["scatter_seconds"] = time.monotonic() - t_start - float(stats["distance_seconds"])
     goal, status, run_stats = search.run(deadline, anytime, t_start)
     stats.update(run_stats)
     stats["seconds"] = time.monotonic() - t_start
@@ -632,4 +698,4 @@ def solve_lacam(
     return MapfResult("solved", paths, stats=stats)
 
 
-__all__ = ["HighLevelNode", "solve_lacam", "sum_of_costs"]
+__all__ = ["HighLevelNode", "LacamOptions", "solve_lacam", "sum_of_costs"]
