@@ -21,7 +21,7 @@ import numpy as np
 
 from robomove import movingai
 from robomove.graph import fast_plan_violations
-from robomove.planners.lacam import solve_lacam, sum_of_costs
+from robomove.planners.lacam import LacamOptions, solve_lacam, sum_of_costs
 
 BENCH_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
 
@@ -40,7 +40,13 @@ INSTANCES: tuple[tuple[str, int, float], ...] = (
 
 
 def run_one(
-    bench_dir: Path, map_name: str, agents: int, time_limit: float, seed: int, anytime: float
+    bench_dir: Path,
+    map_name: str,
+    agents: int,
+    time_limit: float,
+    seed: int,
+    anytime: float,
+    options: LacamOptions,
 ) -> dict[str, object]:
     """Solve one instance; the returned row holds the figures of the table."""
     grid = movingai.read_map(bench_dir / f"{map_name}.map")
@@ -48,7 +54,12 @@ def run_one(
     graph, starts, goals = movingai.instance(grid, scen, agents)
     t0 = time.monotonic()
     result = solve_lacam(
-        graph, starts, goals, deadline=t0 + time_limit, rng=np.random.default_rng(seed)
+        graph,
+        starts,
+        goals,
+        deadline=t0 + time_limit,
+        rng=np.random.default_rng(seed),
+        options=options,
     )
     seconds = time.monotonic() - t0
     row: dict[str, object] = {
@@ -73,6 +84,7 @@ def run_one(
                 deadline=t1 + anytime,
                 rng=np.random.default_rng(seed),
                 anytime=True,
+                options=options,
             )
             if refined.paths is not None and not fast_plan_violations(graph, refined.paths):
                 row["refined_soc"] = sum_of_costs(refined.paths, goals)
@@ -91,7 +103,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--anytime", type=float, default=0.0, help="also refine with LaCAM* for this many s"
     )
+    parser.add_argument("--no-swap", action="store_true", help="LaCAM3's swap emulation off")
+    parser.add_argument("--no-scatter", action="store_true", help="scatter paths off")
+    parser.add_argument("--pibt-runs", type=int, default=1, help="PIBT runs per expansion")
     args = parser.parse_args(argv)
+    options = LacamOptions(
+        swap=not args.no_swap, scatter=not args.no_scatter, pibt_runs=args.pibt_runs
+    )
     header = (
         f"{'map':<24}{'agents':>7}  {'status':<10}{'seconds':>9}{'SoC':>9}{'LB':>9}"
         f"{'SoC/LB':>8}{'LaCAM3':>8}{'makespan':>9}"
@@ -105,7 +123,9 @@ def main(argv: list[str] | None = None) -> int:
             continue
         if args.max_agents is not None and agents > args.max_agents:
             continue
-        row = run_one(args.bench_dir, map_name, agents, args.time_limit, args.seed, args.anytime)
+        row = run_one(
+            args.bench_dir, map_name, agents, args.time_limit, args.seed, args.anytime, options
+        )
         soc = row.get("soc")
         lb = row["lb"]
         ratio = (
