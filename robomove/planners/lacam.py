@@ -77,6 +77,8 @@ class LacamOptions:
     - scatter: spread the agents' shortest paths apart and let PIBT prefer them among equally
       short moves; scatter_goal_weight is how much a path avoids resting agents' goals;
     - pibt_runs: PIBT runs per low-level node, the one with the least g + h kept (LaCAM3: 10);
+    - hold_freed: a node whose agent stepped aside for a pusher that may not follow it at a
+      right angle stays empty for one step, kept for that pusher;
     - restart_rate: chance that a known configuration sends the search back to the start
       instead of re-inserting the known node (LaCAM*).
     """
@@ -87,6 +89,7 @@ class LacamOptions:
     scatter_goal_weight: int = 8
     pibt_runs: int = 1
     restart_rate: float = 0.001
+    hold_freed: bool = True
 
 
 @dataclass(eq=False)
@@ -409,7 +412,13 @@ class _Search:
                                 return True
                             # j stays, or leaves at a right angle: v is not for i now
                             if occ_next[v] == i:
-                                occ_next[v] = -1
+                                if hold_freed and dirs[j] != STAY:
+                                    # j stepped aside for i: nobody else takes v this step,
+                                    # so that i can enter it next step
+                                    occ_next[v] = n
+                                    held.append(v)
+                                else:
+                                    occ_next[v] = -1
                             continue
                         if dj == BUSY or dj == d ^ 1:  # busy, or a swap
                             continue
@@ -430,8 +439,10 @@ class _Search:
         best_f = -1
         best_boosts: list[tuple[int, int]] = []
         boost_swap = self.options.swap_priority
+        hold_freed = self.options.hold_freed
         for _run in range(self.options.pibt_runs):
             boosts: list[tuple[int, int]] = []
+            held: list[int] = []
             q_to = [-1] * n
             dirs = [-1] * n
             ok = True
@@ -452,6 +463,9 @@ class _Search:
                     ok = self._valid(q_from, q_to, dirs)
             for v in q_to:
                 if v >= 0:
+                    occ_next[v] = -1
+            for v in held:
+                if occ_next[v] == n:
                     occ_next[v] = -1
             self.generated += 1
             if not ok:
