@@ -304,6 +304,7 @@ options = st.builds(
     scatter_goal_weight=st.integers(0, 10),
     pibt_runs=st.integers(1, 3),
     restart_rate=st.sampled_from([0.0, 0.001, 0.5, 1.0]),
+    hold_freed=st.booleans(),
 )
 
 
