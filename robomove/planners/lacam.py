@@ -143,6 +143,7 @@ class _Search:
         self.boosts: list[tuple[int, int]] = []  # of the last generated configuration
         self.scatter: list[dict[int, int]] = []  # per agent: node -> direction of its path
         self.options = options
+        self.first_paths: IntArray | None = None
         self.degree: list[int] = (graph.neighbors >= 0).sum(axis=1).tolist()
 
     def build_scatter(self, deadline: float, rounds: int = 2) -> None:
@@ -529,7 +530,8 @@ class _Search:
             if goal is None and node.key == self.goal_key:
                 goal = node
                 stats["first_seconds"] = time.monotonic() - t_start
-                stats["first_sum_of_costs"] = sum_of_costs(_backtrack(node), self.goals)
+                self.first_paths = _backtrack(node)
+                stats["first_sum_of_costs"] = sum_of_costs(self.first_paths, self.goals)
                 if not anytime:
                     break
             if goal is not None and node.g + node.h >= goal.g:
@@ -707,6 +709,11 @@ def solve_lacam(
             "timeout" if status == "timeout" else "infeasible", None, message=message, stats=stats
         )
     paths = _backtrack(goal)
+    first = search.first_paths
+    if first is not None and sum_of_costs(first, goals) <= sum_of_costs(paths, goals):
+        # LaCAM*'s cost (agent-steps away from rest) is not the sum of costs: keep the first
+        # plan when the refined one is no better by the final-arrival measure
+        paths = first
     stats["sum_of_costs"] = sum_of_costs(paths, goals)
     stats["makespan"] = len(paths) - 1
     return MapfResult("solved", paths, stats=stats)
