@@ -709,11 +709,11 @@ def solve_lacam(
             "timeout" if status == "timeout" else "infeasible", None, message=message, stats=stats
         )
     paths = _backtrack(goal)
-    first = search.first_paths
-    if first is not None and sum_of_costs(first, goals) <= sum_of_costs(paths, goals):
+    first_plan = search.first_paths
+    if first_plan is not None and sum_of_costs(first_plan, goals) <= sum_of_costs(paths, goals):
         # LaCAM*'s cost (agent-steps away from rest) is not the sum of costs: keep the first
         # plan when the refined one is no better by the final-arrival measure
-        paths = first
+        paths = first_plan
     stats["sum_of_costs"] = sum_of_costs(paths, goals)
     stats["makespan"] = len(paths) - 1
     return MapfResult("solved", paths, stats=stats)
