@@ -39,35 +39,45 @@ def distance_table(graph: GridGraph, goals: IntArray) -> Int32Array:
     """(len(goals), V) int32 distances to each goal; -1 where unreachable."""
     goals = np.asarray(goals, dtype=np.int64)
     n_goals, n_nodes = len(goals), graph.num_nodes
-    dist = np.full(n_goals * n_nodes, UNREACHABLE, dtype=np.int32)
-    if n_goals == 0:
-        return dist.reshape(0, n_nodes)
+    out = np.empty((n_goals, n_nodes), dtype=np.int32)
+    # goals in chunks whose table stays in cache (2M entries, 4 MB as int16), one BFS each
+    chunk = max(1, min(n_goals, (1 << 21) // max(1, n_nodes)))
     rev = reverse_neighbors(graph)
-    # frontier as flattened indices g * V + v; one pass per direction keeps it duplicate-free
-    # (within a direction the map v -> rev[v, d] is injective, and later directions see the
-    # distances that earlier ones just wrote).
-    frontier_g = np.arange(n_goals, dtype=np.int64)
-    frontier_v = goals.copy()
-    dist[frontier_g * n_nodes + frontier_v] = 0
+    for lo in range(0, n_goals, chunk):
+        out[lo : lo + chunk] = _batched_bfs(rev, n_nodes, goals[lo : lo + chunk])
+    return out
+
+
+def _batched_bfs(rev: IntArray, n_nodes: int, goals: IntArray) -> Int32Array:
+    """Level-synchronous BFS from all `goals` at once over flattened (goal, node) indices."""
+    n_goals = len(goals)
+    level_type = np.int16 if n_nodes < 2**15 - 1 else np.int32
+    dist = np.full(n_goals * n_nodes, UNREACHABLE, dtype=level_type)
+    # frontier as flattened indices g * V + v (kept as base = g * V and v); one pass per
+    # direction keeps it duplicate-free (within a direction the map v -> rev[v, d] is
+    # injective, and later directions see the distances that earlier ones just wrote).
+    frontier_base = np.arange(n_goals, dtype=np.int64) * n_nodes
+    frontier_v = goals.astype(np.int64)
+    dist[frontier_base + frontier_v] = 0
     level = 0
     while len(frontier_v):
         level += 1
-        new_g: list[IntArray] = []
+        new_base: list[IntArray] = []
         new_v: list[IntArray] = []
         for d in range(rev.shape[1]):
             nv = rev[frontier_v, d]
             ok = nv >= 0
-            ng = frontier_g[ok]
+            nb = frontier_base[ok]
             nv = nv[ok]
-            flat = ng * n_nodes + nv
+            flat = nb + nv
             fresh = dist[flat] == UNREACHABLE
             flat = flat[fresh]
             dist[flat] = level
-            new_g.append(ng[fresh])
+            new_base.append(nb[fresh])
             new_v.append(nv[fresh])
-        frontier_g = np.concatenate(new_g)
+        frontier_base = np.concatenate(new_base)
         frontier_v = np.concatenate(new_v)
-    return dist.reshape(n_goals, n_nodes)
+    return dist.astype(np.int32).reshape(n_goals, n_nodes)
 
 
 def distances_from(graph: GridGraph, goal: int) -> Int32Array:
