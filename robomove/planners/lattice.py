@@ -19,7 +19,7 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from robomove.distances import distance_table
+from robomove.distances import distance_table, lower_bound
 from robomove.errors import PlanningError
 from robomove.execute import execute_plan
 from robomove.graph import GridGraph, IntArray, MapfResult
@@ -47,7 +47,7 @@ def _solve(
     goals: IntArray,
     deadline: float,
     rng: np.random.Generator,
-    dist: npt.NDArray[np.int32],
+    dist: npt.NDArray[np.int32] | None,
 ) -> tuple[MapfResult, PathName]:
     """Run the discrete solver(s) of `method`; returns the result and which one produced it."""
     if method == "prioritized":
@@ -55,20 +55,48 @@ def _solve(
         return res, "prioritized"
     if method == "lacam":
         return _lacam(graph, starts, goals, deadline, rng), "lacam"
-    # hybrid: the decoupled solver gets at most half of the time left, lacam the rest
+    # hybrid: the decoupled solver gets three tries (each stops at its first failure) and a
+    # quarter of the time left, at most half a second plus 5 ms per robot; LaCAM, much faster in
+    # a crowd but with longer plans, the rest
     now = time.monotonic()
+    share = min(max(0.0, deadline - now) / 4, 0.5 + 0.005 * len(starts))
     first = solve_prioritized(
         graph,
         starts,
         goals,
-        deadline=now + max(0.0, deadline - now) / 2,
+        deadline=now + share,
         rng=rng,
         partial=False,
+        max_attempts=3,
         distances=dist,
     )
     if first.status in ("solved", "infeasible"):
+        first.stats["prioritized_seconds"] = time.monotonic() - now
         return first, "prioritized"
     return _lacam(graph, starts, goals, deadline, rng), "lacam"
+
+
+def components(graph: GridGraph) -> IntArray:
+    """Connected-component label of every node (moves are symmetric), cached on the graph.
+
+    Min-label propagation with pointer jumping, all in numpy: a few dozen passes on a large map.
+    """
+    cached = graph._cache.get("components")
+    if isinstance(cached, np.ndarray):
+        return cached
+    nbr = graph.neighbors
+    labels = np.arange(graph.num_nodes, dtype=np.int64)
+    while True:
+        new = labels.copy()
+        for d in range(nbr.shape[1]):
+            ok = nbr[:, d] >= 0
+            np.minimum.at(new, np.nonzero(ok)[0], new[nbr[ok, d]])
+        new = new[new]  # pointer jumping: follow labels to their own labels
+        if np.array_equal(new, labels):
+            break
+        labels = new
+    graph._cache["components"] = labels
+    return labels
 
 
 def _sum_of_costs(paths: IntArray, goals: IntArray) -> int:
@@ -106,18 +134,23 @@ def solve_on_lattice(
                 )
             seen[v] = name
     graph = lattice.graph
-    dist = distance_table(graph, goals)
-    alone = dist[np.arange(len(states)), starts]
+    comp = components(graph)
     # a robot that cannot reach its goal even alone (a closed door, a sealed room) holds its
     # place and the others are planned around it; the answer says it is infeasible
-    unreachable = np.nonzero(alone < 0)[0].tolist()
+    unreachable = np.nonzero(comp[starts] != comp[goals])[0].tolist()
     if unreachable:
         goals = goals.copy()
         goals[unreachable] = starts[unreachable]
-        dist = distance_table(graph, goals)
+    # the decoupled solver needs the distance tables; LaCAM computes its own
+    dist = distance_table(graph, goals) if method != "lacam" else None
     result, path = _solve(method, graph, starts, goals, deadline, rng, dist)
     stats: dict[str, float | int | str] = {"path": path, "lattice_nodes": graph.num_nodes}
-    stats["lower_bound"] = int(dist[np.arange(len(states)), starts].sum())
+    if dist is not None:
+        stats["lower_bound"] = int(dist[np.arange(len(states)), starts].sum())
+    elif "lower_bound" in result.stats:
+        stats["lower_bound"] = result.stats["lower_bound"]
+    else:
+        stats["lower_bound"] = lower_bound(graph, starts, goals)
     if unreachable:
         stats["unreachable"] = len(unreachable)
     if result.paths is None:

@@ -118,11 +118,17 @@ def _search(
     earliest_end = last + 1 if world.occ.get(last * nv + goal, i) != i else 0
     g_best: dict[int, int] = {start: 0}
     parent: dict[int, int] = {}
-    heap: list[tuple[int, int, int, int]] = [(h[start], h[start], 0, start)]
+    # f = t + max(distance, time until the goal is free for good): admissible, and it keeps
+    # the search from sweeping all of space-time when the goal must wait for others to pass;
+    # ties go to the state nearer the goal, then to the later one (a dive, not a flood)
+    heap: list[tuple[int, int, int, int]] = [
+        (max(h[start], earliest_end), h[start], 0, start)
+    ]
     expansions = 0
     nbr = world.nbr
     while heap:
-        _f, _h, t, v = heapq.heappop(heap)
+        _f, _h, neg_t, v = heapq.heappop(heap)
+        t = -neg_t
         tk = min(t, cap)
         key = tk * nv + v
         if g_best.get(key, -1) != t:
@@ -154,7 +160,7 @@ def _search(
                 continue
             g_best[nkey] = nt
             parent[nkey] = key
-            heapq.heappush(heap, (nt + h[w], h[w], nt, w))
+            heapq.heappush(heap, (max(nt + h[w], earliest_end), h[w], -nt, w))
     return None
 
 
@@ -175,6 +181,7 @@ def solve_prioritized(
     Status: "solved" with every path; "incomplete" with `failed` agents (when `partial`, the
     plan keeps them at their starts and is valid for all agents, else `paths` is None);
     "infeasible" when some goal cannot be reached from its start even alone; "timeout".
+    Without `partial`, each attempt stops at its first failure (the caller has a fallback).
     `rng` shuffles the order of later retries. `distances`, if given, is
     ``robomove.distances.distance_table(graph, goals)`` computed already by the caller.
     """
@@ -199,7 +206,9 @@ def solve_prioritized(
     base = list(range(n)) if order is None else [int(a) for a in order]
     if sorted(base) != list(range(n)):
         raise ValueError("order must be a permutation of the agents")
-    budget = 20 * graph.num_nodes + 20000
+    # a search that expands this many states gives up: in a crowd, a robot walled in by the
+    # paths before it would otherwise explore the whole space-time volume
+    budget = 10 * graph.num_nodes + 10000
     best: tuple[list[int], list[int]] | None = None  # (order, failed)
     attempt_order = base
     attempts = 0
@@ -207,7 +216,15 @@ def solve_prioritized(
         while attempts < max_attempts:
             attempts += 1
             paths, failed = _attempt(
-                graph, s_arr, g_arr, dist, attempt_order, set(), deadline, budget
+                graph,
+                s_arr,
+                g_arr,
+                dist,
+                attempt_order,
+                set(),
+                deadline,
+                budget,
+                stop_early=not partial,
             )
             if not failed:
                 return _result("solved", paths, (), attempts, t0)
@@ -250,8 +267,11 @@ def _attempt(
     static: set[int],
     deadline: float,
     budget: int,
+    *,
+    stop_early: bool = False,
 ) -> tuple[list[list[int]], list[int]]:
-    """One pass in `order`; agents in `static` stand still. Returns paths and failed agents."""
+    """One pass in `order`; agents in `static` stand still. Returns paths and failed agents
+    (with `stop_early`, the pass ends at the first failure)."""
     s_list = starts.tolist()
     world = _World(graph, s_list, static)
     failed: list[int] = []
@@ -264,6 +284,8 @@ def _attempt(
         path = _search(world, i, s_list[i], int(goals[i]), h, deadline, budget)
         if path is None:
             failed.append(i)
+            if stop_early:
+                break
             continue
         world.reserve(i, path)
     paths = [world.paths[k] for k in range(len(s_list))]
