@@ -146,7 +146,7 @@ class _Search:
         self.first_paths: IntArray | None = None
         self.degree: list[int] = (graph.neighbors >= 0).sum(axis=1).tolist()
 
-    def build_scatter(self, deadline: float, rounds: int = 2) -> None:
+    def build_scatter(self, deadline: float, rounds: int = 1) -> None:
         """Spread the agents' shortest paths apart (after LaCAM3's scatter, without its detours):
         each agent follows its distance table down to the goal, choosing among equally short
         moves the one least used by the other agents' paths, and most of all avoiding moves
