@@ -23,7 +23,9 @@ from hypothesis import strategies as st
 from robomove import geometry
 from robomove.graph import GridGraph, step_violations
 from robomove.model import (
+    AddBlock,
     AddRobot,
+    AddWall,
     Block,
     Event,
     Point,
@@ -111,7 +113,8 @@ def solvable_scenarios(
     """A scenario with a known solution (see the module docstring).
 
     `events`: "none"; "remove" (robots and obstacles removed while it runs); "add" (robots
-    added to an obstacle-free workspace, and some removed).
+    added to an obstacle-free workspace, and some removed); "any" (removals, and walls and
+    blocks added on random cells: no longer solvable for sure, only valid).
     """
     rnd = draw(st.randoms(use_true_random=False))
     cols = draw(st.integers(3, 9))
@@ -161,7 +164,7 @@ def solvable_scenarios(
         speed = rnd.choice([10.0, 20.0, 30.0, 45.0]) if speed_of else None
         robots.append(Robot(f"r{i}", s_xy, g_xy, priority=rnd.randint(0, 2), speed=speed))
     evs: list[Event] = []
-    if events == "remove":
+    if events in ("remove", "any"):
         for name in rnd.sample([r.name for r in robots], rnd.randint(0, min(2, n - 1))):
             evs.append(Event(round(rnd.uniform(0.0, 6.0), 2), RemoveRobot(name)))
         named: list[tuple[str, str]] = [(w.name or "", "wall") for w in walls]
@@ -187,6 +190,19 @@ def solvable_scenarios(
             evs.append(Event(round(rnd.uniform(0.5, 6.0), 2), AddRobot(rob)))
         for name in rnd.sample([r.name for r in robots], rnd.randint(0, min(1, n - 1))):
             evs.append(Event(round(rnd.uniform(0.0, 6.0), 2), RemoveRobot(name)))
+    if events == "any":
+        for k in range(rnd.randint(1, 3)):
+            c, r = rnd.randrange(cols), rnd.randrange(rows)
+            at = round(rnd.uniform(0.0, 6.0), 2)
+            pts = start_pts + goal_pts  # an obstacle on a start or goal makes it invalid
+            if rnd.random() < 0.5:
+                blk = Block(f"nb{k}", (c * PITCH, r * PITCH), (PITCH, PITCH))
+                if not any(geometry.square_meets_rect(q, size, blk.bounds) for q in pts):
+                    evs.append(Event(at, AddBlock(blk)))
+            else:
+                a, b = (c * PITCH, r * PITCH), ((c + 1) * PITCH, r * PITCH)
+                if not any(geometry.square_meets_segment(q, size, a, b) for q in pts):
+                    evs.append(Event(at, AddWall(Wall(f"nw{k}", (a, b)))))
     evs.sort(key=lambda e: e.time)
     scenario = Scenario(
         workspace=polygon,

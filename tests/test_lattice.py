@@ -74,6 +74,17 @@ def test_events_keep_runs_solved_and_clean(gen: Generated, planner: str) -> None
     assert status == "solved", (status, not_arrived, stats)
 
 
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    solvable_scenarios(max_robots=12, events="any"),
+    st.sampled_from(["hybrid", "lacam", "prioritized"]),
+)
+def test_walls_and_blocks_added_while_running_stay_clean(gen: Generated, planner: str) -> None:
+    """Added walls and blocks may shut robots in, so arriving is not promised; safety is."""
+    _status, _not_arrived, violations, _stats = _run(gen.scenario, planner)
+    assert violations == []
+
+
 def _problem(scenario: Scenario) -> Problem:
     states = tuple(
         RobotState(r, r.start, 0.0, scenario.speed_of(r)) for r in scenario.priority_order()
