@@ -23,7 +23,7 @@ from robomove.resources import bundled_scenarios
 from robomove.simulate import simulate
 from robomove.verify import verify
 
-FAST = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FAST = settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def _run(

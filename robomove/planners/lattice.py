@@ -55,7 +55,7 @@ def _solve(
         return res, "prioritized"
     if method == "lacam":
         return _lacam(graph, starts, goals, deadline, rng), "lacam"
-    # hybrid: the decoupled solver gets three tries (each stops at its first failure) and a
+    # hybrid: the decoupled solver gets three tries (each stops early when it goes badly) and a
     # quarter of the time left, at most half a second plus 5 ms per robot; LaCAM, much faster in
     # a crowd but with longer plans, the rest
     now = time.monotonic()

@@ -181,7 +181,8 @@ def solve_prioritized(
     Status: "solved" with every path; "incomplete" with `failed` agents (when `partial`, the
     plan keeps them at their starts and is valid for all agents, else `paths` is None);
     "infeasible" when some goal cannot be reached from its start even alone; "timeout".
-    Without `partial`, each attempt stops at its first failure (the caller has a fallback).
+    Without `partial` (the caller has a fallback), each attempt stops once one robot in twenty
+    has failed, and a search gives up sooner.
     `rng` shuffles the order of later retries. `distances`, if given, is
     ``robomove.distances.distance_table(graph, goals)`` computed already by the caller.
     """
@@ -208,7 +209,8 @@ def solve_prioritized(
         raise ValueError("order must be a permutation of the agents")
     # a search that expands this many states gives up: in a crowd, a robot walled in by the
     # paths before it would otherwise explore the whole space-time volume
-    budget = 10 * graph.num_nodes + 10000
+    # (smaller when a caller with a fallback only wants to know quickly whether it works)
+    budget = (10 if partial else 2) * graph.num_nodes + 10000
     best: tuple[list[int], list[int]] | None = None  # (order, failed)
     attempt_order = base
     attempts = 0
@@ -271,7 +273,7 @@ def _attempt(
     stop_early: bool = False,
 ) -> tuple[list[list[int]], list[int]]:
     """One pass in `order`; agents in `static` stand still. Returns paths and failed agents
-    (with `stop_early`, the pass ends at the first failure)."""
+    (with `stop_early`, the pass ends once one robot in twenty has failed)."""
     s_list = starts.tolist()
     world = _World(graph, s_list, static)
     failed: list[int] = []
@@ -284,7 +286,7 @@ def _attempt(
         path = _search(world, i, s_list[i], int(goals[i]), h, deadline, budget)
         if path is None:
             failed.append(i)
-            if stop_early:
+            if stop_early and len(failed) >= max(1, len(order) // 20):
                 break
             continue
         world.reserve(i, path)
