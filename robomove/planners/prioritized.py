@@ -58,36 +58,6 @@ class _World:
         p = self.paths[j]
         return p[t] if t < len(p) else p[-1]
 
-    def straight(self, a: int, b: int, c: int) -> bool:
-        """Whether a -> b -> c continues in one direction."""
-        k = self.key
-        return 2 * k[b] == k[a] + k[c]
-
-    def can_wait(self, i: int, v: int, t: int) -> bool:
-        other = self.occ.get((t + 1) * self.nv + v, i)
-        return other == i and t + 1 < self.parked_from[v]
-
-    def can_move(self, i: int, u: int, v: int, t: int) -> bool:
-        """Whether agent i may move u -> v during step t -> t+1 (u != v)."""
-        nv = self.nv
-        if t + 1 >= self.parked_from[v] or self.occ.get((t + 1) * nv + v, i) != i:
-            return False
-        j = self.occ.get(t * nv + v, i)
-        if j != i:  # someone at v now: it must leave, not towards u, and straight unless allowed
-            nj = self.pos(j, t + 1)
-            if nj in (u, v):
-                return False
-            if not self.raf and not self.straight(u, v, nj):
-                return False
-        k = self.occ.get((t + 1) * nv + u, i)
-        if k != i:  # someone enters u as we leave it: it follows us
-            pk = self.pos(k, t)
-            if pk == v:
-                return False
-            if not self.raf and not self.straight(pk, u, v):
-                return False
-        return True
-
     def reserve(self, i: int, path: list[int]) -> None:
         nv = self.nv
         for t, v in enumerate(path):
@@ -121,11 +91,14 @@ def _search(
     # f = t + max(distance, time until the goal is free for good): admissible, and it keeps
     # the search from sweeping all of space-time when the goal must wait for others to pass;
     # ties go to the state nearer the goal, then to the later one (a dive, not a flood)
-    heap: list[tuple[int, int, int, int]] = [
-        (max(h[start], earliest_end), h[start], 0, start)
-    ]
+    heap: list[tuple[int, int, int, int]] = [(max(h[start], earliest_end), h[start], 0, start)]
     expansions = 0
     nbr = world.nbr
+    occ_get = world.occ.get
+    parked_from = world.parked_from
+    key_of = world.key
+    raf = world.raf
+    pos = world.pos
     while heap:
         _f, _h, neg_t, v = heapq.heappop(heap)
         t = -neg_t
@@ -148,11 +121,26 @@ def _search(
         nt = t + 1
         ntk = min(nt, cap)
         succ: list[int] = []
-        if t < cap and world.can_wait(i, v, t):
+        # the conflict rules (robomove.graph), inlined against the reservations (hot loop):
+        # wait: nobody enters v; move v -> w: nobody at w next, whoever is at w now leaves it
+        # (not towards v, and straight unless right-angle following is allowed), and whoever
+        # enters v as we leave it follows us straight
+        now_base, next_base = t * nv, nt * nv
+        if t < cap and occ_get(next_base + v, i) == i and nt < parked_from[v]:
             succ.append(v)
+        follower = occ_get(next_base + v, i)  # someone entering v as we leave it
+        pf = pos(follower, t) if follower != i else -1
         for w in nbr[v]:
-            if h[w] >= 0 and world.can_move(i, v, w, t):
-                succ.append(w)
+            if h[w] < 0 or nt >= parked_from[w] or occ_get(next_base + w, i) != i:
+                continue
+            j = occ_get(now_base + w, i)
+            if j != i:  # someone at w now: it must leave, not towards v, straight unless allowed
+                nj = pos(j, nt)
+                if nj in (v, w) or (not raf and 2 * key_of[w] != key_of[v] + key_of[nj]):
+                    continue
+            if pf >= 0 and (pf == w or (not raf and 2 * key_of[v] != key_of[pf] + key_of[w])):
+                continue
+            succ.append(w)
         for w in succ:
             nkey = ntk * nv + w
             old = g_best.get(nkey)
