@@ -137,7 +137,8 @@ class Scenario:
 
     @property
     def robot_size(self) -> float:
-        return self.robot_size_setting if self.robot_size_setting is not None else DEFAULT_ROBOT_SIZE
+        size = self.robot_size_setting
+        return size if size is not None else DEFAULT_ROBOT_SIZE
 
     @property
     def speed(self) -> float:
