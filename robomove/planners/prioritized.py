@@ -170,7 +170,7 @@ def solve_prioritized(
     plan keeps them at their starts and is valid for all agents, else `paths` is None);
     "infeasible" when some goal cannot be reached from its start even alone; "timeout".
     Without `partial` (the caller has a fallback), each attempt stops once one robot in twenty
-    has failed, and a search gives up sooner.
+    has failed.
     `rng` shuffles the order of later retries. `distances`, if given, is
     ``robomove.distances.distance_table(graph, goals)`` computed already by the caller.
     """
@@ -197,8 +197,7 @@ def solve_prioritized(
         raise ValueError("order must be a permutation of the agents")
     # a search that expands this many states gives up: in a crowd, a robot walled in by the
     # paths before it would otherwise explore the whole space-time volume
-    # (smaller when a caller with a fallback only wants to know quickly whether it works)
-    budget = (10 if partial else 2) * graph.num_nodes + 10000
+    budget = 10 * graph.num_nodes + 10000
     best: tuple[list[int], list[int]] | None = None  # (order, failed)
     attempt_order = base
     attempts = 0
