@@ -141,14 +141,25 @@ def test_blocked_leg_names_the_robot_and_hints() -> None:
         _problem(sc), deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
     )
     assert res.status == "solved"
+    # (49, 9) rounds to (40, 0); both squares are clear, but the diagonal leg sweeps the chip
     bad = Scenario(
         workspace=sc.workspace,
-        walls=(Wall("w", ((30, 0), (30, 100))), Wall("v", ((40, 30), (60, 30)))),
-        robots=(Robot("lost", (32, 28), (100, 100)),),  # rounds to (40, 20): through wall v
+        walls=(Wall("chip", ((62, 5), (66, 7))),),
+        robots=(Robot("lost", (49, 9), (100, 100)),),
     )
-    with pytest.raises(PlanningError, match=r"robot lost.*grid"):
+    assert validate.check(bad) == []
+    with pytest.raises(PlanningError, match=r"robot lost: .* from its start \(49, 9\).*`grid`"):
         get_planner("hybrid").plan(
             _problem(bad), deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
+        )
+    out_of_reach = Scenario(
+        workspace=sc.workspace,
+        walls=(Wall("chip", ((62, 5), (66, 7))),),
+        robots=(Robot("lost", (100, 100), (49, 9)),),
+    )
+    with pytest.raises(PlanningError, match=r"robot lost: .* from its goal \(49, 9\)"):
+        get_planner("lacam").plan(
+            _problem(out_of_reach), deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
         )
 
 

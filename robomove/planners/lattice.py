@@ -119,7 +119,13 @@ def solve_on_lattice(
     lattice = build_lattice(scenario, problem.walls, problem.blocks)
     names = [st.robot.name for st in states]
     starts = np.asarray(
-        [lattice.anchor(st.robot.name, st.position, "position") for st in states], dtype=np.int64
+        [
+            lattice.anchor(
+                st.robot.name, st.position, "start" if st.position == st.robot.start else "position"
+            )
+            for st in states
+        ],
+        dtype=np.int64,
     )
     goals = np.asarray(
         [lattice.anchor(st.robot.name, st.robot.goal, "goal") for st in states], dtype=np.int64
