@@ -399,6 +399,12 @@ def run_spec(spec: RunSpec) -> RunRecord:
     except MemoryError:
         return _with_memory(RunRecord.for_spec(spec, "error", "out of memory"))
     except Exception as exc:  # a crash of a planner is a result of the benchmark too
+        if spec.memory_limit_mb and isinstance(exc, SystemError):
+            # Under an address-space limit CPython can report a failed allocation as a
+            # SystemError ("returned NULL without setting an exception") instead of MemoryError.
+            return _with_memory(
+                RunRecord.for_spec(spec, "error", f"out of memory ({type(exc).__name__}: {exc})")
+            )
         tb = traceback.extract_tb(exc.__traceback__)
         where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
         return _with_memory(
