@@ -90,8 +90,9 @@ def _search(
     parent: dict[int, int] = {}
     # f = t + max(distance, time until the goal is free for good): admissible, and it keeps
     # the search from sweeping all of space-time when the goal must wait for others to pass;
-    # ties go to the state nearer the goal, then to the later one (a dive, not a flood)
-    heap: list[tuple[int, int, int, int]] = [(max(h[start], earliest_end), h[start], 0, start)]
+    # ties go to the later state, then to the one nearer the goal: a dive, not a flood (when the
+    # goal is free only late, the robot first waits where it is instead of crowding the goal)
+    heap: list[tuple[int, int, int, int]] = [(max(h[start], earliest_end), 0, h[start], start)]
     expansions = 0
     nbr = world.nbr
     occ_get = world.occ.get
@@ -100,7 +101,7 @@ def _search(
     raf = world.raf
     pos = world.pos
     while heap:
-        _f, _h, neg_t, v = heapq.heappop(heap)
+        _f, neg_t, _h, v = heapq.heappop(heap)
         t = -neg_t
         tk = min(t, cap)
         key = tk * nv + v
@@ -148,7 +149,7 @@ def _search(
                 continue
             g_best[nkey] = nt
             parent[nkey] = key
-            heapq.heappush(heap, (max(nt + h[w], earliest_end), h[w], -nt, w))
+            heapq.heappush(heap, (max(nt + h[w], earliest_end), -nt, h[w], w))
     return None
 
 
