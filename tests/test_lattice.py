@@ -60,7 +60,7 @@ def test_prioritized_is_clean_whatever_it_says(gen: Generated) -> None:
         assert not_arrived == ()
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     st.one_of(
         solvable_scenarios(max_robots=12, events="remove"),
@@ -74,7 +74,7 @@ def test_events_keep_runs_solved_and_clean(gen: Generated, planner: str) -> None
     assert status == "solved", (status, not_arrived, stats)
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     solvable_scenarios(max_robots=12, events="any"),
     st.sampled_from(["hybrid", "lacam", "prioritized"]),
