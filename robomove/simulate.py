@@ -141,13 +141,17 @@ class _TrackBuilder:
     def ready(self, t: float) -> tuple[float, Point]:
         """The end of the piece the robot is on at `t`: (time, position).
 
-        At rest, or exactly at a breakpoint, that is `t` itself.
+        At rest (after the last breakpoint or in the middle of a wait, a piece of zero
+        velocity), or exactly at a breakpoint, that is `t` itself: only a moving robot has a
+        move to finish.
         """
         times = self.times
         if t >= times[-1] - EPS:
             return (max(t, times[-1]), self.xy[-1])
         k = bisect.bisect_right(times, t + EPS) - 1
         if k >= 0 and abs(times[k] - t) <= EPS:
+            return (t, self.xy[k])
+        if k >= 0 and self.xy[k] == self.xy[k + 1]:
             return (t, self.xy[k])
         return (times[k + 1], self.xy[k + 1])
 

@@ -436,3 +436,14 @@ def test_runs_keep_their_invariants(sc: Scenario, which: str) -> None:
         for name, tr in traj.tracks.items():
             goal = next(r.goal for r in sc.all_robots() if r.name == name)
             assert tr.left is not None or tuple(tr.xy[-1]) == goal
+
+
+def test_a_robot_waiting_mid_plan_is_ready_at_once() -> None:
+    """An event in the middle of a wait does not hold the replan until the wait's end."""
+    from robomove.simulate import _TrackBuilder
+
+    b = _TrackBuilder("r", 0.0, (0.0, 0.0))
+    b.splice(0.0, [0.0, 1.0, 9.0, 10.0], [(0.0, 0.0), (20.0, 0.0), (20.0, 0.0), (40.0, 0.0)])
+    assert b.ready(0.5) == (1.0, (20.0, 0.0))  # moving: finishes its move
+    assert b.ready(4.0) == (4.0, (20.0, 0.0))  # waiting: ready now
+    assert b.ready(9.5) == (10.0, (40.0, 0.0))
