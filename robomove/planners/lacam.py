@@ -24,14 +24,21 @@ enters a node that another agent leaves only when both move in the same directio
 
 - priority inheritance: an agent i that wants the node of an undecided agent j pushes it; j
   then picks its best way out other than back and staying. Only if j goes straight on may i
-  follow it this step; if j steps aside, i tries its next candidates (often waiting, to enter
-  the freed node next step). Among equally good ways out, j goes straight on when that is its
-  own way and steps aside when it is being pushed away from its goal (so an agent resting at
-  its goal is not shoved along the pusher's whole path). While j decides, i is marked busy so
-  no third agent follows i into a node i may not leave after all;
+  follow it this step; if j steps aside, i tries its next candidates (often waiting) and the
+  node j freed is kept empty this step so that i can enter it next step. Among equally good
+  ways out, j goes straight on when that is its own way and steps aside when it is being
+  pushed away from its goal (so an agent resting at its goal is not shoved along the
+  pusher's whole path). An agent that is itself being pushed cannot wait, so the agents it
+  pushes on try straight on first. While j decides, i is marked busy so no third agent
+  follows i into a node i may not leave after all;
 - LaCAM3's swap emulation (Okumura, AAMAS 2024) for head-on meetings in corridors: the agent
-  retreats and pulls the other behind it, used only where the pull is a straight move;
+  retreats and pulls the other behind it when that is a straight move; when it steps aside
+  instead, the partner gets priority over it for the next step, to pass before it returns;
+- LaCAM3's scatter, simplified: every agent's shortest path is chosen among the equally short
+  ones to avoid the others' paths (above all moves others make the opposite way) and resting
+  goals; PIBT tries the path's next move first among equally near candidates;
 - candidates are ordered by distance to the goal, ties going to free nodes, then at random.
+  LacamOptions switches these parts.
 
 Every PIBT step is checked against the rules when constraints are present (constrained agents
 are placed first and may clash); without constraints PIBT keeps them by construction, and the
