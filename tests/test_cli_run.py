@@ -188,3 +188,15 @@ def test_gif_option_writes_an_animation(tmp_path: Path, capsys: pytest.CaptureFi
         assert im.size[0] <= 400  # scale 0.5 of a 640 px wide workspace (plus the result strip)
         assert getattr(im, "n_frames", 1) > 5
         assert im.info["duration"] == 200
+
+
+@pytest.mark.parametrize("option", ["--fps", "--scale"])
+def test_gif_options_reject_non_positive_without_talking_of_seconds(
+    option: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "--gif", "x.gif", option, "0"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument {option}: expected a positive number, got '0'" in err
+    assert "seconds" not in err.splitlines()[-1]

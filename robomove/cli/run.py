@@ -28,14 +28,24 @@ from robomove.results import Results, compute_results, results_table, violations
 from robomove.simulate import RunOutcome
 
 
-def _positive(text: str) -> float:
+def _positive_number(text: str, what: str = "number") -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a {what}, got {text!r}") from None
     if not value > 0 or not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a positive {what}, got {text!r}")
     return value
+
+
+def _positive(text: str) -> float:
+    """A positive, finite number of seconds (argparse type of the time options)."""
+    return _positive_number(text, "number of seconds")
+
+
+def _positive_num(text: str) -> float:
+    """A positive, finite number (argparse type of --fps and --scale)."""
+    return _positive_number(text)
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -87,10 +97,12 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--gif", metavar="OUT.gif", help="also write an animated GIF of the run")
     p.add_argument(
-        "--fps", type=_positive, default=10.0, metavar="N", help="GIF frames a second (default 10)"
+        "--fps", type=_positive_num, default=10.0, metavar="N",
+        help="GIF frames a second (default 10)"
     )
     p.add_argument(
-        "--scale", type=_positive, default=1.0, metavar="K", help="GIF pixels per px (default 1)"
+        "--scale", type=_positive_num, default=1.0, metavar="K",
+        help="GIF pixels per px (default 1)"
     )
     p.set_defaults(handler=handle_run)
 
