@@ -214,3 +214,12 @@ def test_fit_scale_fits(w: int, h: int) -> None:
     s = R.fit_scale(sc, w, h)
     r = R.Rasterizer(sc, tr, scale=s, show_box=False, show_clock=False)
     assert r.layout.width <= w and r.layout.height <= h
+
+
+def test_a_huge_scale_is_refused_before_drawing() -> None:
+    from robomove.errors import RobomoveError
+
+    sc = Scenario(workspace=((0, 0), (640, 0), (640, 480), (0, 480)))
+    with pytest.raises(RobomoveError, match=r"too large to draw; use a scale of at most"):
+        R.Rasterizer(sc, Trajectory({}, {}, 0.0), scale=100.0)
+    R.Rasterizer(sc, Trajectory({}, {}, 0.0), scale=4.0)  # a large but sane frame is fine

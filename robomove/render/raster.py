@@ -23,6 +23,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
+from robomove.errors import RobomoveError
 from robomove.model import AddBlock, AddWall, Block, Point, RemoveObstacle, Scenario, Wall
 from robomove.render.font import ADVANCE, GLYPH_H, draw_text, text_size
 from robomove.trajectory import Interval, Track, Trajectory
@@ -82,6 +83,9 @@ _HUES: tuple[tuple[int, int, int], ...] = (
 )
 N_HUES = len(_HUES)
 PALETTE_SIZE = 64
+#: The largest frame drawn, in pixels (GIF caps each side at 65535; memory caps the area).
+MAX_FRAME_SIDE = 65535
+MAX_FRAME_PIXELS = 40_000_000
 
 
 def _mix(rgb: tuple[int, int, int], white: float) -> tuple[int, int, int]:
@@ -288,6 +292,7 @@ class Rasterizer:
         self.arrivals = arrivals(scenario, trajectory, results)
         self.violations = tuple(violations)
         self.layout = self._make_layout(scale, show_clock, show_box)
+        self._check_size(scale)
         self._floor = np.zeros((self.layout.height, self.layout.width), dtype=np.bool_)
         self._line_w = max(1, round(2 * scale))
         self._variable: list[tuple[Sequence[Interval], IndexArray, IndexArray, int, int]] = []
@@ -296,6 +301,17 @@ class Rasterizer:
         self._trails = [self._trail_samples(r.name) for r in self.robots]
 
     # -- layout -----------------------------------------------------------------------------
+
+    def _check_size(self, scale: float) -> None:
+        """Refuse frames too large to allocate or encode, before any memory is taken."""
+        w, h = self.layout.width, self.layout.height
+        if w * h <= MAX_FRAME_PIXELS and max(w, h) <= MAX_FRAME_SIDE:
+            return
+        fit = scale * min(math.sqrt(MAX_FRAME_PIXELS / (w * h)), MAX_FRAME_SIDE / max(w, h))
+        raise RobomoveError(
+            f"a frame at scale {scale:g} would be {w} x {h} pixels, too large to draw; "
+            f"use a scale of at most {math.floor(fit * 100) / 100:g}"
+        )
 
     def _box_text(self) -> tuple[int, int, int]:
         """Column widths (name, priority, time) of the result box."""
