@@ -96,6 +96,7 @@ def read_map(path: str | Path) -> MovingAIMap:
 
 def _parse_map_lines(name: str, lines: list[str]) -> MovingAIMap:
     header: dict[str, str] = {}
+    header_line: dict[str, int] = {}  # 1-based line of each header key, for messages
     i = 0
     while i < len(lines):
         raw = lines[i]
@@ -117,6 +118,7 @@ def _parse_map_lines(name: str, lines: list[str]) -> MovingAIMap:
         if key in header:
             _error(name, i, raw, f"the header gives {key!r} twice")
         header[key] = parts[1]
+        header_line[key] = i
     else:
         _error(name, max(1, len(lines)), lines[-1] if lines else "", "no 'map' line")
     dims: dict[str, int] = {}
@@ -128,8 +130,9 @@ def _parse_map_lines(name: str, lines: list[str]) -> MovingAIMap:
         except ValueError:
             value = -1
         if value <= 0:
+            at = header_line[key]
             _error(
-                name, i, lines[i - 1], f"{key} must be a positive integer, found {header[key]!r}"
+                name, at, lines[at - 1], f"{key} must be a positive integer, found {header[key]!r}"
             )
         dims[key] = value
     height, width = dims["height"], dims["width"]
