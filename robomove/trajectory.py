@@ -109,10 +109,18 @@ class Trajectory:
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             raise fail(f'not a robomove trajectory: expected "format": "{FORMAT}"')
         tracks: dict[str, Track] = {}
+        for key in ("robots", "obstacles"):
+            if not isinstance(data.get(key, []), list):
+                raise fail(f'"{key}" must be a list')
         try:
             for entry in data.get("robots", []):
                 name = str(entry["name"])
-                pts = np.asarray(entry["points"], dtype=np.float64).reshape(-1, 3)
+                raw_points = entry["points"]
+                if not isinstance(raw_points, list) or any(
+                    not isinstance(p, list) or len(p) != 3 for p in raw_points
+                ):
+                    raise fail(f"robot {name}: points must be a list of [t, x, y] triples")
+                pts = np.asarray(raw_points, dtype=np.float64).reshape(-1, 3)
                 if len(pts) and np.any(np.diff(pts[:, 0]) < 0):
                     raise fail(f"robot {name}: breakpoint times must not decrease")
                 if not np.all(np.isfinite(pts)):
@@ -159,10 +167,15 @@ class Trajectory:
 
     @classmethod
     def loads(cls, text: str, *, file: str = "<trajectory>") -> Trajectory:
+        if not text.strip():
+            raise InputFormatError([Diagnostic("the trajectory file is empty", file, 1, 1)])
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
+            lines = text.splitlines()
+            source = lines[exc.lineno - 1] if 0 < exc.lineno <= len(lines) else ""
             raise InputFormatError(
-                [Diagnostic(f"not valid JSON: {exc.msg}", file, exc.lineno, exc.colno)]
+                [Diagnostic(f"not valid JSON: {exc.msg}", file, exc.lineno, exc.colno,
+                            source_line=source)]
             ) from None
         return cls.from_json(data, file=file)

@@ -73,7 +73,10 @@ def _doc(**over: object) -> str:
     ("{", "not valid JSON"),
     ('{"format": "other"}', "not a robomove trajectory"),
     (_doc(robots=[{"name": "a", "points": [[1, 0, 0], [0, 1, 1]]}]), "must not decrease"),
-    (_doc(robots=[{"name": "a", "points": [[0, 0]]}]), "malformed"),
+    (_doc(robots=[{"name": "a", "points": [[0, 0]]}]), "points must be a list of [t, x, y]"),
+    (_doc(robots=[{"name": "a", "points": "abc"}]), "points must be a list of [t, x, y]"),
+    (_doc(robots=5), '"robots" must be a list'),
+    ("  \n", "the trajectory file is empty"),
     (_doc(robots=[{"points": [[0, 0, 0]]}]), "malformed"),
     (_doc(robots=[{"name": "a", "points": [[0, 0, 0]]}, {"name": "a", "points": []}]), "twice"),
     (_doc(end_time="soon"), "malformed"),
@@ -85,6 +88,14 @@ def test_malformed_input_is_a_clear_error(text: str, words: str) -> None:
         Trajectory.loads(text, file="t.json")
     assert words in str(info.value)
     assert "t.json" in str(info.value)
+
+
+def test_json_syntax_errors_show_the_line_and_a_caret() -> None:
+    with pytest.raises(InputFormatError) as info:
+        Trajectory.loads('{"format": "x",\n "robots": [1 2]}', file="t.json")
+    text = str(info.value)
+    assert text.startswith("t.json:2:")
+    assert ' "robots": [1 2]' in text and "^" in text
 
 
 def test_nan_is_rejected() -> None:
