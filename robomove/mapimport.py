@@ -235,4 +235,10 @@ def movingai_to_scenario(
         title = f"{grid.name}, {scen.name}, {len(pairs)} agents"
     elif agents:
         raise RobomoveError("a number of agents needs a scenario file")
-    return grid_to_scenario(grid.free, pairs, robot_size=robot_size, title=title)
+    try:
+        return grid_to_scenario(grid.free, pairs, robot_size=robot_size, title=title)
+    except RobomoveError as exc:
+        if scen is None:
+            raise
+        # Say which file the agent numbers refer to (agent i is the scen's (i+1)-th entry).
+        raise RobomoveError(f"{scen.name}: {exc} (on {grid.name})") from None

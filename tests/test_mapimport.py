@@ -223,3 +223,15 @@ def test_round_trip_parse_plan_check(tmp_path: Path) -> None:
     for robot in again.robots:
         end = outcome.trajectory.tracks[robot.name].xy[-1]
         assert tuple(end) == robot.goal
+
+
+def test_agent_errors_name_the_scenario_file() -> None:
+    from robomove import movingai
+    from robomove.mapimport import movingai_to_scenario
+
+    grid = movingai.parse_map("type octile\nheight 1\nwidth 3\nmap\n..@\n", name="tiny.map")
+    scen = movingai.parse_scen(
+        "version 1\n0\ttiny.map\t3\t1\t0\t0\t2\t0\t2\n", name="tiny-random-1.scen"
+    )
+    with pytest.raises(RobomoveError, match=r"^tiny-random-1: agent 0: goal \(2, 0\) is on a"):
+        movingai_to_scenario(grid, scen)
