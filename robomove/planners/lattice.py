@@ -33,11 +33,16 @@ PathName = Literal["prioritized", "lacam"]
 
 
 def _lacam(
-    graph: GridGraph, starts: IntArray, goals: IntArray, deadline: float, rng: np.random.Generator
+    graph: GridGraph,
+    starts: IntArray,
+    goals: IntArray,
+    deadline: float,
+    rng: np.random.Generator,
+    dist: npt.NDArray[np.int32] | None = None,
 ) -> MapfResult:
     from robomove.planners.lacam import solve_lacam  # the centralized core, imported when used
 
-    return solve_lacam(graph, starts, goals, deadline=deadline, rng=rng)
+    return solve_lacam(graph, starts, goals, deadline=deadline, rng=rng, distances=dist)
 
 
 def _solve(
@@ -73,7 +78,7 @@ def _solve(
     if first.status in ("solved", "infeasible"):
         first.stats["prioritized_seconds"] = time.monotonic() - now
         return first, "prioritized"
-    return _lacam(graph, starts, goals, deadline, rng), "lacam"
+    return _lacam(graph, starts, goals, deadline, rng, dist), "lacam"
 
 
 def components(graph: GridGraph) -> IntArray:
