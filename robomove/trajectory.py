@@ -27,22 +27,29 @@ FORMAT = "robomove-trajectory/1"
 Interval = tuple[float, float | None]
 
 
-@dataclass(eq=False)
 class Track:
-    """One robot's motion. ``times[0]`` is the moment it entered; `left` is when it was removed."""
+    """One robot's motion. ``times[0]`` is the moment it entered; `left` is when it was removed.
 
-    name: str
-    times: FloatArray
-    xy: FloatArray
-    left: float | None = None
+    `times` and `xy` accept anything array-like and are stored as float64 arrays of shapes
+    (k,) and (k, 2).
+    """
 
-    def __post_init__(self) -> None:
-        self.times = np.asarray(self.times, dtype=np.float64).reshape(-1)
-        self.xy = np.asarray(self.xy, dtype=np.float64).reshape(-1, 2)
+    __slots__ = ("left", "name", "times", "xy")
+
+    def __init__(
+        self, name: str, times: npt.ArrayLike, xy: npt.ArrayLike, left: float | None = None
+    ) -> None:
+        self.name = name
+        self.times: FloatArray = np.asarray(times, dtype=np.float64).reshape(-1)
+        self.xy: FloatArray = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        self.left = left
         if len(self.times) != len(self.xy):
             raise ValueError(
                 f"track {self.name}: {len(self.times)} times but {len(self.xy)} points"
             )
+
+    def __repr__(self) -> str:
+        return f"Track({self.name!r}, {len(self.times)} breakpoints, left={self.left!r})"
 
     @property
     def entered(self) -> float | None:

@@ -138,7 +138,8 @@ def scenarios(
         return Robot(name, start, goal, priority, speed)
 
     def obstacle_name() -> str | None:
-        if pools.obstacle_names and draw(st.booleans()):
+        named: bool = draw(st.booleans())
+        if pools.obstacle_names and named:
             return pools.obstacle_names.pop()
         return None
 
@@ -157,7 +158,8 @@ def scenarios(
     blocks = [new_block() for _ in range(draw(st.integers(0, len(pools.block_cells))))]
 
     present_robots = [r.name for r in robots]
-    present_obstacles = [o.name for o in (*walls, *blocks) if o.name is not None]
+    declared: list[Wall | Block] = [*walls, *blocks]
+    present_obstacles = [o.name for o in declared if o.name is not None]
     events: list[Event] = []
     for t in sorted(draw(st.lists(times, max_size=max_events))):
         kinds = ["wall"]

@@ -26,6 +26,12 @@ robot 1 (0,40) -> (0,80) priority 1
 """
 
 
+def _frames(im: object) -> int:
+    """Number of frames of an opened (animated) image."""
+    n: int = getattr(im, "n_frames", 1)
+    return n
+
+
 @pytest.fixture()
 def scenario_file(tmp_path: Path) -> Path:
     path = tmp_path / "two.rmv"
@@ -80,7 +86,7 @@ def test_report_command(scenario_file: Path, tmp_path: Path) -> None:
     md = (out_dir / "report.md").read_text()
     assert md.startswith("# CLI view test") and "verified: no violations" in md
     with Image.open(out_dir / "run.gif") as im:
-        assert im.n_frames > 2
+        assert _frames(im) > 2
 
 
 def test_demo_without_a_terminal(

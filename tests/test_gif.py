@@ -20,6 +20,12 @@ from robomove.trajectory import Track, Trajectory
 RECT = ((0.0, 0.0), (200.0, 0.0), (200.0, 100.0), (0.0, 100.0))
 
 
+def _frames(im: object) -> int:
+    """Number of frames of an opened (animated) image."""
+    n: int = getattr(im, "n_frames", 1)
+    return n
+
+
 def run(moves_until: float = 10.0, end: float = 10.0) -> tuple[Scenario, Trajectory]:
     sc = Scenario(workspace=RECT, robots=(Robot("0", (0.0, 0.0), (100.0, 0.0)),))
     tr = Trajectory(end_time=end)
@@ -58,7 +64,7 @@ def gif_blocks(data: bytes) -> tuple[bool, list[bool]]:
 def durations(path: Path) -> list[int]:
     with Image.open(path) as im:
         out = []
-        for i in range(im.n_frames):
+        for i in range(_frames(im)):
             im.seek(i)
             out.append(int(im.info["duration"]))
         return out
@@ -121,7 +127,7 @@ def test_write_gif_frames_durations_loop_and_one_palette(tmp_path: Path) -> None
     info = G.write_gif(sc, tr, out, fps=20, scale=1.0, hold=2.0)
     assert info.frames == 61 and info.path == out
     with Image.open(out) as im:
-        assert im.format == "GIF" and im.n_frames == 61
+        assert im.format == "GIF" and _frames(im) == 61
         assert im.size == (info.width, info.height)
         assert im.info["loop"] == 0
         assert im.mode == "P"
@@ -210,7 +216,7 @@ def test_flagged_robot_is_red_in_some_frame_even_when_fast(tmp_path: Path) -> No
     red = R.PALETTE[R.FLAGGED]
     robot_red = 0
     with Image.open(out) as im:
-        for i in range(im.n_frames):
+        for i in range(_frames(im)):
             im.seek(i)
             rgb = np.asarray(im.convert("RGB"))
             robot_red += int(np.all(rgb == red, axis=2).sum() > 200)  # a square, not a cross

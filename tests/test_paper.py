@@ -92,7 +92,7 @@ def wall_hits(traj: Trajectory, sc: Scenario) -> list[str]:
             p0, p1 = tuple(tr.xy[k]), tuple(tr.xy[k + 1])
             for w in sc.walls:
                 for a, b in w.segments():
-                    if geometry.swept_square_meets_segment(p0, p1, sc.robot_size, a, b):  # type: ignore[arg-type]
+                    if geometry.swept_square_meets_segment(p0, p1, sc.robot_size, a, b):
                         out.append(name)
     return out
 
@@ -302,7 +302,7 @@ def test_block_edges_are_boundary_lines() -> None:
     for k in range(len(tr.times) - 1):
         assert not geometry.swept_square_meets_rect(
             tuple(tr.xy[k]), tuple(tr.xy[k + 1]), 20, block.bounds
-        )  # type: ignore[arg-type]
+        )
 
 
 def test_removed_wall_drops_its_waypoint() -> None:

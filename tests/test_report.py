@@ -18,6 +18,12 @@ from robomove.trajectory import Track, Trajectory
 L_SHAPE = ((0.0, 0.0), (300.0, 0.0), (300.0, 100.0), (200.0, 100.0), (200.0, 200.0), (0.0, 200.0))
 
 
+def _frames(im: object) -> int:
+    """Number of frames of an opened (animated) image."""
+    n: int = getattr(im, "n_frames", 1)
+    return n
+
+
 @dataclass(frozen=True)
 class FakeViolation:
     kind: str
@@ -105,7 +111,7 @@ def test_write_report_writes_three_files(tmp_path: Path) -> None:
     files = write_report(rec, tmp_path / "out" / "deep", fps=10)
     assert files.gif.is_file() and files.png.is_file() and files.markdown.is_file()
     with Image.open(files.gif) as im:
-        assert im.n_frames == files.gif_info.frames > 10
+        assert _frames(im) == files.gif_info.frames > 10
     raster = R.Rasterizer(rec.scenario, rec.trajectory, scale=1.0)
     with Image.open(files.png) as im:
         assert im.format == "PNG"

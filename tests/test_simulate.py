@@ -426,11 +426,11 @@ def test_runs_keep_their_invariants(sc: Scenario, which: str) -> None:
             assert not geometry.square_overlaps_square(pos, robot.start, size)
             k = int(np.searchsorted(tr.times, t, side="right"))
             if k < len(tr.times) and tr.times[k - 1] < t:
-                end = tuple(float(v) for v in tr.xy[k])
+                end = (float(tr.xy[k][0]), float(tr.xy[k][1]))
                 assert (
                     geometry.moving_squares_overlap(pos, end, robot.start, robot.start, size)
                     is None
-                )  # type: ignore[arg-type]
+                )
     # with planners that ignore each other, solved means every entered robot got home
     if out.status == "solved":
         for name, tr in traj.tracks.items():

@@ -344,7 +344,9 @@ def motions(draw: st.DrawFn) -> list[tuple[float, float, float]]:
     return pts
 
 
-def _positions(pts: list[tuple[float, float, float]], ts: np.ndarray) -> np.ndarray:
+def _positions(
+    pts: list[tuple[float, float, float]], ts: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     arr = np.array(pts)
     x = np.interp(ts, arr[:, 0], arr[:, 1])
     y = np.interp(ts, arr[:, 0], arr[:, 2])
@@ -392,7 +394,7 @@ def _geometry_pair_verdict(ma, mb, end: float) -> float | None:
                               for t in (t0, t1))
         span = geometry.moving_squares_overlap(p0, p1, q0, q1, 20.0)
         if span is not None:
-            return t0 + span[0] * (t1 - t0)
+            return float(t0 + span[0] * (t1 - t0))
     return None
 
 
