@@ -365,6 +365,7 @@ class _Checker:
         self.eps = REL_TOL * max(self.s, 1.0)
         self.robots = scenario.all_robots()
         self.index = {r.name: i for i, r in enumerate(self.robots)}
+        self.declared = {r.name for r in scenario.robots}
         ends = [trajectory.end_time]
         for track in trajectory.tracks.values():
             if len(track.times):
@@ -414,6 +415,10 @@ class _Checker:
             elif enter < due - self.t_tol:
                 self.out.add("wrong-start", (name,), enter, self.centre(*xy[0]),
                              f"robot {name} enters at {enter:g} s, before its event at {due:g} s")
+            elif name in self.declared and enter > self.t_tol:
+                # a declared robot stands on its start at 0: validation keeps that square clear
+                self.out.add("wrong-start", (name,), enter, self.centre(*xy[0]),
+                             f"robot {name} is declared but enters only at {enter:g} s")
             stop = self.t_end if track.left is None else float(track.left)
             self.check_removal(name, track.left, enter, removals.get(name), times, xy)
             if stop < enter:
@@ -440,7 +445,15 @@ class _Checker:
             cols[4].append(bxy[1:, 0])
             cols[5].append(bxy[1:, 1])
             owners.append(np.full(len(bt) - 1, self.index[name], dtype=np.int64))
-        # robots removed by an event but never present before it are fine; so are absent ones
+        # a declared robot is in the workspace from 0 (unless removed at 0): a plan that leaves
+        # it out is not a plan for this scenario; absent event robots never entered, which is
+        # a result, not a violation
+        for robot in self.sc.robots:
+            track = self.tr.tracks.get(robot.name)
+            if (track is None or not len(track.times)) and removals.get(robot.name, 1.0) > 0.0:
+                self.out.add("presence", (robot.name,), 0.0, self.centre(*robot.start),
+                             f"robot {robot.name} is declared but absent from the trajectory")
+        # robots removed by an event but never present before it are fine
         if not owners:
             empty = np.empty(0)
             return _Pieces(np.empty(0, np.int64), empty, empty, empty, empty, empty, empty)

@@ -361,7 +361,9 @@ def test_pair_verdict_matches_dense_sampling(ma, mb) -> None:
     end = max(ma[-1][0], mb[-1][0]) + 1
     vs = verify(sc, traj(track("a", *ma), track("b", *mb), end=end))
     rr = [v for v in vs if v.kind == "robot-robot"]
-    assert all(v.kind == "robot-robot" for v in vs)
+    # declared robots that enter after 0 are flagged wrong-start; nothing else may appear
+    assert all(v.kind in ("robot-robot", "wrong-start") for v in vs)
+    assert any(v.kind == "wrong-start" for v in vs) == (ma[0][0] > 0 or mb[0][0] > 0)
     step = 1 / 512
     ts = np.arange(0, end + step / 2, step)
     pa, ina = _positions(ma, ts)
@@ -546,3 +548,24 @@ def test_grid_hash_finds_every_colliding_pair(max_entries, ms) -> None:
     assert set(got) == set(want)
     for k, t in want.items():
         assert got[k] == pytest.approx(t, abs=1e-6)
+
+
+def test_a_declared_robot_left_out_of_the_plan_is_a_presence_violation() -> None:
+    sc = scen(Robot("a", (0, 0), (40, 0)), Robot("b", (0, 60), (40, 60)))
+    vs = verify(sc, traj(track("a", (0, 0, 0), (2, 40, 0)), end=2))
+    assert kinds(vs) == [("presence", ("b",))]
+    assert vs[0].time == 0.0
+
+
+def test_a_declared_robot_entering_late_is_a_wrong_start() -> None:
+    sc = scen(Robot("a", (0, 0), (40, 0)))
+    vs = verify(sc, traj(track("a", (1, 0, 0), (3, 40, 0)), end=3))
+    assert kinds(vs) == [("wrong-start", ("a",))]
+    assert vs[0].time == 1.0
+
+
+def test_an_event_robot_may_enter_late_or_never() -> None:
+    late = Robot("c", (0, 60), (40, 60))
+    sc = scen(Robot("a", (0, 0), (40, 0)), events=[Event(1.0, AddRobot(late))])
+    assert verify(sc, traj(track("a", (0, 0, 0), (2, 40, 0)), track("c", (5, 0, 60)), end=5)) == []
+    assert verify(sc, traj(track("a", (0, 0, 0), (2, 40, 0)), end=5)) == []
