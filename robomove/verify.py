@@ -449,8 +449,9 @@ class _Checker:
         # it out is not a plan for this scenario; absent event robots never entered, which is
         # a result, not a violation
         for robot in self.sc.robots:
-            track = self.tr.tracks.get(robot.name)
-            if (track is None or not len(track.times)) and removals.get(robot.name, 1.0) > 0.0:
+            declared = self.tr.tracks.get(robot.name)
+            absent = declared is None or not len(declared.times)
+            if absent and removals.get(robot.name, 1.0) > 0.0:
                 self.out.add("presence", (robot.name,), 0.0, self.centre(*robot.start),
                              f"robot {robot.name} is declared but absent from the trajectory")
         # robots removed by an event but never present before it are fine
