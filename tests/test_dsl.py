@@ -313,25 +313,7 @@ def _pad(s: st.SearchStrategy[str]) -> st.SearchStrategy[str]:
     return s.map(lambda v: f" {v} ")
 
 
-KEYWORDS = {
-    t: st.just(f" {w} ")
-    for t, w in {
-        "TITLE": "title",
-        "WORKSPACE": "workspace",
-        "ROBOT_SIZE": "robot_size",
-        "SPEED": "speed",
-        "GRID": "grid",
-        "PLANNER": "planner",
-        "WALL": "wall",
-        "BLOCK": "block",
-        "ROBOT": "robot",
-        "PRIORITY": "priority",
-        "AT": "at",
-        "ADD": "add",
-        "REMOVE": "remove",
-        "SECONDS": "s",
-    }.items()
-}
+KEYWORDS = {t: st.just(f" {w} ") for t, w in dsl._KEYWORD_TERMINALS.items()}
 NUMBERS = st.one_of(
     st.integers(-50, 700).map(str),
     st.decimals(-50, 700, places=2, allow_nan=False, allow_infinity=False).map(str),

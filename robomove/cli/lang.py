@@ -73,12 +73,17 @@ def _missing(files: list[str]) -> bool:
     return bad
 
 
-def run_check(args: argparse.Namespace) -> int:
-    files: list[str] = args.files
+def _stdin_twice(files: list[str]) -> bool:
+    """Report (and say True) when standard input is named more than once."""
     if files.count("-") > 1:
         print("error: '-' (standard input) can be given only once", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    if _missing(files):
+        return True
+    return False
+
+
+def run_check(args: argparse.Namespace) -> int:
+    files: list[str] = args.files
+    if _stdin_twice(files) or _missing(files):
         return EXIT_BAD_INPUT
     code = EXIT_OK
     for name in files:
@@ -95,8 +100,7 @@ def run_check(args: argparse.Namespace) -> int:
 
 def run_fmt(args: argparse.Namespace) -> int:
     files: list[str] = args.files
-    if files.count("-") > 1:
-        print("error: '-' (standard input) can be given only once", file=sys.stderr)
+    if _stdin_twice(files):
         return EXIT_BAD_INPUT
     if args.write and "-" in files:
         print("error: --write cannot rewrite standard input", file=sys.stderr)
