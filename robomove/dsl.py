@@ -27,7 +27,7 @@ from typing import Any, cast
 import lark
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken, VisitError
 
-from robomove import resources, validate
+from robomove import fileio, resources, validate
 from robomove.errors import Diagnostic, RobomoveError, ScenarioError, ScenarioSyntaxError
 from robomove.model import (
     Action,
@@ -505,18 +505,7 @@ def parse(text: str, *, file: str = "<scenario>", check: bool = True) -> Scenari
 
 def load(path: str | Path, *, check: bool = True) -> Scenario:
     """Read and parse a `.rmv` file (UTF-8). Raises RobomoveError if it cannot be read."""
-    p = Path(path)
-    try:
-        data = p.read_bytes()
-    except OSError as exc:
-        raise RobomoveError(f"{path}: cannot read: {exc.strerror}") from None
-    if b"\0" in data:
-        raise RobomoveError(f"{path}: looks like a binary file, not a .rmv text")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise RobomoveError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    return parse(text, file=str(path), check=check)
+    return parse(fileio.read_text(path), file=str(path), check=check)
 
 
 # ------------------------------------------------------------------------------ syntax errors

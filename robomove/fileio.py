@@ -1,6 +1,7 @@
-"""Atomic file output: write to a temporary file beside the target, then rename into place.
+"""File input and output: text read with clear errors, output written atomically.
 
-An interrupted or failing write leaves whatever was at the target before untouched.
+Output goes to a temporary file beside the target, then is renamed into place: an
+interrupted or failing write leaves whatever was at the target before untouched.
 """
 
 from __future__ import annotations
@@ -10,6 +11,29 @@ import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+
+from robomove.errors import RobomoveError
+
+
+def decode_text(data: bytes, name: str) -> str:
+    """`data` as UTF-8 text; a RobomoveError naming `name` for binary or non-UTF-8 bytes."""
+    if b"\0" in data:
+        raise RobomoveError(f"{name}: looks like a binary file, not text")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise RobomoveError(
+            f"{name}: not UTF-8 text (byte {exc.start} cannot be decoded)"
+        ) from None
+
+
+def read_text(path: str | os.PathLike[str]) -> str:
+    """The UTF-8 text of the file at `path`; a RobomoveError if it cannot be read as text."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise RobomoveError(f"{path}: cannot read: {exc.strerror}") from None
+    return decode_text(data, str(path))
 
 
 @contextlib.contextmanager

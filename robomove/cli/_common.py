@@ -7,6 +7,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from robomove.errors import DiagnosticError, RobomoveError
+from robomove.fileio import decode_text, read_text
 
 EXIT_OK = 0
 EXIT_PROBLEMS = 1
@@ -19,27 +20,13 @@ def read_input(path: str) -> tuple[str, str]:
     Raises RobomoveError with a clear message for a missing, unreadable or binary file.
     """
     if path == "-":
-        data = sys.stdin.buffer.read()
-        name = "<stdin>"
-    else:
-        p = Path(path)
-        if not p.exists():
-            raise RobomoveError(f"{path}: no such file")
-        if p.is_dir():
-            raise RobomoveError(f"{path}: is a folder, not a file")
-        try:
-            data = p.read_bytes()
-        except OSError as exc:
-            raise RobomoveError(f"{path}: cannot read: {exc.strerror}") from None
-        name = path
-    if b"\0" in data:
-        raise RobomoveError(f"{name}: looks like a binary file, not text")
-    try:
-        return name, data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise RobomoveError(
-            f"{name}: not UTF-8 text (byte {exc.start} cannot be decoded)"
-        ) from None
+        return "<stdin>", decode_text(sys.stdin.buffer.read(), "<stdin>")
+    p = Path(path)
+    if not p.exists():
+        raise RobomoveError(f"{path}: no such file")
+    if p.is_dir():
+        raise RobomoveError(f"{path}: is a folder, not a file")
+    return path, read_text(p)
 
 
 def report_error(exc: RobomoveError) -> None:

@@ -134,15 +134,12 @@ def load_scenario(file: str | None) -> tuple[str, Scenario]:
     Returns the name to show for it and the scenario.
     """
     from robomove import dsl
+    from robomove.fileio import read_text
     from robomove.resources import scenario_path
 
     if file is None:
         path = scenario_path()
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise RobomoveError(f"{path}: cannot read: {exc.strerror}") from None
-        return "scenarios/paper.rmv", dsl.parse(text, file=str(path))
+        return "scenarios/paper.rmv", dsl.parse(read_text(path), file=str(path))
     name, text = read_input(file)
     return name, dsl.parse(text, file=name)
 
