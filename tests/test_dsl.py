@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import lark
 import pytest
@@ -186,16 +187,16 @@ def test_check_false_skips_semantic_checks() -> None:
         dsl.parse(WS + "robot 0 (0,0) -> (900,900)\n")
 
 
-def test_load_reads_a_file(tmp_path: pytest.TempPathFactory) -> None:
-    p = tmp_path / "a.rmv"  # type: ignore[operator]
+def test_load_reads_a_file(tmp_path: Path) -> None:
+    p = tmp_path / "a.rmv"
     p.write_text(WS + "robot 0 (0,0) -> (20,0)\n")
     s = dsl.load(p)
     assert s.source == str(p) and len(s.robots) == 1
     with pytest.raises(RobomoveError, match="cannot read"):
-        dsl.load(tmp_path / "missing.rmv")  # type: ignore[operator]
-    (tmp_path / "bin.rmv").write_bytes(b"workspace\0\x01")  # type: ignore[operator]
+        dsl.load(tmp_path / "missing.rmv")
+    (tmp_path / "bin.rmv").write_bytes(b"workspace\0\x01")
     with pytest.raises(RobomoveError, match="binary"):
-        dsl.load(tmp_path / "bin.rmv")  # type: ignore[operator]
+        dsl.load(tmp_path / "bin.rmv")
 
 
 def test_bundled_scenarios_parse_and_check() -> None:
@@ -354,7 +355,7 @@ def test_grammar_generated_text_parses_or_fails_cleanly(text: str) -> None:
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(from_lark(_grammar_for_generation(), explicit=EXPLICIT))
-def test_most_grammar_generated_text_is_syntactically_valid(text: str) -> None:
+def test_grammar_generated_text_is_syntactically_valid(text: str) -> None:
     dsl.parse_statements(text)  # padded terminals: the grammar's strings lex and parse
 
 
