@@ -372,13 +372,11 @@ class _Run:
         s = t
         if p.robot is not None:
             start = p.robot.start
-            for _n, w in self.walls:
-                segs = w.segments()
-                if any(geometry.square_meets_segment(start, self.size, a, b) for a, b in segs):
-                    return math.inf
-            for _n, blk in self.blocks:
-                if geometry.square_meets_rect(start, self.size, blk.bounds):
-                    return math.inf
+            standing: list[Wall | Block] = [w for _n, w in self.walls]
+            standing += [b for _n, b in self.blocks]
+            for obstacle in standing:
+                if _obstacle_tests(obstacle, self.size)[0](start):
+                    return math.inf  # a standing wall or block covers the start
             static, swept = _robot_square_tests(start, self.size)
         else:
             assert p.obstacle is not None
@@ -556,11 +554,12 @@ def simulate(
             run.messages.append(
                 f"{p.key} was never raised: a robot overlapped it from {p.due:g} to the end"
             )
+    goals = {r.name: r.goal for r in scenario.all_robots()}
     not_arrived = []
     for name, tr in trajectory.tracks.items():
         if tr.left is not None:
             continue
-        goal = next(r.goal for r in scenario.all_robots() if r.name == name)
+        goal = goals[name]
         last = tr.xy[-1]
         if abs(last[0] - goal[0]) > 1e-6 or abs(last[1] - goal[1]) > 1e-6:
             not_arrived.append(name)
