@@ -104,13 +104,6 @@ def components(graph: GridGraph) -> IntArray:
     return labels
 
 
-def _sum_of_costs(paths: IntArray, goals: IntArray) -> int:
-    """Sum over robots of the step after which it never leaves its goal again."""
-    away = paths != goals[None, :]
-    rows = np.arange(1, len(paths) + 1)[:, None]
-    return int(np.max(np.where(away, rows, 0), axis=0).sum())
-
-
 def solve_on_lattice(
     problem: Problem, method: str, *, deadline: float, rng: np.random.Generator
 ) -> PlanResult:
@@ -174,7 +167,9 @@ def solve_on_lattice(
             stats=stats,
         )
     paths = result.paths
-    stats["sum_of_costs"] = _sum_of_costs(paths, goals)
+    from robomove.planners.lacam import sum_of_costs
+
+    stats["sum_of_costs"] = sum_of_costs(paths, goals)
     stats["makespan"] = len(paths) - 1
     failed_set = set(result.failed) | set(unreachable)
     targets = [
