@@ -282,15 +282,7 @@ def arrival_times(scenario: Scenario, trajectory: Trajectory) -> dict[str, float
     out: dict[str, float | None] = {}
     for robot in scenario.robots:
         tr = trajectory.tracks.get(robot.name)
-        if tr is None or not len(tr.times) or tr.left is not None:
-            out[robot.name] = None
-            continue
-        at_goal = np.all(np.abs(tr.xy - np.asarray(robot.goal)) <= 1e-6, axis=1)
-        if not at_goal[-1]:
-            out[robot.name] = None
-            continue
-        away = np.flatnonzero(~at_goal)
-        out[robot.name] = float(tr.times[away[-1] + 1]) if len(away) else float(tr.times[0])
+        out[robot.name] = None if tr is None else tr.arrival(robot.goal)
     return out
 
 

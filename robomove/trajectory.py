@@ -68,6 +68,19 @@ class Track:
         y = float(np.interp(t, self.times, self.xy[:, 1]))
         return (x, y)
 
+    def arrival(self, goal: tuple[float, float], tol: float = 1e-6) -> float | None:
+        """When the robot reached `goal` to stay there until the end (`tol` on both axes).
+
+        None when it was removed, has no breakpoints, or does not end on `goal`.
+        """
+        if not len(self.times) or self.left is not None:
+            return None
+        at_goal = np.all(np.abs(self.xy - np.asarray(goal, dtype=np.float64)) <= tol, axis=1)
+        if not at_goal[-1]:
+            return None
+        away = np.flatnonzero(~at_goal)
+        return float(self.times[int(away[-1]) + 1]) if len(away) else float(self.times[0])
+
 
 @dataclass(eq=False)
 class Trajectory:

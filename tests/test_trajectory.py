@@ -111,3 +111,11 @@ def test_position_and_presence() -> None:
     assert t.position(4) == (20.0, 10.0)
     assert t.position(5) is None
     assert t.entered == 1.0 and t.end == 3.0
+
+
+def test_arrival_is_the_start_of_the_final_stay_on_the_goal() -> None:
+    tr = Track("a", [0, 1, 2, 3], [(5, 0), (0, 0), (5, 0), (5, 0)])
+    assert tr.arrival((5.0, 0.0)) == 2.0  # it passed the goal at 0, left, came back at 2
+    assert tr.arrival((0.0, 0.0)) is None  # not there at the end
+    assert Track("b", [4], [(5, 0)]).arrival((5.0, 0.0)) == 4.0
+    assert Track("c", [0, 1], [(5, 0), (5, 0)], left=2.0).arrival((5.0, 0.0)) is None

@@ -178,13 +178,7 @@ def arrivals(scenario: Scenario, trajectory: Trajectory, results: Any = None) ->
     out = []
     for robot in scenario.all_robots():
         track = trajectory.tracks.get(robot.name)
-        arrived: float | None = None
-        if track is not None and len(track.times) and track.left is None:
-            at_goal = np.all(np.abs(track.xy - np.asarray(robot.goal)) <= 1e-6, axis=1)
-            if at_goal[-1]:
-                away = np.flatnonzero(~at_goal)
-                first = int(away[-1]) + 1 if len(away) else 0
-                arrived = float(track.times[first])
+        arrived = None if track is None else track.arrival(robot.goal)
         out.append(Arrival(robot.name, robot.priority, arrived))
     return out
 
