@@ -389,7 +389,7 @@ def parse_statements(text: str, *, file: str = "<scenario>") -> ParsedFile:
         where = exc.where
         raise ScenarioSyntaxError(
             [
-                _diagnostic(
+                validate.diagnostic(
                     "this number is too large",
                     where,
                     file,
@@ -410,7 +410,7 @@ def build(parsed: ParsedFile) -> tuple[Scenario, list[Diagnostic]]:
     lines = parsed.lines
 
     def report(message: str, where: Located, hint: str | None = None) -> None:
-        diags.append(_diagnostic(message, where, parsed.file, lines, hint))
+        diags.append(validate.diagnostic(message, where, parsed.file, lines, hint))
 
     settings: dict[str, Any] = {}
     first_line: dict[str, int] = {}
@@ -511,12 +511,6 @@ def load(path: str | Path, *, check: bool = True) -> Scenario:
 # ------------------------------------------------------------------------------ syntax errors
 
 
-def _diagnostic(
-    message: str, where: Located, file: str, lines: tuple[str, ...], hint: str | None = None
-) -> Diagnostic:
-    return validate.diagnostic(message, where, file, lines, hint)
-
-
 def _describe(terminals: Iterator[str] | set[str] | frozenset[str]) -> list[str]:
     """Human words for a set of terminal names, keywords first, sorted, no duplicates."""
     words: set[str] = set()
@@ -592,7 +586,7 @@ def _syntax_error(exc: UnexpectedInput, file: str, lines: tuple[str, ...]) -> Sc
 
     def diag(message: str, column0: int, width: int, hint: str | None) -> ScenarioSyntaxError:
         where = Span(line_no, column0 + 1, line_no, column0 + 1 + max(1, width))
-        return ScenarioSyntaxError([_diagnostic(message, where, file, lines, hint)])
+        return ScenarioSyntaxError([validate.diagnostic(message, where, file, lines, hint)])
 
     # 1. The line does not start with a statement keyword.
     first = _WORD_RE.match(text.lstrip())
