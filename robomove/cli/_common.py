@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -27,6 +29,17 @@ def read_input(path: str) -> tuple[str, str]:
     if p.is_dir():
         raise RobomoveError(f"{path}: is a folder, not a file")
     return path, read_text(p)
+
+
+def positive_number(text: str, what: str = "number") -> float:
+    """An argparse type: a positive, finite number (`what` names it in the messages)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a {what}, got {text!r}") from None
+    if not value > 0 or not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a positive {what}, got {text!r}")
+    return value
 
 
 def report_error(exc: RobomoveError) -> None:

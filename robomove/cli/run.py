@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from dataclasses import dataclass
 from typing import Any
@@ -21,31 +20,21 @@ from typing import Any
 import numpy as np
 from rich.console import Console
 
-from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded, read_input
+from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded, positive_number, read_input
 from robomove.errors import RobomoveError
 from robomove.model import PLANNERS, Scenario
 from robomove.results import Results, compute_results, results_table, violations_table
 from robomove.simulate import RunOutcome
 
 
-def _positive_number(text: str, what: str = "number") -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a {what}, got {text!r}") from None
-    if not value > 0 or not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a positive {what}, got {text!r}")
-    return value
-
-
 def _positive(text: str) -> float:
     """A positive, finite number of seconds (argparse type of the time options)."""
-    return _positive_number(text, "number of seconds")
+    return positive_number(text, "number of seconds")
 
 
 def _positive_num(text: str) -> float:
     """A positive, finite number (argparse type of --fps and --scale)."""
-    return _positive_number(text)
+    return positive_number(text)
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:

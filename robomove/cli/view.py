@@ -24,7 +24,7 @@ from rich.live import Live
 from rich.table import Table
 
 from robomove import resources
-from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded
+from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded, positive_number
 from robomove.errors import RobomoveError
 from robomove.model import PLANNERS
 from robomove.render.terminal import Playback, RunInfo, TerminalView
@@ -203,16 +203,6 @@ def play_interactive(
 # --------------------------------------------------------------------------- sub-commands
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
-
-
 def _cmd_play(args: argparse.Namespace) -> int:
     def body() -> int:
         out = Console()
@@ -245,11 +235,11 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--planner", choices=PLANNERS, help="planner to use (default: the file's)")
     p.add_argument(
-        "--time-limit", type=_positive, default=60.0, metavar="S",
+        "--time-limit", type=positive_number, default=60.0, metavar="S",
         help="computing-time limit for planning, seconds (default 60)",
     )
     p.add_argument(
-        "--speed", type=_positive, default=1.0, metavar="X",
+        "--speed", type=positive_number, default=1.0, metavar="X",
         help="simulated seconds per second of playback (default 1)",
     )
 
@@ -266,7 +256,7 @@ def register(subparsers: Any) -> None:
     play.add_argument("file", nargs="?", help="a .rmv scenario (default: the bundled paper one)")
     _add_run_options(play)
     play.add_argument(
-        "--fps", type=_positive, default=DEFAULT_VIEW_FPS, help="screen refreshes per second"
+        "--fps", type=positive_number, default=DEFAULT_VIEW_FPS, help="screen refreshes per second"
     )
     play.add_argument("--no-trails", action="store_true", help="do not draw the paths taken")
     play.set_defaults(handler=_cmd_play)
@@ -280,6 +270,8 @@ def register(subparsers: Any) -> None:
     report.add_argument("file", help="a .rmv scenario")
     report.add_argument("-o", "--output", required=True, metavar="DIR", help="folder to write")
     _add_run_options(report)
-    report.add_argument("--fps", type=_positive, default=10.0, help="GIF frames per second")
-    report.add_argument("--scale", type=_positive, default=1.0, help="pixels per scenario pixel")
+    report.add_argument("--fps", type=positive_number, default=10.0, help="GIF frames per second")
+    report.add_argument(
+        "--scale", type=positive_number, default=1.0, help="pixels per scenario pixel"
+    )
     report.set_defaults(handler=_cmd_report)
