@@ -33,7 +33,9 @@ enters a node that another agent leaves only when both move in the same directio
   follows i into a node i may not leave after all;
 - LaCAM3's swap emulation (Okumura, AAMAS 2024) for head-on meetings in corridors: the agent
   retreats and pulls the other behind it when that is a straight move; when it steps aside
-  instead, the partner gets priority over it for the next step, to pass before it returns;
+  instead (the partner may not follow at a right angle), the pull is spread over two steps:
+  next step the partner enters the freed node first and has priority over the agent that
+  stepped aside, so it passes before that one returns;
 - LaCAM3's scatter, simplified: every agent's shortest path is chosen among the equally short
   ones to avoid the others' paths (above all moves others make the opposite way) and resting
   goals; PIBT tries the path's next move first among equally near candidates;
@@ -87,7 +89,10 @@ class LacamOptions:
     - hold_freed: a node whose agent stepped aside for a pusher that may not follow it at a
       right angle stays empty for one step, kept for that pusher;
     - restart_rate: chance that a known configuration sends the search back to the start
-      instead of re-inserting the known node (LaCAM*).
+      instead of re-inserting the known node (LaCAM*);
+    - pending_pulls: when a swap retreat steps aside and the partner may not follow at a right
+      angle, the partner enters the freed node first thing next step (the swap's second
+      half, spread over two steps), instead of only gaining priority.
     """
 
     swap: bool = True
@@ -97,6 +102,7 @@ class LacamOptions:
     pibt_runs: int = 1
     restart_rate: float = 0.001
     hold_freed: bool = True
+    pending_pulls: bool = True
 
 
 @dataclass(eq=False)
@@ -111,6 +117,7 @@ class HighLevelNode:
     order: list[int]
     tree: deque[Constraint] = field(default_factory=deque)
     neighbors: dict[bytes, HighLevelNode] = field(default_factory=dict)
+    pulls: dict[int, int] = field(default_factory=dict)  # agent -> node it is to enter next
 
     def config(self) -> IntArray:
         return np.frombuffer(self.key, dtype=np.int32).astype(np.int64)
@@ -148,6 +155,7 @@ class _Search:
         self.right_angle_follow = graph.right_angle_follow
         self.generated = 0
         self.boosts: list[tuple[int, int]] = []  # of the last generated configuration
+        self.pulls: dict[int, int] = {}  # likewise: swap partners to pull next step
         self.scatter: list[dict[int, int]] = []  # per agent: node -> direction of its path
         self.options = options
         self.first_paths: IntArray | None = None
@@ -230,7 +238,9 @@ class _Search:
             if not at_goal[p]:
                 prio[p] = max(prio[p], prio[i] + 1.0)
         g = parent.g + self.edge_cost(parent.key, key)
-        return self._node(key, parent, g, prio, q)
+        node = self._node(key, parent, g, prio, q)
+        node.pulls = self.pulls
+        return node
 
     def edge_cost_arrays(self, a: IntArray, b: IntArray) -> int:
         """`edge_cost` of two configurations given as arrays."""
@@ -359,6 +369,8 @@ class _Search:
                 # i stepped aside but the partner may not follow at a right angle: let the
                 # partner go first next step, before i comes back
                 boosts.append((partner, i))
+                if pending_pulls:
+                    pulls[partner] = u
 
         def pibt(i: int, mode: int) -> bool:
             """Give agent i its next node; True when it leaves its current node.
@@ -372,7 +384,12 @@ class _Search:
             partner = -1
             if mode == FREE:
                 cands = cand[i]
-                if use_swap and cands[0] != STAY:
+                target = node_pulls.get(i, -1)
+                if target >= 0 and target in nu:
+                    # the second half of a swap whose partner stepped aside: enter its node
+                    dt = nu.index(target)
+                    cands = [dt] + [c for c in cands if c != dt]
+                elif use_swap and cands[0] != STAY:
                     partner = swap_partner(i, u, nu[cands[0]])
                     if partner >= 0:
                         cands = cands[::-1]
@@ -446,10 +463,14 @@ class _Search:
         best: IntArray | None = None
         best_f = -1
         best_boosts: list[tuple[int, int]] = []
+        best_pulls: dict[int, int] = {}
+        node_pulls = node.pulls
+        pending_pulls = self.options.pending_pulls
         boost_swap = self.options.swap_priority
         hold_freed = self.options.hold_freed
         for _run in range(self.options.pibt_runs):
             boosts: list[tuple[int, int]] = []
+            pulls: dict[int, int] = {}
             held: list[int] = []
             q_to = [-1] * n
             dirs = [-1] * n
@@ -482,17 +503,18 @@ class _Search:
                 continue
             arr = np.array(q_to, dtype=np.int64)
             if self.options.pibt_runs == 1:
-                best, best_boosts = arr, boosts
+                best, best_boosts, best_pulls = arr, boosts, pulls
                 break
             f = self.h_value(arr) + self.edge_cost_arrays(q_arr, arr)
             if best is None or f < best_f:
-                best, best_f, best_boosts = arr, f, boosts
+                best, best_f, best_boosts, best_pulls = arr, f, boosts, pulls
         for u in q_from:
             occ_now[u] = -1
         if best is None:
             return None
         key = best.astype(np.int32).tobytes()
         self.boosts = best_boosts
+        self.pulls = best_pulls
         return key
 
     def _valid(self, q_from: list[int], q_to: list[int], dirs: list[int]) -> bool:
