@@ -81,6 +81,7 @@ def test_a_parked_goal_is_not_crossed() -> None:
         goals,
         deadline=time.monotonic() + 5,
         rng=np.random.default_rng(0),
+        order=[0, 1],
         max_attempts=1,
     )
     # robot 0 is first and already home; robot 1 could only get by through it

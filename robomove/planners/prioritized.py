@@ -1,10 +1,16 @@
-"""Decoupled planning: robots one after another, each by space-time A* around those before it.
+"""Decoupled planning: robots one after another, each by safe interval search around those before.
 
-Each robot searches over (node, time) states with the single-robot distance to its goal as the
-heuristic, against a reservation table of the robots planned before it. The conflict rules are
-those of robomove.graph (no shared node, no swap, no right-angle following when the pitch is
-below twice the robot size). A robot may only finish at its goal once no robot planned before
-it passes there any more, and from then on its goal is closed to everyone after it (parking).
+Each robot runs safe interval path planning (SIPP: A* over (node, safe interval) states, with
+the true single-robot distance to its goal as the heuristic) against the reservations of the
+robots planned before it. The conflict rules are those of robomove.graph (no shared node, no
+swap, no right-angle following when the pitch is below twice the robot size): the safe
+intervals rule out shared nodes, and the moves at the ends of an interval are checked for swaps
+and following. A robot may only finish at its goal once no robot planned before it passes there
+any more, and from then on its goal is closed to everyone after it (parking).
+
+The default order keeps parked goals out of the way: robots whose goals others cross go late,
+robots whose starts others cross go early (`_default_order`); the starts of robots not planned
+yet stay closed for the first few steps so that their owners can step aside.
 
 Prioritized planning is fast but incomplete: a robot can find itself walled in by the paths of
 the robots before it. Failed robots are retried first in a new order while time allows; what
@@ -14,7 +20,9 @@ with those robots standing still at their starts so that the returned plan is va
 
 from __future__ import annotations
 
+import bisect
 import heapq
+import itertools
 import time
 from collections.abc import Sequence
 
@@ -26,7 +34,8 @@ from robomove.graph import GridGraph, IntArray, MapfResult
 
 __all__ = ["solve_prioritized"]
 
-_CHECK_EVERY = 2048
+# the starts of robots not planned yet are closed to the others for this many steps
+_GUARD = 4
 
 
 class _Timeout(Exception):
@@ -46,8 +55,12 @@ class _World:
         self.paths: dict[int, list[int]] = {}
         self.parked_from: list[int] = [1 << 60] * self.nv
         self.last_visit: list[int] = [-1] * self.nv
-        self.horizon = 0
+        self.pending: set[int] = set(starts)  # starts of the robots not planned yet
+        # busy[v]: the sorted times at which some robot is at v (the safe intervals of v are
+        # the gaps, cut off at parked_from[v])
+        self.busy: list[list[int]] = [[] for _ in range(self.nv)]
         for k, s in enumerate(starts):
+            self.busy[s].append(0)
             self.occ[s] = k  # t = 0: everyone is at its start
             self.paths[k] = [s]  # until planned: assumed to stay
             self.last_visit[s] = 0
@@ -60,16 +73,22 @@ class _World:
 
     def reserve(self, i: int, path: list[int]) -> None:
         nv = self.nv
+        busy = self.busy
         for t, v in enumerate(path):
+            if t:
+                bisect.insort(busy[v], t)
             self.occ[t * nv + v] = i
             if t > self.last_visit[v]:
                 self.last_visit[v] = t
         self.paths[i] = path
+        self.pending.discard(path[0])
         self.parked_from[path[-1]] = len(path) - 1
-        self.horizon = max(self.horizon, len(path))
 
 
-def _search(
+_INF = 1 << 60
+
+
+def _sipp(
     world: _World,
     i: int,
     start: int,
@@ -77,80 +96,122 @@ def _search(
     h: list[int],
     deadline: float,
     budget: int,
+    guard: int = 0,
 ) -> list[int] | None:
-    """Space-time A* for agent i; None when no path exists within the search bounds."""
-    if world.parked_from[goal] < (1 << 60):
+    """Safe interval path planning for agent i; None when no path exists within the bounds.
+
+    A state is (node, safe interval of that node) with the earliest time of arrival in it; the
+    safe intervals are the gaps between the times at which planned robots occupy the node (up
+    to the time a robot parks there), so a wait of any length is one step of the search.
+    Vertex conflicts are ruled out by the intervals; swaps and right-angle following can only
+    happen at the ends of an interval, where the move's departure is checked against the
+    reservations (and postponed by a step when it fails). The search ends in the goal's last
+    interval, the one that never closes (no planned robot passes there any more).
+    """
+    if world.parked_from[goal] < _INF:
         return None
     nv = world.nv
-    cap = world.horizon + 1  # after this every reservation but the parked goals is over
-    # the goal is a valid end only after the last time another robot passes there
-    last = world.last_visit[goal]
-    earliest_end = last + 1 if world.occ.get(last * nv + goal, i) != i else 0
-    g_best: dict[int, int] = {start: 0}
-    parent: dict[int, int] = {}
-    # f = t + max(distance, time until the goal is free for good): admissible, and it keeps
-    # the search from sweeping all of space-time when the goal must wait for others to pass;
-    # ties go to the later state, then to the one nearer the goal: a dive, not a flood (when the
-    # goal is free only late, the robot first waits where it is instead of crowding the goal)
-    heap: list[tuple[int, int, int, int]] = [(max(h[start], earliest_end), 0, h[start], start)]
-    expansions = 0
+    busy = world.busy
+    parked_from = world.parked_from
     nbr = world.nbr
     occ_get = world.occ.get
-    parked_from = world.parked_from
     key_of = world.key
     raf = world.raf
     pos = world.pos
+    pending = world.pending
+    bl = bisect.bisect_left
+    last = world.last_visit[goal]
+    earliest_end = last + 1 if world.occ.get(last * nv + goal, i) != i else 0
+    b_start = busy[start]
+    k0 = bisect.bisect_right(b_start, 0)
+    end0 = b_start[k0] - 1 if k0 < len(b_start) else _INF
+    if parked_from[start] < _INF:
+        end0 = min(end0, parked_from[start] - 1)
+    key0 = k0 * nv + start
+    best: dict[int, int] = {key0: 0}
+    parent: dict[int, int] = {}
+    # (f, h, arrival, node, interval end, key): among equal f the state nearest the goal
+    heap: list[tuple[int, int, int, int, int, int]] = [
+        (max(h[start], earliest_end), h[start], 0, start, end0, key0)
+    ]
+    expansions = 0
     while heap:
-        _f, neg_t, _h, v = heapq.heappop(heap)
-        t = -neg_t
-        tk = min(t, cap)
-        key = tk * nv + v
-        if g_best.get(key, -1) != t:
+        _f, _h, t0, v, end_v, key = heapq.heappop(heap)
+        if best.get(key, -1) != t0:
             continue
-        if v == goal and t >= earliest_end:
-            path = [v]
-            while key in parent:
-                key = parent[key]
-                path.append(key % nv)
-            path.reverse()
-            return path
+        if v == goal and end_v >= _INF:
+            return _unfold(parent, best, key, nv)
         expansions += 1
-        if expansions % _CHECK_EVERY == 0 and time.monotonic() > deadline:
+        if expansions % 256 == 0 and time.monotonic() > deadline:
             raise _Timeout
         if expansions > budget:
             return None
-        nt = t + 1
-        ntk = min(nt, cap)
-        succ: list[int] = []
-        # the conflict rules (robomove.graph), inlined against the reservations (hot loop):
-        # wait: nobody enters v; move v -> w: nobody at w next, whoever is at w now leaves it
-        # (not towards v, and straight unless right-angle following is allowed), and whoever
-        # enters v as we leave it follows us straight
-        now_base, next_base = t * nv, nt * nv
-        if t < cap and occ_get(next_base + v, i) == i and nt < parked_from[v]:
-            succ.append(v)
-        follower = occ_get(next_base + v, i)  # someone entering v as we leave it
-        pf = pos(follower, t) if follower != i else -1
         for w in nbr[v]:
-            if h[w] < 0 or nt >= parked_from[w] or occ_get(next_base + w, i) != i:
+            hw = h[w]
+            if hw < 0:
                 continue
-            j = occ_get(now_base + w, i)
-            if j != i:  # someone at w now: it must leave, not towards v, straight unless allowed
-                nj = pos(j, nt)
-                if nj in (v, w) or (not raf and 2 * key_of[w] != key_of[v] + key_of[nj]):
+            bw = busy[w]
+            pw = parked_from[w]
+            ta = t0 + 1  # earliest arrival at w
+            k = bl(bw, ta)
+            nb = len(bw)
+            while ta <= end_v + 1 and ta < pw:
+                if k < nb and bw[k] == ta:  # w taken at ta: try its next gap
+                    ta += 1
+                    k += 1
                     continue
-            if pf >= 0 and (pf == w or (not raf and 2 * key_of[v] != key_of[pf] + key_of[w])):
-                continue
-            succ.append(w)
-        for w in succ:
-            nkey = ntk * nv + w
-            old = g_best.get(nkey)
-            if old is not None and old <= nt:
-                continue
-            g_best[nkey] = nt
-            parent[nkey] = key
-            heapq.heappush(heap, (max(nt + h[w], earliest_end), -nt, h[w], w))
+                end_w = bw[k] - 1 if k < nb else _INF
+                if end_w >= pw and pw < _INF:
+                    end_w = pw - 1
+                # leave v at tt - 1, arrive at w at tt: check swaps and following
+                tt = ta
+                if guard and tt <= guard and w in pending:
+                    tt = guard + 1
+                found = -1
+                while tt <= end_w and tt - 1 <= end_v:
+                    d = tt - 1
+                    # only at the ends of the intervals can someone be in the way
+                    j = occ_get(d * nv + w, i) if tt == ta and k and bw[k - 1] == d else i
+                    if j != i:  # someone at w: it must leave, not towards v, straight
+                        nj = pos(j, tt)
+                        if nj in (v, w) or (not raf and 2 * key_of[w] != key_of[v] + key_of[nj]):
+                            tt += 1
+                            continue
+                    f = occ_get(tt * nv + v, i) if d == end_v else i
+                    if f != i:  # someone enters v as we leave: it must follow straight
+                        pf = pos(f, d)
+                        if pf == w or (not raf and 2 * key_of[v] != key_of[pf] + key_of[w]):
+                            tt += 1
+                            continue
+                    found = tt
+                    break
+                if found >= 0:
+                    nkey = k * nv + w
+                    old = best.get(nkey)
+                    if old is None or found < old:
+                        best[nkey] = found
+                        parent[nkey] = key
+                        heapq.heappush(
+                            heap, (max(found + hw, earliest_end), hw, found, w, end_w, nkey)
+                        )
+                if end_w >= _INF:
+                    break
+                ta = end_w + 1
     return None
+
+
+def _unfold(parent: dict[int, int], arrival: dict[int, int], key: int, nv: int) -> list[int]:
+    """The step-by-step path that ends in state `key` (waits spelled out)."""
+    chain = [key]
+    while chain[-1] in parent:
+        chain.append(parent[chain[-1]])
+    chain.reverse()
+    path: list[int] = []
+    for a, b in itertools.pairwise(chain):
+        v = a % nv
+        path.extend([v] * (arrival[b] - arrival[a]))
+    path.append(chain[-1] % nv)
+    return path
 
 
 def solve_prioritized(
@@ -165,7 +226,7 @@ def solve_prioritized(
     max_attempts: int = 4,
     distances: npt.NDArray[np.int32] | None = None,
 ) -> MapfResult:
-    """Plan agents one at a time in `order` (default: index order, i.e. priority order).
+    """Plan agents one at a time in `order` (default: `_default_order`, see the module docstring).
 
     Status: "solved" with every path; "incomplete" with `failed` agents (when `partial`, the
     plan keeps them at their starts and is valid for all agents, else `paths` is None);
@@ -193,7 +254,7 @@ def solve_prioritized(
             failed=tuple(int(a) for a in unreachable),
             message=f"goal unreachable from start for agent(s) {unreachable}",
         )
-    base = list(range(n)) if order is None else [int(a) for a in order]
+    base = _default_order(graph, s_arr, g_arr, dist) if order is None else [int(a) for a in order]
     if sorted(base) != list(range(n)):
         raise ValueError("order must be a permutation of the agents")
     # a search that expands this many states gives up: in a crowd, a robot walled in by the
@@ -248,6 +309,40 @@ def solve_prioritized(
     return _result("incomplete", paths, tuple(sorted(failed_set)), attempts, t0)
 
 
+def _default_order(
+    graph: GridGraph, starts: IntArray, goals: IntArray, dist: npt.NDArray[np.int32]
+) -> list[int]:
+    """A priority order that keeps parked goals out of the others' way.
+
+    Each robot's greedy shortest path (all robots stepped together with numpy) is traced, and
+    every node counts the paths through it. A robot whose goal many others cross goes late (it
+    parks once they have passed, instead of closing their corridor), one whose start others
+    cross goes early (it gets out of their way before they come); ties go to the longer trip.
+    """
+    n = len(starts)
+    nbr = graph.neighbors
+    agents = np.arange(n)
+    cur = starts.copy()
+    d = dist[agents, cur].astype(np.int64)
+    through = np.zeros(graph.num_nodes, dtype=np.int64)
+    np.add.at(through, cur, 1)
+    while True:
+        moving = np.nonzero(d > 0)[0]
+        if len(moving) == 0:
+            break
+        cand = nbr[cur[moving]]  # (m, 4)
+        cd = np.where(cand >= 0, dist[moving[:, None], np.maximum(cand, 0)], -1)
+        pick = np.argmax(cd == (d[moving] - 1)[:, None], axis=1)
+        cur[moving] = cand[np.arange(len(moving)), pick]
+        d[moving] -= 1
+        np.add.at(through, cur[moving], 1)
+    goal_cross = through[goals] - 1  # minus the robot's own arrival
+    start_cross = through[starts] - 1
+    length = dist[agents, starts].astype(np.int64)
+    keys = np.lexsort((-length, goal_cross - start_cross))
+    return [int(a) for a in keys]
+
+
 def _attempt(
     graph: GridGraph,
     starts: IntArray,
@@ -271,7 +366,10 @@ def _attempt(
         if time.monotonic() > deadline:
             raise _Timeout
         h = dist[i].tolist()
-        path = _search(world, i, s_list[i], int(goals[i]), h, deadline, budget)
+        world.pending.discard(s_list[i])
+        path = _sipp(world, i, s_list[i], int(goals[i]), h, deadline, budget, _GUARD)
+        if path is None and _GUARD:
+            path = _sipp(world, i, s_list[i], int(goals[i]), h, deadline, budget)
         if path is None:
             failed.append(i)
             if stop_early and len(failed) >= max(1, len(order) // 20):
