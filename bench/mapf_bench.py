@@ -106,9 +106,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-swap", action="store_true", help="LaCAM3's swap emulation off")
     parser.add_argument("--no-scatter", action="store_true", help="scatter paths off")
     parser.add_argument("--pibt-runs", type=int, default=1, help="PIBT runs per expansion")
+    parser.add_argument(
+        "--restart-rate",
+        type=float,
+        default=LacamOptions.restart_rate,
+        help="chance that a known configuration sends the search back to the start",
+    )
+    parser.add_argument(
+        "--no-pending-pulls", action="store_true", help="swap pulls spread over two steps off"
+    )
     args = parser.parse_args(argv)
     options = LacamOptions(
-        swap=not args.no_swap, scatter=not args.no_scatter, pibt_runs=args.pibt_runs
+        swap=not args.no_swap,
+        scatter=not args.no_scatter,
+        pibt_runs=args.pibt_runs,
+        restart_rate=args.restart_rate,
+        pending_pulls=not args.no_pending_pulls,
     )
     header = (
         f"{'map':<24}{'agents':>7}  {'status':<10}{'seconds':>9}{'SoC':>9}{'LB':>9}"

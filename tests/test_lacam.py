@@ -248,7 +248,7 @@ def test_empty_8_8(agents: int) -> None:
     assert r.paths is not None
     assert_valid(g, r.paths, starts.tolist(), goals.tolist())
     assert r.stats["sum_of_costs"] == sum_of_costs(r.paths, goals)
-    assert r.stats["sum_of_costs"] >= r.stats["lower_bound"]
+    assert int(r.stats["sum_of_costs"]) >= int(r.stats["lower_bound"])
 
 
 def test_anytime_is_no_worse() -> None:
@@ -273,7 +273,7 @@ def test_anytime_is_no_worse() -> None:
     assert first.paths is not None and refined.paths is not None
     assert_valid(g, refined.paths, starts, goals)
     assert refined.stats["first_sum_of_costs"] == first.stats["sum_of_costs"]
-    assert refined.stats["sum_of_costs"] <= first.stats["sum_of_costs"]
+    assert int(refined.stats["sum_of_costs"]) <= int(first.stats["sum_of_costs"])
 
 
 def test_precomputed_distances_are_used() -> None:
@@ -305,6 +305,7 @@ options = st.builds(
     pibt_runs=st.integers(1, 3),
     restart_rate=st.sampled_from([0.0, 0.001, 0.5, 1.0]),
     hold_freed=st.booleans(),
+    pending_pulls=st.booleans(),
 )
 
 

@@ -89,7 +89,7 @@ class LacamOptions:
     - hold_freed: a node whose agent stepped aside for a pusher that may not follow it at a
       right angle stays empty for one step, kept for that pusher;
     - restart_rate: chance that a known configuration sends the search back to the start
-      instead of re-inserting the known node (LaCAM*);
+      instead of re-inserting the known node (LaCAM*), once a first plan is known;
     - pending_pulls: when a swap retreat steps aside and the partner may not follow at a right
       angle, the partner enters the freed node first thing next step (the swap's second
       half, spread over two steps), instead of only gaining priority.
@@ -591,7 +591,10 @@ class _Search:
                 node.neighbors[key] = found
                 if anytime:
                     self._rewrite(node, open_, goal)
-                target = found if rng.random() >= self.options.restart_rate else root
+                # LaCAM*'s random restarts, once a plan is known: before, going back to the
+                # start would throw away the progress made (warehouse, 500 agents)
+                restart = rng.random() < self.options.restart_rate
+                target = root if restart and goal is not None else found
                 if goal is None or target.g + target.h < goal.g:
                     open_.append(target)
         else:
