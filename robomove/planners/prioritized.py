@@ -36,6 +36,9 @@ __all__ = ["solve_prioritized"]
 
 # the starts of robots not planned yet are closed to the others for this many steps
 _GUARD = 4
+# a robot that fails takes back the plans of at most this many robots in its way, once
+_REPAIR = 4
+_INF = 1 << 60
 
 
 class _Timeout(Exception):
@@ -53,8 +56,7 @@ class _World:
         self.raf = bool(graph.right_angle_follow)
         self.occ: dict[int, int] = {}  # t * V + v -> agent
         self.paths: dict[int, list[int]] = {}
-        self.parked_from: list[int] = [1 << 60] * self.nv
-        self.last_visit: list[int] = [-1] * self.nv
+        self.parked_from: list[int] = [_INF] * self.nv
         self.pending: set[int] = set(starts)  # starts of the robots not planned yet
         # busy[v]: the sorted times at which some robot is at v (the safe intervals of v are
         # the gaps, cut off at parked_from[v])
@@ -63,7 +65,6 @@ class _World:
             self.busy[s].append(0)
             self.occ[s] = k  # t = 0: everyone is at its start
             self.paths[k] = [s]  # until planned: assumed to stay
-            self.last_visit[s] = 0
             if k in static:
                 self.parked_from[s] = 0
 
@@ -78,14 +79,24 @@ class _World:
             if t:
                 bisect.insort(busy[v], t)
             self.occ[t * nv + v] = i
-            if t > self.last_visit[v]:
-                self.last_visit[v] = t
         self.paths[i] = path
         self.pending.discard(path[0])
         self.parked_from[path[-1]] = len(path) - 1
 
-
-_INF = 1 << 60
+    def unreserve(self, i: int) -> list[int]:
+        """Take back agent i's plan (it counts as not planned again); returns the plan."""
+        path = self.paths[i]
+        nv = self.nv
+        busy = self.busy
+        for t, v in enumerate(path):
+            if t:
+                del self.occ[t * nv + v]
+                times = busy[v]
+                del times[bisect.bisect_left(times, t)]
+        self.parked_from[path[-1]] = _INF
+        self.paths[i] = [path[0]]
+        self.pending.add(path[0])
+        return path
 
 
 def _sipp(
@@ -120,7 +131,8 @@ def _sipp(
     pos = world.pos
     pending = world.pending
     bl = bisect.bisect_left
-    last = world.last_visit[goal]
+    b_goal = busy[goal]
+    last = b_goal[-1] if b_goal else -1
     earliest_end = last + 1 if world.occ.get(last * nv + goal, i) != i else 0
     b_start = busy[start]
     k0 = bisect.bisect_right(b_start, 0)
@@ -360,24 +372,99 @@ def _attempt(
     s_list = starts.tolist()
     world = _World(graph, s_list, static)
     failed: list[int] = []
+    planned: list[int] = []  # in priority order
     for i in order:
         if i in static:
             continue
         if time.monotonic() > deadline:
             raise _Timeout
-        h = dist[i].tolist()
-        world.pending.discard(s_list[i])
-        path = _sipp(world, i, s_list[i], int(goals[i]), h, deadline, budget, _GUARD)
-        if path is None and _GUARD:
-            path = _sipp(world, i, s_list[i], int(goals[i]), h, deadline, budget)
+        path = _plan_one(world, i, s_list[i], int(goals[i]), dist, deadline, budget)
         if path is None:
-            failed.append(i)
+            lost = _repair(world, i, s_list, goals, dist, planned, deadline, budget)
+            if lost is None:
+                failed.append(i)
+            else:
+                failed.extend(lost)
+                planned.append(i)
+                planned[:] = [j for j in planned if j not in set(lost)]
             if stop_early and len(failed) >= max(1, len(order) // 20):
                 break
             continue
         world.reserve(i, path)
+        planned.append(i)
     paths = [world.paths[k] for k in range(len(s_list))]
     return paths, failed
+
+
+def _plan_one(
+    world: _World,
+    i: int,
+    start: int,
+    goal: int,
+    dist: npt.NDArray[np.int32],
+    deadline: float,
+    budget: int,
+) -> list[int] | None:
+    """Agent i's path around the reservations (first with the start guard, then without)."""
+    h = dist[i].tolist()
+    world.pending.discard(start)
+    path = _sipp(world, i, start, goal, h, deadline, budget, _GUARD)
+    if path is None and _GUARD:
+        path = _sipp(world, i, start, goal, h, deadline, budget)
+    return path
+
+
+def _repair(
+    world: _World,
+    i: int,
+    starts: list[int],
+    goals: IntArray,
+    dist: npt.NDArray[np.int32],
+    planned: list[int],
+    deadline: float,
+    budget: int,
+) -> list[int] | None:
+    """Agent i found no path: take back the plans of the robots most likely in its way (those
+    parked on its shortest path, or soon passing its start), plan i first, then them again.
+
+    Returns the robots that could not be replanned (i is planned), or None when i still has no
+    path (then everything is as before). Each pair of robots is still checked by the one planned
+    later, so the plan stays valid.
+    """
+    start, goal = starts[i], int(goals[i])
+    h = dist[i].tolist()
+    on_path = {start}
+    v = start
+    while h[v] > 0:
+        v = next(w for w in world.nbr[v] if h[w] == h[v] - 1)
+        on_path.add(v)
+    g_list = goals.tolist()
+    blockers = [j for j in reversed(planned) if g_list[j] in on_path]
+    nv = world.nv
+    for t in range(1, _GUARD + 2):
+        j = world.occ.get(t * nv + start, i)
+        if j != i and j not in blockers:
+            blockers.append(j)
+    blockers = blockers[:_REPAIR]
+    if not blockers:
+        return None
+    order = [j for j in planned if j in set(blockers)]
+    old = {j: world.unreserve(j) for j in order}
+    path = _plan_one(world, i, start, goal, dist, deadline, budget)
+    if path is None:
+        for j in order:
+            world.reserve(j, old[j])
+            world.pending.discard(starts[j])
+        return None
+    world.reserve(i, path)
+    lost: list[int] = []
+    for j in order:
+        pj = _plan_one(world, j, starts[j], g_list[j], dist, deadline, budget)
+        if pj is None:
+            lost.append(j)
+        else:
+            world.reserve(j, pj)
+    return lost
 
 
 def _result(
