@@ -83,10 +83,31 @@ def test_a_parked_goal_is_not_crossed() -> None:
         rng=np.random.default_rng(0),
         order=[0, 1],
         max_attempts=1,
+        repair=False,
     )
     # robot 0 is first and already home; robot 1 could only get by through it
     assert res.status == "incomplete" and res.failed == (1,)
     assert res.paths is not None and plan_violations(graph, res.paths) == []
+    # with a bay beside robot 0's goal and repair, robot 1 takes robot 0's plan back, goes
+    # first, and robot 0 steps aside into the bay while it passes
+    free[1, 2] = True
+    graph = GridGraph.from_free(free)
+    idx = graph.index
+    starts = np.array([idx[0, 2], idx[0, 0]])
+    goals = np.array([idx[0, 2], idx[1, 4]])
+    res = solve_prioritized(
+        graph,
+        starts,
+        goals,
+        deadline=time.monotonic() + 5,
+        rng=np.random.default_rng(0),
+        order=[0, 1],
+        max_attempts=1,
+    )
+    assert res.status == "solved" and res.paths is not None
+    assert plan_violations(graph, res.paths) == []
+    assert (res.paths[:, 0] != goals[0]).any()
+    assert res.paths[-1].tolist() == goals.tolist()
 
 
 def test_right_angle_following_only_when_allowed() -> None:

@@ -237,6 +237,7 @@ def solve_prioritized(
     partial: bool = True,
     max_attempts: int = 4,
     distances: npt.NDArray[np.int32] | None = None,
+    repair: bool = True,
 ) -> MapfResult:
     """Plan agents one at a time in `order` (default: `_default_order`, see the module docstring).
 
@@ -245,6 +246,8 @@ def solve_prioritized(
     "infeasible" when some goal cannot be reached from its start even alone; "timeout".
     Without `partial` (the caller has a fallback), each attempt stops once one robot in twenty
     has failed.
+    With `repair`, a robot that finds no path takes back the plans of a few robots in its way
+    (parked on its shortest path, or about to run over its start), goes first, and replans them.
     `rng` shuffles the order of later retries. `distances`, if given, is
     ``robomove.distances.distance_table(graph, goals)`` computed already by the caller.
     """
@@ -288,6 +291,7 @@ def solve_prioritized(
                 deadline,
                 budget,
                 stop_early=not partial,
+                repair=repair,
             )
             if not failed:
                 return _result("solved", paths, (), attempts, t0)
@@ -311,7 +315,7 @@ def solve_prioritized(
         # make the partial plan valid: failed agents stand still, everyone else plans around
         while True:
             paths, failed = _attempt(
-                graph, s_arr, g_arr, dist, best[0], failed_set, deadline, budget
+                graph, s_arr, g_arr, dist, best[0], failed_set, deadline, budget, repair=repair
             )
             if not failed:
                 break
@@ -366,6 +370,7 @@ def _attempt(
     budget: int,
     *,
     stop_early: bool = False,
+    repair: bool = True,
 ) -> tuple[list[list[int]], list[int]]:
     """One pass in `order`; agents in `static` stand still. Returns paths and failed agents
     (with `stop_early`, the pass ends once one robot in twenty has failed)."""
@@ -380,7 +385,11 @@ def _attempt(
             raise _Timeout
         path = _plan_one(world, i, s_list[i], int(goals[i]), dist, deadline, budget)
         if path is None:
-            lost = _repair(world, i, s_list, goals, dist, planned, deadline, budget)
+            lost = (
+                _repair(world, i, s_list, goals, dist, planned, deadline, budget)
+                if repair
+                else None
+            )
             if lost is None:
                 failed.append(i)
             else:
