@@ -24,6 +24,7 @@ import bisect
 import heapq
 import itertools
 import time
+from collections import deque
 from collections.abc import Sequence
 
 import numpy as np
@@ -38,6 +39,9 @@ __all__ = ["solve_prioritized"]
 _GUARD = 4
 # a robot that fails takes back the plans of at most this many robots in its way, once
 _REPAIR = 4
+# ... and may do so this many times (a displaced robot that cannot replan at once waits its turn
+# again at the back of the order)
+_REPAIR_TRIES = 2
 _INF = 1 << 60
 
 
@@ -378,29 +382,33 @@ def _attempt(
     world = _World(graph, s_list, static)
     failed: list[int] = []
     planned: list[int] = []  # in priority order
-    for i in order:
+    queue = deque(order)
+    repairs: dict[int, int] = {}
+    while queue:
+        i = queue.popleft()
         if i in static:
             continue
         if time.monotonic() > deadline:
             raise _Timeout
         path = _plan_one(world, i, s_list[i], int(goals[i]), dist, deadline, budget)
-        if path is None:
-            lost = (
-                _repair(world, i, s_list, goals, dist, planned, deadline, budget)
-                if repair
-                else None
-            )
-            if lost is None:
-                failed.append(i)
-            else:
-                failed.extend(lost)
-                planned.append(i)
-                planned[:] = [j for j in planned if j not in set(lost)]
+        if path is not None:
+            world.reserve(i, path)
+            planned.append(i)
+            continue
+        lost = None
+        if repair and repairs.get(i, 0) < _REPAIR_TRIES:
+            repairs[i] = repairs.get(i, 0) + 1
+            lost = _repair(world, i, s_list, goals, dist, planned, deadline, budget)
+        if lost is None:
+            failed.append(i)
             if stop_early and len(failed) >= max(1, len(order) // 20):
                 break
             continue
-        world.reserve(i, path)
+        # i is planned; the robots it displaced and could not replan go to the back again
+        gone = set(lost)
+        planned[:] = [j for j in planned if j not in gone]
         planned.append(i)
+        queue.extend(lost)
     paths = [world.paths[k] for k in range(len(s_list))]
     return paths, failed
 
