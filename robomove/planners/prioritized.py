@@ -295,7 +295,7 @@ def solve_prioritized(
                 deadline,
                 budget,
                 stop_early=not partial,
-                repair=repair,
+                repair=_REPAIR << (attempts - 1) if repair else 0,
             )
             if not failed:
                 return _result("solved", paths, (), attempts, t0)
@@ -319,7 +319,15 @@ def solve_prioritized(
         # make the partial plan valid: failed agents stand still, everyone else plans around
         while True:
             paths, failed = _attempt(
-                graph, s_arr, g_arr, dist, best[0], failed_set, deadline, budget, repair=repair
+                graph,
+                s_arr,
+                g_arr,
+                dist,
+                best[0],
+                failed_set,
+                deadline,
+                budget,
+                repair=_REPAIR if repair else 0,
             )
             if not failed:
                 break
@@ -374,7 +382,7 @@ def _attempt(
     budget: int,
     *,
     stop_early: bool = False,
-    repair: bool = True,
+    repair: int = _REPAIR,
 ) -> tuple[list[list[int]], list[int]]:
     """One pass in `order`; agents in `static` stand still. Returns paths and failed agents
     (with `stop_early`, the pass ends once one robot in twenty has failed)."""
@@ -398,7 +406,7 @@ def _attempt(
         lost = None
         if repair and repairs.get(i, 0) < _REPAIR_TRIES:
             repairs[i] = repairs.get(i, 0) + 1
-            lost = _repair(world, i, s_list, goals, dist, planned, deadline, budget)
+            lost = _repair(world, i, s_list, goals, dist, planned, deadline, budget, repair)
         if lost is None:
             failed.append(i)
             if stop_early and len(failed) >= max(1, len(order) // 20):
@@ -440,6 +448,7 @@ def _repair(
     planned: list[int],
     deadline: float,
     budget: int,
+    limit: int,
 ) -> list[int] | None:
     """Agent i found no path: take back the plans of the robots most likely in its way (those
     parked on its shortest path, or soon passing its start), plan i first, then them again.
@@ -462,7 +471,7 @@ def _repair(
         j = world.occ.get(t * nv + start, i)
         if j != i and j not in blockers:
             blockers.append(j)
-    blockers = blockers[:_REPAIR]
+    blockers = blockers[:limit]
     if not blockers:
         return None
     order = [j for j in planned if j in set(blockers)]
