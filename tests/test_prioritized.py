@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from robomove.distances import distance_table
 from robomove.graph import GridGraph, plan_violations
-from robomove.planners.prioritized import solve_prioritized
+from robomove.planners.prioritized import _default_order, solve_prioritized
 
 
 @st.composite
@@ -142,3 +142,61 @@ def test_unreachable_goal_is_infeasible_at_once() -> None:
         graph, [0, 1], [2, 0], deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
     )
     assert res.status == "infeasible" and res.failed == (0,)
+
+
+def test_a_crossing_robot_waits_the_shortest_safe_time() -> None:
+    # a plus of one-wide corridors: robot 0 goes west to east through the centre first; robot 1
+    # (north to south) reaches the centre at the same moment, so it must wait, and may only
+    # follow robot 0 out of the centre at a right angle when that is allowed
+    free = np.zeros((5, 5), dtype=bool)
+    free[2, :] = True
+    free[:, 2] = True
+    for raf, arrival in ((False, 6), (True, 5)):
+        graph = GridGraph.from_free(free, right_angle_follow=raf)
+        idx = graph.index
+        starts = np.array([idx[2, 0], idx[0, 2]])
+        goals = np.array([idx[2, 4], idx[4, 2]])
+        res = solve_prioritized(
+            graph,
+            starts,
+            goals,
+            deadline=time.monotonic() + 5,
+            rng=np.random.default_rng(0),
+            order=[0, 1],
+        )
+        assert res.status == "solved" and res.paths is not None
+        assert plan_violations(graph, res.paths) == []
+        at_goal = np.nonzero(res.paths[:, 1] == goals[1])[0]
+        assert int(at_goal[0]) == arrival
+        assert int(np.nonzero(res.paths[:, 0] == goals[0])[0][0]) == 4
+
+
+def test_default_order_lets_the_others_pass_a_goal_first() -> None:
+    # robot 0 leaves a bay for a goal in the corridor robot 1 must run through: robot 1 goes
+    # first, so robot 0 parks only after it has passed
+    free = np.zeros((2, 7), dtype=bool)
+    free[0, :] = True
+    free[1, 4] = True
+    graph = GridGraph.from_free(free)
+    idx = graph.index
+    starts = np.array([idx[1, 4], idx[0, 0]])
+    goals = np.array([idx[0, 3], idx[0, 6]])
+    assert _default_order(graph, starts, goals, distance_table(graph, goals)) == [1, 0]
+    res = solve_prioritized(
+        graph, starts, goals, deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
+    )
+    assert res.status == "solved" and res.paths is not None
+    assert plan_violations(graph, res.paths) == []
+    assert res.stats["attempts"] == 1
+    # the other way round (and no repair), robot 0 parks before robot 1 can get by
+    res = solve_prioritized(
+        graph,
+        starts,
+        goals,
+        deadline=time.monotonic() + 5,
+        rng=np.random.default_rng(0),
+        order=[0, 1],
+        max_attempts=1,
+        repair=False,
+    )
+    assert res.status == "incomplete" and res.failed == (1,)
