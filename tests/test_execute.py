@@ -11,6 +11,7 @@ from strategies_mapf import Generated, solvable_scenarios
 from robomove.execute import compress, execute_plan
 from robomove.graph import plan_violations
 from robomove.model import Robot, Scenario
+from robomove.planners.lacam import solve_lacam
 from robomove.planners.prioritized import solve_prioritized
 from robomove.roadmap import Lattice, build_lattice
 from robomove.trajectory import Track, Trajectory
@@ -34,7 +35,11 @@ def _plan(sc: Scenario) -> tuple[Lattice, np.ndarray, list[Robot]]:
     res = solve_prioritized(
         lat.graph, starts, goals, deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
     )
-    assert res.paths is not None
+    if res.status != "solved":  # the decoupled planner may leave robots short: use the complete one
+        res = solve_lacam(
+            lat.graph, starts, goals, deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
+        )
+    assert res.status == "solved" and res.paths is not None
     assert plan_violations(lat.graph, res.paths) == []
     return lat, res.paths, robots
 
