@@ -200,3 +200,30 @@ def test_default_order_lets_the_others_pass_a_goal_first() -> None:
         repair=False,
     )
     assert res.status == "incomplete" and res.failed == (1,)
+
+
+def test_the_robots_own_priorities_decide_who_waits() -> None:
+    """Two robots reach the middle of a plus-shaped crossing together: the higher one goes."""
+    free = np.zeros((5, 5), dtype=bool)
+    free[2, :] = True
+    free[:, 2] = True
+    g = GridGraph.from_free(free)
+    west, east = int(g.index[2, 0]), int(g.index[2, 4])
+    north, south = int(g.index[0, 2]), int(g.index[4, 2])
+    starts = np.array([west, north])
+    goals = np.array([east, south])
+
+    def arrivals(priorities: list[int]) -> list[int]:
+        res = solve_prioritized(
+            g,
+            starts,
+            goals,
+            deadline=time.monotonic() + 5,
+            rng=np.random.default_rng(0),
+            priorities=priorities,
+        )
+        assert res.status == "solved" and res.paths is not None
+        return [int(np.nonzero(res.paths[:, i] != goals[i])[0].max()) + 1 for i in range(2)]
+
+    assert arrivals([0, 5])[1] == 4 < arrivals([0, 5])[0]
+    assert arrivals([5, 0])[0] == 4 < arrivals([5, 0])[1]

@@ -53,10 +53,16 @@ def _solve(
     deadline: float,
     rng: np.random.Generator,
     dist: npt.NDArray[np.int32] | None,
+    priorities: list[int] | None = None,
 ) -> tuple[MapfResult, PathName]:
-    """Run the discrete solver(s) of `method`; returns the result and which one produced it."""
+    """Run the discrete solver(s) of `method`; returns the result and which one produced it.
+
+    `priorities` are the robots' own: the decoupled planner plans higher priorities first.
+    """
     if method == "prioritized":
-        res = solve_prioritized(graph, starts, goals, deadline=deadline, rng=rng, distances=dist)
+        res = solve_prioritized(
+            graph, starts, goals, deadline=deadline, rng=rng, distances=dist, priorities=priorities
+        )
         return res, "prioritized"
     if method == "lacam":
         return _lacam(graph, starts, goals, deadline, rng), "lacam"
@@ -74,6 +80,7 @@ def _solve(
         partial=False,
         max_attempts=3,
         distances=dist,
+        priorities=priorities,
     )
     if first.status in ("solved", "infeasible"):
         first.stats["prioritized_seconds"] = time.monotonic() - now
@@ -147,7 +154,8 @@ def solve_on_lattice(
         goals[unreachable] = starts[unreachable]
     # the decoupled solver needs the distance tables; LaCAM computes its own
     dist = distance_table(graph, goals) if method != "lacam" else None
-    result, path = _solve(method, graph, starts, goals, deadline, rng, dist)
+    priorities = [st.robot.priority for st in states]
+    result, path = _solve(method, graph, starts, goals, deadline, rng, dist, priorities)
     stats: dict[str, float | int | str] = {"path": path, "lattice_nodes": graph.num_nodes}
     if dist is not None:
         stats["lower_bound"] = int(dist[np.arange(len(states)), starts].sum())

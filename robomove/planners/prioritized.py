@@ -242,8 +242,12 @@ def solve_prioritized(
     max_attempts: int = 4,
     distances: npt.NDArray[np.int32] | None = None,
     repair: bool = True,
+    priorities: Sequence[int] | None = None,
 ) -> MapfResult:
     """Plan agents one at a time in `order` (default: `_default_order`, see the module docstring).
+
+    `priorities` (larger is more important), when given without `order`, decide the first
+    attempt's order: higher priorities first, `_default_order`'s heuristic only among equals.
 
     Status: "solved" with every path; "incomplete" with `failed` agents (when `partial`, the
     plan keeps them at their starts and is valid for all agents, else `paths` is None);
@@ -273,7 +277,10 @@ def solve_prioritized(
             failed=tuple(int(a) for a in unreachable),
             message=f"goal unreachable from start for agent(s) {unreachable}",
         )
-    base = _default_order(graph, s_arr, g_arr, dist) if order is None else [int(a) for a in order]
+    if order is None:
+        base = _default_order(graph, s_arr, g_arr, dist, priorities)
+    else:
+        base = [int(a) for a in order]
     if sorted(base) != list(range(n)):
         raise ValueError("order must be a permutation of the agents")
     # a search that expands this many states gives up: in a crowd, a robot walled in by the
@@ -338,9 +345,16 @@ def solve_prioritized(
 
 
 def _default_order(
-    graph: GridGraph, starts: IntArray, goals: IntArray, dist: npt.NDArray[np.int32]
+    graph: GridGraph,
+    starts: IntArray,
+    goals: IntArray,
+    dist: npt.NDArray[np.int32],
+    priorities: Sequence[int] | None = None,
 ) -> list[int]:
     """A priority order that keeps parked goals out of the others' way.
+
+    The robots' own `priorities`, if given, come first (higher first); the rule below orders
+    robots of equal priority.
 
     Each robot's greedy shortest path (all robots stepped together with numpy) is traced, and
     every node counts the paths through it. A robot whose goal many others cross goes late (it
@@ -367,7 +381,8 @@ def _default_order(
     goal_cross = through[goals] - 1  # minus the robot's own arrival
     start_cross = through[starts] - 1
     length = dist[agents, starts].astype(np.int64)
-    keys = np.lexsort((-length, goal_cross - start_cross))
+    prio = np.zeros(n, dtype=np.int64) if priorities is None else np.asarray(priorities, np.int64)
+    keys = np.lexsort((-length, goal_cross - start_cross, -prio))
     return [int(a) for a in keys]
 
 
