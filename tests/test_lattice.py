@@ -195,3 +195,29 @@ def test_every_bundled_scenario_is_checker_clean(planner: str) -> None:
         sc = load(path)
         out = simulate(sc, get_planner(planner), time_limit=20.0, rng=np.random.default_rng(0))
         assert verify(sc, out.trajectory) == [], path
+
+
+@pytest.mark.parametrize("planner", ["hybrid", "lacam"])
+def test_an_unreachable_goal_stays_reported_when_the_search_runs_out(
+    planner: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A goal known to be unreachable is reported as infeasible even if LaCAM then times out."""
+    from robomove.graph import MapfResult
+    from robomove.planners import lattice
+
+    def out_of_time(*args: object, **kwargs: object) -> MapfResult:
+        return MapfResult("timeout", None, message="deadline reached")
+
+    monkeypatch.setattr(lattice, "_lacam", out_of_time)
+    monkeypatch.setattr(lattice, "solve_prioritized", out_of_time)  # hybrid falls back at once
+    room = Wall("room", ((100, 60), (160, 60), (160, 120), (100, 120), (100, 60)))
+    sc = Scenario(
+        workspace=((0, 0), (200, 0), (200, 200), (0, 200)),
+        walls=(room,),
+        robots=(Robot("in", (0, 0), (120, 80)), Robot("other", (0, 20), (40, 180))),
+    )
+    res = get_planner(planner).plan(
+        _problem(sc), deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
+    )
+    assert res.status == "infeasible"
+    assert "robot(s) in" in res.message and "deadline reached" in res.message

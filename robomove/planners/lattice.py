@@ -167,12 +167,13 @@ def solve_on_lattice(
         stats["unreachable"] = len(unreachable)
     if result.paths is None:
         failed = [names[a] for a in result.failed] if result.failed else names
+        status_none = _status(result.status)
+        message_none = _named(result.message, result.failed, names)
+        if unreachable:  # known before the search ran out: some goal cannot be reached at all
+            status_none = "infeasible"
+            message_none = _unreachable_message(message_none, [names[i] for i in unreachable])
         return PlanResult(
-            _status(result.status),
-            {},
-            unplanned=tuple(failed),
-            message=_named(result.message, result.failed, names),
-            stats=stats,
+            status_none, {}, unplanned=tuple(failed), message=message_none, stats=stats
         )
     paths = result.paths
     from robomove.planners.lacam import sum_of_costs
@@ -205,11 +206,7 @@ def solve_on_lattice(
     message = _named(result.message, result.failed, names)
     if unreachable:
         status = "infeasible"
-        message = (message + "; " if message else "") + (
-            "goal unreachable from the current position for robot(s) "
-            + ", ".join(names[i] for i in unreachable)
-            + " (they hold their places)"
-        )
+        message = _unreachable_message(message, [names[i] for i in unreachable])
     if run.stuck:
         message = (message + "; " if message else "") + (
             "could not take the last leg to an off-lattice goal safely for robot(s) "
@@ -224,6 +221,14 @@ def _status(status: str) -> Status:
     if status in ("solved", "incomplete", "infeasible", "timeout"):
         return status  # type: ignore[return-value]
     return "incomplete"
+
+
+def _unreachable_message(message: str, who: list[str]) -> str:
+    """`message` extended by the robots whose goals cannot be reached (they hold their places)."""
+    return (message + "; " if message else "") + (
+        f"goal unreachable from the current position for robot(s) {', '.join(who)}"
+        " (they hold their places)"
+    )
 
 
 def _named(message: str, failed: tuple[int, ...], names: list[str]) -> str:
