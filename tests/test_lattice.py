@@ -221,3 +221,23 @@ def test_an_unreachable_goal_stays_reported_when_the_search_runs_out(
     )
     assert res.status == "infeasible"
     assert "robot(s) in" in res.message and "deadline reached" in res.message
+
+
+@pytest.mark.parametrize("planner", ["hybrid", "lacam", "prioritized"])
+def test_a_block_raised_over_a_goal_makes_that_robot_infeasible_not_the_run_an_error(
+    planner: str,
+) -> None:
+    from robomove import dsl
+    from robomove.simulate import simulate
+    from robomove.verify import verify
+
+    sc = dsl.parse(
+        "workspace 200 x 200\n"
+        "robot a (0,0) -> (180,180)\n"
+        "robot b (0,40) -> (180,40)\n"
+        "at 2 add block k (160,160) 40 x 40\n"
+    )
+    out = simulate(sc, get_planner(planner), time_limit=20, rng=np.random.default_rng(0))
+    assert out.status == "infeasible"
+    assert "a" in out.not_arrived and "b" not in out.not_arrived
+    assert verify(sc, out.trajectory) == []

@@ -132,12 +132,24 @@ def solve_on_lattice(
         ],
         dtype=np.int64,
     )
-    goals = np.asarray(
-        [lattice.anchor(st.robot.name, st.robot.goal, "goal") for st in states], dtype=np.int64
-    )
+    # a goal the lattice cannot reach is a clear error before the run starts; after an event
+    # (a wall or block raised over it) the robot holds its place and is reported infeasible
+    covered: list[int] = []
+    goal_nodes: list[int] = []
+    for i, st in enumerate(states):
+        try:
+            goal_nodes.append(lattice.anchor(st.robot.name, st.robot.goal, "goal"))
+        except PlanningError:
+            if problem.time <= 0.0:
+                raise
+            covered.append(i)
+            goal_nodes.append(int(starts[i]))
+    goals = np.asarray(goal_nodes, dtype=np.int64)
     for arr, what in ((starts, "positions"), (goals, "goals")):
         seen: dict[int, str] = {}
-        for name, v in zip(names, arr.tolist(), strict=True):
+        for i, (name, v) in enumerate(zip(names, arr.tolist(), strict=True)):
+            if what == "goals" and i in covered:
+                continue
             if v in seen:
                 raise PlanningError(
                     f"robots {seen[v]} and {name}: their {what} join the same lattice position "
@@ -148,7 +160,7 @@ def solve_on_lattice(
     comp = components(graph)
     # a robot that cannot reach its goal even alone (a closed door, a sealed room) holds its
     # place and the others are planned around it; the answer says it is infeasible
-    unreachable = np.nonzero(comp[starts] != comp[goals])[0].tolist()
+    unreachable = sorted(set(np.nonzero(comp[starts] != comp[goals])[0].tolist()) | set(covered))
     if unreachable:
         goals = goals.copy()
         goals[unreachable] = starts[unreachable]
