@@ -227,3 +227,41 @@ def test_the_robots_own_priorities_decide_who_waits() -> None:
 
     assert arrivals([0, 5])[1] == 4 < arrivals([0, 5])[0]
     assert arrivals([5, 0])[0] == 4 < arrivals([5, 0])[1]
+
+
+def _swap_attempts(free: np.ndarray, starts: list[int], goals: list[int], stop: bool) -> int:
+    graph = GridGraph.from_free(free)
+    res = solve_prioritized(
+        graph,
+        starts,
+        goals,
+        deadline=time.monotonic() + 10,
+        rng=np.random.default_rng(0),
+        partial=False,
+        max_attempts=4,
+        stop_when_stuck=stop,
+    )
+    assert res.status == "incomplete" and res.paths is None and res.failed
+    return int(res.stats["attempts"])
+
+
+def test_stop_when_stuck_ends_retries_that_fail_as_many_robots_again() -> None:
+    # two robots swapping ends of a dead-end corridor: every attempt fails one of them
+    free = np.ones((1, 5), dtype=bool)
+    assert _swap_attempts(free, [0, 4], [4, 0], stop=False) == 4
+    assert _swap_attempts(free, [0, 4], [4, 0], stop=True) == 2
+
+
+def test_stop_when_stuck_ends_retries_after_an_attempt_that_fails_many() -> None:
+    # twenty such corridors, forty robots: the first attempt fails one in twenty (two) robots
+    free = np.zeros((39, 5), dtype=bool)
+    free[::2] = True
+    graph = GridGraph.from_free(free)
+    starts: list[int] = []
+    goals: list[int] = []
+    for r in range(0, 39, 2):
+        a, b = int(graph.index[r, 0]), int(graph.index[r, 4])
+        starts += [a, b]
+        goals += [b, a]
+    assert _swap_attempts(free, starts, goals, stop=False) == 4
+    assert _swap_attempts(free, starts, goals, stop=True) == 1

@@ -66,7 +66,8 @@ def _solve(
         return res, "prioritized"
     if method == "lacam":
         return _lacam(graph, starts, goals, deadline, rng), "lacam"
-    # hybrid: the decoupled solver gets three tries (each stops early when it goes badly) and a
+    # hybrid: the decoupled solver gets three tries (each stops early when it goes badly; the
+    # retries end when an attempt fails many robots or no fewer than the one before) and a
     # third of the time left, at most half a second plus 25 ms per robot (den520d with 500
     # robots needs about 10 s); LaCAM, much faster in a crowd but with longer plans, the rest
     now = time.monotonic()
@@ -81,6 +82,7 @@ def _solve(
         max_attempts=3,
         distances=dist,
         priorities=priorities,
+        stop_when_stuck=True,
     )
     if first.status in ("solved", "infeasible"):
         first.stats["prioritized_seconds"] = time.monotonic() - now

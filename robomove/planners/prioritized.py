@@ -243,6 +243,7 @@ def solve_prioritized(
     distances: npt.NDArray[np.int32] | None = None,
     repair: bool = True,
     priorities: Sequence[int] | None = None,
+    stop_when_stuck: bool = False,
 ) -> MapfResult:
     """Plan agents one at a time in `order` (default: `_default_order`, see the module docstring).
 
@@ -254,6 +255,10 @@ def solve_prioritized(
     "infeasible" when some goal cannot be reached from its start even alone; "timeout".
     Without `partial` (the caller has a fallback), each attempt stops once one robot in twenty
     has failed.
+    With `stop_when_stuck` (for a caller with a faster fallback), the retries end as soon as
+    they look hopeless: an attempt fails one robot in twenty (and at least two), or fails no
+    fewer robots than the attempt before it. Measured on MovingAI maps, attempts that go on to
+    succeed fail few robots and fewer each time; those that never do stall or get worse.
     With `repair`, a robot that finds no path takes back the plans of a few robots in its way
     (parked on its shortest path, or about to run over its start), goes first, and replans them.
     `rng` shuffles the order of later retries. `distances`, if given, is
@@ -289,6 +294,7 @@ def solve_prioritized(
     best: tuple[list[int], list[int]] | None = None  # (order, failed)
     attempt_order = base
     attempts = 0
+    prev_failed = n + 1  # failures of the previous attempt
     try:
         while attempts < max_attempts:
             attempts += 1
@@ -308,6 +314,9 @@ def solve_prioritized(
                 return _result("solved", paths, (), attempts, t0)
             if best is None or len(failed) < len(best[1]):
                 best = (attempt_order, failed)
+            if stop_when_stuck and (len(failed) >= max(2, n // 20) or len(failed) >= prev_failed):
+                break
+            prev_failed = len(failed)
             rest = [a for a in attempt_order if a not in set(failed)]
             if attempts >= 2:
                 rest = [rest[k] for k in rng.permutation(len(rest)).tolist()]
