@@ -67,9 +67,10 @@ def _solve(
     if method == "lacam":
         return _lacam(graph, starts, goals, deadline, rng), "lacam"
     # hybrid: the decoupled solver gets three tries (each stops early when it goes badly; the
-    # retries end when an attempt fails many robots or no fewer than the one before) and a
-    # third of the time left, at most half a second plus 25 ms per robot (den520d with 500
-    # robots needs about 10 s); LaCAM, much faster in a crowd but with longer plans, the rest
+    # retries end when an attempt fails many robots, no fewer than the one before, or took
+    # longer than the time left) and a third of the time left, at most half a second plus
+    # 25 ms per robot (den520d with 500 robots needs about 10 s); LaCAM, much faster in a
+    # crowd but with longer plans, the rest
     now = time.monotonic()
     share = min(max(0.0, deadline - now) / 3, 0.5 + 0.025 * len(starts))
     first = solve_prioritized(

@@ -257,7 +257,8 @@ def solve_prioritized(
     has failed.
     With `stop_when_stuck` (for a caller with a faster fallback), the retries end as soon as
     they look hopeless: an attempt fails one robot in twenty (and at least two), or fails no
-    fewer robots than the attempt before it. Measured on MovingAI maps, attempts that go on to
+    fewer robots than the attempt before it, or took longer than the time left (the next one,
+    with wider repairs, is no faster). Measured on MovingAI maps, attempts that go on to
     succeed fail few robots and fewer each time; those that never do stall or get worse.
     With `repair`, a robot that finds no path takes back the plans of a few robots in its way
     (parked on its shortest path, or about to run over its start), goes first, and replans them.
@@ -298,6 +299,7 @@ def solve_prioritized(
     try:
         while attempts < max_attempts:
             attempts += 1
+            started = time.monotonic()
             paths, failed = _attempt(
                 graph,
                 s_arr,
@@ -314,7 +316,11 @@ def solve_prioritized(
                 return _result("solved", paths, (), attempts, t0)
             if best is None or len(failed) < len(best[1]):
                 best = (attempt_order, failed)
-            if stop_when_stuck and (len(failed) >= max(2, n // 20) or len(failed) >= prev_failed):
+            if stop_when_stuck and (
+                len(failed) >= max(2, n // 20)
+                or len(failed) >= prev_failed
+                or deadline - time.monotonic() < time.monotonic() - started
+            ):
                 break
             prev_failed = len(failed)
             rest = [a for a in attempt_order if a not in set(failed)]
