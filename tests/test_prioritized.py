@@ -3,14 +3,33 @@
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from robomove.distances import distance_table
-from robomove.graph import GridGraph, plan_violations
+from robomove.graph import GridGraph, IntArray, MapfResult, plan_violations
 from robomove.planners.prioritized import _default_order, solve_prioritized
+
+
+def _solve(
+    graph: GridGraph,
+    starts: IntArray | list[int],
+    goals: IntArray | list[int],
+    seconds: float = 5,
+    **options: Any,
+) -> MapfResult:
+    """`solve_prioritized` with a deadline `seconds` from now and a generator seeded 0."""
+    return solve_prioritized(
+        graph,
+        starts,
+        goals,
+        deadline=time.monotonic() + seconds,
+        rng=np.random.default_rng(0),
+        **options,
+    )
 
 
 @st.composite
@@ -30,9 +49,7 @@ def instances(draw: st.DrawFn) -> tuple[GridGraph, np.ndarray, np.ndarray]:
 @given(instances())
 def test_every_returned_plan_is_valid(inst: tuple[GridGraph, np.ndarray, np.ndarray]) -> None:
     graph, starts, goals = inst
-    res = solve_prioritized(
-        graph, starts, goals, deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
-    )
+    res = _solve(graph, starts, goals, seconds=10)
     reachable = distance_table(graph, goals)[np.arange(len(starts)), starts] >= 0
     if res.status == "infeasible":
         assert not reachable.all()
@@ -57,9 +74,7 @@ def test_first_robot_takes_a_shortest_path_and_parks() -> None:
     idx = graph.index
     starts = np.array([idx[2, 0], idx[0, 7]])
     goals = np.array([idx[2, 7], idx[4, 0]])
-    res = solve_prioritized(
-        graph, starts, goals, deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
-    )
+    res = _solve(graph, starts, goals)
     assert res.status == "solved" and res.paths is not None
     arrive0 = int(np.nonzero(res.paths[:, 0] == goals[0])[0][0])
     assert arrive0 == 7
@@ -75,16 +90,7 @@ def test_a_parked_goal_is_not_crossed() -> None:
     idx = graph.index
     starts = np.array([idx[0, 2], idx[0, 0]])
     goals = np.array([idx[0, 2], idx[1, 4]])
-    res = solve_prioritized(
-        graph,
-        starts,
-        goals,
-        deadline=time.monotonic() + 5,
-        rng=np.random.default_rng(0),
-        order=[0, 1],
-        max_attempts=1,
-        repair=False,
-    )
+    res = _solve(graph, starts, goals, order=[0, 1], max_attempts=1, repair=False)
     # robot 0 is first and already home; robot 1 could only get by through it
     assert res.status == "incomplete" and res.failed == (1,)
     assert res.paths is not None and plan_violations(graph, res.paths) == []
@@ -95,15 +101,7 @@ def test_a_parked_goal_is_not_crossed() -> None:
     idx = graph.index
     starts = np.array([idx[0, 2], idx[0, 0]])
     goals = np.array([idx[0, 2], idx[1, 4]])
-    res = solve_prioritized(
-        graph,
-        starts,
-        goals,
-        deadline=time.monotonic() + 5,
-        rng=np.random.default_rng(0),
-        order=[0, 1],
-        max_attempts=1,
-    )
+    res = _solve(graph, starts, goals, order=[0, 1], max_attempts=1)
     assert res.status == "solved" and res.paths is not None
     assert plan_violations(graph, res.paths) == []
     assert (res.paths[:, 0] != goals[0]).any()
@@ -118,9 +116,7 @@ def test_right_angle_following_only_when_allowed() -> None:
         idx = graph.index
         starts = np.array([idx[1, 0], idx[0, 0]])
         goals = np.array([idx[1, 1], idx[1, 0]])
-        res = solve_prioritized(
-            graph, starts, goals, deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
-        )
+        res = _solve(graph, starts, goals)
         assert res.status == "solved" and res.paths is not None
         assert plan_violations(graph, res.paths) == []
         assert len(res.paths) - 1 == (1 if raf else 2)
@@ -138,9 +134,7 @@ def test_deadline_in_the_past_times_out() -> None:
 def test_unreachable_goal_is_infeasible_at_once() -> None:
     free = np.array([[1, 1, 0, 1]], dtype=bool)
     graph = GridGraph.from_free(free)
-    res = solve_prioritized(
-        graph, [0, 1], [2, 0], deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
-    )
+    res = _solve(graph, [0, 1], [2, 0])
     assert res.status == "infeasible" and res.failed == (0,)
 
 
@@ -156,14 +150,7 @@ def test_a_crossing_robot_waits_the_shortest_safe_time() -> None:
         idx = graph.index
         starts = np.array([idx[2, 0], idx[0, 2]])
         goals = np.array([idx[2, 4], idx[4, 2]])
-        res = solve_prioritized(
-            graph,
-            starts,
-            goals,
-            deadline=time.monotonic() + 5,
-            rng=np.random.default_rng(0),
-            order=[0, 1],
-        )
+        res = _solve(graph, starts, goals, order=[0, 1])
         assert res.status == "solved" and res.paths is not None
         assert plan_violations(graph, res.paths) == []
         at_goal = np.nonzero(res.paths[:, 1] == goals[1])[0]
@@ -182,23 +169,12 @@ def test_default_order_lets_the_others_pass_a_goal_first() -> None:
     starts = np.array([idx[1, 4], idx[0, 0]])
     goals = np.array([idx[0, 3], idx[0, 6]])
     assert _default_order(graph, starts, goals, distance_table(graph, goals)) == [1, 0]
-    res = solve_prioritized(
-        graph, starts, goals, deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
-    )
+    res = _solve(graph, starts, goals)
     assert res.status == "solved" and res.paths is not None
     assert plan_violations(graph, res.paths) == []
     assert res.stats["attempts"] == 1
     # the other way round (and no repair), robot 0 parks before robot 1 can get by
-    res = solve_prioritized(
-        graph,
-        starts,
-        goals,
-        deadline=time.monotonic() + 5,
-        rng=np.random.default_rng(0),
-        order=[0, 1],
-        max_attempts=1,
-        repair=False,
-    )
+    res = _solve(graph, starts, goals, order=[0, 1], max_attempts=1, repair=False)
     assert res.status == "incomplete" and res.failed == (1,)
 
 
@@ -214,14 +190,7 @@ def test_the_robots_own_priorities_decide_who_waits() -> None:
     goals = np.array([east, south])
 
     def arrivals(priorities: list[int]) -> list[int]:
-        res = solve_prioritized(
-            g,
-            starts,
-            goals,
-            deadline=time.monotonic() + 5,
-            rng=np.random.default_rng(0),
-            priorities=priorities,
-        )
+        res = _solve(g, starts, goals, priorities=priorities)
         assert res.status == "solved" and res.paths is not None
         return [int(np.nonzero(res.paths[:, i] != goals[i])[0].max()) + 1 for i in range(2)]
 
@@ -231,15 +200,8 @@ def test_the_robots_own_priorities_decide_who_waits() -> None:
 
 def _swap_attempts(free: np.ndarray, starts: list[int], goals: list[int], stop: bool) -> int:
     graph = GridGraph.from_free(free)
-    res = solve_prioritized(
-        graph,
-        starts,
-        goals,
-        deadline=time.monotonic() + 10,
-        rng=np.random.default_rng(0),
-        partial=False,
-        max_attempts=4,
-        stop_when_stuck=stop,
+    res = _solve(
+        graph, starts, goals, seconds=10, partial=False, max_attempts=4, stop_when_stuck=stop
     )
     assert res.status == "incomplete" and res.paths is None and res.failed
     return int(res.stats["attempts"])
