@@ -19,7 +19,12 @@ BENCH = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movinga
 
 
 def solve(
-    g: GridGraph, starts: list[int], goals: list[int], seconds: float = 10.0, seed: int = 0
+    g: GridGraph,
+    starts: list[int],
+    goals: list[int],
+    seconds: float = 10.0,
+    seed: int = 0,
+    options: LacamOptions | None = None,
 ) -> tuple[str, np.ndarray | None, str]:
     r = solve_lacam(
         g,
@@ -27,6 +32,7 @@ def solve(
         np.array(goals, dtype=np.int64),
         deadline=time.monotonic() + seconds,
         rng=np.random.default_rng(seed),
+        options=options,
     )
     return r.status, r.paths, r.message
 
@@ -316,17 +322,10 @@ def test_every_option_set_is_complete(
 ) -> None:
     """The generator's switches change the plans, never the verdict."""
     g, starts, goals = case
-    r = solve_lacam(
-        g,
-        np.array(starts, dtype=np.int64),
-        np.array(goals, dtype=np.int64),
-        deadline=time.monotonic() + 10,
-        rng=np.random.default_rng(0),
-        options=opts,
-    )
-    assert r.status == ("solved" if brute_force_feasible(g, starts, goals) else "infeasible")
-    if r.paths is not None:
-        assert_valid(g, r.paths, starts, goals)
+    status, paths, _ = solve(g, starts, goals, seed=0, options=opts)
+    assert status == ("solved" if brute_force_feasible(g, starts, goals) else "infeasible")
+    if paths is not None:
+        assert_valid(g, paths, starts, goals)
 
 
 @settings(max_examples=30, deadline=None)
@@ -335,14 +334,7 @@ def test_every_option_set_solves(
     case: tuple[GridGraph, list[int], list[int]], opts: LacamOptions
 ) -> None:
     g, starts, goals = case
-    r = solve_lacam(
-        g,
-        np.array(starts, dtype=np.int64),
-        np.array(goals, dtype=np.int64),
-        deadline=time.monotonic() + 10,
-        rng=np.random.default_rng(1),
-        options=opts,
-    )
-    assert r.status == "solved"
-    assert r.paths is not None
-    assert_valid(g, r.paths, starts, goals)
+    status, paths, _ = solve(g, starts, goals, seed=1, options=opts)
+    assert status == "solved"
+    assert paths is not None
+    assert_valid(g, paths, starts, goals)
