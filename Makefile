@@ -23,8 +23,12 @@ lint: $(STAMP)
 test: $(STAMP) lint
 	$(BIN)/python -m pytest
 
+# every benchmark script in turn (the MovingAI one takes a few minutes: 9 instances, 20 s cap)
 bench: $(STAMP)
-	$(BIN)/python bench/run_all.py
+	$(BIN)/python bench/parse_bench.py
+	$(BIN)/python bench/verify_bench.py
+	$(BIN)/python bench/render_bench.py
+	$(BIN)/python bench/mapf_bench.py
 
 clean:
 	rm -rf $(VENV) build dist .pytest_cache .mypy_cache .ruff_cache .hypothesis
