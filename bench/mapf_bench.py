@@ -113,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         help="chance that a known configuration sends the search back to the start",
     )
     parser.add_argument(
-        "--no-pending-pulls", action="store_true", help="swap pulls spread over two steps off"
+        "--no-free-first", action="store_true", help="free nodes first among equals off"
     )
     args = parser.parse_args(argv)
     options = LacamOptions(
@@ -121,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
         scatter=not args.no_scatter,
         pibt_runs=args.pibt_runs,
         restart_rate=args.restart_rate,
-        pending_pulls=not args.no_pending_pulls,
+        free_first=not args.no_free_first,
     )
     header = (
         f"{'map':<24}{'agents':>7}  {'status':<10}{'seconds':>9}{'SoC':>9}{'LB':>9}"

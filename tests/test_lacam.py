@@ -305,13 +305,11 @@ def test_precomputed_distances_are_used() -> None:
 options = st.builds(
     LacamOptions,
     swap=st.booleans(),
-    swap_priority=st.booleans(),
     scatter=st.booleans(),
     scatter_goal_weight=st.integers(0, 10),
+    free_first=st.booleans(),
     pibt_runs=st.integers(1, 3),
     restart_rate=st.sampled_from([0.0, 0.001, 0.5, 1.0]),
-    hold_freed=st.booleans(),
-    pending_pulls=st.booleans(),
 )
 
 

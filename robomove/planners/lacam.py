@@ -65,9 +65,6 @@ from robomove.errors import PlanningError
 from robomove.graph import GridGraph, IntArray, MapfResult
 
 STAY = 4
-FREE = -1
-PUSHED = 8  # mode PUSHED + d: pushed by an agent moving in direction d, may step aside
-CHAINED = 16  # mode CHAINED + d: pushed by a pushed agent, straight on first
 BUSY = 5
 _BIG = 1 << 30
 _CHECK_EVERY = 16
@@ -81,28 +78,20 @@ class LacamOptions:
     best on the MovingAI benchmark (bench/mapf_bench.py). Completeness does not depend on them.
 
     - swap: LaCAM3's swap emulation for head-on meetings in corridors;
-    - swap_priority: when a swap retreat steps aside and the partner may not follow at a right
-      angle, the partner gets priority over the retreating agent next step;
     - scatter: spread the agents' shortest paths apart and let PIBT prefer them among equally
       short moves; scatter_goal_weight is how much a path avoids resting agents' goals;
+    - free_first: among equally near candidates, nodes nobody occupies now come first;
     - pibt_runs: PIBT runs per low-level node, the one with the least g + h kept (LaCAM3: 10);
-    - hold_freed: a node whose agent stepped aside for a pusher that may not follow it at a
-      right angle stays empty for one step, kept for that pusher;
     - restart_rate: chance that a known configuration sends the search back to the start
-      instead of re-inserting the known node (LaCAM*), once a first plan is known;
-    - pending_pulls: when a swap retreat steps aside and the partner may not follow at a right
-      angle, the partner enters the freed node first thing next step (the swap's second
-      half, spread over two steps), instead of only gaining priority.
+      instead of re-inserting the known node (LaCAM*), once a first plan is known.
     """
 
     swap: bool = True
-    swap_priority: bool = True
     scatter: bool = True
     scatter_goal_weight: int = 8
+    free_first: bool = True
     pibt_runs: int = 1
     restart_rate: float = 0.001
-    hold_freed: bool = True
-    pending_pulls: bool = True
 
 
 @dataclass(eq=False)
@@ -117,7 +106,6 @@ class HighLevelNode:
     order: list[int]
     tree: deque[Constraint] = field(default_factory=deque)
     neighbors: dict[bytes, HighLevelNode] = field(default_factory=dict)
-    pulls: dict[int, int] = field(default_factory=dict)  # agent -> node it is to enter next
 
     def config(self) -> IntArray:
         return np.frombuffer(self.key, dtype=np.int32).astype(np.int64)
@@ -154,8 +142,6 @@ class _Search:
         self.goal_key = goals.astype(np.int32).tobytes()
         self.right_angle_follow = graph.right_angle_follow
         self.generated = 0
-        self.boosts: list[tuple[int, int]] = []  # of the last generated configuration
-        self.pulls: dict[int, int] = {}  # likewise: swap partners to pull next step
         self.scatter: list[dict[int, int]] = []  # per agent: node -> direction of its path
         self.options = options
         self.first_paths: IntArray | None = None
@@ -234,13 +220,8 @@ class _Search:
         at_goal = q == self.goals
         prio = parent.priorities + 1.0
         prio[at_goal] = parent.priorities[at_goal] - np.floor(parent.priorities[at_goal])
-        for p, i in self.boosts:
-            if not at_goal[p]:
-                prio[p] = max(prio[p], prio[i] + 1.0)
         g = parent.g + self.edge_cost(parent.key, key)
-        node = self._node(key, parent, g, prio, q)
-        node.pulls = self.pulls
-        return node
+        return self._node(key, parent, g, prio, q)
 
     def edge_cost_arrays(self, a: IntArray, b: IntArray) -> int:
         """`edge_cost` of two configurations given as arrays."""
@@ -256,49 +237,81 @@ class _Search:
 
     # ----- the configuration generator -----
 
-    def sorted_candidates(self, q: IntArray) -> tuple[list[list[int]], list[list[int]]]:
-        """Per agent, its move directions (0-3, STAY) nearest-to-goal first with random ties,
-        and the distances of those candidates (_BIG where the move does not exist)."""
+    def sorted_candidates(self, q: IntArray) -> list[list[int]]:
+        """Per agent, its move directions (0-3, STAY) nearest-to-goal first: among equally
+        near ones the next move of its scatter path, then (with free_first) nodes nobody
+        occupies now, then at random. Moves that do not exist come last."""
         cand = self.nbr5[q]
         valid = cand >= 0
-        d = self.dist[self.rows, np.where(valid, cand, 0)].astype(np.int64)
+        d = self.dist[self.rows, np.where(valid, cand, 0)].astype(np.float64)
         d[~valid | (d < 0)] = _BIG
-        occupied = np.zeros(self.graph.num_nodes, dtype=bool)
-        occupied[q] = True
-        taken = occupied[np.where(valid, cand, 0)]
-        taken[:, STAY] = False
-        # ties in distance: free nodes first, then at random
-        key = d + 0.5 * taken + 0.5 * self.rng.random(d.shape)
+        key = d + 0.5 * self.rng.random(d.shape)
+        if self.options.free_first:
+            occupied = np.zeros(self.graph.num_nodes, dtype=bool)
+            occupied[q] = True
+            taken = occupied[np.where(valid, cand, 0)]
+            taken[:, STAY] = False
+            key += 0.25 * taken
         if self.scatter:
             # LaCAM3's scatter: the next node of the agent's spread-out path comes first
             q_list: list[int] = q.tolist()
             sdir = np.array([m.get(u, -1) for m, u in zip(self.scatter, q_list, strict=True)])
             hit = np.nonzero(sdir >= 0)[0]
             key[hit, sdir[hit]] = d[hit, sdir[hit]] - 0.5
-        order = np.argsort(key, axis=1)
-        return order.tolist(), np.take_along_axis(d, order, axis=1).tolist()
+        order: list[list[int]] = np.argsort(key, axis=1).tolist()
+        return order
 
     def generate(self, node: HighLevelNode, constraint: Constraint) -> bytes | None:
-        """PIBT successor of `node` under `constraint`, or None when there is none this way."""
+        """PIBT successor of `node` under `constraint`, or None when there is none this way.
+
+        Runs `LacamOptions.pibt_runs` times (different random tie-breaks) and keeps the
+        successor with the least g + h, as LaCAM3 does."""
         q_arr = node.config()
         q_from: list[int] = q_arr.tolist()
+        occ_now = self.occ_now
+        for i, u in enumerate(q_from):
+            occ_now[u] = i
+        best: list[int] | None = None
+        best_f = -1
+        runs = self.options.pibt_runs
+        try:
+            for _run in range(runs):
+                q_to = self._pibt_step(node, q_from, q_arr, constraint)
+                self.generated += 1
+                if q_to is None:
+                    continue
+                if runs == 1:
+                    best = q_to
+                    break
+                arr = np.array(q_to, dtype=np.int64)
+                f = self.h_value(arr) + self.edge_cost_arrays(q_arr, arr)
+                if best is None or f < best_f:
+                    best, best_f = q_to, f
+        finally:
+            for u in q_from:
+                occ_now[u] = -1
+        if best is None:
+            return None
+        return np.array(best, dtype=np.int32).tobytes()
+
+    def _pibt_step(
+        self, node: HighLevelNode, q_from: list[int], q_arr: IntArray, constraint: Constraint
+    ) -> list[int] | None:
+        """One PIBT run from `node`'s configuration (occ_now set by the caller): the next
+        configuration, or None when the constraint cannot be completed this way."""
         n = self.n
         nbr = self.nbr
         occ_now = self.occ_now
         occ_next = self.occ_next
-        for i, u in enumerate(q_from):
-            occ_now[u] = i
-        _, who, where = constraint
-        q_to: list[int] = []
-        dirs: list[int] = []
-        cand: list[list[int]] = []
-        cdist: list[list[int]] = []
-        follow_any = self.right_angle_follow
-
         dist = self.dist
         deg = self.degree
         goal_list = self.goal_list
+        follow_any = self.right_angle_follow
         use_swap = self.options.swap
+        _, who, where = constraint
+        q_to = [-1] * n
+        dirs = [-1] * n  # -1 undecided, 0-3 a move, STAY, or BUSY (move not settled yet)
+        cand: list[list[int]] = []
 
         def others(v: int, came: int) -> tuple[int, int]:
             """Neighbours of v other than `came` and than dead ends where an agent rests at
@@ -346,176 +359,116 @@ class _Search:
         def swap_partner(i: int, u: int, best: int) -> int:
             """The agent i should swap with by retreating and pulling it, or -1."""
             j = occ_now[best]
-            if j >= 0 and dirs[j] < 0 and swap_required(i, j, u, best) and swap_possible(best, u):
+            if (
+                j >= 0
+                and j != i
+                and dirs[j] < 0
+                and swap_required(i, j, u, best)
+                and swap_possible(best, u)
+            ):
                 return j
-            for w in nbr[u][:4]:
-                if w < 0 or w == best:
-                    continue
-                k = occ_now[w]
-                if k >= 0 and swap_required(k, i, u, best) and swap_possible(best, u):
-                    return k
+            if best != u:
+                for w in nbr[u][:4]:
+                    if w < 0 or w == best:
+                        continue
+                    k = occ_now[w]
+                    if k >= 0 and swap_required(k, i, u, best) and swap_possible(best, u):
+                        return k
             return -1
 
-        def pull(i: int, u: int, d: int, partner: int) -> None:
-            """LaCAM3's swap: i leaves u in direction d; pull the partner into u."""
-            if dirs[partner] >= 0 or occ_next[u] >= 0:
-                return
-            ds = nbr[q_from[partner]].index(u)
-            if ds == d or follow_any:
-                occ_next[u] = partner
-                q_to[partner] = u
-                dirs[partner] = ds
-            elif boost_swap:
-                # i stepped aside but the partner may not follow at a right angle: let the
-                # partner go first next step, before i comes back
-                boosts.append((partner, i))
-                if pending_pulls:
-                    pulls[partner] = u
-
-        def pibt(i: int, mode: int) -> bool:
-            """Give agent i its next node; True when it leaves its current node.
-
-            mode FREE: any candidate. 0-3: an agent constrained to enter i's node moves
-            that way, so i must go straight on. PUSHED + d: an agent moving in direction d
-            wants i's node: i moves anywhere but back (the pusher follows only when i
-            goes straight on, or at any angle when right_angle_follow)."""
+        def pibt(i: int, forced: int) -> bool:
+            """Give agent i its next node; False when it has to stay although its node is
+            taken (the caller then tries its own next candidate). `forced` >= 0 is the only
+            direction allowed (an agent constrained to enter i's node moves that way)."""
             u = q_from[i]
             nu = nbr[u]
+            cands = cand[i] if forced < 0 else [forced]
             partner = -1
-            if mode == FREE:
-                cands = cand[i]
-                target = node_pulls.get(i, -1)
-                if target >= 0 and target in nu:
-                    # the second half of a swap whose partner stepped aside: enter its node
-                    dt = nu.index(target)
-                    cands = [dt] + [c for c in cands if c != dt]
-                elif use_swap and cands[0] != STAY:
-                    partner = swap_partner(i, u, nu[cands[0]])
-                    if partner >= 0:
-                        cands = cands[::-1]
-            elif mode < PUSHED:
-                cands = [mode]
-            elif mode >= CHAINED:
-                pd = mode - CHAINED
-                cands = [pd] + [c for c in cand[i] if c != STAY and c != pd and c != pd ^ 1]
-            else:
-                pd = mode - PUSHED
-                back = pd ^ 1
-                ci = cand[i]
-                di = cdist[i]
-                stay_d = di[ci.index(STAY)]
-                straight_d = _BIG
-                for k in range(5):
-                    if ci[k] == pd:
-                        straight_d = di[k]
-                # among equally near ways out, go straight on (the pusher follows) when
-                # that is the agent's own way, else step aside out of the pusher's path
-                flag = 1 if straight_d > stay_d else -1
-                ranked = sorted(
-                    (di[k], flag if ci[k] == pd else 0, k, ci[k])
-                    for k in range(5)
-                    if ci[k] != STAY and ci[k] != back
-                )
-                cands = [r[3] for r in ranked]
+            if use_swap and forced < 0:
+                partner = swap_partner(i, u, nu[cands[0]])
+                if partner >= 0:
+                    cands = cands[::-1]
+            first = True
             for d in cands:
                 v = nu[d]
-                if v < 0 or occ_next[v] >= 0:
+                if v < 0:
+                    continue
+                if occ_next[v] >= 0:
+                    first = False
                     continue
                 if d != STAY:
                     j = occ_now[v]
                     if j >= 0:
+                        if q_to[j] == u:
+                            first = False
+                            continue  # a swap
                         dj = dirs[j]
                         if dj < 0:
+                            # priority inheritance: push j out of v
                             occ_next[v] = i
                             q_to[i] = v
                             dirs[i] = BUSY  # nobody may follow i until this is settled
-                            push = (PUSHED if mode == FREE or follow_any else CHAINED) + d
-                            if pibt(j, push) and (dirs[j] == d or follow_any):
-                                dirs[i] = d
-                                if partner >= 0:
-                                    pull(i, u, d, partner)
-                                return True
-                            # j stays, or leaves at a right angle: v is not for i now
-                            if occ_next[v] == i:
-                                if hold_freed and dirs[j] != STAY:
-                                    # j stepped aside for i: nobody else takes v this step,
-                                    # so that i can enter it next step
-                                    occ_next[v] = n
-                                    held.append(v)
-                                else:
-                                    occ_next[v] = -1
-                            continue
-                        if dj == BUSY or dj == d ^ 1:  # busy, or a swap
-                            continue
-                        if dj != d and not follow_any:
+                            if not pibt(j, -1):
+                                first = False
+                                continue  # j stays (it took back v)
+                            if dirs[j] != d and not follow_any:
+                                # j stepped aside: i may not follow it at a right angle
+                                occ_next[v] = -1
+                                q_to[i] = -1
+                                dirs[i] = -1
+                                first = False
+                                continue
+                        elif dj == BUSY or (dj != d and not follow_any):
+                            first = False
                             continue
                 occ_next[v] = i
                 q_to[i] = v
                 dirs[i] = d
-                if partner >= 0 and d != STAY:
-                    pull(i, u, d, partner)
-                return d != STAY
+                if first and partner >= 0 and dirs[partner] < 0 and occ_next[u] < 0:
+                    # LaCAM3's swap: i retreats and pulls the partner into u behind it
+                    ds = nbr[q_from[partner]].index(u)
+                    if ds == d or follow_any:
+                        occ_next[u] = partner
+                        q_to[partner] = u
+                        dirs[partner] = ds
+                return True
             occ_next[u] = i
             q_to[i] = u
             dirs[i] = STAY
             return False
 
-        best: IntArray | None = None
-        best_f = -1
-        best_boosts: list[tuple[int, int]] = []
-        best_pulls: dict[int, int] = {}
-        node_pulls = node.pulls
-        pending_pulls = self.options.pending_pulls
-        boost_swap = self.options.swap_priority
-        hold_freed = self.options.hold_freed
-        for _run in range(self.options.pibt_runs):
-            boosts: list[tuple[int, int]] = []
-            pulls: dict[int, int] = {}
-            held: list[int] = []
-            q_to = [-1] * n
-            dirs = [-1] * n
-            ok = True
-            for c, v in zip(who, where, strict=True):
-                if occ_next[v] >= 0:
-                    ok = False
-                    break
-                q_to[c] = v
-                dirs[c] = nbr[q_from[c]].index(v)
-                occ_next[v] = c
-            if ok:
-                cand, cdist = self.sorted_candidates(q_arr)
+        ok = True
+        for c, v in zip(who, where, strict=True):
+            if occ_next[v] >= 0:
+                ok = False
+                break
+            j = occ_now[v]
+            if j >= 0 and j != c and q_to[j] == q_from[c]:
+                ok = False  # a swap
+                break
+            q_to[c] = v
+            dirs[c] = nbr[q_from[c]].index(v)
+            occ_next[v] = c
+        if ok:
+            cand = self.sorted_candidates(q_arr)
+            try:
                 for i in node.order:
                     if q_to[i] < 0:
+                        forced = -1
                         k = occ_next[q_from[i]]
-                        pibt(i, dirs[k] if k >= 0 else FREE)
-                if who:
-                    ok = self._valid(q_from, q_to, dirs)
-            for v in q_to:
-                if v >= 0:
-                    occ_next[v] = -1
-            for v in held:
-                if occ_next[v] == n:
-                    occ_next[v] = -1
-            self.generated += 1
-            if not ok:
-                if len(set(where)) != len(where):
-                    break  # the constraint itself is a vertex conflict
-                continue
-            arr = np.array(q_to, dtype=np.int64)
-            if self.options.pibt_runs == 1:
-                best, best_boosts, best_pulls = arr, boosts, pulls
-                break
-            f = self.h_value(arr) + self.edge_cost_arrays(q_arr, arr)
-            if best is None or f < best_f:
-                best, best_f, best_boosts, best_pulls = arr, f, boosts, pulls
-        for u in q_from:
-            occ_now[u] = -1
-        if best is None:
-            return None
-        key = best.astype(np.int32).tobytes()
-        self.boosts = best_boosts
-        self.pulls = best_pulls
-        return key
+                        if k >= 0 and not follow_any:
+                            forced = dirs[k]  # a constrained agent enters i's node
+                        if not pibt(i, forced):
+                            ok = False
+                            break
+            except RecursionError:
+                ok = False  # a push chain deeper than Python allows: leave it to constraints
+            if ok and who:
+                ok = self._valid(q_from, q_to, dirs)
+        for v in q_to:
+            if v >= 0:
+                occ_next[v] = -1
+        return q_to if ok else None
 
     def _valid(self, q_from: list[int], q_to: list[int], dirs: list[int]) -> bool:
         """Whether the step q_from -> q_to keeps the conflict rules (occ_now still set)."""
