@@ -1,0 +1,173 @@
+"""Benchmark of `refine_plan` (LNS) on the MovingAI instances of issue 5 (scenario 1, first N).
+
+For each instance: the first plan (solve_prioritized when it solves, else solve_lacam), its
+ratio of sum of costs to the lower bound, then the ratio after each checkpoint of refinement
+(cumulative seconds, default 1, 2, 5, 10), the iterations per second, how often an
+iteration improved or failed, and the stopping rule's verdict (when the default rule would have
+stopped and at what ratio). Every refined plan is checked with fast_plan_violations.
+
+    .venv/bin/python bench/refine_bench.py
+    .venv/bin/python bench/refine_bench.py --only random-32-32-10 --checkpoints 0.5 1 2
+    .venv/bin/python bench/refine_bench.py --first lacam        # always start from LaCAM
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from robomove import movingai
+from robomove.distances import distance_table
+from robomove.graph import GridGraph, fast_plan_violations
+from robomove.planners.lacam import solve_lacam, sum_of_costs
+from robomove.planners.prioritized import solve_prioritized
+from robomove.planners.refine import refine_plan
+
+BENCH_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
+
+# (map, agents, C++ LaCAM3 first-solution ratio of sum of costs to the lower bound)
+INSTANCES: tuple[tuple[str, int, float], ...] = (
+    ("random-32-32-10", 100, 1.03),
+    ("random-32-32-10", 200, 1.14),
+    ("random-32-32-10", 400, 1.93),
+    ("room-32-32-4", 200, 2.41),
+    ("maze-32-32-2", 100, 1.52),
+    ("warehouse-10-20-10-2-1", 500, 1.30),
+    ("den520d", 500, 1.01),
+    ("den520d", 1000, 1.05),
+)
+
+
+def first_plan(
+    graph: GridGraph,
+    starts: np.ndarray,
+    goals: np.ndarray,
+    dist: np.ndarray,
+    how: str,
+    limit: float,
+    seed: int,
+) -> tuple[str, np.ndarray | None, float]:
+    """(planner name, plan or None, seconds) of the first plan."""
+    t0 = time.monotonic()
+    if how in ("auto", "prioritized"):
+        res = solve_prioritized(
+            graph,
+            starts,
+            goals,
+            deadline=t0 + min(limit, 2.0),
+            rng=np.random.default_rng(seed),
+            distances=dist,
+            partial=False,
+            stop_when_stuck=True,
+        )
+        if res.status == "solved" and res.paths is not None:
+            return "prioritized", res.paths, time.monotonic() - t0
+        if how == "prioritized":
+            return "prioritized", None, time.monotonic() - t0
+    res = solve_lacam(
+        graph,
+        starts,
+        goals,
+        deadline=time.monotonic() + limit,
+        rng=np.random.default_rng(seed),
+        distances=dist,
+    )
+    return "lacam", res.paths, time.monotonic() - t0
+
+
+def run_one(
+    map_name: str,
+    agents: int,
+    cpp: float,
+    args: argparse.Namespace,
+) -> None:
+    grid = movingai.read_map(args.bench_dir / f"{map_name}.map")
+    scen = movingai.read_scen(args.bench_dir / f"{map_name}-random-1.scen")
+    graph, starts, goals = movingai.instance(grid, scen, agents)
+    dist = distance_table(graph, goals)
+    lb = int(dist[np.arange(agents), starts].sum())
+    name, paths, first_s = first_plan(graph, starts, goals, dist, args.first, 20.0, args.seed)
+    label = f"{map_name} {agents}"
+    if paths is None:
+        print(f"{label:32s} no first plan ({name}, {first_s:.2f} s)", flush=True)
+        return
+    soc0 = sum_of_costs(paths, goals)
+    cells = [f"{label:32s} {name:11s} {first_s:5.2f}s  first {soc0 / lb:.3f}"]
+    rng = np.random.default_rng(args.seed)
+    elapsed = 0.0
+    iters = 0
+    total_s = 0.0
+    cur = paths
+    stall_at: str = "-"
+    for mark in args.checkpoints:
+        budget = mark - elapsed
+        t1 = time.monotonic()
+        res = refine_plan(
+            graph,
+            cur,
+            goals,
+            deadline=t1 + budget,
+            rng=rng,
+            distances=dist,
+            stall_seconds=1e9,  # the curve runs to each checkpoint; the rule is measured below
+            check=False,
+        )
+        total_s += time.monotonic() - t1
+        elapsed = mark
+        iters += res.stats.iterations
+        cur = res.paths
+        bad = fast_plan_violations(graph, cur)
+        if bad or not np.array_equal(cur[-1], goals):
+            cells.append(f"INVALID after {mark} s: {bad[:1]}")
+            break
+        soc = sum_of_costs(cur, goals)
+        cells.append(f"{mark:g}s {soc / lb:.3f}")
+        if soc <= lb:
+            break
+    cells.append(f"{iters / max(total_s, 1e-9):6.0f} it/s")
+    if args.stall:
+        # the default stopping rule, from the first plan, with the last checkpoint as deadline
+        t2 = time.monotonic()
+        res = refine_plan(
+            graph,
+            paths,
+            goals,
+            deadline=t2 + args.checkpoints[-1],
+            rng=np.random.default_rng(args.seed),
+            distances=dist,
+        )
+        st = res.stats
+        stall_at = f"{st.stop_reason} at {st.seconds:.2f}s {st.final_soc / lb:.3f}"
+        cells.append(f"rule: {stall_at}")
+    cells.append(f"(C++ {cpp:.2f})")
+    print("  ".join(cells), flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--bench-dir", type=Path, default=BENCH_DIR)
+    parser.add_argument("--only", nargs="*", default=None, help="map names to keep")
+    parser.add_argument("--agents", type=int, nargs="*", default=None, help="agent counts to keep")
+    parser.add_argument("--checkpoints", type=float, nargs="+", default=[1.0, 2.0, 5.0, 10.0])
+    parser.add_argument("--first", choices=("auto", "prioritized", "lacam"), default="auto")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--stall", action="store_true", help="also run the default stop rule")
+    args = parser.parse_args(argv)
+    if not args.bench_dir.is_dir():
+        print(f"no benchmark directory {args.bench_dir}", file=sys.stderr)
+        return 2
+    for map_name, agents, cpp in INSTANCES:
+        if args.only and map_name not in args.only:
+            continue
+        if args.agents and agents not in args.agents:
+            continue
+        run_one(map_name, agents, cpp, args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,558 @@
+"""Refinement of a valid plan by large neighbourhood search (MAPF-LNS).
+
+Follows Li et al., "Anytime Multi-Agent Path Finding via Large Neighborhood Search" (IJCAI
+2021): repeatedly choose a *neighbourhood* of a few agents, take back their paths, replan them
+one by one in a random order by safe interval path planning (SIPP, robomove.planners.
+prioritized) around everyone else, and keep the new paths when the neighbourhood's sum of
+costs did not get worse (else restore the old ones). Every accepted step keeps the plan valid
+under robomove.graph's strict conflict rules, so the plan can be handed out at any time.
+
+Neighbourhoods (the paper's section 4.2, simplified):
+
+- *agent-based*: the agent with the largest delay (cost minus its shortest-path distance) that
+  is not taboo, plus the agents that stand on its shortest path around the time it would pass
+  there (they are what delays it), growing from those agents' own shortest paths when too few;
+- *intersection-based*: a random node of degree three or more and the agents that pass through
+  the nodes around it (breadth-first), so that robots crossing at one junction are replanned
+  together;
+- *random*: agents drawn uniformly.
+
+Which heuristic and which neighbourhood size (2 to 32 agents) are tried is adapted by what has
+worked (adaptive LNS, the paper's section 4.3): each has a weight, drawn in proportion to it,
+and moved towards the gain per agent it just achieved.
+
+The semantics of the replanning are those of prioritized planning: agents outside the
+neighbourhood keep their paths and park at their goals forever once they arrive; a replanned
+agent may only finish at its goal once nobody passes there any more. Costs are final-arrival
+steps (robomove.planners.lacam.sum_of_costs), so the sum of costs of the returned plan is never
+larger than that of the input.
+
+Stopping rule (`refine_plan`): at the deadline, at the lower bound (no plan can be cheaper), or
+when the search has stalled: over the last `stall_seconds` (and at least `stall_iterations`
+iterations) the sum of costs fell by less than `min_gain` (a fraction of it).
+"""
+
+from __future__ import annotations
+
+import bisect
+import heapq
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from robomove.distances import distance_table
+from robomove.errors import PlanningError
+from robomove.graph import GridGraph, IntArray, fast_plan_violations
+from robomove.planners.prioritized import _INF, _Timeout, _unfold, _World
+
+__all__ = ["RefineResult", "RefineStats", "StopReason", "refine_plan"]
+
+StopReason = Literal["deadline", "lower_bound", "stalled", "iterations", "no_agents"]
+
+HEURISTICS: tuple[str, ...] = ("agent", "intersection", "random")
+SIZES: tuple[int, ...] = (2, 4, 8, 16, 32)
+# how fast the adaptive weights follow the latest gains (the paper's reaction factor)
+_REACTION = 0.1
+# no weight falls below this fraction of the largest in its group
+_FLOOR = 0.1
+# the heuristic tables of this many agents are kept as Python lists
+_H_CACHE = 512
+
+
+@dataclass
+class RefineStats:
+    """What a refinement did. `history` holds (seconds since the start, sum of costs) at the
+    start and after every improvement; `weights` the final adaptive weights by name."""
+
+    initial_soc: int
+    final_soc: int
+    lower_bound: int
+    iterations: int = 0
+    improved: int = 0  # iterations that lowered the sum of costs
+    failed: int = 0  # iterations in which some agent found no path (old paths restored)
+    seconds: float = 0.0
+    setup_seconds: float = 0.0
+    stop_reason: StopReason = "deadline"
+    history: list[tuple[float, int]] = field(default_factory=list)
+    weights: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def iterations_per_second(self) -> float:
+        search = self.seconds - self.setup_seconds
+        return self.iterations / search if search > 0 else 0.0
+
+
+@dataclass
+class RefineResult:
+    """The refined plan (T+1, n) node ids, last row the goals, and how it was found."""
+
+    paths: IntArray
+    stats: RefineStats
+
+
+def _arrivals(paths: IntArray, goals: IntArray) -> list[int]:
+    """Per agent, the step of its final arrival at its goal (0 when it never leaves it)."""
+    away = paths != goals[None, :]
+    last_away = len(paths) - 1 - np.argmax(away[::-1], axis=0)
+    return np.where(away.any(axis=0), last_away + 1, 0).tolist()  # type: ignore[no-any-return]
+
+
+def _bounded_sipp(
+    world: _World,
+    i: int,
+    start: int,
+    goal: int,
+    h: list[int],
+    deadline: float,
+    bound: int,
+    weight: float = 1.0,
+    budget: int = 1 << 62,
+) -> list[int] | None:
+    """SIPP for agent i around `world` (the rules and states of prioritized._sipp), limited to
+    paths that arrive for good at `goal` by step `bound`: None when there is none.
+
+    prioritized._sipp bounds the search by its number of expansions, which in a crowded plan
+    makes every failure cost the whole budget; here every state whose f (earliest possible
+    final arrival) exceeds the bound is dropped, so a neighbourhood that cannot win is given up
+    at once. Kept next to it rather than in prioritized.py (owned elsewhere); the conflict
+    checks are the same and the tests check every refined plan against robomove.graph.
+    """
+    if world.parked_from[goal] < _INF:
+        return None
+    nv = world.nv
+    busy = world.busy
+    parked_from = world.parked_from
+    nbr = world.nbr
+    occ_get = world.occ.get
+    key_of = world.key
+    raf = world.raf
+    pos = world.pos
+    bl = bisect.bisect_left
+    b_goal = busy[goal]
+    last = b_goal[-1] if b_goal else -1
+    # the agent may only rest at its goal once nobody passes there any more
+    earliest_end = last + 1 if occ_get(last * nv + goal, i) != i else 0
+    if max(h[start], earliest_end) > bound:
+        return None
+    b_start = busy[start]
+    k0 = bisect.bisect_right(b_start, 0)
+    end0 = b_start[k0] - 1 if k0 < len(b_start) else _INF
+    if parked_from[start] < _INF:
+        end0 = min(end0, parked_from[start] - 1)
+    key0 = k0 * nv + start
+    best: dict[int, int] = {key0: 0}
+    parent: dict[int, int] = {}
+    # (f, f - arrival, arrival, node, interval end, key): among equal f the state with the
+    # least time still to go first. While the goal is passed until `earliest_end`, f is that
+    # step for every state early enough, and going by h alone (as prioritized._sipp does)
+    # floods the whole space-time region before it; the least time to go favours the states
+    # that have already waited
+    f0 = max(h[start], earliest_end)
+    heap: list[tuple[float, int, int, int, int, int]] = [(weight * f0, f0, 0, start, end0, key0)]
+    expansions = 0
+    while heap:
+        _f, _h, t0, v, end_v, key = heapq.heappop(heap)
+        if best.get(key, -1) != t0:
+            continue
+        if v == goal and end_v >= _INF:
+            return _unfold(parent, best, key, nv)
+        expansions += 1
+        if expansions % 256 == 0 and time.monotonic() > deadline:
+            raise _Timeout
+        if expansions > budget:
+            return None
+        limit = min(end_v + 1, bound)  # latest useful arrival at a neighbour
+        for w in nbr[v]:
+            hw = h[w]
+            if hw < 0 or t0 + 1 + hw > bound:
+                continue
+            bw = busy[w]
+            pw = parked_from[w]
+            ta = t0 + 1
+            k = bl(bw, ta)
+            nb = len(bw)
+            while ta <= limit and ta < pw:
+                if k < nb and bw[k] == ta:  # w taken at ta: its next gap
+                    ta += 1
+                    k += 1
+                    continue
+                end_w = bw[k] - 1 if k < nb else _INF
+                if end_w >= pw and pw < _INF:
+                    end_w = pw - 1
+                tt = ta
+                found = -1
+                while tt <= end_w and tt - 1 <= end_v:
+                    d = tt - 1
+                    # someone at w as we leave v: only where w's interval begins
+                    j = occ_get(d * nv + w, i) if tt == ta and k and bw[k - 1] == d else i
+                    if j != i:  # it must leave, not towards v, and straight on
+                        nj = pos(j, tt)
+                        if nj in (v, w) or (not raf and 2 * key_of[w] != key_of[v] + key_of[nj]):
+                            tt += 1
+                            continue
+                    f = occ_get(tt * nv + v, i) if d == end_v else i
+                    if f != i:  # someone enters v as we leave: it must follow straight on
+                        pf = pos(f, d)
+                        if pf == w or (not raf and 2 * key_of[v] != key_of[pf] + key_of[w]):
+                            tt += 1
+                            continue
+                    found = tt
+                    break
+                if found >= 0:
+                    fw = max(found + hw, earliest_end)
+                    if fw <= bound:
+                        nkey = k * nv + w
+                        old = best.get(nkey)
+                        if old is None or found < old:
+                            best[nkey] = found
+                            parent[nkey] = key
+                            rem = fw - found
+                            heapq.heappush(heap, (found + weight * rem, rem, found, w, end_w, nkey))
+                if end_w >= _INF:
+                    break
+                ta = end_w + 1
+    return None
+
+
+class _Lns:
+    """The state of one refinement: the reservation world, costs, adaptive weights."""
+
+    def __init__(
+        self,
+        graph: GridGraph,
+        paths: IntArray,
+        goals: IntArray,
+        dist: npt.NDArray[np.int32],
+        rng: np.random.Generator,
+        budget: int,
+        weight: float,
+    ) -> None:
+        self.rng = rng
+        self.n = paths.shape[1]
+        self.dist = dist
+        self.budget = budget
+        self.weight = weight
+        self.starts: list[int] = paths[0].tolist()
+        self.goals: list[int] = goals.tolist()
+        arrive = _arrivals(paths, goals)
+        self.cost = arrive
+        self.world = _World(graph, self.starts, set())
+        cols = paths.T.tolist()
+        for i in range(self.n):
+            self.world.reserve(i, cols[i][: arrive[i] + 1])
+        self.lb: list[int] = dist[np.arange(self.n), paths[0]].tolist()
+        self.soc = sum(arrive)
+        self.nbr = self.world.nbr
+        degree = (graph.neighbors >= 0).sum(axis=1)
+        junctions = np.nonzero(degree >= 3)[0]
+        self.junctions: list[int] = (
+            junctions if len(junctions) else np.arange(graph.num_nodes)
+        ).tolist()
+        self.h_cache: dict[int, list[int]] = {}
+        self.taboo: set[int] = set()
+        self.h_weights = [1.0] * len(HEURISTICS)
+        self.s_weights = [1.0] * len(SIZES)
+
+    # -- neighbourhoods ------------------------------------------------------------------
+
+    def heuristic(self, i: int) -> list[int]:
+        """Agent i's distances to its goal as a list (cached for the most recent agents)."""
+        h = self.h_cache.get(i)
+        if h is None:
+            if len(self.h_cache) >= _H_CACHE:
+                self.h_cache.pop(next(iter(self.h_cache)))
+            h = self.dist[i].tolist()
+            self.h_cache[i] = h
+        return h
+
+    def blockers(self, a: int, out: set[int], size: int) -> None:
+        """Add to `out` (up to `size` agents) the agents in a's way, the worst first: those
+        that pass a's goal after a could first reach it or park on a's shortest path (they force
+        a to arrive late), then those at a node of that path from the step a could reach it
+        until that step plus a's delay."""
+        world = self.world
+        h = self.heuristic(a)
+        nv = world.nv
+        occ = world.occ
+        busy = world.busy
+        parked_from = world.parked_from
+        slack = self.cost[a] - self.lb[a] + 1
+        v = self.starts[a]
+        t = 0
+        hard: list[int] = []
+        soft: list[int] = []
+        while True:
+            times = busy[v]
+            lo = bisect.bisect_left(times, t)
+            at_goal = h[v] == 0
+            for tt in times[lo:]:
+                if tt > t + slack and not at_goal:
+                    break
+                j = occ.get(tt * nv + v, a)
+                if j != a:
+                    (hard if at_goal else soft).append(j)
+            if parked_from[v] < _INF:
+                j = occ.get(parked_from[v] * nv + v, a)
+                if j != a:
+                    hard.append(j)
+            if at_goal:
+                break
+            nxt = [w for w in self.nbr[v] if h[w] == h[v] - 1]
+            v = nxt[int(self.rng.integers(len(nxt)))] if len(nxt) > 1 else nxt[0]
+            t += 1
+        for group in (hard, soft):
+            uniq = [j for j in dict.fromkeys(group) if j not in out]
+            room = size - len(out)
+            if room <= 0:
+                return
+            if len(uniq) > room:
+                pick = self.rng.choice(len(uniq), room, replace=False).tolist()
+                uniq = [uniq[k] for k in pick]
+            out.update(uniq)
+
+    def agent_based(self, size: int) -> list[int]:
+        """The most delayed agent not yet taboo and the agents in its way (see blockers)."""
+        delays = [c - b for c, b in zip(self.cost, self.lb, strict=True)]
+        best, best_delay = -1, 0
+        for i, d in enumerate(delays):
+            if d > best_delay and i not in self.taboo:
+                best, best_delay = i, d
+        if best < 0:
+            self.taboo.clear()
+            for i, d in enumerate(delays):
+                if d > best_delay:
+                    best, best_delay = i, d
+        if best < 0:
+            return self.random_agents(size)
+        self.taboo.add(best)
+        out = {best}
+        self.blockers(best, out, size)
+        tries = 0
+        while len(out) < size and tries < size:
+            tries += 1
+            seeds = list(out)
+            self.blockers(seeds[int(self.rng.integers(len(seeds)))], out, size)
+        return list(out)
+
+    def intersection_based(self, size: int) -> list[int]:
+        """Agents through the nodes around a random junction, nearest nodes first."""
+        world = self.world
+        nv = world.nv
+        occ = world.occ
+        start = self.junctions[int(self.rng.integers(len(self.junctions)))]
+        seen = {start}
+        frontier = [start]
+        out: dict[int, None] = {}
+        while frontier and len(out) < size:
+            nxt: list[int] = []
+            for v in frontier:
+                times = world.busy[v]
+                if times:
+                    order = self.rng.permutation(len(times)).tolist()
+                    for k in order:
+                        j = occ.get(times[k] * nv + v)
+                        if j is not None:
+                            out[j] = None
+                            if len(out) >= size:
+                                break
+                if len(out) >= size:
+                    break
+                for w in self.nbr[v]:
+                    if w not in seen:
+                        seen.add(w)
+                        nxt.append(w)
+            frontier = nxt
+        return list(out)
+
+    def random_agents(self, size: int) -> list[int]:
+        return self.rng.choice(self.n, min(size, self.n), replace=False).tolist()  # type: ignore[no-any-return]
+
+    # -- one iteration -------------------------------------------------------------------
+
+    def replan(self, agents: list[int], deadline: float) -> int | None:
+        """Replan `agents` in a random order; keep the new paths when their sum of costs is no
+        larger. Returns the gain (>= 0), or None when some agent found no path or the partial
+        sum exceeded the old one (the old paths are back)."""
+        world = self.world
+        old = {i: world.unreserve(i) for i in agents}
+        old_sum = sum(self.cost[i] for i in agents)
+        order = [agents[k] for k in self.rng.permutation(len(agents)).tolist()]
+        rest_lb = sum(self.lb[i] for i in agents)
+        new_sum = 0
+        done: list[int] = []
+        ok = False
+        try:
+            for i in order:
+                rest_lb -= self.lb[i]
+                path = _bounded_sipp(
+                    world,
+                    i,
+                    self.starts[i],
+                    self.goals[i],
+                    self.heuristic(i),
+                    deadline,
+                    old_sum - new_sum - rest_lb,
+                    self.weight,
+                    self.budget,
+                )
+                if path is None:
+                    break
+                world.reserve(i, path)
+                done.append(i)
+                new_sum += len(path) - 1
+            else:
+                ok = True
+        finally:
+            if not ok:  # also on _Timeout: the old paths are back before it propagates
+                for i in done:
+                    world.unreserve(i)
+                for i in agents:
+                    world.reserve(i, old[i])
+        if not ok:
+            return None
+        for i in agents:
+            self.cost[i] = len(world.paths[i]) - 1
+        gain = old_sum - new_sum
+        self.soc -= gain
+        return gain
+
+    def choose(self, weights: list[float]) -> int:
+        total = sum(weights)
+        x = float(self.rng.random()) * total
+        for k, w in enumerate(weights):
+            x -= w
+            if x < 0:
+                return k
+        return len(weights) - 1
+
+    def plan(self) -> IntArray:
+        paths = [self.world.paths[i] for i in range(self.n)]
+        horizon = max(len(p) for p in paths)
+        arr = np.empty((horizon, self.n), dtype=np.int64)
+        for k, p in enumerate(paths):
+            arr[: len(p), k] = p
+            arr[len(p) :, k] = p[-1]
+        return arr
+
+
+def refine_plan(
+    graph: GridGraph,
+    paths: IntArray,
+    goals: IntArray,
+    *,
+    deadline: float,
+    rng: np.random.Generator,
+    distances: npt.NDArray[np.int32] | None = None,
+    stall_seconds: float = 1.0,
+    stall_iterations: int = 50,
+    min_gain: float = 0.001,
+    max_iterations: int | None = None,
+    search_weight: float = 1.2,
+    expansions: int = 20000,
+    check: bool = True,
+) -> RefineResult:
+    """Lower the sum of costs of a valid plan `paths` (T+1, n; last row `goals`) until
+    `deadline` (a time.monotonic() value) or the stopping rule of the module docstring.
+
+    `distances`, if given, is ``robomove.distances.distance_table(graph, goals)``. With
+    `check` the result is verified with robomove.graph.fast_plan_violations and the input is
+    returned instead should it fail (a safety net: it never has in the tests). Raises
+    PlanningError when the input is not a plan of the graph ending at `goals`.
+    """
+    t0 = time.monotonic()
+    paths = np.asarray(paths, dtype=np.int64)
+    goals = np.asarray(goals, dtype=np.int64).reshape(-1)
+    if paths.ndim != 2 or paths.shape[1] != len(goals) or len(paths) == 0:
+        raise PlanningError(
+            f"a plan for {len(goals)} agents must be (T+1, {len(goals)}), got {paths.shape}"
+        )
+    if not np.array_equal(paths[-1], goals):
+        raise PlanningError("the plan's last row is not the goals: not a complete plan")
+    n = len(goals)
+    if distances is not None and distances.shape == (n, graph.num_nodes):
+        dist = distances
+    else:
+        dist = distance_table(graph, goals)
+    initial = int(sum(_arrivals(paths, goals))) if n else 0
+    lower = int(dist[np.arange(n), paths[0]].sum()) if n else 0
+    stats = RefineStats(initial, initial, lower)
+    stats.history.append((0.0, initial))
+    if n == 0:
+        stats.stop_reason = "no_agents"
+        return RefineResult(paths, stats)
+    lns = _Lns(graph, paths, goals, dist, rng, expansions, search_weight)
+    stats.setup_seconds = time.monotonic() - t0
+    # (time, soc, iterations) marks for the stall rule
+    window: deque[tuple[float, int, int]] = deque([(time.monotonic(), lns.soc, 0)])
+    reason: StopReason = "deadline"
+    try:
+        while True:
+            now = time.monotonic()
+            if now >= deadline:
+                reason = "deadline"
+                break
+            if lns.soc <= lower:
+                reason = "lower_bound"
+                break
+            if max_iterations is not None and stats.iterations >= max_iterations:
+                reason = "iterations"
+                break
+            # window[0]: the latest mark both `stall_seconds` and `stall_iterations` ago
+            while (
+                len(window) > 1
+                and now - window[1][0] >= stall_seconds
+                and stats.iterations - window[1][2] >= stall_iterations
+            ):
+                window.popleft()
+            t_old, soc_old, it_old = window[0]
+            if (
+                now - t_old >= stall_seconds
+                and stats.iterations - it_old >= stall_iterations
+                and soc_old - lns.soc < min_gain * lns.soc
+            ):
+                reason = "stalled"
+                break
+            t_it = time.monotonic()
+            hk = lns.choose(lns.h_weights)
+            sk = lns.choose(lns.s_weights)
+            size = min(SIZES[sk], n)
+            name = HEURISTICS[hk]
+            if name == "agent":
+                agents = lns.agent_based(size)
+            elif name == "intersection":
+                agents = lns.intersection_based(size)
+            else:
+                agents = lns.random_agents(size)
+            gain = lns.replan(agents, deadline)
+            stats.iterations += 1
+            if gain is None:
+                stats.failed += 1
+                gain = 0
+            elif gain > 0:
+                stats.improved += 1
+                stats.history.append((time.monotonic() - t0, lns.soc))
+            # the reward is the gain per second: what a budget of time buys
+            reward = gain / max(time.monotonic() - t_it, 1e-4)
+            for weights, k in ((lns.h_weights, hk), (lns.s_weights, sk)):
+                weights[k] = (1 - _REACTION) * weights[k] + _REACTION * reward
+                # weights never die out: every choice keeps a chance to be retried
+                floor = _FLOOR * max(weights)
+                for q in range(len(weights)):
+                    weights[q] = max(weights[q], floor, 1e-6)
+            window.append((time.monotonic(), lns.soc, stats.iterations))
+    except _Timeout:
+        reason = "deadline"
+    out = lns.plan()
+    stats.final_soc = lns.soc
+    if check and (fast_plan_violations(graph, out) or not np.array_equal(out[-1], goals)):
+        out = paths  # pragma: no cover - a safety net, see the docstring
+        stats.final_soc = initial
+    stats.stop_reason = reason
+    stats.seconds = time.monotonic() - t0
+    stats.weights = {f"h:{h}": w for h, w in zip(HEURISTICS, lns.h_weights, strict=True)}
+    stats.weights.update({f"n:{s}": w for s, w in zip(SIZES, lns.s_weights, strict=True)})
+    return RefineResult(out, stats)

@@ -1,0 +1,245 @@
+"""LNS refinement: valid plans stay valid, never get costlier, and wasteful ones get cheaper."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from robomove.distances import distance_table
+from robomove.errors import PlanningError
+from robomove.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
+from robomove.planners.lacam import sum_of_costs
+from robomove.planners.prioritized import _World
+from robomove.planners.refine import RefineStats, _bounded_sipp, refine_plan
+
+Case = tuple[GridGraph, np.ndarray, np.ndarray]
+
+
+@st.composite
+def walked_plans(draw: st.DrawFn) -> Case:
+    """A grid with random blocked cells and a plan made of random single-robot moves into
+    nodes nobody occupies (valid under every conflict rule), with waits in between; the goals
+    are where the walk ends. Such plans waste many steps, so there is much to refine."""
+    rows = draw(st.integers(2, 7))
+    cols = draw(st.integers(2, 7))
+    cells = rows * cols
+    free = np.array(draw(st.lists(st.booleans(), min_size=cells, max_size=cells)))
+    free = free.reshape(rows, cols) | (np.arange(cells).reshape(rows, cols) % 3 == 0)
+    g = GridGraph.from_free(free, right_angle_follow=draw(st.booleans()))
+    n = draw(st.integers(1, max(1, min(8, g.num_nodes - 1))))
+    q = draw(st.permutations(range(g.num_nodes)))[:n]
+    rows_out = [list(q)]
+    for _ in range(draw(st.integers(0, 30))):
+        if draw(st.booleans()):
+            i = draw(st.integers(0, n - 1))
+            options = [int(w) for w in g.neighbors[q[i]] if w >= 0 and w not in q]
+            if options:
+                q[i] = draw(st.sampled_from(options))
+        rows_out.append(list(q))
+    paths = np.array(rows_out, dtype=np.int64)
+    return g, paths, paths[-1].copy()
+
+
+def refine(case: Case, seed: int = 0, **kw: Any) -> tuple[np.ndarray, RefineStats]:
+    g, paths, goals = case
+    res = refine_plan(
+        g,
+        paths,
+        goals,
+        deadline=time.monotonic() + 5.0,
+        rng=np.random.default_rng(seed),
+        **kw,
+    )
+    return res.paths, res.stats
+
+
+@settings(max_examples=80, deadline=None)
+@given(walked_plans(), st.integers(0, 2**16))
+def test_refined_plans_are_valid_and_no_costlier(case: Case, seed: int) -> None:
+    g, paths, goals = case
+    assert plan_violations(g, paths) == []  # the generator's own promise
+    out, stats = refine(case, seed, max_iterations=60, stall_seconds=0.0, stall_iterations=30)
+    assert plan_violations(g, out) == []
+    assert out[0].tolist() == paths[0].tolist()
+    assert out[-1].tolist() == goals.tolist()
+    soc = sum_of_costs(out, goals)
+    assert soc <= sum_of_costs(paths, goals)
+    assert soc == stats.final_soc
+    assert soc >= stats.lower_bound
+
+
+def test_needless_wait_is_removed() -> None:
+    """One robot waits ten steps before its shortest path: the refined plan is optimal."""
+    g = GridGraph.from_free(np.ones((4, 6), dtype=bool))
+    start, goal = int(g.index[0, 0]), int(g.index[3, 5])
+    straight = [int(g.index[0, c]) for c in range(6)] + [int(g.index[r, 5]) for r in (1, 2, 3)]
+    paths = np.array([[start]] * 10 + [[v] for v in straight], dtype=np.int64)
+    other = int(g.index[3, 0])  # a second robot parked out of the way
+    paths = np.hstack([paths, np.full((len(paths), 1), other)])
+    goals = paths[-1].copy()
+    assert goals[0] == goal
+    out, stats = refine((g, paths, goals))
+    assert sum_of_costs(paths, goals) == 18
+    assert sum_of_costs(out, goals) == 8
+    assert stats.stop_reason == "lower_bound"
+    assert plan_violations(g, out) == []
+
+
+def test_crowded_detours_get_shorter() -> None:
+    """Robots that wander before going home (a walked plan on a larger open grid) are brought
+    much closer to their shortest paths, and the plan stays valid."""
+    rng = np.random.default_rng(3)
+    g = GridGraph.from_free(np.ones((8, 8), dtype=bool))
+    n = 12
+    q = rng.permutation(g.num_nodes)[:n].tolist()
+    rows = [list(q)]
+    for _ in range(200):
+        i = int(rng.integers(n))
+        options = [int(w) for w in g.neighbors[q[i]] if w >= 0 and w not in q]
+        if options:
+            q[i] = options[int(rng.integers(len(options)))]
+        rows.append(list(q))
+    paths = np.array(rows, dtype=np.int64)
+    goals = paths[-1].copy()
+    out, stats = refine((g, paths, goals), stall_seconds=0.0, stall_iterations=200)
+    before, after = sum_of_costs(paths, goals), sum_of_costs(out, goals)
+    lb = stats.lower_bound
+    assert after - lb < (before - lb) / 4
+    assert fast_plan_violations(g, out) == []
+
+
+def test_blocked_corridor_is_not_made_worse_and_stalls() -> None:
+    """Two robots pass in a corridor with one side pocket: the plan cannot reach the lower
+    bound, so the refinement ends by the stall rule (not the deadline) and keeps a valid plan."""
+    free = np.zeros((2, 5), dtype=bool)
+    free[0, :] = True
+    free[1, 2] = True
+    g = GridGraph.from_free(free)
+    a, b = int(g.index[0, 0]), int(g.index[0, 4])
+    pocket = int(g.index[1, 2])
+    mid = int(g.index[0, 2])
+    c1, c3 = int(g.index[0, 1]), int(g.index[0, 3])
+    # b ducks into the pocket while a passes
+    rows = [
+        [a, b],
+        [c1, c3],
+        [c1, mid],
+        [c1, pocket],
+        [mid, pocket],
+        [c3, pocket],
+        [b, mid],
+        [b, c1],
+        [b, a],
+    ]
+    paths = np.array(rows, dtype=np.int64)
+    assert plan_violations(g, paths) == []
+    goals = paths[-1].copy()
+    out, stats = refine((g, paths, goals), stall_seconds=0.0, stall_iterations=40)
+    assert stats.stop_reason == "stalled"
+    assert sum_of_costs(out, goals) <= sum_of_costs(paths, goals)
+    assert sum_of_costs(out, goals) > stats.lower_bound
+    assert plan_violations(g, out) == []
+
+
+def test_deadline_passed_returns_the_input() -> None:
+    g = GridGraph.from_free(np.ones((3, 3), dtype=bool))
+    paths = np.array([[0, 8], [0, 8], [1, 8]], dtype=np.int64)
+    res = refine_plan(
+        g, paths, paths[-1], deadline=time.monotonic() - 1, rng=np.random.default_rng(0)
+    )
+    assert res.stats.stop_reason == "deadline"
+    assert res.stats.iterations == 0
+    assert np.array_equal(res.paths, paths)
+
+
+def test_no_agents() -> None:
+    g = GridGraph.from_free(np.ones((2, 2), dtype=bool))
+    empty = np.zeros((1, 0), dtype=np.int64)
+    res = refine_plan(
+        g, empty, np.zeros(0, np.int64), deadline=time.monotonic() + 1, rng=np.random.default_rng(0)
+    )
+    assert res.stats.stop_reason == "no_agents"
+    assert res.paths.shape == (1, 0)
+
+
+def test_malformed_plans_raise() -> None:
+    g = GridGraph.from_free(np.ones((3, 3), dtype=bool))
+    paths = np.array([[0, 8], [1, 8]], dtype=np.int64)
+    with pytest.raises(PlanningError, match="last row"):
+        refine_plan(
+            g, paths, np.array([2, 8]), deadline=time.monotonic() + 1, rng=np.random.default_rng(0)
+        )
+    with pytest.raises(PlanningError, match="must be"):
+        refine_plan(
+            g,
+            paths,
+            np.array([1, 8, 3]),
+            deadline=time.monotonic() + 1,
+            rng=np.random.default_rng(0),
+        )
+
+
+def reference_arrival(g: GridGraph, others: np.ndarray, me: int, start: int, goal: int) -> int:
+    """The earliest final arrival of agent `me` around the fixed paths of the others (a
+    breadth-first search over (node, step), each step checked by robomove.graph), or -1."""
+    last_visit = max([t for t in range(len(others)) if goal in others[t].tolist()], default=-1)
+    horizon = len(others) + g.num_nodes + 2
+
+    def at(t: int) -> np.ndarray:
+        row: np.ndarray = others[min(t, len(others) - 1)]
+        return row
+
+    frontier = {start}
+    for t in range(horizon):
+        if goal in frontier and t > last_visit:
+            return t
+        nxt: set[int] = set()
+        for v in frontier:
+            for w in [v] + [int(x) for x in g.neighbors[v] if x >= 0]:
+                prev = np.insert(at(t), me, v)
+                new = np.insert(at(t + 1), me, w)
+                if not step_violations(g, prev, new):
+                    nxt.add(w)
+        frontier = nxt
+    return -1
+
+
+@settings(max_examples=60, deadline=None)
+@given(walked_plans(), st.integers(0, 2**16), st.sampled_from([1.0, 1.2, 2.0]))
+def test_bounded_sipp_is_optimal_and_valid(case: Case, seed: int, weight: float) -> None:
+    """With weight 1 the refinement's SIPP arrives exactly as early as a brute-force search
+    around the other agents' paths; weighted, it is no earlier and its path is valid; the bound
+    is exact (one step less finds nothing)."""
+    g, paths, goals = case
+    n = paths.shape[1]
+    dist = distance_table(g, goals)
+    world = _World(g, paths[0].tolist(), set())
+    cols = paths.T.tolist()
+    for i in range(n):
+        world.reserve(i, cols[i])
+    i = seed % n
+    world.unreserve(i)
+    others = np.delete(paths, i, axis=1)
+    start, goal = cols[i][0], int(goals[i])
+    best = reference_arrival(g, others, i, start, goal)
+    h = dist[i].tolist()
+    far = time.monotonic() + 60
+    path = _bounded_sipp(world, i, start, goal, h, far, 10**9, weight)
+    if best < 0:
+        assert path is None
+        return
+    assert path is not None
+    assert path[0] == start and path[-1] == goal
+    if weight == 1.0:
+        assert len(path) - 1 == best
+    assert len(path) - 1 >= best
+    horizon = max(len(path), len(paths))
+    full = np.vstack([paths, np.repeat(paths[-1:], horizon - len(paths), axis=0)])
+    full[:, i] = path + [goal] * (horizon - len(path))
+    assert plan_violations(g, full) == []
+    assert _bounded_sipp(world, i, start, goal, h, far, best - 1, weight) is None
