@@ -43,6 +43,9 @@ _REPAIR = 4
 # again at the back of the order)
 _REPAIR_TRIES = 2
 _INF = 1 << 60
+# a robot's search waiting for its goal to clear gives up one step of optimality after this
+# many expansions per step of its trip, plus this many (see _sipp)
+_PATIENCE = [2, 32]
 
 
 class _Timeout(Exception):
@@ -62,6 +65,7 @@ class _World:
         self.paths: dict[int, list[int]] = {}
         self.parked_from: list[int] = [_INF] * self.nv
         self.pending: set[int] = set(starts)  # starts of the robots not planned yet
+        self.expanded = 0  # search states expanded by _sipp in this world (a measure of effort)
         # busy[v]: the sorted times at which some robot is at v (the safe intervals of v are
         # the gaps, cut off at parked_from[v])
         self.busy: list[list[int]] = [[] for _ in range(self.nv)]
@@ -112,6 +116,7 @@ def _sipp(
     deadline: float,
     budget: int,
     guard: int = 0,
+    patience: int | None = None,
 ) -> list[int] | None:
     """Safe interval path planning for agent i; None when no path exists within the bounds.
 
@@ -122,6 +127,15 @@ def _sipp(
     happen at the ends of an interval, where the move's departure is checked against the
     reservations (and postponed by a step when it fails). The search ends in the goal's last
     interval, the one that never closes (no planned robot passes there any more).
+
+    While the goal is still passed until step E, no arrival can be earlier than E: f is
+    max(g + h, E), a plateau on which every state with g + h <= E ties (ordered by h). When
+    arriving at exactly E is impossible (the robot that passes last leaves the goal towards
+    every free side), optimal A* must expand that whole plateau, an ellipse of detours up to
+    E - h(start) steps, before it looks at E + 1: tens of thousands of states on an open map.
+    So after `patience` expansions (default `_patience(h[start])`) the floor E is raised by
+    one step, and again after as many more: the answer is then at most that many steps later
+    than the best possible, and the search stays proportionate to the trip.
     """
     if world.parked_from[goal] < _INF:
         return None
@@ -137,7 +151,7 @@ def _sipp(
     bl = bisect.bisect_left
     b_goal = busy[goal]
     last = b_goal[-1] if b_goal else -1
-    earliest_end = last + 1 if world.occ.get(last * nv + goal, i) != i else 0
+    floor = last + 1 if occ_get(last * nv + goal, i) != i else 0  # E of the docstring
     b_start = busy[start]
     k0 = bisect.bisect_right(b_start, 0)
     end0 = b_start[k0] - 1 if k0 < len(b_start) else _INF
@@ -148,19 +162,32 @@ def _sipp(
     parent: dict[int, int] = {}
     # (f, h, arrival, node, interval end, key): among equal f the state nearest the goal
     heap: list[tuple[int, int, int, int, int, int]] = [
-        (max(h[start], earliest_end), h[start], 0, start, end0, key0)
+        (max(h[start], floor), h[start], 0, start, end0, key0)
     ]
     expansions = 0
+    step = _patience(h[start]) if patience is None else patience
+    raise_at = step if floor and step > 0 else _INF
+    # the earliest arrival in the goal's last interval found so far, and its state
+    goal_at, goal_key = (0, key0) if start == goal and end0 >= _INF else (_INF, -1)
     while heap:
         _f, _h, t0, v, end_v, key = heapq.heappop(heap)
         if best.get(key, -1) != t0:
             continue
-        if v == goal and end_v >= _INF:
-            return _unfold(parent, best, key, nv)
+        if goal_at <= _f:  # no state left can arrive earlier
+            world.expanded += expansions
+            return _unfold(parent, best, goal_key, nv)
         expansions += 1
+        if expansions >= raise_at:
+            # a step later than the best possible: the states on the plateau now tie with
+            # those one step above it, and go by h
+            raise_at += step
+            floor = max(floor, _f) + 1
+            heap = [(floor if e[0] < floor else e[0], *e[1:]) for e in heap]
+            heapq.heapify(heap)
         if expansions % 256 == 0 and time.monotonic() > deadline:
             raise _Timeout
         if expansions > budget:
+            world.expanded += expansions
             return None
         for w in nbr[v]:
             hw = h[w]
@@ -207,13 +234,25 @@ def _sipp(
                     if old is None or found < old:
                         best[nkey] = found
                         parent[nkey] = key
+                        if w == goal and end_w >= _INF and found < goal_at:
+                            goal_at, goal_key = found, nkey
+                            if found <= _f:
+                                world.expanded += expansions
+                                return _unfold(parent, best, nkey, nv)
+                        fw = found + hw
                         heapq.heappush(
-                            heap, (max(found + hw, earliest_end), hw, found, w, end_w, nkey)
+                            heap, (fw if fw > floor else floor, hw, found, w, end_w, nkey)
                         )
                 if end_w >= _INF:
                     break
                 ta = end_w + 1
+    world.expanded += expansions
     return None
+
+
+def _patience(distance: int) -> int:
+    """Expansions after which a search for a trip of `distance` steps accepts one step more."""
+    return _PATIENCE[0] * distance + _PATIENCE[1]
 
 
 def _unfold(parent: dict[int, int], arrival: dict[int, int], key: int, nv: int) -> list[int]:
