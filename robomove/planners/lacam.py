@@ -81,6 +81,8 @@ class LacamOptions:
     - scatter: spread the agents' shortest paths apart and let PIBT prefer them among equally
       short moves; scatter_goal_weight is how much a path avoids resting agents' goals;
     - free_first: among equally near candidates, nodes nobody occupies now come first;
+    - hold_freed: (without right-angle following) a node whose agent stepped aside for a
+      pusher that may not follow it stays empty this step, kept for that pusher;
     - pibt_runs: PIBT runs per low-level node, the one with the least g + h kept (LaCAM3: 10);
     - restart_rate: chance that a known configuration sends the search back to the start
       instead of re-inserting the known node (LaCAM*), once a first plan is known.
@@ -90,6 +92,7 @@ class LacamOptions:
     scatter: bool = True
     scatter_goal_weight: int = 8
     free_first: bool = True
+    hold_freed: bool = True
     pibt_runs: int = 1
     restart_rate: float = 0.001
 
@@ -308,6 +311,8 @@ class _Search:
         goal_list = self.goal_list
         follow_any = self.right_angle_follow
         use_swap = self.options.swap
+        hold_freed = self.options.hold_freed
+        held: list[int] = []
         _, who, where = constraint
         q_to = [-1] * n
         dirs = [-1] * n  # -1 undecided, 0-3 a move, STAY, or BUSY (move not settled yet)
@@ -413,7 +418,11 @@ class _Search:
                                 continue  # j stays (it took back v)
                             if dirs[j] != d and not follow_any:
                                 # j stepped aside: i may not follow it at a right angle
-                                occ_next[v] = -1
+                                if hold_freed:
+                                    occ_next[v] = n  # nobody else takes v this step
+                                    held.append(v)
+                                else:
+                                    occ_next[v] = -1
                                 q_to[i] = -1
                                 dirs[i] = -1
                                 first = False
@@ -468,6 +477,8 @@ class _Search:
         for v in q_to:
             if v >= 0:
                 occ_next[v] = -1
+        for v in held:
+            occ_next[v] = -1
         return q_to if ok else None
 
     def _valid(self, q_from: list[int], q_to: list[int], dirs: list[int]) -> bool:
