@@ -9,6 +9,7 @@ stopped and at what ratio). Every refined plan is checked with fast_plan_violati
     .venv/bin/python bench/refine_bench.py
     .venv/bin/python bench/refine_bench.py --only random-32-32-10 --checkpoints 0.5 1 2
     .venv/bin/python bench/refine_bench.py --first lacam        # always start from LaCAM
+    .venv/bin/python bench/refine_bench.py --plans /tmp/plans   # saved first plans
 """
 
 from __future__ import annotations
@@ -50,9 +51,16 @@ def first_plan(
     how: str,
     limit: float,
     seed: int,
+    plans: Path | None = None,
+    key: str = "",
 ) -> tuple[str, np.ndarray | None, float]:
     """(planner name, plan or None, seconds) of the first plan."""
     t0 = time.monotonic()
+    if plans is not None:  # saved first plans: {map}_{agents}_{planner}.npy
+        for name in ("prioritized", "lacam") if how == "auto" else (how,):
+            path = plans / f"{key}_{name}.npy"
+            if path.is_file():
+                return name, np.load(path), float("nan")
     if how in ("auto", "prioritized"):
         res = solve_prioritized(
             graph,
@@ -90,45 +98,38 @@ def run_one(
     graph, starts, goals = movingai.instance(grid, scen, agents)
     dist = distance_table(graph, goals)
     lb = int(dist[np.arange(agents), starts].sum())
-    name, paths, first_s = first_plan(graph, starts, goals, dist, args.first, 20.0, args.seed)
+    name, paths, first_s = first_plan(
+        graph, starts, goals, dist, args.first, 20.0, args.seed, args.plans, f"{map_name}_{agents}"
+    )
     label = f"{map_name} {agents}"
     if paths is None:
         print(f"{label:32s} no first plan ({name}, {first_s:.2f} s)", flush=True)
         return
     soc0 = sum_of_costs(paths, goals)
-    cells = [f"{label:32s} {name:11s} {first_s:5.2f}s  first {soc0 / lb:.3f}"]
-    rng = np.random.default_rng(args.seed)
-    elapsed = 0.0
-    iters = 0
-    total_s = 0.0
-    cur = paths
-    stall_at: str = "-"
+    took = "saved" if first_s != first_s else f"{first_s:.2f}s"
+    cells = [f"{label:32s} {name:11s} {took:>6s}  first {soc0 / lb:.3f}"]
+    # one run to the last checkpoint without the stall rule; the curve is read off its history
+    t1 = time.monotonic()
+    res = refine_plan(
+        graph,
+        paths,
+        goals,
+        deadline=t1 + args.checkpoints[-1],
+        rng=np.random.default_rng(args.seed),
+        distances=dist,
+        stall_seconds=1e9,
+        check=False,
+    )
+    st = res.stats
+    bad = fast_plan_violations(graph, res.paths)
+    if bad or not np.array_equal(res.paths[-1], goals):
+        cells.append(f"INVALID: {bad[:1]}")
+    elif sum_of_costs(res.paths, goals) != st.final_soc:
+        cells.append("WRONG COST")
     for mark in args.checkpoints:
-        budget = mark - elapsed
-        t1 = time.monotonic()
-        res = refine_plan(
-            graph,
-            cur,
-            goals,
-            deadline=t1 + budget,
-            rng=rng,
-            distances=dist,
-            stall_seconds=1e9,  # the curve runs to each checkpoint; the rule is measured below
-            check=False,
-        )
-        total_s += time.monotonic() - t1
-        elapsed = mark
-        iters += res.stats.iterations
-        cur = res.paths
-        bad = fast_plan_violations(graph, cur)
-        if bad or not np.array_equal(cur[-1], goals):
-            cells.append(f"INVALID after {mark} s: {bad[:1]}")
-            break
-        soc = sum_of_costs(cur, goals)
+        soc = [c for t, c in st.history if t <= mark][-1]
         cells.append(f"{mark:g}s {soc / lb:.3f}")
-        if soc <= lb:
-            break
-    cells.append(f"{iters / max(total_s, 1e-9):6.0f} it/s")
+    cells.append(f"setup {st.setup_seconds:.2f}s {st.iterations_per_second:5.0f} it/s")
     if args.stall:
         # the default stopping rule, from the first plan, with the last checkpoint as deadline
         t2 = time.monotonic()
@@ -141,8 +142,7 @@ def run_one(
             distances=dist,
         )
         st = res.stats
-        stall_at = f"{st.stop_reason} at {st.seconds:.2f}s {st.final_soc / lb:.3f}"
-        cells.append(f"rule: {stall_at}")
+        cells.append(f"rule: {st.stop_reason} at {st.seconds:.2f}s {st.final_soc / lb:.3f}")
     cells.append(f"(C++ {cpp:.2f})")
     print("  ".join(cells), flush=True)
 
@@ -156,6 +156,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--first", choices=("auto", "prioritized", "lacam"), default="auto")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--stall", action="store_true", help="also run the default stop rule")
+    parser.add_argument(
+        "--plans",
+        type=Path,
+        default=None,
+        help="a directory of saved first plans MAP_AGENTS_PLANNER.npy (used when present)",
+    )
     args = parser.parse_args(argv)
     if not args.bench_dir.is_dir():
         print(f"no benchmark directory {args.bench_dir}", file=sys.stderr)

@@ -130,8 +130,10 @@ def _bounded_sipp(
     occ_get = world.occ.get
     key_of = world.key
     raf = world.raf
-    pos = world.pos
+    paths = world.paths
     bl = bisect.bisect_left
+    push = heapq.heappush
+    pop = heapq.heappop
     b_goal = busy[goal]
     last = b_goal[-1] if b_goal else -1
     # the agent may only rest at its goal once nobody passes there any more
@@ -155,7 +157,7 @@ def _bounded_sipp(
     heap: list[tuple[float, int, int, int, int, int]] = [(weight * f0, f0, 0, start, end0, key0)]
     expansions = 0
     while heap:
-        _f, _h, t0, v, end_v, key = heapq.heappop(heap)
+        _f, _h, t0, v, end_v, key = pop(heap)
         if best.get(key, -1) != t0:
             continue
         if v == goal and end_v >= _INF:
@@ -165,10 +167,11 @@ def _bounded_sipp(
             raise _Timeout
         if expansions > budget:
             return None
-        limit = min(end_v + 1, bound)  # latest useful arrival at a neighbour
+        limit = end_v + 1 if end_v < bound else bound  # latest useful arrival at a neighbour
+        reach = bound - t0 - 1
         for w in nbr[v]:
             hw = h[w]
-            if hw < 0 or t0 + 1 + hw > bound:
+            if hw < 0 or hw > reach:
                 continue
             bw = busy[w]
             pw = parked_from[w]
@@ -190,20 +193,24 @@ def _bounded_sipp(
                     # someone at w as we leave v: only where w's interval begins
                     j = occ_get(d * nv + w, i) if tt == ta and k and bw[k - 1] == d else i
                     if j != i:  # it must leave, not towards v, and straight on
-                        nj = pos(j, tt)
+                        pj = paths[j]
+                        nj = pj[tt] if tt < len(pj) else pj[-1]
                         if nj in (v, w) or (not raf and 2 * key_of[w] != key_of[v] + key_of[nj]):
                             tt += 1
                             continue
                     f = occ_get(tt * nv + v, i) if d == end_v else i
                     if f != i:  # someone enters v as we leave: it must follow straight on
-                        pf = pos(f, d)
+                        pf_path = paths[f]
+                        pf = pf_path[d] if d < len(pf_path) else pf_path[-1]
                         if pf == w or (not raf and 2 * key_of[v] != key_of[pf] + key_of[w]):
                             tt += 1
                             continue
                     found = tt
                     break
                 if found >= 0:
-                    fw = max(found + hw, earliest_end)
+                    fw = found + hw
+                    if fw < earliest_end:
+                        fw = earliest_end
                     if fw <= bound:
                         nkey = k * nv + w
                         old = best.get(nkey)
@@ -211,7 +218,7 @@ def _bounded_sipp(
                             best[nkey] = found
                             parent[nkey] = key
                             rem = fw - found
-                            heapq.heappush(heap, (found + weight * rem, rem, found, w, end_w, nkey))
+                            push(heap, (found + weight * rem, rem, found, w, end_w, nkey))
                 if end_w >= _INF:
                     break
                 ta = end_w + 1
