@@ -308,6 +308,8 @@ options = st.builds(
     scatter=st.booleans(),
     scatter_goal_weight=st.integers(0, 10),
     free_first=st.booleans(),
+    hold_freed=st.booleans(),
+    pending_pulls=st.booleans(),
     pibt_runs=st.integers(1, 3),
     restart_rate=st.sampled_from([0.0, 0.001, 0.5, 1.0]),
 )

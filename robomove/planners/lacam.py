@@ -83,6 +83,9 @@ class LacamOptions:
     - free_first: among equally near candidates, nodes nobody occupies now come first;
     - hold_freed: (without right-angle following) a node whose agent stepped aside for a
       pusher that may not follow it stays empty this step, kept for that pusher;
+    - pending_pulls: (likewise) when a swap's retreat steps aside, the partner may not
+      follow it at once: the freed node stays empty and the partner enters it first thing
+      next step, going before the agent that stepped aside;
     - pibt_runs: PIBT runs per low-level node, the one with the least g + h kept (LaCAM3: 10);
     - restart_rate: chance that a known configuration sends the search back to the start
       instead of re-inserting the known node (LaCAM*), once a first plan is known.
@@ -93,6 +96,7 @@ class LacamOptions:
     scatter_goal_weight: int = 8
     free_first: bool = True
     hold_freed: bool = True
+    pending_pulls: bool = True
     pibt_runs: int = 1
     restart_rate: float = 0.001
 
@@ -109,6 +113,7 @@ class HighLevelNode:
     order: list[int]
     tree: deque[Constraint] = field(default_factory=deque)
     neighbors: dict[bytes, HighLevelNode] = field(default_factory=dict)
+    pulls: dict[int, int] = field(default_factory=dict)  # agent -> node it is to enter next
 
     def config(self) -> IntArray:
         return np.frombuffer(self.key, dtype=np.int32).astype(np.int64)
@@ -148,6 +153,9 @@ class _Search:
         self.scatter: list[dict[int, int]] = []  # per agent: node -> direction of its path
         self.options = options
         self.first_paths: IntArray | None = None
+        # swap pulls left for the next step: (partner, agent that stepped aside, node)
+        self.pulls: list[tuple[int, int, int]] = []  # of the last generated configuration
+        self.last_pulls: list[tuple[int, int, int]] = []  # of the last PIBT run
         self.degree: list[int] = (graph.neighbors >= 0).sum(axis=1).tolist()
 
     def build_scatter(self, deadline: float, rounds: int = 1) -> None:
@@ -223,8 +231,14 @@ class _Search:
         at_goal = q == self.goals
         prio = parent.priorities + 1.0
         prio[at_goal] = parent.priorities[at_goal] - np.floor(parent.priorities[at_goal])
+        for partner, puller, _ in self.pulls:
+            # the pulled partner goes before the agent that stepped aside for it
+            if not at_goal[partner]:
+                prio[partner] = max(prio[partner], prio[puller] + 1.0)
         g = parent.g + self.edge_cost(parent.key, key)
-        return self._node(key, parent, g, prio, q)
+        node = self._node(key, parent, g, prio, q)
+        node.pulls = {partner: u for partner, _, u in self.pulls}
+        return node
 
     def edge_cost_arrays(self, a: IntArray, b: IntArray) -> int:
         """`edge_cost` of two configurations given as arrays."""
@@ -276,6 +290,7 @@ class _Search:
             occ_now[u] = i
         best: list[int] | None = None
         best_f = -1
+        best_pulls: list[tuple[int, int, int]] = []
         runs = self.options.pibt_runs
         try:
             for _run in range(runs):
@@ -284,17 +299,18 @@ class _Search:
                 if q_to is None:
                     continue
                 if runs == 1:
-                    best = q_to
+                    best, best_pulls = q_to, self.last_pulls
                     break
                 arr = np.array(q_to, dtype=np.int64)
                 f = self.h_value(arr) + self.edge_cost_arrays(q_arr, arr)
                 if best is None or f < best_f:
-                    best, best_f = q_to, f
+                    best, best_f, best_pulls = q_to, f, self.last_pulls
         finally:
             for u in q_from:
                 occ_now[u] = -1
         if best is None:
             return None
+        self.pulls = best_pulls
         return np.array(best, dtype=np.int32).tobytes()
 
     def _pibt_step(
@@ -312,7 +328,11 @@ class _Search:
         follow_any = self.right_angle_follow
         use_swap = self.options.swap
         hold_freed = self.options.hold_freed
+        pending_pulls = self.options.pending_pulls and not follow_any
+        node_pulls = node.pulls
         held: list[int] = []
+        pulls: list[tuple[int, int, int]] = []
+        self.last_pulls = pulls
         _, who, where = constraint
         q_to = [-1] * n
         dirs = [-1] * n  # -1 undecided, 0-3 a move, STAY, or BUSY (move not settled yet)
@@ -389,7 +409,12 @@ class _Search:
             nu = nbr[u]
             cands = cand[i] if forced < 0 else [forced]
             partner = -1
-            if use_swap and forced < 0:
+            target = node_pulls.get(i, -1) if forced < 0 else -1
+            if target >= 0 and target in nu:
+                # the second half of a swap whose retreat stepped aside: enter its node
+                dt = nu.index(target)
+                cands = [dt] + [c for c in cands if c != dt]
+            elif use_swap and forced < 0:
                 partner = swap_partner(i, u, nu[cands[0]])
                 if partner >= 0:
                     cands = cands[::-1]
@@ -440,6 +465,12 @@ class _Search:
                         occ_next[u] = partner
                         q_to[partner] = u
                         dirs[partner] = ds
+                    elif pending_pulls:
+                        # i stepped aside and the partner may not follow it at a right angle:
+                        # u stays empty this step and the partner enters it first next step
+                        occ_next[u] = n
+                        held.append(u)
+                        pulls.append((partner, i, u))
                 return True
             occ_next[u] = i
             q_to[i] = u
