@@ -146,7 +146,6 @@ def _sipp(
     occ_get = world.occ.get
     key_of = world.key
     raf = world.raf
-    pos = world.pos
     pending = world.pending
     bl = bisect.bisect_left
     b_goal = busy[goal]
@@ -165,13 +164,17 @@ def _sipp(
         (max(h[start], floor), h[start], 0, start, end0, key0)
     ]
     expansions = 0
+    check_at = 256  # the next expansion count at which the deadline is checked
     step = _patience(h[start]) if patience is None else patience
     raise_at = step if floor and step > 0 else _INF
     # the earliest arrival in the goal's last interval found so far, and its state
     goal_at, goal_key = (0, key0) if start == goal and end0 >= _INF else (_INF, -1)
+    paths = world.paths
+    push = heapq.heappush
+    pop = heapq.heappop
     while heap:
-        _f, _h, t0, v, end_v, key = heapq.heappop(heap)
-        if best.get(key, -1) != t0:
+        _f, _h, t0, v, end_v, key = pop(heap)
+        if best[key] != t0:
             continue
         if goal_at <= _f:  # no state left can arrive earlier
             world.expanded += expansions
@@ -184,11 +187,15 @@ def _sipp(
             floor = max(floor, _f) + 1
             heap = [(floor if e[0] < floor else e[0], *e[1:]) for e in heap]
             heapq.heapify(heap)
-        if expansions % 256 == 0 and time.monotonic() > deadline:
-            raise _Timeout
+        if expansions >= check_at:
+            check_at += 256
+            if time.monotonic() > deadline:
+                raise _Timeout
         if expansions > budget:
             world.expanded += expansions
             return None
+        lim = end_v + 1  # the latest arrival at a neighbour
+        kv = key_of[v]
         for w in nbr[v]:
             hw = h[w]
             if hw < 0:
@@ -198,7 +205,8 @@ def _sipp(
             ta = t0 + 1  # earliest arrival at w
             k = bl(bw, ta)
             nb = len(bw)
-            while ta <= end_v + 1 and ta < pw:
+            top = pw - 1 if pw <= lim else lim  # the latest arrival (before w's parker)
+            while ta <= top:
                 if k < nb and bw[k] == ta:  # w taken at ta: try its next gap
                     ta += 1
                     k += 1
@@ -211,27 +219,32 @@ def _sipp(
                 if guard and tt <= guard and w in pending:
                     tt = guard + 1
                 found = -1
-                while tt <= end_w and tt - 1 <= end_v:
+                while tt <= end_w and tt <= lim:
                     d = tt - 1
                     # only at the ends of the intervals can someone be in the way
-                    j = occ_get(d * nv + w, i) if tt == ta and k and bw[k - 1] == d else i
-                    if j != i:  # someone at w: it must leave, not towards v, straight
-                        nj = pos(j, tt)
-                        if nj in (v, w) or (not raf and 2 * key_of[w] != key_of[v] + key_of[nj]):
-                            tt += 1
-                            continue
-                    f = occ_get(tt * nv + v, i) if d == end_v else i
-                    if f != i:  # someone enters v as we leave: it must follow straight
-                        pf = pos(f, d)
-                        if pf == w or (not raf and 2 * key_of[v] != key_of[pf] + key_of[w]):
-                            tt += 1
-                            continue
+                    if tt == ta and k and bw[k - 1] == d:
+                        j = occ_get(d * nv + w)
+                        if j is not None and j != i:
+                            # someone at w: it must leave, not towards v, and straight on
+                            pj = paths[j]
+                            nj = pj[tt] if tt < len(pj) else pj[-1]
+                            if nj in (v, w) or (not raf and 2 * key_of[w] != kv + key_of[nj]):
+                                tt += 1
+                                continue
+                    if d == end_v:
+                        f = occ_get(tt * nv + v)
+                        if f is not None and f != i:
+                            # someone enters v as we leave: it must follow straight on
+                            pf = paths[f]
+                            nf = pf[d] if d < len(pf) else pf[-1]
+                            if nf == w or (not raf and 2 * kv != key_of[nf] + key_of[w]):
+                                tt += 1
+                                continue
                     found = tt
                     break
                 if found >= 0:
                     nkey = k * nv + w
-                    old = best.get(nkey)
-                    if old is None or found < old:
+                    if found < best.get(nkey, _INF):
                         best[nkey] = found
                         parent[nkey] = key
                         if w == goal and end_w >= _INF and found < goal_at:
@@ -240,9 +253,7 @@ def _sipp(
                                 world.expanded += expansions
                                 return _unfold(parent, best, nkey, nv)
                         fw = found + hw
-                        heapq.heappush(
-                            heap, (fw if fw > floor else floor, hw, found, w, end_w, nkey)
-                        )
+                        push(heap, (fw if fw > floor else floor, hw, found, w, end_w, nkey))
                 if end_w >= _INF:
                     break
                 ta = end_w + 1
