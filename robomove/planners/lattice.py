@@ -31,6 +31,9 @@ __all__ = ["HybridPlanner", "LacamPlanner", "PrioritizedPlanner", "solve_on_latt
 
 PathName = Literal["prioritized", "lacam"]
 
+# the part of the time left that hybrid gives the decoupled solver
+_SHARE = 0.5
+
 
 def _lacam(
     graph: GridGraph,
@@ -66,13 +69,13 @@ def _solve(
         return res, "prioritized"
     if method == "lacam":
         return _lacam(graph, starts, goals, deadline, rng), "lacam"
-    # hybrid: the decoupled solver gets three tries (each stops early when it goes badly; the
-    # retries end when an attempt fails many robots, no fewer than the one before, or took
-    # longer than the time left) and a third of the time left, at most half a second plus
-    # 25 ms per robot (den520d with 500 robots needs about 10 s); LaCAM, much faster in a
-    # crowd but with longer plans, the rest
+    # hybrid: the decoupled solver gets three tries (each stops early when it goes badly, or
+    # when its pace says it cannot finish in time; the retries end when an attempt fails many
+    # robots, no fewer than the one before, or took longer than the time left) and half the
+    # time left, at most half a second plus 25 ms per robot (den520d with 1000 robots needs
+    # about 6 s); LaCAM, much faster in a crowd but with longer plans, the rest
     now = time.monotonic()
-    share = min(max(0.0, deadline - now) / 3, 0.5 + 0.025 * len(starts))
+    share = min(max(0.0, deadline - now) * _SHARE, 0.5 + 0.025 * len(starts))
     first = solve_prioritized(
         graph,
         starts,

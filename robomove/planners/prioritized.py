@@ -360,6 +360,7 @@ def solve_prioritized(
                 deadline,
                 budget,
                 stop_early=not partial,
+                pace=stop_when_stuck,
                 repair=_REPAIR << (attempts - 1) if repair else 0,
             )
             if not failed:
@@ -463,21 +464,44 @@ def _attempt(
     *,
     stop_early: bool = False,
     repair: int = _REPAIR,
+    pace: bool = False,
 ) -> tuple[list[list[int]], list[int]]:
     """One pass in `order`; agents in `static` stand still. Returns paths and failed agents
-    (with `stop_early`, the pass ends once one robot in twenty has failed)."""
+    (with `stop_early`, the pass ends once one robot in twenty has failed).
+
+    With `pace`, the pass also ends (the robots not planned yet count as failed) once the
+    time per robot over the last tenth of the robots, times the robots still to plan, says it
+    cannot finish by `deadline`. Later robots cost more than earlier ones (they plan around
+    more reservations; on den520d with 500 robots the last tenth takes a third of the time),
+    so the projection errs on the side of going on.
+    """
     s_list = starts.tolist()
     world = _World(graph, s_list, static)
     failed: list[int] = []
     planned: list[int] = []  # in priority order
     queue = deque(order)
     repairs: dict[int, int] = {}
+    total = len(set(order) - static)
+    tenth = max(1, total // 10)
+    marks: deque[tuple[float, int]] = deque([(time.monotonic(), 0)])  # (time, planned)
     while queue:
         i = queue.popleft()
         if i in static:
             continue
-        if time.monotonic() > deadline:
+        now = time.monotonic()
+        if now > deadline:
             raise _Timeout
+        if pace and len(planned) >= marks[-1][1] + tenth // 2 + 1:
+            marks.append((now, len(planned)))
+            if len(marks) > 3:
+                marks.popleft()
+            if len(marks) == 3:  # the rate over the last tenth (two half-tenth marks)
+                t_old, m_old = marks[0]
+                rate = (now - t_old) / max(1, len(planned) - m_old)
+                if now + rate * (total - len(planned)) > deadline:
+                    return [world.paths[k] for k in range(len(s_list))], failed + [
+                        j for j in [i, *queue] if j not in static
+                    ]
         path = _plan_one(world, i, s_list[i], int(goals[i]), dist, deadline, budget)
         if path is not None:
             world.reserve(i, path)
