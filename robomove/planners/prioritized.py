@@ -43,6 +43,9 @@ _REPAIR = 4
 # again at the back of the order)
 _REPAIR_TRIES = 2
 _INF = 1 << 60
+# with stop_when_stuck, an attempt ends after this many failures (or one in 200 robots) while
+# fewer than three quarters of the robots are planned
+_EARLY = 3
 # a robot's search waiting for its goal to clear gives up one step of optimality after this
 # many expansions per step of its trip, plus this many (see _sipp)
 _PATIENCE = [2, 32]
@@ -361,6 +364,7 @@ def solve_prioritized(
                 budget,
                 stop_early=not partial,
                 pace=stop_when_stuck,
+                early=max(_EARLY, n // 200) if stop_when_stuck else 0,
                 repair=_REPAIR << (attempts - 1) if repair else 0,
             )
             if not failed:
@@ -465,9 +469,16 @@ def _attempt(
     stop_early: bool = False,
     repair: int = _REPAIR,
     pace: bool = False,
+    early: int = 0,
 ) -> tuple[list[list[int]], list[int]]:
     """One pass in `order`; agents in `static` stand still. Returns paths and failed agents
     (with `stop_early`, the pass ends once one robot in twenty has failed).
+
+    With `early` > 0, the pass ends (the robots not planned yet count as failed) once that
+    many robots have failed while fewer than three quarters of the robots were planned:
+    later robots find the space more crowded, so failures that early foretell many more. On
+    the MovingAI maps (random, room, maze, scenarios 1-6) no pass that went on to succeed, or
+    was followed by one that did, had more than one such failure.
 
     With `pace`, the pass also ends (the robots not planned yet count as failed) once the
     time per robot over the last tenth of the robots, times the robots still to plan, says it
@@ -484,6 +495,7 @@ def _attempt(
     total = len(set(order) - static)
     tenth = max(1, total // 10)
     marks: deque[tuple[float, int]] = deque([(time.monotonic(), 0)])  # (time, planned)
+    early_failed = 0
     while queue:
         i = queue.popleft()
         if i in static:
@@ -515,6 +527,12 @@ def _attempt(
             failed.append(i)
             if stop_early and len(failed) >= max(1, len(order) // 20):
                 break
+            if early and 4 * len(planned) < 3 * total:
+                early_failed += 1
+                if early_failed >= early:
+                    return [world.paths[k] for k in range(len(s_list))], failed + [
+                        j for j in queue if j not in static
+                    ]
             continue
         # i is planned; the robots it displaced and could not replan go to the back again
         gone = set(lost)
