@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import sys
 import time
 from pathlib import Path
 
@@ -12,7 +14,7 @@ from hypothesis import strategies as st
 
 from robomove import movingai
 from robomove.errors import PlanningError
-from robomove.graph import GridGraph, plan_violations, step_violations
+from robomove.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
 from robomove.planners.lacam import LacamOptions, solve_lacam, sum_of_costs
 
 BENCH = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
@@ -255,6 +257,37 @@ def test_empty_8_8(agents: int) -> None:
     assert_valid(g, r.paths, starts.tolist(), goals.tolist())
     assert r.stats["sum_of_costs"] == sum_of_costs(r.paths, goals)
     assert int(r.stats["sum_of_costs"]) >= int(r.stats["lower_bound"])
+
+
+@pytest.mark.skipif(not BENCH.is_dir(), reason="MovingAI files not present")
+@pytest.mark.parametrize("right_angle_follow", [False, True])
+def test_warehouse_aisles(right_angle_follow: bool) -> None:
+    """One-wide aisles full of robots resting at their goals, trains meeting head-on: the
+    case that needs LaCAM3's swap emulation for pushed agents too, and pending pulls."""
+    grid = movingai.read_map(BENCH / "warehouse-10-20-10-2-1.map")
+    scen = movingai.read_scen(BENCH / "warehouse-10-20-10-2-1-random-1.scen")
+    g, starts, goals = movingai.instance(grid, scen, 300)
+    g = dataclasses.replace(g, right_angle_follow=right_angle_follow)
+    r = solve_lacam(g, starts, goals, deadline=time.monotonic() + 30, rng=np.random.default_rng(0))
+    assert r.status == "solved"
+    assert r.paths is not None
+    assert np.array_equal(r.paths[0], starts) and np.array_equal(r.paths[-1], goals)
+    assert fast_plan_violations(g, r.paths) == []
+
+
+def test_push_chain_longer_than_the_recursion_limit() -> None:
+    """A corridor full of robots that all have to move up: PIBT's push chain runs through
+    more agents than Python's default recursion limit, which is restored afterwards."""
+    limit = sys.getrecursionlimit()
+    n = limit + 100
+    g = GridGraph.from_free(np.ones((1, n + 2), dtype=bool))
+    starts = np.arange(n, dtype=np.int64)
+    goals = starts + 2
+    r = solve_lacam(g, starts, goals, deadline=time.monotonic() + 30, rng=np.random.default_rng(0))
+    assert r.status == "solved"
+    assert r.paths is not None and len(r.paths) == 3  # everyone moves at once, twice
+    assert fast_plan_violations(g, r.paths) == []
+    assert sys.getrecursionlimit() == limit
 
 
 def test_anytime_is_no_worse() -> None:

@@ -53,6 +53,7 @@ candidates sorted for all agents at once by numpy.
 
 from __future__ import annotations
 
+import sys
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -292,6 +293,10 @@ class _Search:
         best_f = -1
         best_pulls: list[tuple[int, int, int]] = []
         runs = self.options.pibt_runs
+        # a push chain takes one Python frame per agent (a thousand robots in one corridor):
+        # allow that much recursion while PIBT runs (Python frames do not use the C stack)
+        limit = sys.getrecursionlimit()
+        sys.setrecursionlimit(max(limit, 2 * self.n + 200))
         try:
             for _run in range(runs):
                 q_to = self._pibt_step(node, q_from, q_arr, constraint)
@@ -306,6 +311,7 @@ class _Search:
                 if best is None or f < best_f:
                     best, best_f, best_pulls = q_to, f, self.last_pulls
         finally:
+            sys.setrecursionlimit(limit)
             for u in q_from:
                 occ_now[u] = -1
         if best is None:
