@@ -38,6 +38,7 @@ import bisect
 import heapq
 import time
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -236,13 +237,13 @@ class _Lns:
         dist: npt.NDArray[np.int32],
         rng: np.random.Generator,
         budget: int,
-        weight: float,
+        search_weights: tuple[float, ...],
     ) -> None:
         self.rng = rng
         self.n = paths.shape[1]
         self.dist = dist
         self.budget = budget
-        self.weight = weight
+        self.search_weights = search_weights
         self.starts: list[int] = paths[0].tolist()
         self.goals: list[int] = goals.tolist()
         arrive = _arrivals(paths, goals)
@@ -263,6 +264,7 @@ class _Lns:
         self.taboo: set[int] = set()
         self.h_weights = [1.0] * len(HEURISTICS)
         self.s_weights = [1.0] * len(SIZES)
+        self.w_weights = [1.0] * len(self.search_weights)
 
     # -- neighbourhoods ------------------------------------------------------------------
 
@@ -380,7 +382,7 @@ class _Lns:
 
     # -- one iteration -------------------------------------------------------------------
 
-    def replan(self, agents: list[int], deadline: float) -> int | None:
+    def replan(self, agents: list[int], deadline: float, weight: float) -> int | None:
         """Replan `agents` in a random order; keep the new paths when their sum of costs is no
         larger. Returns the gain (>= 0), or None when some agent found no path or the partial
         sum exceeded the old one (the old paths are back)."""
@@ -403,7 +405,7 @@ class _Lns:
                     self.heuristic(i),
                     deadline,
                     old_sum - new_sum - rest_lb,
-                    self.weight,
+                    weight,
                     self.budget,
                 )
                 if path is None:
@@ -458,8 +460,8 @@ def refine_plan(
     stall_iterations: int = 50,
     min_gain: float = 0.001,
     max_iterations: int | None = None,
-    search_weight: float = 1.2,
-    expansions: int = 20000,
+    search_weights: Sequence[float] = (1.2, 1.5, 2.0),
+    expansions: int = 5000,
     check: bool = True,
 ) -> RefineResult:
     """Lower the sum of costs of a valid plan `paths` (T+1, n; last row `goals`) until
@@ -491,7 +493,7 @@ def refine_plan(
     if n == 0:
         stats.stop_reason = "no_agents"
         return RefineResult(paths, stats)
-    lns = _Lns(graph, paths, goals, dist, rng, expansions, search_weight)
+    lns = _Lns(graph, paths, goals, dist, rng, expansions, tuple(search_weights))
     stats.setup_seconds = time.monotonic() - t0
     # (time, soc, iterations) marks for the stall rule
     window: deque[tuple[float, int, int]] = deque([(time.monotonic(), lns.soc, 0)])
@@ -526,6 +528,7 @@ def refine_plan(
             t_it = time.monotonic()
             hk = lns.choose(lns.h_weights)
             sk = lns.choose(lns.s_weights)
+            wk = lns.choose(lns.w_weights)
             size = min(SIZES[sk], n)
             name = HEURISTICS[hk]
             if name == "agent":
@@ -534,7 +537,7 @@ def refine_plan(
                 agents = lns.intersection_based(size)
             else:
                 agents = lns.random_agents(size)
-            gain = lns.replan(agents, deadline)
+            gain = lns.replan(agents, deadline, lns.search_weights[wk])
             stats.iterations += 1
             if gain is None:
                 stats.failed += 1
@@ -544,7 +547,7 @@ def refine_plan(
                 stats.history.append((time.monotonic() - t0, lns.soc))
             # the reward is the gain per second: what a budget of time buys
             reward = gain / max(time.monotonic() - t_it, 1e-4)
-            for weights, k in ((lns.h_weights, hk), (lns.s_weights, sk)):
+            for weights, k in ((lns.h_weights, hk), (lns.s_weights, sk), (lns.w_weights, wk)):
                 weights[k] = (1 - _REACTION) * weights[k] + _REACTION * reward
                 # weights never die out: every choice keeps a chance to be retried
                 floor = _FLOOR * max(weights)
@@ -562,4 +565,7 @@ def refine_plan(
     stats.seconds = time.monotonic() - t0
     stats.weights = {f"h:{h}": w for h, w in zip(HEURISTICS, lns.h_weights, strict=True)}
     stats.weights.update({f"n:{s}": w for s, w in zip(SIZES, lns.s_weights, strict=True)})
+    stats.weights.update(
+        {f"w:{s}": w for s, w in zip(lns.search_weights, lns.w_weights, strict=True)}
+    )
     return RefineResult(out, stats)
