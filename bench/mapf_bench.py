@@ -8,11 +8,13 @@ C++ LaCAM3 first solution for reference. Every plan is checked with
     .venv/bin/python bench/mapf_bench.py                      # all instances, 20 s each
     .venv/bin/python bench/mapf_bench.py --only random den520d --time-limit 30
     .venv/bin/python bench/mapf_bench.py --anytime 5          # also LaCAM* refinement for 5 s
+    .venv/bin/python bench/mapf_bench.py --standard-rules     # right-angle following allowed
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -47,11 +49,14 @@ def run_one(
     seed: int,
     anytime: float,
     options: LacamOptions,
+    standard_rules: bool = False,
 ) -> dict[str, object]:
     """Solve one instance; the returned row holds the figures of the table."""
     grid = movingai.read_map(bench_dir / f"{map_name}.map")
     scen = movingai.read_scen(bench_dir / f"{map_name}-random-1.scen")
     graph, starts, goals = movingai.instance(grid, scen, agents)
+    if standard_rules:
+        graph = dataclasses.replace(graph, right_angle_follow=True)
     t0 = time.monotonic()
     result = solve_lacam(
         graph,
@@ -115,6 +120,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--no-free-first", action="store_true", help="free nodes first among equals off"
     )
+    parser.add_argument(
+        "--no-hold-freed", action="store_true", help="nodes left sideways for a pusher not kept"
+    )
+    parser.add_argument(
+        "--no-pending-pulls", action="store_true", help="swap pulls spread over two steps off"
+    )
+    parser.add_argument(
+        "--standard-rules",
+        action="store_true",
+        help="let robots follow at right angles (the usual MAPF rules, as the C++ solver)",
+    )
     args = parser.parse_args(argv)
     options = LacamOptions(
         swap=not args.no_swap,
@@ -122,6 +138,8 @@ def main(argv: list[str] | None = None) -> int:
         pibt_runs=args.pibt_runs,
         restart_rate=args.restart_rate,
         free_first=not args.no_free_first,
+        hold_freed=not args.no_hold_freed,
+        pending_pulls=not args.no_pending_pulls,
     )
     header = (
         f"{'map':<24}{'agents':>7}  {'status':<10}{'seconds':>9}{'SoC':>9}{'LB':>9}"
@@ -137,7 +155,14 @@ def main(argv: list[str] | None = None) -> int:
         if args.max_agents is not None and agents > args.max_agents:
             continue
         row = run_one(
-            args.bench_dir, map_name, agents, args.time_limit, args.seed, args.anytime, options
+            args.bench_dir,
+            map_name,
+            agents,
+            args.time_limit,
+            args.seed,
+            args.anytime,
+            options,
+            args.standard_rules,
         )
         soc = row.get("soc")
         lb = row["lb"]

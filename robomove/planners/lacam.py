@@ -22,25 +22,29 @@ The generator is PIBT (Okumura et al., AIJ 2022) under robomove's conflict rules
 robomove.graph): no vertex or swap conflicts and, unless ``graph.right_angle_follow``, an agent
 enters a node that another agent leaves only when both move in the same direction. Adapted so:
 
-- priority inheritance: an agent i that wants the node of an undecided agent j pushes it; j
-  then picks its best way out other than back and staying. Only if j goes straight on may i
-  follow it this step; if j steps aside, i tries its next candidates (often waiting) and the
-  node j freed is kept empty this step so that i can enter it next step. Among equally good
-  ways out, j goes straight on when that is its own way and steps aside when it is being
-  pushed away from its goal (so an agent resting at its goal is not shoved along the
-  pusher's whole path). An agent that is itself being pushed cannot wait, so the agents it
-  pushes on try straight on first. While j decides, i is marked busy so no third agent
-  follows i into a node i may not leave after all;
+- priority inheritance as in LaCAM3's PIBT: an agent i that wants the node of an undecided
+  agent j pushes it, and j chooses among all its candidates but staying and going back, as
+  if it were free (with its own swap test below: a pushed agent in a corridor may need to
+  retreat as much as a free one; measured, leaving that out is what jammed warehouse aisles).
+  Without right-angle following, i may follow j this step only if j goes straight on; if j
+  steps aside, i tries its next candidates (often waiting) and the node j freed is kept
+  empty this step so that i can enter it next step (``hold_freed``). While j decides, i is
+  marked busy, so that no third agent follows i into a node i may not leave after all;
 - LaCAM3's swap emulation (Okumura, AAMAS 2024) for head-on meetings in corridors: the agent
   retreats and pulls the other behind it when that is a straight move; when it steps aside
-  instead (the partner may not follow at a right angle), the pull is spread over two steps:
-  next step the partner enters the freed node first and has priority over the agent that
-  stepped aside, so it passes before that one returns;
+  instead (the partner may not follow at a right angle), the pull is spread over two steps
+  (``pending_pulls``): its node stays empty, and next step the partner enters it first and
+  goes before the agent that stepped aside, so it passes before that one returns;
 - LaCAM3's scatter, simplified: every agent's shortest path is chosen among the equally short
   ones to avoid the others' paths (above all moves others make the opposite way) and resting
   goals; PIBT tries the path's next move first among equally near candidates;
-- candidates are ordered by distance to the goal, ties going to free nodes, then at random.
-  LacamOptions switches these parts.
+- candidates are ordered by distance to the goal, ties mostly going to free nodes, then at
+  random (measured on warehouse 1000: always free first takes 3 times as long, never free
+  first costs sum of costs on the small maps).
+
+LacamOptions switches these parts. An agent whose node a constrained agent enters must move
+the same way (without right-angle following). A push chain takes one Python frame per agent,
+so the recursion limit is raised to fit the number of agents while PIBT runs.
 
 Every PIBT step is checked against the rules when constraints are present (constrained agents
 are placed first and may clash); without constraints PIBT keeps them by construction, and the
