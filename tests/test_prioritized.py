@@ -6,12 +6,21 @@ import time
 from typing import Any
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from robomove.distances import distance_table
 from robomove.graph import GridGraph, IntArray, MapfResult, plan_violations
-from robomove.planners.prioritized import _default_order, solve_prioritized
+from robomove.planners import prioritized
+from robomove.planners.prioritized import (
+    _attempt,
+    _default_order,
+    _sipp,
+    _Timeout,
+    _World,
+    solve_prioritized,
+)
 
 
 def _solve(
@@ -227,3 +236,151 @@ def test_stop_when_stuck_ends_retries_after_an_attempt_that_fails_many() -> None
         goals += [b, a]
     assert _swap_attempts(free, starts, goals, stop=False) == 4
     assert _swap_attempts(free, starts, goals, stop=True) == 1
+
+
+def _plain_world(
+    graph: GridGraph, starts: list[int], reserved: dict[int, list[int]]
+) -> tuple[_World, list[list[int]]]:
+    """A reservation table with the given plans (agent -> path) already reserved."""
+    world = _World(graph, starts, set())
+    for j, path in reserved.items():
+        world.reserve(j, path)
+    return world, [reserved.get(k, [s]) for k, s in enumerate(starts)]
+
+
+def test_a_goal_passed_late_costs_few_expansions_with_patience() -> None:
+    # robot 0 runs east along row 7 through robot 1's goal G = (7, 7) after waiting 30 steps,
+    # robot 2 one step behind it, turning north just before G. Robot 1 (one step south of G)
+    # can only park after robot 0 has passed, and not in the very next step: from the west
+    # robot 2 is in the way, from the east it would swap with robot 0, from north or south it
+    # would follow robot 0 at a right angle. So the best arrival is one step later, and exact
+    # A* must first expand every state that could still arrive at that earlier step: the
+    # whole 15 x 15 square over 37 steps
+    graph = GridGraph.from_free(np.ones((15, 15), dtype=bool))
+    idx = graph.index
+    wait = 30
+    row = [int(idx[7, c]) for c in range(15)]
+    path0 = [row[1]] * wait + row[1:]
+    path2 = [row[0]] * wait + row[:7] + [int(idx[r, 6]) for r in range(6, -1, -1)]
+    starts = [row[1], int(idx[8, 7]), row[0]]
+    goal = int(idx[7, 7])
+    h = distance_table(graph, np.array([goal]))[0].tolist()
+    assert plan_violations(graph, _padded([path0, path2])) == []
+    found: dict[str, tuple[int, int]] = {}
+    for label, patience in (("exact", 0), ("patient", None)):
+        world, _ = _plain_world(graph, starts, {0: path0, 2: path2})
+        path = _sipp(world, 1, starts[1], goal, h, time.monotonic() + 10, 10**6, patience=patience)
+        assert path is not None and path[-1] == goal
+        assert plan_violations(graph, _padded([path0, path, path2])) == []
+        found[label] = (len(path) - 1, world.expanded)
+    best = wait + 6 + 2  # robot 0 is on G at wait + 6
+    assert found["exact"][0] == found["patient"][0] == best
+    assert found["patient"][1] * 4 < found["exact"][1]
+
+
+def _padded(paths: list[list[int]]) -> IntArray:
+    """Paths as a (T, n) plan, each robot staying at its last node."""
+    horizon = max(len(p) for p in paths)
+    return np.array([[p[min(t, len(p) - 1)] for p in paths] for t in range(horizon)])
+
+
+@settings(max_examples=60, deadline=None)
+@given(instances(), st.integers(1, 40))
+def test_patience_never_beats_the_exact_search_and_stays_valid(
+    inst: tuple[GridGraph, np.ndarray, np.ndarray], patience: int
+) -> None:
+    # the robots before the last one are planned one by one (exact searches); then the last
+    # robot's exact and patient searches are compared around the same reservations
+    graph, starts_arr, goals_arr = inst
+    starts, goals = starts_arr.tolist(), goals_arr.tolist()
+    dist = distance_table(graph, goals_arr)
+    if dist[len(starts) - 1, starts[-1]] < 0:
+        return  # the last robot cannot reach its goal at all
+    world = _World(graph, starts, set())
+    plans: list[list[int]] = []
+    for i in range(len(starts) - 1):
+        path = _sipp(world, i, starts[i], goals[i], dist[i].tolist(), time.monotonic() + 10, 10**6)
+        if path is not None:
+            world.reserve(i, path)
+            plans.append(path)
+    last = len(starts) - 1
+    h = dist[last].tolist()
+    deadline = time.monotonic() + 10
+    exact = _sipp(world, last, starts[last], goals[last], h, deadline, 10**6, patience=0)
+    patient = _sipp(world, last, starts[last], goals[last], h, deadline, 10**6, patience=patience)
+    # raising the floor only reorders the search: it finds a path exactly when A* does
+    assert (exact is None) == (patient is None)
+    if exact is None or patient is None:
+        return
+    assert len(patient) >= len(exact)
+    assert patient[0] == starts[last] and patient[-1] == goals[last]
+    assert plan_violations(graph, _padded([*plans, patient])) == []
+
+
+def _corridors_and_crowd(extra: int) -> tuple[GridGraph, list[int], list[int], list[int]]:
+    """Eight one-wide dead ends whose two robots must swap ends (one of each pair fails),
+    then `extra` robots already at their goals in a free field; returns the order too."""
+    free = np.zeros((17, 12), dtype=bool)
+    free[:16:2, :5] = True  # eight corridors of five cells (rows 0, 2, ..., 14)
+    free[16, :] = True  # the field
+    free[15, 6:] = True
+    graph = GridGraph.from_free(free)
+    starts: list[int] = []
+    goals: list[int] = []
+    for r in range(0, 16, 2):
+        a, b = int(graph.index[r, 0]), int(graph.index[r, 4])
+        starts += [a, b]
+        goals += [b, a]
+    field = [int(graph.index[r, c]) for r in (15, 16) for c in range(6, 12)][:extra]
+    starts += field
+    goals += field
+    return graph, starts, goals, list(range(len(starts)))
+
+
+def test_an_attempt_ends_at_its_third_early_failure() -> None:
+    graph, starts, goals, order = _corridors_and_crowd(12)
+    s_arr, g_arr = np.array(starts), np.array(goals)
+    dist = distance_table(graph, g_arr)
+    deadline = time.monotonic() + 10
+
+    def attempt(repair: int = 4, early: int = 0) -> list[int]:
+        return _attempt(
+            graph, s_arr, g_arr, dist, order, set(), deadline, 10**5, repair=repair, early=early
+        )[1]
+
+    # without repairs the second robot of each corridor fails as soon as its turn comes
+    assert attempt(repair=0) == [1, 3, 5, 7, 9, 11, 13, 15]
+    failed = attempt(repair=0, early=3)
+    # everyone after the third failure counts as failed, the robots in the field included
+    assert failed == [1, 3, 5, *range(6, 28)]
+    # failures once three quarters are planned do not count: with repairs, each failing
+    # robot takes its partner's plan back and the partner fails at the end of the order
+    failed = attempt(early=3)
+    assert len(failed) == 8 and not set(failed) & set(range(16, 28))
+
+
+def test_an_attempt_whose_pace_cannot_finish_in_time_ends_at_once(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # a clock that advances one second per reading: each robot costs about a second, so 40
+    # robots cannot be planned in 20 seconds, which the pace shows after a handful
+    now = [0.0]
+
+    def clock() -> float:
+        now[0] += 1.0
+        return now[0]
+
+    monkeypatch.setattr(prioritized, "_clock", clock)
+    graph = GridGraph.from_free(np.ones((10, 10), dtype=bool))
+    s_arr = np.arange(0, 80, 2)
+    g_arr = s_arr + 1
+    dist = distance_table(graph, g_arr)
+    order = list(range(40))
+    _, failed = _attempt(graph, s_arr, g_arr, dist, order, set(), 20.0, 10**5, pace=True)
+    assert 25 <= len(failed) < 40 and set(failed) == set(order[40 - len(failed) :])
+    now[0] = 0.0
+    with pytest.raises(_Timeout):  # without the pace it runs into the deadline
+        _attempt(graph, s_arr, g_arr, dist, order, set(), 20.0, 10**5)
+    now[0] = 0.0  # with time enough, the pace lets it finish
+    _, failed = _attempt(graph, s_arr, g_arr, dist, order, set(), 200.0, 10**5, pace=True)
+    assert failed == []

@@ -43,6 +43,8 @@ _REPAIR = 4
 # again at the back of the order)
 _REPAIR_TRIES = 2
 _INF = 1 << 60
+# the clock of the attempts' pace (a module attribute so that tests can drive it)
+_clock = time.monotonic
 # with stop_when_stuck, an attempt ends after this many failures (or one in 200 robots) while
 # fewer than three quarters of the robots are planned
 _EARLY = 3
@@ -313,6 +315,9 @@ def solve_prioritized(
     fewer robots than the attempt before it, or took longer than the time left (the next one,
     with wider repairs, is no faster). Measured on MovingAI maps, attempts that go on to
     succeed fail few robots and fewer each time; those that never do stall or get worse.
+    Each attempt also ends from the inside (see `_attempt`): at its third failure (or one in
+    200 robots) while fewer than three quarters of the robots are planned, or once its pace
+    over the last tenth of the robots says it cannot finish before `deadline`.
     With `repair`, a robot that finds no path takes back the plans of a few robots in its way
     (parked on its shortest path, or about to run over its start), goes first, and replans them.
     `rng` shuffles the order of later retries. `distances`, if given, is
@@ -494,13 +499,13 @@ def _attempt(
     repairs: dict[int, int] = {}
     total = len(set(order) - static)
     tenth = max(1, total // 10)
-    marks: deque[tuple[float, int]] = deque([(time.monotonic(), 0)])  # (time, planned)
+    marks: deque[tuple[float, int]] = deque([(_clock(), 0)])  # (time, planned)
     early_failed = 0
     while queue:
         i = queue.popleft()
         if i in static:
             continue
-        now = time.monotonic()
+        now = _clock()
         if now > deadline:
             raise _Timeout
         if pace and len(planned) >= marks[-1][1] + tenth // 2 + 1:
