@@ -219,6 +219,13 @@ def _sipp(
                 end_w = bw[k] - 1 if k < nb else _INF
                 if end_w >= pw and pw < _INF:
                     end_w = pw - 1
+                nkey = k * nv + w
+                old = best.get(nkey, _INF)
+                if old <= ta:  # reached as early already: no arrival here can improve on it
+                    if end_w >= _INF:
+                        break
+                    ta = end_w + 1
+                    continue
                 # leave v at tt - 1, arrive at w at tt: check swaps and following
                 tt = ta
                 if guard and tt <= guard and w in pending:
@@ -247,18 +254,16 @@ def _sipp(
                                 continue
                     found = tt
                     break
-                if found >= 0:
-                    nkey = k * nv + w
-                    if found < best.get(nkey, _INF):
-                        best[nkey] = found
-                        parent[nkey] = key
-                        if w == goal and end_w >= _INF and found < goal_at:
-                            goal_at, goal_key = found, nkey
-                            if found <= _f:
-                                world.expanded += expansions
-                                return _unfold(parent, best, nkey, nv)
-                        fw = found + hw
-                        push(heap, (fw if fw > floor else floor, hw, found, w, end_w, nkey))
+                if found >= 0 and found < old:
+                    best[nkey] = found
+                    parent[nkey] = key
+                    if w == goal and end_w >= _INF and found < goal_at:
+                        goal_at, goal_key = found, nkey
+                        if found <= _f:
+                            world.expanded += expansions
+                            return _unfold(parent, best, nkey, nv)
+                    fw = found + hw
+                    push(heap, (fw if fw > floor else floor, hw, found, w, end_w, nkey))
                 if end_w >= _INF:
                     break
                 ta = end_w + 1
@@ -317,7 +322,7 @@ def solve_prioritized(
     succeed fail few robots and fewer each time; those that never do stall or get worse.
     Each attempt also ends from the inside (see `_attempt`): at its third failure (or one in
     200 robots) while fewer than three quarters of the robots are planned, or once its pace
-    over the last tenth of the robots says it cannot finish before `deadline`.
+    over the robots planned so far says it cannot finish before `deadline`.
     With `repair`, a robot that finds no path takes back the plans of a few robots in its way
     (parked on its shortest path, or about to run over its start), goes first, and replans them.
     `rng` shuffles the order of later retries. `distances`, if given, is
@@ -486,10 +491,12 @@ def _attempt(
     was followed by one that did, had more than one such failure.
 
     With `pace`, the pass also ends (the robots not planned yet count as failed) once the
-    time per robot over the last tenth of the robots, times the robots still to plan, says it
-    cannot finish by `deadline`. Later robots cost more than earlier ones (they plan around
-    more reservations; on den520d with 500 robots the last tenth takes a third of the time),
-    so the projection errs on the side of going on.
+    mean time per robot so far, times the robots still to plan, says it cannot finish by
+    `deadline` (checked from a fifth of the robots on, every twentieth). Later robots cost
+    more than earlier ones (they plan around more reservations; on den520d with 500 robots the
+    last tenth takes a third of the time), so the projection errs on the side of going on;
+    the rate of the last robots alone would not: it comes in bursts (den520d with 1000 robots,
+    scenario 2, finishes in 6 s, but a burst at 350 robots projected more than 8.5 s).
     """
     s_list = starts.tolist()
     world = _World(graph, s_list, static)
@@ -499,7 +506,8 @@ def _attempt(
     repairs: dict[int, int] = {}
     total = len(set(order) - static)
     tenth = max(1, total // 10)
-    marks: deque[tuple[float, int]] = deque([(_clock(), 0)])  # (time, planned)
+    began = _clock()
+    checked = 0  # the number of planned robots at the last check of the pace
     early_failed = 0
     while queue:
         i = queue.popleft()
@@ -508,17 +516,13 @@ def _attempt(
         now = _clock()
         if now > deadline:
             raise _Timeout
-        if pace and len(planned) >= marks[-1][1] + tenth // 2 + 1:
-            marks.append((now, len(planned)))
-            if len(marks) > 3:
-                marks.popleft()
-            if len(marks) == 3:  # the rate over the last tenth (two half-tenth marks)
-                t_old, m_old = marks[0]
-                rate = (now - t_old) / max(1, len(planned) - m_old)
-                if now + rate * (total - len(planned)) > deadline:
-                    return [world.paths[k] for k in range(len(s_list))], failed + [
-                        j for j in [i, *queue] if j not in static
-                    ]
+        if pace and len(planned) >= max(2 * tenth, checked + tenth // 2 + 1):
+            # the mean time per robot so far, times the robots still to plan
+            checked = len(planned)
+            if now + (now - began) / checked * (total - checked) > deadline:
+                return [world.paths[k] for k in range(len(s_list))], failed + [
+                    j for j in [i, *queue] if j not in static
+                ]
         path = _plan_one(world, i, s_list[i], int(goals[i]), dist, deadline, budget)
         if path is not None:
             world.reserve(i, path)
