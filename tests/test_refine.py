@@ -71,6 +71,14 @@ def test_refined_plans_are_valid_and_no_costlier(case: Case, seed: int) -> None:
     assert soc <= sum_of_costs(paths, goals)
     assert soc == stats.final_soc
     assert soc >= stats.lower_bound
+    # the history starts at the input's cost and only ever falls, to the final cost
+    costs = [c for _, c in stats.history]
+    assert costs[0] == sum_of_costs(paths, goals)
+    assert costs[-1] == soc
+    assert all(a > b for a, b in zip(costs, costs[1:], strict=False))
+    assert stats.improved == len(costs) - 1
+    assert stats.iterations <= 60
+    assert stats.stop_reason in ("lower_bound", "stalled", "iterations")
 
 
 def test_needless_wait_is_removed() -> None:

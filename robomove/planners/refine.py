@@ -2,24 +2,33 @@
 
 Follows Li et al., "Anytime Multi-Agent Path Finding via Large Neighborhood Search" (IJCAI
 2021): repeatedly choose a *neighbourhood* of a few agents, take back their paths, replan them
-one by one in a random order by safe interval path planning (SIPP, robomove.planners.
-prioritized) around everyone else, and keep the new paths when the neighbourhood's sum of
-costs did not get worse (else restore the old ones). Every accepted step keeps the plan valid
-under robomove.graph's strict conflict rules, so the plan can be handed out at any time.
+one by one in a random order by safe interval path planning (SIPP) around everyone else, and
+keep the new paths when the neighbourhood's sum of costs did not get worse (else restore the
+old ones). Every accepted step keeps the plan valid under robomove.graph's strict conflict
+rules, so the plan can be handed out at any time.
 
 Neighbourhoods (the paper's section 4.2, simplified):
 
 - *agent-based*: the agent with the largest delay (cost minus its shortest-path distance) that
-  is not taboo, plus the agents that stand on its shortest path around the time it would pass
-  there (they are what delays it), growing from those agents' own shortest paths when too few;
+  is not taboo, plus the agents in its way: first those that pass its goal after it could
+  first be there or park on its shortest path (they force it to finish late), then those on
+  that path around the time it would pass; grown from those agents' paths when too few;
 - *intersection-based*: a random node of degree three or more and the agents that pass through
   the nodes around it (breadth-first), so that robots crossing at one junction are replanned
   together;
 - *random*: agents drawn uniformly.
 
-Which heuristic and which neighbourhood size (2 to 32 agents) are tried is adapted by what has
-worked (adaptive LNS, the paper's section 4.3): each has a weight, drawn in proportion to it,
-and moved towards the gain per agent it just achieved.
+Which heuristic, which neighbourhood size (2 to 32 agents) and which search weight are tried
+is adapted by what has worked (adaptive LNS, the paper's section 4.3): each choice has a weight,
+is drawn in proportion to it, and its weight moves towards the gain per second it just bought
+(per second rather than per agent: in Python the cost of an iteration varies a hundredfold).
+
+The single-agent search (`_bounded_sipp`) is prioritized._sipp's SIPP with two changes that
+measured large on the MovingAI maps: states whose earliest final arrival exceeds what the
+neighbourhood can afford are dropped (a neighbourhood that cannot win is given up at once), and
+the search is weighted (f = t + w * time to go, w in 1.2..2): with the exact heuristic, plain
+A* expands the whole plateau of equally good states each time a crowd delays the agent, which
+on den520d cost up to a second per agent.
 
 The semantics of the replanning are those of prioritized planning: agents outside the
 neighbourhood keep their paths and park at their goals forever once they arrive; a replanned
@@ -28,8 +37,10 @@ steps (robomove.planners.lacam.sum_of_costs), so the sum of costs of the returne
 larger than that of the input.
 
 Stopping rule (`refine_plan`): at the deadline, at the lower bound (no plan can be cheaper), or
-when the search has stalled: over the last `stall_seconds` (and at least `stall_iterations`
-iterations) the sum of costs fell by less than `min_gain` (a fraction of it).
+when the search has stalled: over the last `stall_iterations` iterations, and at least
+`stall_seconds`, the sum of costs fell by less than `min_gain` (a fraction of it). Counting
+iterations as well as seconds lets the rule wait through the slow start on large instances
+(a few seconds of 40 iterations per second) while a small one that is done stops in a second.
 """
 
 from __future__ import annotations
@@ -457,7 +468,7 @@ def refine_plan(
     rng: np.random.Generator,
     distances: npt.NDArray[np.int32] | None = None,
     stall_seconds: float = 1.0,
-    stall_iterations: int = 50,
+    stall_iterations: int = 200,
     min_gain: float = 0.001,
     max_iterations: int | None = None,
     search_weights: Sequence[float] = (1.2, 1.5, 2.0),
