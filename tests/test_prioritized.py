@@ -16,6 +16,7 @@ from robomove.planners import prioritized
 from robomove.planners.prioritized import (
     _attempt,
     _default_order,
+    _polish,
     _sipp,
     _Timeout,
     _World,
@@ -384,3 +385,51 @@ def test_an_attempt_whose_pace_cannot_finish_in_time_ends_at_once(
     now[0] = 0.0  # with time enough, the pace lets it finish
     _, failed = _attempt(graph, s_arr, g_arr, dist, order, set(), 200.0, 10**5, pace=True)
     assert failed == []
+
+
+def test_polish_lets_a_robot_park_before_a_robot_that_can_go_round() -> None:
+    # robot 1 runs along the middle of a 3 x 7 field over robot 0's goal, one step from robot
+    # 0's start; in the default order robot 0 waits for it to pass and to leave (it may not
+    # follow it at a right angle), arriving at 5, but parked first (at 1) it costs robot 1 a
+    # detour of two steps only: 6 + 5 -> 8 + 1
+    graph = GridGraph.from_free(np.ones((3, 7), dtype=bool))
+    idx = graph.index
+    starts = np.array([idx[0, 3], idx[1, 0]])
+    goals = np.array([idx[1, 3], idx[1, 6]])
+    dist = distance_table(graph, goals)
+    order = _default_order(graph, starts, goals, dist)
+    assert order == [1, 0]
+    deadline = time.monotonic() + 10
+    paths, failed = _attempt(graph, starts, goals, dist, order, set(), deadline, 10**5)
+    assert not failed and [len(p) - 1 for p in paths] == [5, 6]
+    polished, trials = _polish(
+        graph, starts, goals, dist, order, paths, deadline, 10**5, 4, None, 0.0
+    )
+    assert trials == 1 and [len(p) - 1 for p in polished] == [1, 8]
+    assert plan_violations(graph, _padded(polished)) == []
+    # a robot of lower priority does not go ahead of a higher one
+    kept, trials = _polish(
+        graph, starts, goals, dist, order, paths, deadline, 10**5, 4, [0, 1], 0.0
+    )
+    assert trials == 0 and kept == paths
+
+
+@settings(max_examples=40, deadline=None)
+@given(instances())
+def test_polish_never_raises_the_cost_and_keeps_the_plan_valid(
+    inst: tuple[GridGraph, np.ndarray, np.ndarray],
+) -> None:
+    graph, starts, goals = inst
+    dist = distance_table(graph, goals)
+    if (dist[np.arange(len(starts)), starts] < 0).any():
+        return
+    order = _default_order(graph, starts, goals, dist)
+    deadline = time.monotonic() + 10
+    paths, failed = _attempt(graph, starts, goals, dist, order, set(), deadline, 10**5)
+    if failed:
+        return
+    polished, _ = _polish(graph, starts, goals, dist, order, paths, deadline, 10**5, 4, None, 0.0)
+    assert sum(len(p) for p in polished) <= sum(len(p) for p in paths)
+    assert [p[0] for p in polished] == starts.tolist()
+    assert [p[-1] for p in polished] == goals.tolist()
+    assert plan_violations(graph, _padded(polished)) == []

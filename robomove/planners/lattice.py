@@ -33,6 +33,9 @@ PathName = Literal["prioritized", "lacam"]
 
 # the part of the time left that hybrid gives the decoupled solver
 _SHARE = 0.5
+# at most this many seconds (and ten times the solving attempt's) go to improving the order of
+# a prioritized solution in hybrid (see robomove.planners.prioritized._polish)
+_POLISH = 0.5
 
 
 def _lacam(
@@ -87,6 +90,7 @@ def _solve(
         distances=dist,
         priorities=priorities,
         stop_when_stuck=True,
+        polish=_POLISH,
     )
     if first.status in ("solved", "infeasible"):
         first.stats["prioritized_seconds"] = time.monotonic() - now
