@@ -93,7 +93,7 @@ class LacamOptions:
       next step, going before the agent that stepped aside;
     - pibt_runs: PIBT runs per low-level node, the one with the least g + h kept (LaCAM3: 10);
     - restart_rate: chance that a known configuration sends the search back to the start
-      instead of re-inserting the known node (LaCAM*), once a first plan is known.
+      instead of re-inserting the known node (LaCAM3: 0.1; more costs time on random-32-32-10).
     """
 
     swap: bool = True
@@ -103,7 +103,7 @@ class LacamOptions:
     hold_freed: bool = True
     pending_pulls: bool = True
     pibt_runs: int = 1
-    restart_rate: float = 0.001
+    restart_rate: float = 0.01
 
 
 @dataclass(eq=False)
@@ -522,6 +522,27 @@ class _Search:
             occ_next[v] = -1
         return q_to if ok else None
 
+    def _compatible(
+        self, key: bytes, who: tuple[int, ...], where: tuple[int, ...], u: int, v: int
+    ) -> bool:
+        """Whether one more agent moving u -> v keeps the conflict rules with the agents that
+        `who`/`where` already fix. A constraint that breaks them cannot be completed to a
+        valid step, nor can any longer one, so the search need not hold it (completeness is
+        kept: every valid step still has its chain of constraints)."""
+        nbr = self.nbr
+        follow_any = self.right_angle_follow
+        d_i = nbr[u].index(v)
+        for c, w in zip(who, where, strict=True):
+            if w == v:
+                return False  # both end at v
+            qc = _agent_node(key, c)
+            if v == qc:  # i enters c's node while c leaves it
+                if w == u or (not follow_any and nbr[qc].index(w) != d_i):
+                    return False  # a swap, or following at a right angle
+            elif w == u and (not follow_any and nbr[qc].index(w) != d_i):
+                return False  # c follows i at a right angle (i moves: else w == v above)
+        return True
+
     def _valid(self, q_from: list[int], q_to: list[int], dirs: list[int]) -> bool:
         """Whether the step q_from -> q_to keeps the conflict rules (occ_now still set)."""
         if len(set(q_to)) != len(q_to):
@@ -582,7 +603,9 @@ class _Search:
                 cands = [v for v in nbr[u] if v >= 0]
                 perm = rng.permutation(len(cands)).tolist()
                 for k in perm:
-                    node.tree.append((depth + 1, (*who, i), (*where, cands[k])))
+                    v = cands[k]
+                    if self._compatible(node.key, who, where, u, v):
+                        node.tree.append((depth + 1, (*who, i), (*where, v)))
             key = self.generate(node, constraint)
             if key is None:
                 continue
@@ -596,10 +619,11 @@ class _Search:
                 node.neighbors[key] = found
                 if anytime:
                     self._rewrite(node, open_, goal)
-                # LaCAM*'s random restarts, once a plan is known: before, going back to the
-                # start would throw away the progress made (warehouse, 500 agents)
+                # LaCAM3's random restarts: now and then a known configuration sends the
+                # search back to the start instead (the nodes on the stack stay), which breaks
+                # PIBT's endless loops near the goals (room-32-32-4)
                 restart = rng.random() < self.options.restart_rate
-                target = root if restart and goal is not None else found
+                target = root if restart else found
                 if goal is None or target.g + target.h < goal.g:
                     open_.append(target)
         else:
