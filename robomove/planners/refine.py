@@ -71,6 +71,9 @@ SIZES: tuple[int, ...] = (2, 4, 8, 16, 32)
 _REACTION = 0.1
 # no weight falls below this fraction of the largest in its group
 _FLOOR = 0.1
+# a search may expand this many times the 90th percentile of recent successful ones, at least
+_BUDGET_FACTOR = 3
+_MIN_BUDGET = 500
 # the heuristic tables of this many agents are kept as Python lists
 _H_CACHE = 512
 
@@ -123,6 +126,7 @@ def _bounded_sipp(
     bound: int,
     weight: float = 1.0,
     budget: int = 1 << 62,
+    tally: list[int] | None = None,
 ) -> list[int] | None:
     """SIPP for agent i around `world` (the rules and states of prioritized._sipp), limited to
     paths that arrive for good at `goal` by step `bound`: None when there is none.
@@ -130,8 +134,10 @@ def _bounded_sipp(
     prioritized._sipp bounds the search by its number of expansions, which in a crowded plan
     makes every failure cost the whole budget; here every state whose f (earliest possible
     final arrival) exceeds the bound is dropped, so a neighbourhood that cannot win is given up
-    at once. Kept next to it rather than in prioritized.py (owned elsewhere); the conflict
-    checks are the same and the tests check every refined plan against robomove.graph.
+    at once. `budget` caps the expansions; `tally`, if given, receives the number of
+    expansions of a successful search. Kept next to it rather than in prioritized.py (owned
+    elsewhere); the conflict checks are the same, and the tests check every refined plan
+    against robomove.graph.
     """
     if world.parked_from[goal] < _INF:
         return None
@@ -173,6 +179,8 @@ def _bounded_sipp(
         if best.get(key, -1) != t0:
             continue
         if v == goal and end_v >= _INF:
+            if tally is not None:
+                tally.append(expansions)
             return _unfold(parent, best, key, nv)
         expansions += 1
         if expansions % 256 == 0 and time.monotonic() > deadline:
@@ -255,6 +263,11 @@ class _Lns:
         self.dist = dist
         self.budget = budget
         self.search_weights = search_weights
+        # expansions of the latest successful searches: a search that has gone on several
+        # times longer than most successful ones is given up (failures run to the budget)
+        self.tally: list[int] = []
+        self.recent: deque[int] = deque(maxlen=256)
+        self.cap = budget
         self.starts: list[int] = paths[0].tolist()
         self.goals: list[int] = goals.tolist()
         arrive = _arrivals(paths, goals)
@@ -417,7 +430,8 @@ class _Lns:
                     deadline,
                     old_sum - new_sum - rest_lb,
                     weight,
-                    self.budget,
+                    self.search_budget(),
+                    self.tally,
                 )
                 if path is None:
                     break
@@ -439,6 +453,18 @@ class _Lns:
         gain = old_sum - new_sum
         self.soc -= gain
         return gain
+
+    def search_budget(self) -> int:
+        """The expansions a search may take: `_BUDGET_FACTOR` times the 90th percentile of
+        the latest successful searches (between `_MIN_BUDGET` and the caller's cap), renewed
+        every 64 successes."""
+        if len(self.tally) >= 64:
+            self.recent.extend(self.tally)
+            self.tally.clear()
+            ranked = sorted(self.recent)
+            p90 = ranked[(9 * len(ranked)) // 10]
+            self.cap = min(self.budget, max(_MIN_BUDGET, _BUDGET_FACTOR * p90))
+        return self.cap
 
     def choose(self, weights: list[float]) -> int:
         total = sum(weights)
