@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import time
 from typing import Any
 
@@ -75,7 +76,7 @@ def test_refined_plans_are_valid_and_no_costlier(case: Case, seed: int) -> None:
     costs = [c for _, c in stats.history]
     assert costs[0] == sum_of_costs(paths, goals)
     assert costs[-1] == soc
-    assert all(a > b for a, b in zip(costs, costs[1:], strict=False))
+    assert all(a > b for a, b in itertools.pairwise(costs))
     assert stats.improved == len(costs) - 1
     assert stats.iterations <= 60
     assert stats.stop_reason in ("lower_bound", "stalled", "iterations")
@@ -152,6 +153,16 @@ def test_blocked_corridor_is_not_made_worse_and_stalls() -> None:
     assert sum_of_costs(out, goals) <= sum_of_costs(paths, goals)
     assert sum_of_costs(out, goals) > stats.lower_bound
     assert plan_violations(g, out) == []
+
+
+def test_invalid_plans_raise() -> None:
+    """Two robots swap places in one step: not a plan to refine."""
+    g = GridGraph.from_free(np.ones((1, 3), dtype=bool))
+    paths = np.array([[0, 1], [1, 0]], dtype=np.int64)
+    with pytest.raises(PlanningError, match="not valid: step 0: swap"):
+        refine_plan(
+            g, paths, paths[-1], deadline=time.monotonic() + 1, rng=np.random.default_rng(0)
+        )
 
 
 def test_deadline_passed_returns_the_input() -> None:

@@ -505,9 +505,15 @@ def refine_plan(
     `deadline` (a time.monotonic() value) or the stopping rule of the module docstring.
 
     `distances`, if given, is ``robomove.distances.distance_table(graph, goals)``. With
-    `check` the result is verified with robomove.graph.fast_plan_violations and the input is
-    returned instead should it fail (a safety net: it never has in the tests). Raises
-    PlanningError when the input is not a plan of the graph ending at `goals`.
+    `check`, the input and the result are verified with robomove.graph.fast_plan_violations
+    (about 40 ms for 1000 agents over 400 steps); should the result fail, the input is
+    returned instead (a safety net: it never has in the tests). Raises PlanningError when the
+    input is not a valid plan of the graph ending at `goals`.
+
+    The other options: `stall_seconds`, `stall_iterations`, `min_gain` (the stall rule of the
+    module docstring), `max_iterations`, `search_weights` (the weights of the single-agent
+    search among which the refinement adapts; 1.0 alone is optimal but slow in a crowd) and
+    `expansions` (the most states one single-agent search may expand).
     """
     t0 = time.monotonic()
     paths = np.asarray(paths, dtype=np.int64)
@@ -519,6 +525,10 @@ def refine_plan(
     if not np.array_equal(paths[-1], goals):
         raise PlanningError("the plan's last row is not the goals: not a complete plan")
     n = len(goals)
+    if check:
+        bad = fast_plan_violations(graph, paths)
+        if bad:
+            raise PlanningError(f"the plan to refine is not valid: {bad[0]}")
     if distances is not None and distances.shape == (n, graph.num_nodes):
         dist = distances
     else:
