@@ -45,8 +45,8 @@ _REPAIR_TRIES = 2
 _INF = 1 << 60
 # the clock of the attempts' pace (a module attribute so that tests can drive it)
 _clock = time.monotonic
-# with stop_when_stuck, an attempt ends after this many failures (or one in 200 robots) while
-# fewer than three quarters of the robots are planned
+# with stop_when_stuck, an attempt ends after this many failures while fewer than three
+# quarters of the robots are planned
 _EARLY = 3
 # polishing a solved plan takes at most this many times as long as the attempt that solved it
 _POLISH = 10
@@ -323,9 +323,9 @@ def solve_prioritized(
     fewer robots than the attempt before it, or took longer than the time left (the next one,
     with wider repairs, is no faster). Measured on MovingAI maps, attempts that go on to
     succeed fail few robots and fewer each time; those that never do stall or get worse.
-    Each attempt also ends from the inside (see `_attempt`): at its third failure (or one in
-    200 robots) while fewer than three quarters of the robots are planned, or once its pace
-    over the robots planned so far says it cannot finish before `deadline`.
+    Each attempt also ends from the inside (see `_attempt`): at its third failure while fewer
+    than three quarters of the robots are planned, or once its pace over the robots planned
+    so far says it cannot finish before `deadline`.
     With `repair`, a robot that finds no path takes back the plans of a few robots in its way
     (parked on its shortest path, or about to run over its start), goes first, and replans them.
     `rng` shuffles the order of later retries. `distances`, if given, is
@@ -381,7 +381,7 @@ def solve_prioritized(
                 budget,
                 stop_early=not partial,
                 pace=stop_when_stuck,
-                early=max(_EARLY, n // 200) if stop_when_stuck else 0,
+                early=_EARLY if stop_when_stuck else 0,
                 repair=_REPAIR << (attempts - 1) if repair else 0,
             )
             if not failed:
@@ -513,8 +513,9 @@ def _attempt(
     With `early` > 0, the pass ends (the robots not planned yet count as failed) once that
     many robots have failed while fewer than three quarters of the robots were planned:
     later robots find the space more crowded, so failures that early foretell many more. On
-    the MovingAI maps (random, room, maze, scenarios 1-6) no pass that went on to succeed, or
-    was followed by one that did, had more than one such failure.
+    the MovingAI maps (random, room, maze: scenarios 1-6; warehouse 500-1000: 1-4; den520d)
+    no pass that went on to succeed, or was followed by one that did, had more than one such
+    failure; random-32-32-10 with 400 robots has its third at about 240 of 400 planned.
 
     With `pace`, the pass also ends (the robots not planned yet count as failed) once the
     mean time per robot so far, times the robots still to plan, says it cannot finish by
