@@ -155,13 +155,23 @@ class _Search:
         self.goal_key = goals.astype(np.int32).tobytes()
         self.right_angle_follow = graph.right_angle_follow
         self.generated = 0
-        self.scatter: list[dict[int, int]] = []  # per agent: node -> direction of its path
+        # the scatter paths as sorted keys agent * V + node and the direction taken there
+        self.scatter_keys: IntArray | None = None
+        self.scatter_dirs: IntArray | None = None
         self.options = options
         self.first_paths: IntArray | None = None
         # swap pulls left for the next step: (partner, agent that stepped aside, node)
         self.pulls: list[tuple[int, int, int]] = []  # of the last generated configuration
         self.last_pulls: list[tuple[int, int, int]] = []  # of the last PIBT run
         self.degree: list[int] = (graph.neighbors >= 0).sum(axis=1).tolist()
+        # nodes with three neighbours that are no dead ends: a corridor test (the swap's)
+        # always finds a branch there, whatever the occupancy
+        deg_arr = np.asarray([*self.degree, 0])  # index -1 (no neighbour) reads the 0
+        self.branchy: list[bool] = ((deg_arr[graph.neighbors] >= 2).sum(axis=1) >= 3).tolist()
+        self.adj: list[list[int]] = [[w for w in row[:4] if w >= 0] for row in self.nbr]
+        self.near_dead_end: list[bool] = (
+            ((deg_arr[graph.neighbors] == 1) & (graph.neighbors >= 0)).any(axis=1).tolist()
+        )
 
     def build_scatter(self, deadline: float, rounds: int = 1) -> None:
         """Spread the agents' shortest paths apart (after LaCAM3's scatter, without its detours):
@@ -205,7 +215,11 @@ class _Search:
                     node_use[best_w] += 1
                     u = best_w
                 paths[i] = path
-        self.scatter = [dict(p) for p in paths]
+        keys = [i * n_nodes + u for i, path in enumerate(paths) for u, _ in path]
+        dirs = [d for path in paths for _, d in path]
+        order = np.argsort(np.array(keys, dtype=np.int64), kind="stable")
+        self.scatter_keys = np.array(keys, dtype=np.int64)[order]
+        self.scatter_dirs = np.array(dirs, dtype=np.int64)[order]
 
     # ----- high-level nodes -----
 
@@ -274,12 +288,14 @@ class _Search:
             taken = occupied[np.where(valid, cand, 0)]
             taken[:, STAY] = False
             key += 0.25 * taken
-        if self.scatter:
+        skeys, sdirs = self.scatter_keys, self.scatter_dirs
+        if skeys is not None and sdirs is not None and len(skeys):
             # LaCAM3's scatter: the next node of the agent's spread-out path comes first
-            q_list: list[int] = q.tolist()
-            sdir = np.array([m.get(u, -1) for m, u in zip(self.scatter, q_list, strict=True)])
-            hit = np.nonzero(sdir >= 0)[0]
-            key[hit, sdir[hit]] = d[hit, sdir[hit]] - 0.5
+            want = self.rows[:, 0] * self.graph.num_nodes + q
+            pos = np.minimum(np.searchsorted(skeys, want), len(skeys) - 1)
+            hit = np.nonzero(skeys[pos] == want)[0]
+            sdir = sdirs[pos[hit]]
+            key[hit, sdir] = d[hit, sdir] - 0.5
         order: list[list[int]] = np.argsort(key, axis=1).tolist()
         return order
 
@@ -334,6 +350,9 @@ class _Search:
         occ_next = self.occ_next
         dist = self.dist
         deg = self.degree
+        branchy = self.branchy
+        adj = self.adj
+        near_dead_end = self.near_dead_end
         goal_list = self.goal_list
         follow_any = self.right_angle_follow
         use_swap = self.options.swap
@@ -350,11 +369,17 @@ class _Search:
 
         def others(v: int, came: int) -> tuple[int, int]:
             """Neighbours of v other than `came` and than dead ends where an agent rests at
-            its goal: how many, and the last one."""
+            its goal: how many, and (when that is one) which."""
+            ws = adj[v]
+            if not near_dead_end[v]:
+                count = len(ws) - (came in ws)
+                if count != 1:
+                    return count, -1
+                return 1, ws[0] if ws[0] != came else ws[1]
             count = 0
             last = -1
-            for w in nbr[v][:4]:
-                if w < 0 or w == came:
+            for w in ws:
+                if w == came:
                     continue
                 a = occ_now[w]
                 if deg[w] == 1 and a >= 0 and goal_list[a] == w:
@@ -368,6 +393,8 @@ class _Search:
             branches runs the way the pusher must go (LaCAM3's swap test)."""
             dp = dist[pusher]
             while dp[v_puller] < dp[v_pusher]:
+                if branchy[v_puller]:
+                    return False
                 count, nxt = others(v_puller, v_pusher)
                 if count >= 2:
                     return False
@@ -383,6 +410,8 @@ class _Search:
             """Whether retreating from v_pusher through v_puller reaches a branch."""
             origin = v_pusher
             while v_puller != origin:
+                if branchy[v_puller]:
+                    return True
                 count, nxt = others(v_puller, v_pusher)
                 if count >= 2:
                     return True
