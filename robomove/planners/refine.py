@@ -74,8 +74,8 @@ _FLOOR = 0.1
 # a search may expand this many times the 90th percentile of recent successful ones, at least
 _BUDGET_FACTOR = 3
 _MIN_BUDGET = 500
-# the heuristic tables of this many agents are kept as Python lists
-_H_CACHE = 512
+# the heuristic tables of this many agents are kept as Python lists (one is 1 MB on den520d)
+_H_CACHE = 64
 
 
 @dataclass
