@@ -290,6 +290,56 @@ def test_push_chain_longer_than_the_recursion_limit() -> None:
     assert sys.getrecursionlimit() == limit
 
 
+@st.composite
+def fixed_moves(draw: st.DrawFn) -> tuple[GridGraph, list[int], list[tuple[int, int]]]:
+    """A grid, a configuration, and moves (agent, next node) for some of its agents."""
+    rows = draw(st.integers(1, 4))
+    cols = draw(st.integers(2, 4))
+    g = GridGraph.from_free(
+        np.ones((rows, cols), dtype=bool), right_angle_follow=draw(st.booleans())
+    )
+    n = draw(st.integers(1, g.num_nodes))
+    q = list(draw(st.permutations(range(g.num_nodes)))[:n])
+    who = draw(st.permutations(range(n)))[: draw(st.integers(1, n))]
+    moves = []
+    for a in who:
+        options = [v for v in g.neighbors[q[a]].tolist() if v >= 0] + [q[a]]
+        moves.append((a, draw(st.sampled_from(options))))
+    return g, q, moves
+
+
+@settings(max_examples=200, deadline=None)
+@given(fixed_moves())
+def test_constraint_pruning_matches_the_rules(
+    case: tuple[GridGraph, list[int], list[tuple[int, int]]],
+) -> None:
+    """The search drops a constraint exactly when the agents it fixes already break a rule
+    among themselves (so no step completing it can be valid)."""
+    from robomove.planners.lacam import _Search
+
+    g, q, moves = case
+    qa = np.array(q, dtype=np.int64)
+    search = _Search(
+        g,
+        qa,
+        qa,
+        np.zeros((len(q), g.num_nodes), dtype=np.int32),
+        np.random.default_rng(0),
+        LacamOptions(),
+    )
+    key = qa.astype(np.int32).tobytes()
+    who: tuple[int, ...] = ()
+    where: tuple[int, ...] = ()
+    for a, v in moves:
+        ok = search._compatible(key, who, where, q[a], v)
+        who, where = (*who, a), (*where, v)
+        sub = list(who)
+        expected = step_violations(g, qa[sub], np.array(where, dtype=np.int64)) == []
+        assert ok == expected
+        if not ok:
+            break
+
+
 def test_anytime_is_no_worse() -> None:
     g = GridGraph.from_free(np.ones((4, 4), dtype=bool))
     starts = [0, 1, 2, 3, 4]
