@@ -414,13 +414,29 @@ class _Lns:
         old = {i: world.unreserve(i) for i in agents}
         old_sum = sum(self.cost[i] for i in agents)
         order = [agents[k] for k in self.rng.permutation(len(agents)).tolist()]
-        rest_lb = sum(self.lb[i] for i in agents)
+        # each agent's earliest final arrival: its distance, and the step after the last
+        # visit of its goal by an agent outside the neighbourhood (more reservations can only
+        # make it later); when these already add up to more than before, give up at once
+        nv = world.nv
+        busy = world.busy
+        occ = world.occ
+        floor: dict[int, int] = {}
+        for i in agents:
+            times = busy[self.goals[i]]
+            last = times[-1] if times else -1
+            end = last + 1 if last >= 0 and occ.get(last * nv + self.goals[i], i) != i else 0
+            floor[i] = max(self.lb[i], end)
+        rest_lb = sum(floor.values())
+        if rest_lb > old_sum:
+            for i in agents:
+                world.reserve(i, old[i])
+            return None
         new_sum = 0
         done: list[int] = []
         ok = False
         try:
             for i in order:
-                rest_lb -= self.lb[i]
+                rest_lb -= floor[i]
                 path = _bounded_sipp(
                     world,
                     i,
