@@ -402,7 +402,16 @@ class _Lns:
         return list(out)
 
     def random_agents(self, size: int) -> list[int]:
-        return self.rng.choice(self.n, min(size, self.n), replace=False).tolist()  # type: ignore[no-any-return]
+        """Agents drawn uniformly, half of them (when there are) among the delayed ones."""
+        size = min(size, self.n)
+        delayed = [i for i in range(self.n) if self.cost[i] > self.lb[i]]
+        out: set[int] = set()
+        if delayed:
+            k = min(len(delayed), (size + 1) // 2)
+            out.update(self.rng.choice(delayed, k, replace=False).tolist())
+        while len(out) < size:
+            out.add(int(self.rng.integers(self.n)))
+        return list(out)
 
     # -- one iteration -------------------------------------------------------------------
 
