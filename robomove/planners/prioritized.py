@@ -6,7 +6,10 @@ robots planned before it. The conflict rules are those of robomove.graph (no sha
 swap, no right-angle following when the pitch is below twice the robot size): the safe
 intervals rule out shared nodes, and the moves at the ends of an interval are checked for swaps
 and following. A robot may only finish at its goal once no robot planned before it passes there
-any more, and from then on its goal is closed to everyone after it (parking).
+any more, and from then on its goal is closed to everyone after it (parking). A search that
+waits for its goal to clear gives up a step of optimality each time it has expanded about
+twice its trip's length of states (`_sipp`): on open maps exact A* would flood the whole
+region the robot could reach before that step.
 
 The default order keeps parked goals out of the way: robots whose goals others cross go late,
 robots whose starts others cross go early (`_default_order`); the starts of robots not planned
@@ -16,6 +19,10 @@ Prioritized planning is fast but incomplete: a robot can find itself walled in b
 the robots before it. Failed robots are retried first in a new order while time allows; what
 still fails is reported in `MapfResult.failed`, and (when `partial` is set) the plan is redone
 with those robots standing still at their starts so that the returned plan is valid for all.
+For a caller with a fallback (`stop_when_stuck`, as `hybrid` does) an attempt also ends as soon
+as it looks hopeless from the inside: failures early in the order, or a pace that cannot finish
+in time. A solved plan can be polished (`polish`): robots that waited for their goal to clear
+move ahead of the robot that passed it last, kept when the sum of costs falls (`_polish`).
 """
 
 from __future__ import annotations
