@@ -407,6 +407,11 @@ def test_polish_lets_a_robot_park_before_a_robot_that_can_go_round() -> None:
     )
     assert trials == 1 and [len(p) - 1 for p in polished] == [1, 8]
     assert plan_violations(graph, _padded(polished)) == []
+    # no effort allowed, no trial
+    kept, trials = _polish(
+        graph, starts, goals, dist, order, paths, deadline, 10**5, 4, None, 0.0, effort=0
+    )
+    assert trials == 0 and kept == paths
     # a robot of lower priority does not go ahead of a higher one
     kept, trials = _polish(
         graph, starts, goals, dist, order, paths, deadline, 10**5, 4, [0, 1], 0.0

@@ -33,9 +33,9 @@ PathName = Literal["prioritized", "lacam"]
 
 # the part of the time left that hybrid gives the decoupled solver
 _SHARE = 0.5
-# at most this many seconds (and ten times the solving attempt's) go to improving the order of
-# a prioritized solution in hybrid (see robomove.planners.prioritized._polish)
-_POLISH = 0.5
+# at most this many seconds (and ten times the solving attempt's search effort) go to
+# improving the order of a prioritized solution in hybrid (robomove.planners.prioritized._polish)
+_POLISH = 1.0
 
 
 def _lacam(

@@ -55,7 +55,8 @@ _clock = time.monotonic
 # with stop_when_stuck, an attempt ends after this many failures while fewer than three
 # quarters of the robots are planned
 _EARLY = 3
-# polishing a solved plan takes at most this many times as long as the attempt that solved it
+# polishing a solved plan expands at most this many times the states of the attempt that
+# solved it
 _POLISH = 10
 # a robot's search waiting for its goal to clear gives up one step of optimality after this
 # many expansions per step of its trip, plus this many (see _sipp)
@@ -337,10 +338,10 @@ def solve_prioritized(
     (parked on its shortest path, or about to run over its start), goes first, and replans them.
     `rng` shuffles the order of later retries. `distances`, if given, is
     ``robomove.distances.distance_table(graph, goals)`` computed already by the caller.
-    `polish` > 0: once solved, up to that many more seconds (and at most `_POLISH` times the
-    solving attempt's, within `deadline`) go to `_polish`, which moves robots that waited for
-    their goal to clear ahead of the robot that passed last and keeps the new order when the
-    sum of costs falls.
+    `polish` > 0: once solved, up to that many more seconds (within `deadline`, and no more
+    search effort than `_POLISH` times the solving attempt's) go to `_polish`, which moves
+    robots that waited for their goal to clear ahead of the robot that passed last and keeps
+    the new order when the sum of costs falls.
     """
     s_arr = np.asarray(starts, dtype=np.int64).reshape(-1)
     g_arr = np.asarray(goals, dtype=np.int64).reshape(-1)
@@ -373,6 +374,7 @@ def solve_prioritized(
     attempt_order = base
     attempts = 0
     prev_failed = n + 1  # failures of the previous attempt
+    effort: list[int] = []  # the search states each attempt expanded
     try:
         while attempts < max_attempts:
             attempts += 1
@@ -388,12 +390,12 @@ def solve_prioritized(
                 budget,
                 stop_early=not partial,
                 pace=stop_when_stuck,
+                effort=effort,
                 early=_EARLY if stop_when_stuck else 0,
                 repair=_REPAIR << (attempts - 1) if repair else 0,
             )
             if not failed:
                 trials = 0
-                took = time.monotonic() - started
                 if polish > 0:
                     paths, trials = _polish(
                         graph,
@@ -402,11 +404,12 @@ def solve_prioritized(
                         dist,
                         attempt_order,
                         paths,
-                        min(deadline, time.monotonic() + min(polish, _POLISH * took)),
+                        min(deadline, time.monotonic() + polish),
                         budget,
                         _REPAIR << (attempts - 1) if repair else 0,
                         priorities,
-                        took,
+                        time.monotonic() - started,
+                        _POLISH * effort[-1],
                     )
                 res = _result("solved", paths, (), attempts, t0)
                 if polish > 0:
@@ -514,6 +517,7 @@ def _attempt(
     pace: bool = False,
     early: int = 0,
     fixed: Sequence[tuple[int, list[int]]] = (),
+    effort: list[int] | None = None,
 ) -> tuple[list[list[int]], list[int]]:
     """One pass in `order`; agents in `static` stand still. Returns paths and failed agents
     (with `stop_early`, the pass ends once one robot in twenty has failed).
@@ -535,6 +539,7 @@ def _attempt(
 
     `fixed` (agent, path) pairs are reserved first, as if planned already in that order (the
     paths must be conflict-free among themselves); `order` then holds the other agents.
+    `effort`, if given, receives the number of search states the pass expanded.
     """
     s_list = starts.tolist()
     world = _World(graph, s_list, static)
@@ -561,6 +566,8 @@ def _attempt(
             # the mean time per robot so far, times the robots still to plan
             checked = len(planned)
             if now + (now - began) / checked * (total - checked) > deadline:
+                if effort is not None:
+                    effort.append(world.expanded)
                 return [world.paths[k] for k in range(len(s_list))], failed + [
                     j for j in [i, *queue] if j not in static
                 ]
@@ -580,6 +587,8 @@ def _attempt(
             if early and 4 * len(planned) < 3 * total:
                 early_failed += 1
                 if early_failed >= early:
+                    if effort is not None:
+                        effort.append(world.expanded)
                     return [world.paths[k] for k in range(len(s_list))], failed + [
                         j for j in queue if j not in static
                     ]
@@ -590,6 +599,8 @@ def _attempt(
         planned.append(i)
         queue.extend(lost)
     paths = [world.paths[k] for k in range(len(s_list))]
+    if effort is not None:
+        effort.append(world.expanded)
     return paths, failed
 
 
@@ -677,6 +688,7 @@ def _polish(
     repair: int,
     priorities: Sequence[int] | None,
     trial_seconds: float,
+    effort: int = _INF,
 ) -> tuple[list[list[int]], int]:
     """Improve a solved plan by changing the order; returns the best paths and the trials run.
 
@@ -687,10 +699,12 @@ def _polish(
     (which then detours round the parked robot, usually for a step or two), and replans i and
     everyone from j on in the new order around the unchanged paths of the robots before j;
     the order is kept when every robot is planned and the sum of costs fell. Robots of a
-    lower priority never move ahead of higher ones. A trial starts only when one as long as
-    the last still fits before `until`; each (robot, passer) pair is tried once. On
-    random-32-32-10 with 100 robots, 16 trials (0.5 s) take the sum of costs from 1.27 to
-    1.15 times the lower bound.
+    lower priority never move ahead of higher ones. The trials stop once they have expanded
+    `effort` search states in all (a measure that, unlike time, does not depend on the
+    machine), or when one as long as the last would not end before `until`; each (robot,
+    passer) pair is tried once. On random-32-32-10 with 100 robots, ten times the solving
+    attempt's effort (16 trials, 0.3 s) takes the sum of costs from 1.27 to 1.15 times the
+    lower bound.
     """
     n = len(starts)
     d0 = dist[np.arange(n), starts].tolist()
@@ -700,9 +714,10 @@ def _polish(
     soc = sum(len(p) - 1 for p in paths)
     tried: set[tuple[int, int]] = set()
     trials = 0
+    spent: list[int] = []  # the effort of each trial
     while True:
         now = time.monotonic()
-        if now + trial_seconds > until:
+        if sum(spent) >= effort or now + trial_seconds > until:
             break
         pos = {a: k for k, a in enumerate(order)}
         last: dict[int, tuple[int, int]] = {}  # goal owner -> (last time, robot) of the others
@@ -746,6 +761,7 @@ def _polish(
                 stop_early=True,
                 repair=repair,
                 fixed=[(a, paths[a]) for a in new[:cut]],
+                effort=spent,
             )
         except _Timeout:
             break
