@@ -118,7 +118,7 @@ def run_one(
         deadline=t1 + args.checkpoints[-1],
         rng=np.random.default_rng(args.seed),
         distances=dist,
-        stall_seconds=1e9,
+        min_gain=0.0,
         check=False,
     )
     st = res.stats

@@ -20,8 +20,11 @@ Neighbourhoods (the paper's section 4.2, simplified):
 
 Which heuristic, which neighbourhood size (2 to 32 agents) and which search weight are tried
 is adapted by what has worked (adaptive LNS, the paper's section 4.3): each choice has a weight,
-is drawn in proportion to it, and its weight moves towards the gain per second it just bought
-(per second rather than per agent: in Python the cost of an iteration varies a hundredfold).
+is drawn in proportion to it, and its weight moves towards the gain per unit of effort it just
+bought. Effort is counted, not timed: the states the single-agent searches expanded plus the
+path steps taken back and put in, plus a constant per iteration (per effort rather than per
+agent: the cost of an iteration varies a hundredfold; counted rather than timed so that a seed
+gives the same plan whatever the load of the machine).
 
 The single-agent search (`_bounded_sipp`) is prioritized._sipp's SIPP with two changes that
 measured large on the MovingAI maps: states whose earliest final arrival exceeds what the
@@ -37,12 +40,14 @@ steps (robomove.planners.lacam.sum_of_costs), so the sum of costs of the returne
 larger than that of the input.
 
 Stopping rule (`refine_plan`): at the deadline, at the lower bound (no plan can be cheaper), or
-when the search has stalled: over the last `stall_iterations` iterations, and at least
-`stall_seconds`, the sum of costs fell by less than `min_gain` (a fraction of it). Counting
-iterations as well as seconds lets the rule wait through the slow start on large instances
-(a few seconds at 40 iterations per second) while a small one that is done stops in about a
-second (30 robots on random-32-32-10: 1.107 -> 1.004 of the lower bound, stalled after 0.7 s;
-20 on maze-32-32-2: 1.082 -> 1.016 after 1.3 s).
+when the search has stalled: the last W iterations lowered the sum of costs by less than
+`min_gain` times it, where W = `stall_window(n)` = 2 n for n agents, at least 50 and at most
+`stall_iterations` (200). Only the deadline reads the clock, so for a given seed the plan is the
+same on any machine unless the deadline cuts the run short. Two iterations per agent let the
+rule wait through the slow start on large instances (W = 200 iterations is several seconds at
+40 iterations per second) while a small one that is done stops at once: 10 robots on
+random-32-32-10 stop after 54 iterations (0.03 s), 30 robots 1.107 -> 1.004 of the lower bound
+in 0.16 s, 20 on maze-32-32-2 1.082 -> 1.018 in 0.2 s.
 """
 
 from __future__ import annotations
@@ -76,6 +81,10 @@ _FLOOR = 0.1
 # a search may expand this many times the 90th percentile of recent successful ones, at least
 _BUDGET_FACTOR = 3
 _MIN_BUDGET = 500
+# the effort (in expansion equivalents) of an iteration besides its searches and path steps
+_ITERATION_EFFORT = 20
+# the stall window never shrinks below this many iterations
+_MIN_STALL = 50
 # the heuristic tables of this many agents are kept as Python lists (one is 1 MB on den520d)
 _H_CACHE = 64
 
@@ -83,7 +92,8 @@ _H_CACHE = 64
 @dataclass
 class RefineStats:
     """What a refinement did. `history` holds (seconds since the start, sum of costs) at the
-    start and after every improvement; `weights` the final adaptive weights by name."""
+    start and after every improvement; `weights` the final adaptive weights by name; `effort`
+    the work counted for the adaptive rewards."""
 
     initial_soc: int
     final_soc: int
@@ -96,6 +106,7 @@ class RefineStats:
     stop_reason: StopReason = "deadline"
     history: list[tuple[float, int]] = field(default_factory=list)
     weights: dict[str, float] = field(default_factory=dict)
+    effort: int = 0  # expansions plus path steps (the measure of the adaptive rewards)
 
     @property
     def iterations_per_second(self) -> float:
@@ -129,6 +140,7 @@ def _bounded_sipp(
     weight: float = 1.0,
     budget: int = 1 << 62,
     tally: list[int] | None = None,
+    effort: list[int] | None = None,
 ) -> list[int] | None:
     """SIPP for agent i around `world` (the rules and states of prioritized._sipp), limited to
     paths that arrive for good at `goal` by step `bound`: None when there is none.
@@ -137,9 +149,10 @@ def _bounded_sipp(
     makes every failure cost the whole budget; here every state whose f (earliest possible
     final arrival) exceeds the bound is dropped, so a neighbourhood that cannot win is given up
     at once. `budget` caps the expansions; `tally`, if given, receives the number of
-    expansions of a successful search. Kept next to it rather than in prioritized.py (owned
-    elsewhere); the conflict checks are the same, and the tests check every refined plan
-    against robomove.graph.
+    expansions of a successful search; `effort`, if given, has its first item raised by the
+    expansions of every search, successful or not (the refinement's deterministic clock).
+    Kept next to it rather than in prioritized.py (owned elsewhere); the conflict checks are
+    the same, and the tests check every refined plan against robomove.graph.
     """
     if world.parked_from[goal] < _INF:
         return None
@@ -183,11 +196,15 @@ def _bounded_sipp(
         if v == goal and end_v >= _INF:
             if tally is not None:
                 tally.append(expansions)
+            if effort is not None:
+                effort[0] += expansions
             return _unfold(parent, best, key, nv)
         expansions += 1
         if expansions % 256 == 0 and time.monotonic() > deadline:
             raise _Timeout
         if expansions > budget:
+            if effort is not None:
+                effort[0] += expansions
             return None
         limit = end_v + 1 if end_v < bound else bound  # latest useful arrival at a neighbour
         reach = bound - t0 - 1
@@ -244,6 +261,8 @@ def _bounded_sipp(
                 if end_w >= _INF:
                     break
                 ta = end_w + 1
+    if effort is not None:
+        effort[0] += expansions
     return None
 
 
@@ -269,6 +288,9 @@ class _Lns:
         # times longer than most successful ones is given up (failures run to the budget)
         self.tally: list[int] = []
         self.recent: deque[int] = deque(maxlen=256)
+        # the work done so far, in state expansions plus path steps taken back and put in:
+        # the deterministic measure of effort by which choices are rewarded
+        self.effort = [0]
         self.cap = budget
         self.starts: list[int] = paths[0].tolist()
         self.goals: list[int] = goals.tolist()
@@ -424,6 +446,9 @@ class _Lns:
         world = self.world
         old = {i: world.unreserve(i) for i in agents}
         old_sum = sum(self.cost[i] for i in agents)
+        # taking back, restoring or reserving paths and choosing the neighbourhood walk them:
+        # their steps count as effort besides the expansions of the searches
+        self.effort[0] += _ITERATION_EFFORT + sum(len(p) for p in old.values())
         order = [agents[k] for k in self.rng.permutation(len(agents)).tolist()]
         # each agent's earliest final arrival: its distance, and the step after the last
         # visit of its goal by an agent outside the neighbourhood (more reservations can only
@@ -459,6 +484,7 @@ class _Lns:
                     weight,
                     self.search_budget(),
                     self.tally,
+                    self.effort,
                 )
                 if path is None:
                     break
@@ -512,6 +538,13 @@ class _Lns:
         return arr
 
 
+def stall_window(agents: int, stall_iterations: int = 200) -> int:
+    """The number of iterations over which `refine_plan` judges a stall: two per agent (the
+    agent-based neighbourhoods then give every delayed agent a turn or two), at least
+    `_MIN_STALL` and at most `stall_iterations` (which wins when smaller than `_MIN_STALL`)."""
+    return max(min(2 * agents, stall_iterations), min(_MIN_STALL, stall_iterations), 1)
+
+
 def refine_plan(
     graph: GridGraph,
     paths: IntArray,
@@ -537,10 +570,13 @@ def refine_plan(
     returned instead (a safety net: it never has in the tests). Raises PlanningError when the
     input is not a valid plan of the graph ending at `goals`.
 
-    The other options: `stall_seconds`, `stall_iterations`, `min_gain` (the stall rule of the
-    module docstring), `max_iterations`, `search_weights` (the weights of the single-agent
-    search among which the refinement adapts; 1.0 alone is optimal but slow in a crowd) and
-    `expansions` (the most states one single-agent search may expand).
+    The other options: `stall_iterations`, `min_gain` (the stall rule of the module
+    docstring; `min_gain` 0 turns it off), `stall_seconds` (no longer used: the stall rule
+    counts iterations, not seconds, so that runs are reproducible; kept for callers),
+    `max_iterations`, `search_weights` (the weights of the single-agent search among which
+    the refinement adapts; 1.0 alone is optimal but slow in a crowd) and `expansions` (the
+    most states one single-agent search may expand). For a given `rng` seed the result is the
+    same on every machine as long as the deadline does not stop the run.
     """
     t0 = time.monotonic()
     paths = np.asarray(paths, dtype=np.int64)
@@ -569,13 +605,13 @@ def refine_plan(
         return RefineResult(paths, stats)
     lns = _Lns(graph, paths, goals, dist, rng, expansions, tuple(search_weights))
     stats.setup_seconds = time.monotonic() - t0
-    # (time, soc, iterations) marks for the stall rule
-    window: deque[tuple[float, int, int]] = deque([(time.monotonic(), lns.soc, 0)])
+    # the sum of costs before each of the latest `window` iterations, for the stall rule
+    window = stall_window(n, stall_iterations)
+    marks: deque[int] = deque(maxlen=window)
     reason: StopReason = "deadline"
     try:
         while True:
-            now = time.monotonic()
-            if now >= deadline:
+            if time.monotonic() >= deadline:
                 reason = "deadline"
                 break
             if lns.soc <= lower:
@@ -584,27 +620,16 @@ def refine_plan(
             if max_iterations is not None and stats.iterations >= max_iterations:
                 reason = "iterations"
                 break
-            # window[0]: the latest mark both `stall_seconds` and `stall_iterations` ago
-            while (
-                len(window) > 1
-                and now - window[1][0] >= stall_seconds
-                and stats.iterations - window[1][2] >= stall_iterations
-            ):
-                window.popleft()
-            t_old, soc_old, it_old = window[0]
-            if (
-                now - t_old >= stall_seconds
-                and stats.iterations - it_old >= stall_iterations
-                and soc_old - lns.soc < min_gain * lns.soc
-            ):
+            if len(marks) == window and marks[0] - lns.soc < min_gain * lns.soc:
                 reason = "stalled"
                 break
-            t_it = time.monotonic()
+            marks.append(lns.soc)
             hk = lns.choose(lns.h_weights)
             sk = lns.choose(lns.s_weights)
             wk = lns.choose(lns.w_weights)
             size = min(SIZES[sk], n)
             name = HEURISTICS[hk]
+            effort0 = lns.effort[0]
             if name == "agent":
                 agents = lns.agent_based(size)
             elif name == "intersection":
@@ -619,15 +644,15 @@ def refine_plan(
             elif gain > 0:
                 stats.improved += 1
                 stats.history.append((time.monotonic() - t0, lns.soc))
-            # the reward is the gain per second: what a budget of time buys
-            reward = gain / max(time.monotonic() - t_it, 1e-4)
+            # the reward is the gain per unit of effort (expansions and path steps): what a
+            # budget of work buys, counted so that a seed always gives the same run
+            reward = 1000.0 * gain / max(lns.effort[0] - effort0, 1)
             for weights, k in ((lns.h_weights, hk), (lns.s_weights, sk), (lns.w_weights, wk)):
                 weights[k] = (1 - _REACTION) * weights[k] + _REACTION * reward
                 # weights never die out: every choice keeps a chance to be retried
                 floor = _FLOOR * max(weights)
                 for q in range(len(weights)):
                     weights[q] = max(weights[q], floor, 1e-6)
-            window.append((time.monotonic(), lns.soc, stats.iterations))
     except _Timeout:
         reason = "deadline"
     out = lns.plan()
@@ -637,6 +662,7 @@ def refine_plan(
         stats.final_soc = initial
     stats.stop_reason = reason
     stats.seconds = time.monotonic() - t0
+    stats.effort = lns.effort[0]
     stats.weights = {f"h:{h}": w for h, w in zip(HEURISTICS, lns.h_weights, strict=True)}
     stats.weights.update({f"n:{s}": w for s, w in zip(SIZES, lns.s_weights, strict=True)})
     stats.weights.update(
