@@ -4,19 +4,24 @@ from __future__ import annotations
 
 import itertools
 import time
+from pathlib import Path
 from typing import Any
+from unittest import mock
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from robomove import movingai
 from robomove.distances import distance_table
 from robomove.errors import PlanningError
 from robomove.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
 from robomove.planners.lacam import sum_of_costs
-from robomove.planners.prioritized import _World
-from robomove.planners.refine import RefineStats, _bounded_sipp, refine_plan
+from robomove.planners.prioritized import _World, solve_prioritized
+from robomove.planners.refine import RefineStats, _bounded_sipp, refine_plan, stall_window
+
+BENCH = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
 
 Case = tuple[GridGraph, np.ndarray, np.ndarray]
 
@@ -153,6 +158,129 @@ def test_blocked_corridor_is_not_made_worse_and_stalls() -> None:
     assert sum_of_costs(out, goals) <= sum_of_costs(paths, goals)
     assert sum_of_costs(out, goals) > stats.lower_bound
     assert plan_violations(g, out) == []
+
+
+class _LoadedClock:
+    """A stand-in for the `time` module whose monotonic clock advances by a random amount at
+    every reading, as on a machine under a varying load."""
+
+    def __init__(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+        self.now = 0.0
+
+    def monotonic(self) -> float:
+        self.now += float(self.rng.exponential(0.01))
+        return self.now
+
+
+def outcome(res: Any) -> tuple[list[list[int]], int, int, int, str, list[int]]:
+    """Everything of a refinement that must not depend on the clock."""
+    st_ = res.stats
+    costs = [c for _, c in st_.history]
+    return res.paths.tolist(), st_.final_soc, st_.iterations, st_.effort, st_.stop_reason, costs
+
+
+@settings(max_examples=40, deadline=None)
+@given(walked_plans(), st.integers(0, 2**16), st.integers(0, 2**16))
+def test_same_seed_same_plan_whatever_the_clock(case: Case, seed: int, clock: int) -> None:
+    """Two refinements with one seed, one of them under a clock that jumps at random (a loaded
+    machine), give the same plan, stop for the same reason after the same iterations and
+    effort: only the deadline reads the clock."""
+    g, paths, goals = case
+    kw: dict[str, Any] = {"rng": np.random.default_rng(seed), "max_iterations": 400}
+    calm = refine_plan(g, paths, goals, deadline=time.monotonic() + 60, **kw)
+    with mock.patch("robomove.planners.refine.time", _LoadedClock(clock)):
+        kw["rng"] = np.random.default_rng(seed)
+        loaded = refine_plan(g, paths, goals, deadline=1e9, **kw)
+    assert calm.stats.stop_reason != "deadline"
+    assert outcome(calm) == outcome(loaded)
+
+
+def movingai_case(map_name: str, agents: int) -> tuple[Case, np.ndarray]:
+    """A MovingAI instance (scenario 1, first `agents`), its prioritized plan and distances."""
+    grid = movingai.read_map(BENCH / f"{map_name}.map")
+    scen = movingai.read_scen(BENCH / f"{map_name}-random-1.scen")
+    g, starts, goals = movingai.instance(grid, scen, agents)
+    dist = distance_table(g, goals)
+    first = solve_prioritized(
+        g,
+        starts,
+        goals,
+        deadline=time.monotonic() + 30,
+        rng=np.random.default_rng(0),
+        distances=dist,
+        partial=False,
+    )
+    assert first.paths is not None
+    return (g, first.paths, goals), dist
+
+
+@pytest.mark.skipif(not BENCH.is_dir(), reason="MovingAI files not present")
+@pytest.mark.parametrize("agents", [10, 60])
+def test_same_seed_same_plan_on_random_32_32_10(agents: int) -> None:
+    """On random-32-32-10 from the prioritized plan, two calls with one seed and a generous
+    deadline give identical plans, stopped by the rule (not the deadline), valid and no
+    costlier; another seed may differ but is just as valid."""
+    (g, paths, goals), dist = movingai_case("random-32-32-10", agents)
+    runs = [
+        refine_plan(
+            g,
+            paths,
+            goals,
+            deadline=time.monotonic() + 60,
+            rng=np.random.default_rng(seed),
+            distances=dist,
+        )
+        for seed in (7, 7, 8)
+    ]
+    assert outcome(runs[0]) == outcome(runs[1])
+    for res in runs:
+        assert res.stats.stop_reason in ("stalled", "lower_bound")
+        assert fast_plan_violations(g, res.paths) == []
+        assert sum_of_costs(res.paths, goals) == res.stats.final_soc
+        assert res.stats.final_soc <= res.stats.initial_soc
+
+
+def test_stall_window() -> None:
+    """Two iterations per agent, at least 50 and at most `stall_iterations` (200)."""
+    assert stall_window(1) == 50
+    assert stall_window(10) == 50
+    assert stall_window(30) == 60
+    assert stall_window(60) == 120
+    assert stall_window(500) == 200
+    assert stall_window(1000, 400) == 400
+    assert stall_window(10, 40) == 40
+    assert stall_window(3, 0) == 1
+
+
+def test_a_plan_that_cannot_improve_stops_after_the_window() -> None:
+    """Ten robots whose plan is as good as refinement gets (the result of a refinement run to
+    its stall) are given up after exactly the stall window of iterations without a gain: for
+    few robots 50 iterations (the default planner refines every plan, so this must be quick)."""
+    rng = np.random.default_rng(5)
+    g = GridGraph.from_free(np.ones((4, 6), dtype=bool))
+    n = 10
+    q = rng.permutation(g.num_nodes)[:n].tolist()
+    rows = [list(q)]
+    for _ in range(60):
+        i = int(rng.integers(n))
+        options = [int(w) for w in g.neighbors[q[i]] if w >= 0 and w not in q]
+        if options:
+            q[i] = options[int(rng.integers(len(options)))]
+        rows.append(list(q))
+    paths = np.array(rows, dtype=np.int64)
+    goals = paths[-1].copy()
+    done, stats = refine((g, paths, goals), seed=1)
+    if stats.stop_reason == "lower_bound":  # pragma: no cover - depends on the walk
+        pytest.skip("the walk was refined to its lower bound")
+    assert stats.stop_reason == "stalled"
+    again, stats = refine((g, done, goals), seed=2)
+    assert stats.stop_reason == "stalled"
+    assert stats.improved == 0
+    assert stats.iterations == stall_window(n) == 50
+    # equally cheap neighbourhoods are accepted, so the paths may move but not cost more
+    assert sum_of_costs(again, goals) == sum_of_costs(done, goals)
+    assert fast_plan_violations(g, again) == []
 
 
 def test_invalid_plans_raise() -> None:
