@@ -67,6 +67,8 @@ CSV_FIELDS: tuple[str, ...] = (
     "makespan",
     "lower_bound",
     "soc_over_lb",
+    "first_seconds",
+    "first_soc_over_lb",
     "peak_mb",
     "violations",
     "message",
@@ -125,6 +127,8 @@ class RunRecord:
     makespan: float | None = None
     lower_bound: int | None = None
     soc_over_lb: float | None = None
+    first_seconds: float | None = None
+    first_soc_over_lb: float | None = None
     peak_mb: float | None = None
     violations: int | None = None
     message: str = ""
@@ -173,6 +177,7 @@ class Attempt:
     trajectory: Trajectory | None
     plan_seconds: float
     message: str = ""
+    stats: dict[str, float | int | str] = field(default_factory=dict)
 
 
 PlanFunction = Callable[[Scenario, float, np.random.Generator], Attempt]
@@ -194,7 +199,13 @@ def plan_with_simulator(name: str) -> PlanFunction:
         notes = list(outcome.messages[-2:])
         if "path" in outcome.stats:
             notes.insert(0, f"path {outcome.stats['path']}")
-        return Attempt(outcome.status, outcome.trajectory, outcome.plan_seconds, "; ".join(notes))
+        return Attempt(
+            outcome.status,
+            outcome.trajectory,
+            outcome.plan_seconds,
+            "; ".join(notes),
+            outcome.stats,
+        )
 
     return run
 
@@ -450,11 +461,26 @@ def _run_spec(spec: RunSpec) -> RunRecord:
                 record.soc_over_lb = record.sum_of_costs / record.lower_bound
             elif record.lower_bound == 0:
                 record.soc_over_lb = 1.0
+            _first_plan(record, attempt.stats)
             if spec.want_solution:
                 record.solution = kei18_solution(scenario, attempt.trajectory)
     record.status = status
     record.message = clip(record.message)
     return _with_memory(record)
+
+
+def _first_plan(record: RunRecord, stats: dict[str, float | int | str]) -> None:
+    """The figures of the first complete plan, before the planner refined it (hybrid): its
+    seconds are the run's minus the refinement's, its ratio the discrete sum of costs over the
+    lower bound (the same units for an imported map: one cell per step)."""
+    refine_s = stats.get("refine_seconds")
+    first_soc = stats.get("first_sum_of_costs")
+    if not isinstance(refine_s, int | float) or not isinstance(first_soc, int | float):
+        return
+    if record.seconds is not None:
+        record.first_seconds = max(0.0, record.seconds - float(refine_s))
+    if record.lower_bound:
+        record.first_soc_over_lb = float(first_soc) / record.lower_bound
 
 
 def clip(text: str, limit: int = 200) -> str:
@@ -710,7 +736,8 @@ def read_records(path: str | Path) -> list[RunRecord]:
                 raise ValueError(f"unknown status {status!r}")
 
             def num(name: str, row: dict[str, str] = row) -> float | None:
-                v = row[name]
+                # columns added later (first_*) are absent from older files
+                v = row.get(name, "") if name.startswith("first_") else row[name]
                 return float(v) if v != "" else None
 
             lb = num("lower_bound")
@@ -731,6 +758,8 @@ def read_records(path: str | Path) -> list[RunRecord]:
                     makespan=num("makespan"),
                     lower_bound=None if lb is None else int(lb),
                     soc_over_lb=num("soc_over_lb"),
+                    first_seconds=num("first_seconds"),
+                    first_soc_over_lb=num("first_soc_over_lb"),
                     peak_mb=num("peak_mb"),
                     violations=None if violations is None else int(violations),
                     message=row["message"],

@@ -396,3 +396,29 @@ def test_interrupted_sweep_starts_no_more_runs(tmp_path: Path) -> None:
     with ThreadPoolExecutor(max_workers=1) as ex, pytest.raises(KeyboardInterrupt):
         bench.run_sweep(specs, ex, runner=runner, on_result=stop)
     assert len(started) < len(specs)
+
+
+def test_hybrid_runs_report_their_first_plan_and_old_csv_files_still_read(tmp_path: Path) -> None:
+    m, sc = write_instance(tmp_path, agents=6)
+    (spec,) = bench.make_specs([m], scens=[sc], agents=[6], planners=["hybrid"], time_limit=5)
+    record = bench.run_spec(spec)
+    assert record.status == "solved", record.message
+    assert record.first_seconds is not None and record.seconds is not None
+    assert 0.0 < record.first_seconds <= record.seconds
+    assert record.first_soc_over_lb is not None and record.soc_over_lb is not None
+    assert record.first_soc_over_lb >= record.soc_over_lb >= 1.0
+    out = tmp_path / "runs.csv"
+    bench.write_csv(out, [record])
+    (again,) = bench.read_records(out)
+    assert again.first_seconds == pytest.approx(record.first_seconds, rel=1e-5)
+    # a file written before the first_* columns existed
+    old = tmp_path / "old.csv"
+    with out.open(encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    fields = [f for f in bench.CSV_FIELDS if not f.startswith("first_")]
+    with old.open("w", encoding="utf-8", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    (legacy,) = bench.read_records(old)
+    assert legacy.first_seconds is None and legacy.status == "solved"

@@ -7,6 +7,7 @@ robomove.simulate and are judged by robomove.verify, which shares no code with t
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -241,3 +242,39 @@ def test_a_block_raised_over_a_goal_makes_that_robot_infeasible_not_the_run_an_e
     assert out.status == "infeasible"
     assert "a" in out.not_arrived and "b" not in out.not_arrived
     assert verify(sc, out.trajectory) == []
+
+
+MOVINGAI = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
+
+
+@pytest.mark.skipif(not MOVINGAI.is_dir(), reason="MovingAI files not present")
+def test_hybrid_refines_its_first_plan_and_reports_both() -> None:
+    from robomove.mapimport import import_movingai
+    from robomove.planners.lattice import HybridPlanner
+
+    sc = import_movingai(
+        MOVINGAI / "random-32-32-10.map", MOVINGAI / "random-32-32-10-random-1.scen", agents=60
+    )
+    out = simulate(sc, HybridPlanner(), time_limit=20.0, rng=np.random.default_rng(0))
+    assert out.status == "solved" and verify(sc, out.trajectory) == []
+    st_ = out.stats
+    first, final, lb = (int(st_[k]) for k in ("first_sum_of_costs", "sum_of_costs", "lower_bound"))
+    assert lb <= final < first  # 60 robots on this map: the first plan is never optimal
+    assert st_["refine_stop"] in ("stalled", "lower_bound", "deadline")
+    assert int(st_["refine_iterations"]) > 0
+    assert float(st_["first_plan_seconds"]) > 0.0 and 0.0 < float(st_["refine_seconds"]) < 10.0
+    off = simulate(sc, HybridPlanner(refine=0), time_limit=20.0, rng=np.random.default_rng(0))
+    assert off.status == "solved" and verify(sc, off.trajectory) == []
+    assert "refine_seconds" not in off.stats
+    assert off.stats["sum_of_costs"] == off.stats["first_sum_of_costs"] == first
+
+
+def test_only_hybrid_refines_by_default() -> None:
+    sc = Scenario(
+        workspace=((0, 0), (200, 0), (200, 100), (0, 100)),
+        robots=(Robot("a", (0, 0), (180, 80)), Robot("b", (180, 0), (0, 80))),
+    )
+    for name in ("prioritized", "lacam"):
+        out = simulate(sc, get_planner(name), time_limit=5.0, rng=np.random.default_rng(0))
+        assert out.status == "solved" and "refine_seconds" not in out.stats
+        assert out.stats["sum_of_costs"] == out.stats["first_sum_of_costs"]

@@ -42,6 +42,17 @@ def positive_number(text: str, what: str = "number") -> float:
     return value
 
 
+def non_negative_number(text: str, what: str = "number") -> float:
+    """An argparse type: a finite number >= 0 (`what` names it in the messages)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a {what}, got {text!r}") from None
+    if not value >= 0 or not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a {what} of 0 or more, got {text!r}")
+    return value
+
+
 def report_error(exc: RobomoveError) -> None:
     """Print a robomove error on standard error."""
     if isinstance(exc, DiagnosticError):

@@ -283,7 +283,11 @@ def results_table(records: Sequence[bench.RunRecord]) -> object:
     table.add_column("agents", justify="right")
     table.add_column("planner")
     table.add_column("status")
-    for name in ("seconds", "sum of costs", "makespan", "soc/lb", "peak MB"):
+    refined = any(r.first_seconds is not None for r in records)
+    names = ["seconds", "sum of costs", "makespan", "soc/lb"]
+    if refined:  # hybrid refines its first plan: show what the first plan took and cost
+        names += ["first s", "first soc/lb"]
+    for name in [*names, "peak MB"]:
         table.add_column(name, justify="right")
     for r in records:
         cells = [r.map]
@@ -297,8 +301,10 @@ def results_table(records: Sequence[bench.RunRecord]) -> object:
             _fmt(r.sum_of_costs, 0 if r.sum_of_costs is None or r.sum_of_costs.is_integer() else 1),
             _fmt(r.makespan, 0 if r.makespan is None or r.makespan.is_integer() else 1),
             _fmt(r.soc_over_lb, 3),
-            _fmt(r.peak_mb, 0),
         ]
+        if refined:
+            cells += [_fmt(r.first_seconds, 3), _fmt(r.first_soc_over_lb, 3)]
+        cells.append(_fmt(r.peak_mb, 0))
         table.add_row(*cells)
     return table
 

@@ -20,7 +20,14 @@ from typing import Any
 import numpy as np
 from rich.console import Console
 
-from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded, positive_number, read_input
+from robomove.cli._common import (
+    EXIT_OK,
+    EXIT_PROBLEMS,
+    guarded,
+    non_negative_number,
+    positive_number,
+    read_input,
+)
 from robomove.errors import RobomoveError
 from robomove.model import PLANNERS, Scenario
 from robomove.results import Results, compute_results, results_table, violations_table
@@ -30,6 +37,11 @@ from robomove.simulate import RunOutcome
 def _positive(text: str) -> float:
     """A positive, finite number of seconds (argparse type of the time options)."""
     return positive_number(text, "number of seconds")
+
+
+def _non_negative(text: str) -> float:
+    """A finite number of seconds, 0 or more (argparse type of --refine)."""
+    return non_negative_number(text, "number of seconds")
 
 
 def _positive_num(text: str) -> float:
@@ -65,6 +77,13 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         "see docs/simulation.md)",
     )
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
+    p.add_argument(
+        "--refine",
+        type=_non_negative,
+        metavar="S",
+        help="seconds each lattice plan may be improved for (default: hybrid up to half the "
+        "time left, stopping once it stalls; the other planners 0)",
+    )
 
 
 def register(subparsers: Any) -> None:
@@ -86,12 +105,18 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--gif", metavar="OUT.gif", help="also write an animated GIF of the run")
     p.add_argument(
-        "--fps", type=_positive_num, default=10.0, metavar="N",
-        help="GIF frames a second (default 10)"
+        "--fps",
+        type=_positive_num,
+        default=10.0,
+        metavar="N",
+        help="GIF frames a second (default 10)",
     )
     p.add_argument(
-        "--scale", type=_positive_num, default=1.0, metavar="K",
-        help="GIF pixels per px (default 1)"
+        "--scale",
+        type=_positive_num,
+        default=1.0,
+        metavar="K",
+        help="GIF pixels per px (default 1)",
     )
     p.set_defaults(handler=handle_run)
 
@@ -140,8 +165,9 @@ def run_file(
     time_limit: float = 60.0,
     horizon: float | None = None,
     seed: int = 0,
+    refine: float | None = None,
 ) -> RunReport:
-    """Load, simulate and check one scenario."""
+    """Load, simulate and check one scenario; `refine` as in robomove.planners.get_planner."""
     from robomove.planners import get_planner
     from robomove.simulate import simulate
     from robomove.verify import verify
@@ -149,7 +175,7 @@ def run_file(
     source, scenario = load_scenario(file)
     outcome = simulate(
         scenario,
-        get_planner(planner or scenario.planner),
+        get_planner(planner or scenario.planner, refine=refine),
         horizon=horizon,
         time_limit=time_limit,
         rng=np.random.default_rng(seed),
@@ -231,6 +257,7 @@ def handle_run(args: argparse.Namespace) -> int:
             time_limit=args.time_limit,
             horizon=args.horizon,
             seed=args.seed,
+            refine=args.refine,
         )
         export_outputs(args, report)
         if args.json:

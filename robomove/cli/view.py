@@ -24,7 +24,13 @@ from rich.live import Live
 from rich.table import Table
 
 from robomove import resources
-from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded, positive_number
+from robomove.cli._common import (
+    EXIT_OK,
+    EXIT_PROBLEMS,
+    guarded,
+    non_negative_number,
+    positive_number,
+)
 from robomove.errors import RobomoveError
 from robomove.model import PLANNERS
 from robomove.render.terminal import Playback, RunInfo, TerminalView
@@ -37,7 +43,11 @@ DEFAULT_VIEW_FPS = 30.0
 
 
 def run_scenario(
-    path: str | None, *, planner: str | None = None, time_limit: float = 60.0
+    path: str | None,
+    *,
+    planner: str | None = None,
+    time_limit: float = 60.0,
+    refine: float | None = None,
 ) -> RunRecord:
     """Load, plan, simulate and check one scenario file (None: the bundled paper scenario)."""
     from robomove.dsl import load
@@ -51,7 +61,7 @@ def run_scenario(
         raise RobomoveError(f"{source}: no such file")
     scenario = load(source)
     name = planner or scenario.planner
-    outcome = simulate(scenario, get_planner(name), time_limit=time_limit)
+    outcome = simulate(scenario, get_planner(name, refine=refine), time_limit=time_limit)
     violations = verify(scenario, outcome.trajectory)
     results = compute_results(
         scenario,
@@ -178,9 +188,10 @@ def play_interactive(
     )
     playback = Playback(end_time=record.trajectory.end_time, speed=speed)
     period = 1.0 / fps
-    with cbreak_keys() as fd, Live(
-        console=console, screen=True, auto_refresh=False, redirect_stdout=False
-    ) as live:
+    with (
+        cbreak_keys() as fd,
+        Live(console=console, screen=True, auto_refresh=False, redirect_stdout=False) as live,
+    ):
         last = time.monotonic()
         finished_at: float | None = None
         while True:
@@ -206,7 +217,9 @@ def play_interactive(
 def _cmd_play(args: argparse.Namespace) -> int:
     def body() -> int:
         out = Console()
-        record = run_scenario(args.file, planner=args.planner, time_limit=args.time_limit)
+        record = run_scenario(
+            args.file, planner=args.planner, time_limit=args.time_limit, refine=args.refine
+        )
         if not sys.stdout.isatty():
             print_summary(record, out)
             print(
@@ -224,7 +237,9 @@ def _cmd_play(args: argparse.Namespace) -> int:
 
 def _cmd_report(args: argparse.Namespace) -> int:
     def body() -> int:
-        record = run_scenario(args.file, planner=args.planner, time_limit=args.time_limit)
+        record = run_scenario(
+            args.file, planner=args.planner, time_limit=args.time_limit, refine=args.refine
+        )
         files = write_report(record, args.output, fps=args.fps, scale=args.scale, speed=args.speed)
         print(f"wrote {files.gif} ({files.gif_info.frames} frames), {files.png}, {files.markdown}")
         return exit_code(record)
@@ -235,11 +250,24 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--planner", choices=PLANNERS, help="planner to use (default: the file's)")
     p.add_argument(
-        "--time-limit", type=positive_number, default=60.0, metavar="S",
+        "--time-limit",
+        type=positive_number,
+        default=60.0,
+        metavar="S",
         help="computing-time limit for planning, seconds (default 60)",
     )
     p.add_argument(
-        "--speed", type=positive_number, default=1.0, metavar="X",
+        "--refine",
+        type=non_negative_number,
+        metavar="S",
+        help="seconds each lattice plan may be improved for (default: hybrid up to half the "
+        "time left, stopping once it stalls; the other planners 0)",
+    )
+    p.add_argument(
+        "--speed",
+        type=positive_number,
+        default=1.0,
+        metavar="X",
         help="simulated seconds per second of playback (default 1)",
     )
 

@@ -7,8 +7,13 @@ from robomove.model import PLANNERS
 from robomove.planners.base import Planner
 
 
-def get_planner(name: str) -> Planner:
-    """The planner called `name` (one of robomove.model.PLANNERS)."""
+def get_planner(name: str, *, refine: float | None = None) -> Planner:
+    """The planner called `name` (one of robomove.model.PLANNERS).
+
+    `refine` (lattice planners only) is the most seconds each plan is refined for by large
+    neighbourhood search; None: hybrid refines for up to half the time left and the others
+    not at all (robomove.planners.lattice.solve_on_lattice); 0: never.
+    """
     if name == "paper":
         from robomove.planners.paper import PaperPlanner
 
@@ -21,5 +26,5 @@ def get_planner(name: str) -> Planner:
             "lacam": lattice.LacamPlanner,
             "hybrid": lattice.HybridPlanner,
         }[name]
-        return cls()
+        return cls(refine=refine)
     raise RobomoveError(f"unknown planner {name!r}; choose one of {', '.join(PLANNERS)}")

@@ -8,7 +8,9 @@ earlier waits on its node until then, which is safe because the snapshot configu
 conflict-free. Tracks start at (ready, position) as robomove.planners.base requires.
 
 `hybrid` runs the fast decoupled solver first and falls back to the complete LaCAM search for
-all robots when some robot could not be planned; ``stats["path"]`` says which answered.
+all robots when some robot could not be planned; ``stats["path"]`` says which answered. It then
+refines the plan by large neighbourhood search (robomove.planners.refine) for at most half of
+the time left, stopping earlier when the refinement stalls or reaches the lower bound.
 """
 
 from __future__ import annotations
@@ -36,6 +38,9 @@ _SHARE = 0.5
 # at most this many seconds (and ten times the solving attempt's search effort) go to
 # improving the order of a prioritized solution in hybrid (robomove.planners.prioritized._polish)
 _POLISH = 1.0
+# hybrid refines its first plan for at most this part of the time left (the stall rule of
+# robomove.planners.refine usually ends it much earlier)
+_REFINE_SHARE = 0.5
 
 
 def _lacam(
@@ -98,6 +103,31 @@ def _solve(
     return _lacam(graph, starts, goals, deadline, rng, dist), "lacam"
 
 
+def _refine(
+    graph: GridGraph,
+    paths: IntArray,
+    goals: IntArray,
+    budget: float,
+    deadline: float,
+    rng: np.random.Generator,
+    dist: npt.NDArray[np.int32] | None,
+    stats: dict[str, float | int | str],
+) -> IntArray:
+    """`paths` refined for at most `budget` seconds (never past `deadline`); what the
+    refinement did goes into `stats` (refine_seconds, refine_iterations, refine_stop)."""
+    from robomove.planners.refine import refine_plan  # imported when used
+
+    t0 = time.monotonic()
+    until = min(deadline, t0 + budget)
+    if until <= t0:
+        return paths
+    out = refine_plan(graph, paths, goals, deadline=until, rng=rng, distances=dist)
+    stats["refine_seconds"] = time.monotonic() - t0
+    stats["refine_iterations"] = out.stats.iterations
+    stats["refine_stop"] = out.stats.stop_reason
+    return out.paths
+
+
 def components(graph: GridGraph) -> IntArray:
     """Connected-component label of every node (moves are symmetric), cached on the graph.
 
@@ -122,9 +152,19 @@ def components(graph: GridGraph) -> IntArray:
 
 
 def solve_on_lattice(
-    problem: Problem, method: str, *, deadline: float, rng: np.random.Generator
+    problem: Problem,
+    method: str,
+    *,
+    deadline: float,
+    rng: np.random.Generator,
+    refine: float | None = None,
 ) -> PlanResult:
-    """Plan `problem` on its lattice with `method` ("prioritized", "lacam" or "hybrid")."""
+    """Plan `problem` on its lattice with `method` ("prioritized", "lacam" or "hybrid").
+
+    `refine` is the most seconds spent refining a complete plan (robomove.planners.refine);
+    None means `_REFINE_SHARE` of the time left for "hybrid" and none for the others; 0 never.
+    """
+    t_begin = time.monotonic()
     scenario = problem.scenario
     states = problem.robots
     if not states:
@@ -201,6 +241,17 @@ def solve_on_lattice(
     from robomove.planners.lacam import sum_of_costs
 
     stats["sum_of_costs"] = sum_of_costs(paths, goals)
+    if result.status == "solved":
+        stats["first_plan_seconds"] = time.monotonic() - t_begin
+        stats["first_sum_of_costs"] = stats["sum_of_costs"]
+        budget = refine
+        if budget is None:
+            budget = (
+                _REFINE_SHARE * max(0.0, deadline - time.monotonic()) if method == "hybrid" else 0.0
+            )
+        if budget > 0.0 and len(states) > 1:
+            paths = _refine(graph, paths, goals, budget, deadline, rng, dist, stats)
+            stats["sum_of_costs"] = sum_of_costs(paths, goals)
     stats["makespan"] = len(paths) - 1
     failed_set = set(result.failed) | set(unreachable)
     targets = [
@@ -266,9 +317,13 @@ def _named(message: str, failed: tuple[int, ...], names: list[str]) -> str:
 class _LatticePlanner:
     name = "hybrid"
 
+    def __init__(self, refine: float | None = None) -> None:
+        """`refine`: the most seconds each plan is refined for (see `solve_on_lattice`)."""
+        self.refine = refine
+
     def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
         """Plan every present robot from the snapshot `problem` (see the module docstring)."""
-        return solve_on_lattice(problem, self.name, deadline=deadline, rng=rng)
+        return solve_on_lattice(problem, self.name, deadline=deadline, rng=rng, refine=self.refine)
 
 
 class PrioritizedPlanner(_LatticePlanner):
@@ -284,6 +339,7 @@ class LacamPlanner(_LatticePlanner):
 
 
 class HybridPlanner(_LatticePlanner):
-    """Prioritized first; LaCAM for everyone when some robot could not be planned."""
+    """Prioritized first; LaCAM for everyone when some robot could not be planned; then the
+    plan is refined (large neighbourhood search) while it keeps improving."""
 
     name = "hybrid"
