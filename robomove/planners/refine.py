@@ -22,9 +22,11 @@ Which heuristic, which neighbourhood size (2 to 32 agents) and which search weig
 is adapted by what has worked (adaptive LNS, the paper's section 4.3): each choice has a weight,
 is drawn in proportion to it, and its weight moves towards the gain per unit of effort it just
 bought. Effort is counted, not timed: the states the single-agent searches expanded plus the
-path steps taken back and put in, plus a constant per iteration (per effort rather than per
-agent: the cost of an iteration varies a hundredfold; counted rather than timed so that a seed
-gives the same plan whatever the load of the machine).
+path steps taken back and put in, plus a constant per iteration and per heuristic list made
+(per effort rather than per agent: the cost of an iteration varies a hundredfold; counted
+rather than timed so that a seed gives the same plan whatever the load of the machine; the
+count tracks the time within a factor of two across the MovingAI maps, 270-590 thousand a
+second).
 
 The single-agent search (`_bounded_sipp`) is prioritized._sipp's SIPP with two changes that
 measured large on the MovingAI maps: states whose earliest final arrival exceeds what the
@@ -85,6 +87,9 @@ _MIN_BUDGET = 500
 _ITERATION_EFFORT = 20
 # the stall window never shrinks below this many iterations
 _MIN_STALL = 50
+# making an agent's heuristic list counts as one expansion per this many nodes (measured: on
+# den520d a list costs about as much as a hundred expansions)
+_H_EFFORT = 256
 # the heuristic tables of this many agents are kept as Python lists (one is 1 MB on den520d)
 _H_CACHE = 64
 
@@ -324,6 +329,7 @@ class _Lns:
                 self.h_cache.pop(next(iter(self.h_cache)))
             h = self.dist[i].tolist()
             self.h_cache[i] = h
+            self.effort[0] += len(h) // _H_EFFORT
         return h
 
     def blockers(self, a: int, out: set[int], size: int) -> None:
