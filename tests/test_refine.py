@@ -242,12 +242,11 @@ def test_same_seed_same_plan_on_random_32_32_10(agents: int) -> None:
 
 
 def test_stall_window() -> None:
-    """Two iterations per agent, at least 50 and at most `stall_iterations` (200)."""
+    """Four iterations per agent, at least 50, or `stall_iterations` when given."""
     assert stall_window(1) == 50
     assert stall_window(10) == 50
-    assert stall_window(30) == 60
-    assert stall_window(60) == 120
-    assert stall_window(500) == 200
+    assert stall_window(30) == 120
+    assert stall_window(500) == 2000
     assert stall_window(1000, 400) == 400
     assert stall_window(10, 40) == 40
     assert stall_window(3, 0) == 1

@@ -43,13 +43,15 @@ larger than that of the input.
 
 Stopping rule (`refine_plan`): at the deadline, at the lower bound (no plan can be cheaper), or
 when the search has stalled: the last W iterations lowered the sum of costs by less than
-`min_gain` times it, where W = `stall_window(n)` = 2 n for n agents, at least 50 and at most
-`stall_iterations` (200). Only the deadline reads the clock, so for a given seed the plan is the
-same on any machine unless the deadline cuts the run short. Two iterations per agent let the
-rule wait through the slow start on large instances (W = 200 iterations is several seconds at
-40 iterations per second) while a small one that is done stops at once: 10 robots on
-random-32-32-10 stop after 54 iterations (0.03 s), 30 robots 1.107 -> 1.004 of the lower bound
-in 0.16 s, 20 on maze-32-32-2 1.082 -> 1.018 in 0.2 s.
+`min_gain` (0.001) times it, where W = `stall_window(n)` = 4 n for n agents, at least 50 (or
+`stall_iterations` when given). Only the deadline reads the clock, so for a given seed the plan
+is the same on any machine unless the deadline cuts the run short. Four iterations per agent
+(the agent-based neighbourhoods give every delayed agent a few turns) let the rule wait through
+the slow start of large instances (500 robots: 2000 iterations, half a minute at 70 a second)
+and the long tail of medium ones (random-32-32-10 100: stalled at 1.053 of the lower bound
+after 2.7 s, where a 200-iteration window stopped at 1.074 after 1.4 s), while a small one that
+is done stops at once: 10 robots after 50 iterations without a gain (0.01-0.03 s on the 32x32
+maps), 30 on random-32-32-10 1.107 -> 1.004 in about 0.2 s.
 """
 
 from __future__ import annotations
@@ -85,7 +87,8 @@ _BUDGET_FACTOR = 3
 _MIN_BUDGET = 500
 # the effort (in expansion equivalents) of an iteration besides its searches and path steps
 _ITERATION_EFFORT = 20
-# the stall window never shrinks below this many iterations
+# the stall window: this many iterations per agent, never fewer than _MIN_STALL
+_STALL_PER_AGENT = 4
 _MIN_STALL = 50
 # making an agent's heuristic list counts as one expansion per this many nodes (measured: on
 # den520d a list costs about as much as a hundred expansions)
@@ -544,11 +547,13 @@ class _Lns:
         return arr
 
 
-def stall_window(agents: int, stall_iterations: int = 200) -> int:
-    """The number of iterations over which `refine_plan` judges a stall: two per agent (the
-    agent-based neighbourhoods then give every delayed agent a turn or two), at least
-    `_MIN_STALL` and at most `stall_iterations` (which wins when smaller than `_MIN_STALL`)."""
-    return max(min(2 * agents, stall_iterations), min(_MIN_STALL, stall_iterations), 1)
+def stall_window(agents: int, stall_iterations: int | None = None) -> int:
+    """The number of iterations over which `refine_plan` judges a stall: `stall_iterations`
+    when given, else `_STALL_PER_AGENT` per agent and at least `_MIN_STALL` (see the module
+    docstring)."""
+    if stall_iterations is not None:
+        return max(stall_iterations, 1)
+    return max(_STALL_PER_AGENT * agents, _MIN_STALL)
 
 
 def refine_plan(
@@ -560,7 +565,7 @@ def refine_plan(
     rng: np.random.Generator,
     distances: npt.NDArray[np.int32] | None = None,
     stall_seconds: float = 0.5,
-    stall_iterations: int = 200,
+    stall_iterations: int | None = None,
     min_gain: float = 0.001,
     max_iterations: int | None = None,
     search_weights: Sequence[float] = (1.2, 1.5, 2.0),
@@ -576,9 +581,10 @@ def refine_plan(
     returned instead (a safety net: it never has in the tests). Raises PlanningError when the
     input is not a valid plan of the graph ending at `goals`.
 
-    The other options: `stall_iterations`, `min_gain` (the stall rule of the module
-    docstring; `min_gain` 0 turns it off), `stall_seconds` (no longer used: the stall rule
-    counts iterations, not seconds, so that runs are reproducible; kept for callers),
+    The other options: `stall_iterations` (the stall window; None: 4 per agent, at least 50),
+    `min_gain` (the stall rule of the module docstring; 0 turns it off), `stall_seconds` (no
+    longer used: the stall rule counts iterations, not seconds, so that runs are reproducible;
+    kept for callers),
     `max_iterations`, `search_weights` (the weights of the single-agent search among which
     the refinement adapts; 1.0 alone is optimal but slow in a crowd) and `expansions` (the
     most states one single-agent search may expand). For a given `rng` seed the result is the
