@@ -2,7 +2,8 @@
 
 For each instance: the first plan (solve_prioritized when it solves, else solve_lacam), its
 ratio of sum of costs to the lower bound, then the ratio after each checkpoint of refinement
-(cumulative seconds, default 1, 2, 5, 10), the iterations per second, how often an
+(cumulative seconds, default 1, 2, 5, 10), the iterations and the counted effort (the
+deterministic measure of the adaptive rewards) per second, how often an
 iteration improved or failed, and the stopping rule's verdict (when the default rule would have
 stopped and at what ratio). Every refined plan is checked with fast_plan_violations.
 
@@ -130,7 +131,9 @@ def run_one(
     for mark in args.checkpoints:
         soc = [c for t, c in st.history if t <= mark][-1]
         cells.append(f"{mark:g}s {soc / lb:.3f}")
+    search_s = max(st.seconds - st.setup_seconds, 1e-9)
     cells.append(f"setup {st.setup_seconds:.2f}s {st.iterations_per_second:5.0f} it/s")
+    cells.append(f"{st.effort / search_s / 1000:4.0f}k effort/s")
     if args.stall:
         # the default stopping rule, from the first plan, with the last checkpoint as deadline
         t2 = time.monotonic()
