@@ -1,0 +1,44 @@
+"""Regressions found by the adversarial review of the lattice planners (each test is a bug).
+
+A robot that cannot reach its goal holds its place and, as robomove.planners.lattice promises,
+"the others are planned around it". When the place it holds is another robot's goal, the
+discrete solvers are handed two agents with the same goal node and answer "infeasible" for
+everyone, so robots that could arrive never move.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robomove.model import Robot, Scenario, Wall
+from robomove.planners import get_planner
+from robomove.simulate import simulate
+from robomove.verify import verify
+
+
+def _sealed_pocket_scenario() -> Scenario:
+    # a's goal is in a pocket closed by walls: a can never arrive and holds its place at
+    # (0, 0), which is b's goal; c's trip is free of both
+    return Scenario(
+        workspace=((0.0, 0.0), (200.0, 0.0), (200.0, 200.0), (0.0, 200.0)),
+        grid_setting=20.0,
+        walls=(
+            Wall("pocket", ((160.0, 160.0), (200.0, 160.0))),
+            Wall("pocket2", ((160.0, 160.0), (160.0, 200.0))),
+        ),
+        robots=(
+            Robot("a", (0.0, 0.0), (180.0, 180.0)),
+            Robot("b", (100.0, 100.0), (0.0, 0.0)),
+            Robot("c", (20.0, 100.0), (180.0, 0.0)),
+        ),
+    )
+
+
+@pytest.mark.parametrize("planner", ["hybrid", "lacam", "prioritized"])
+def test_robot_holding_another_goal_does_not_freeze_the_rest(planner: str) -> None:
+    sc = _sealed_pocket_scenario()
+    out = simulate(sc, get_planner(planner), time_limit=20.0, rng=np.random.default_rng(0))
+    assert verify(sc, out.trajectory) == []
+    assert out.status == "infeasible"  # a can never arrive: honest
+    assert "c" not in out.not_arrived, out.messages  # but c could, and must
