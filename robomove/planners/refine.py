@@ -51,7 +51,7 @@ the slow start of large instances (500 robots: 2000 iterations, half a minute at
 and the long tail of medium ones (random-32-32-10 100: stalled at 1.053 of the lower bound
 after 2.7 s, where a 200-iteration window stopped at 1.074 after 1.4 s), while a small one that
 is done stops at once: 10 robots after 50 iterations without a gain (0.01-0.03 s on the 32x32
-maps), 30 on random-32-32-10 1.107 -> 1.004 in about 0.2 s.
+maps), 30 on random-32-32-10 1.107 -> 1.005 in about 0.25 s (mean of 4 seeds).
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ from robomove.errors import PlanningError
 from robomove.graph import GridGraph, IntArray, fast_plan_violations
 from robomove.planners.prioritized import _INF, _Timeout, _unfold, _World
 
-__all__ = ["RefineResult", "RefineStats", "StopReason", "refine_plan"]
+__all__ = ["RefineResult", "RefineStats", "StopReason", "refine_plan", "stall_window"]
 
 StopReason = Literal["deadline", "lower_bound", "stalled", "iterations", "no_agents"]
 
