@@ -16,6 +16,7 @@ the time left, stopping earlier when the refinement stalls or reaches the lower 
 from __future__ import annotations
 
 import time
+from collections import deque
 from typing import Literal
 
 import numpy as np
@@ -101,6 +102,41 @@ def _solve(
         first.stats["prioritized_seconds"] = time.monotonic() - now
         return first, "prioritized"
     return _lacam(graph, starts, goals, deadline, rng, dist), "lacam"
+
+
+def _stand_aside(
+    graph: GridGraph, starts: IntArray, goals: IntArray, holders: list[int]
+) -> IntArray:
+    """`goals` with a new target for each robot of `holders` (which cannot reach its own):
+    its own position, unless that is another robot's goal or a target already given, else the
+    nearest node (breadth-first from its position) that is neither. Without such a node it
+    keeps its position, and the robot whose goal that is cannot arrive either (the solver
+    then reports two agents with one goal as infeasible)."""
+    out = goals.copy()
+    holder_set = set(holders)
+    taken = {int(g) for i, g in enumerate(goals.tolist()) if i not in holder_set}
+    nbr = graph.neighbors
+    for i in holders:
+        here = int(starts[i])
+        target = here
+        if here in taken:
+            seen = {here}
+            queue = deque([here])
+            target = -1
+            while queue:
+                v = queue.popleft()
+                if v not in taken:
+                    target = v
+                    break
+                for w in nbr[v].tolist():
+                    if w >= 0 and w not in seen:
+                        seen.add(w)
+                        queue.append(w)
+            if target < 0:
+                target = here
+        out[i] = target
+        taken.add(target)
+    return out
 
 
 def _refine(
@@ -208,12 +244,13 @@ def solve_on_lattice(
             seen[v] = name
     graph = lattice.graph
     comp = components(graph)
-    # a robot that cannot reach its goal even alone (a closed door, a sealed room) holds its
-    # place and the others are planned around it; the answer says it is infeasible
+    # a robot that cannot reach its goal even alone (a closed door, a sealed room) stays out
+    # of the way: it holds its place, or steps to the nearest node nobody needs when its place
+    # is another robot's goal, and the others are planned around it; the answer says it is
+    # infeasible
     unreachable = sorted(set(np.nonzero(comp[starts] != comp[goals])[0].tolist()) | set(covered))
     if unreachable:
-        goals = goals.copy()
-        goals[unreachable] = starts[unreachable]
+        goals = _stand_aside(graph, starts, goals, unreachable)
     # the decoupled solver needs the distance tables; LaCAM computes its own
     dist = distance_table(graph, goals) if method != "lacam" else None
     priorities = [st.robot.priority for st in states]
