@@ -804,7 +804,9 @@ PLOT_COLORS: tuple[tuple[int, int, int], ...] = (
 
 @dataclass(frozen=True)
 class CurvePoint:
-    """One point of the plot: at `agents`, the share of runs solved and their median seconds."""
+    """One point of the plot: at `agents`, the share of runs solved and their median seconds
+    to the first complete plan (a refining planner's refinement not counted: the plot shows
+    how fast a planner solves) and median sum of costs over the lower bound (final plans)."""
 
     agents: int
     runs: int
@@ -818,14 +820,19 @@ class CurvePoint:
 
 
 def summarize(records: Iterable[RunRecord]) -> dict[str, dict[str, list[CurvePoint]]]:
-    """``{map: {planner: [CurvePoint by agents]}}``: success rate, medians over solved runs."""
+    """``{map: {planner: [CurvePoint by agents]}}``: success rate, medians over solved runs
+    (seconds to the first complete plan, see CurvePoint)."""
     groups: dict[tuple[str, str, int], list[RunRecord]] = {}
     for r in records:
         groups.setdefault((r.map, r.planner, r.agents), []).append(r)
     out: dict[str, dict[str, list[CurvePoint]]] = {}
     for (m, p, n), runs in sorted(groups.items()):
         ok = [r for r in runs if r.status == "solved"]
-        secs = [r.seconds for r in ok if r.seconds is not None]
+        secs = [
+            r.first_seconds if r.first_seconds is not None else r.seconds
+            for r in ok
+            if r.seconds is not None
+        ]
         ratios = [r.soc_over_lb for r in ok if r.soc_over_lb is not None]
         point = CurvePoint(
             n,
@@ -899,7 +906,7 @@ def render_plot(records: Iterable[RunRecord]) -> Any:
                 axes = _Axes(box, n_range, (0.0, 1.0))
                 ticks = [(axes.py(v), f"{round(v * 100)}%") for v in (0.0, 0.25, 0.5, 0.75, 1.0)]
             else:
-                title = f"{m}: seconds (median of solved)"
+                title = f"{m}: seconds to a first plan (median of solved)"
                 axes = _Axes(box, n_range, (s_lo, s_hi), log=True)
                 exps = range(round(math.log10(s_lo)), round(math.log10(s_hi)) + 1)
                 ticks = [(axes.py(10.0**e), f"{10.0**e:g}") for e in exps]

@@ -318,7 +318,7 @@ def summary_table(records: Sequence[bench.RunRecord]) -> object:
     table.add_column("planner")
     table.add_column("agents", justify="right")
     table.add_column("solved", justify="right")
-    table.add_column("seconds", justify="right")
+    table.add_column("s to 1st plan", justify="right")
     table.add_column("soc/lb", justify="right")
     for m, by_planner in bench.summarize(records).items():
         for p, points in by_planner.items():
