@@ -107,33 +107,57 @@ def _solve(
 def _stand_aside(
     graph: GridGraph, starts: IntArray, goals: IntArray, holders: list[int]
 ) -> IntArray:
-    """`goals` with a new target for each robot of `holders` (which cannot reach its own):
-    its own position, unless that is another robot's goal or a target already given, else the
-    nearest node (breadth-first from its position) that is neither. Without such a node it
-    keeps its position, and the robot whose goal that is cannot arrive either (the solver
-    then reports two agents with one goal as infeasible)."""
+    """`goals` with a new target for each robot of `holders` (which cannot reach its own).
+
+    A holder keeps its position unless that is another robot's goal. Then it goes to the
+    nearest node (breadth-first from its position) that is nobody's goal or target and, if
+    there is one, also not another robot's start nor on one shortest path of another robot
+    (a spot on the way of the robot it makes room for would block that one instead). Without
+    any such node it keeps its position, and the robot whose goal that is cannot arrive
+    either (the solver then reports the two agents with one goal as infeasible).
+    """
     out = goals.copy()
     holder_set = set(holders)
-    taken = {int(g) for i, g in enumerate(goals.tolist()) if i not in holder_set}
-    nbr = graph.neighbors
+    others = [j for j in range(len(goals)) if j not in holder_set]
+    taken = {int(goals[j]) for j in others}
+    moving = [i for i in holders if int(starts[i]) in taken]
     for i in holders:
-        here = int(starts[i])
-        target = here
-        if here in taken:
-            seen = {here}
-            queue = deque([here])
-            target = -1
-            while queue:
-                v = queue.popleft()
-                if v not in taken:
-                    target = v
-                    break
+        if i not in moving:
+            out[i] = starts[i]
+            taken.add(int(starts[i]))
+    if not moving:
+        return out
+    nbr = graph.neighbors
+    avoid = {int(starts[j]) for j in others}
+    if others:  # one shortest path of every other robot, traced down its distance table
+        table = distance_table(graph, goals[others])
+        for k, j in enumerate(others):
+            v, d = int(starts[j]), int(table[k, starts[j]])
+            while d > 0:
+                avoid.add(v)
                 for w in nbr[v].tolist():
-                    if w >= 0 and w not in seen:
-                        seen.add(w)
-                        queue.append(w)
-            if target < 0:
-                target = here
+                    if w >= 0 and table[k, w] == d - 1:
+                        v, d = w, d - 1
+                        break
+                else:
+                    break
+    for i in moving:
+        here = int(starts[i])
+        seen = {here}
+        queue = deque([here])
+        best = fallback = -1
+        while queue and best < 0:
+            v = queue.popleft()
+            if v not in taken:
+                if v not in avoid:
+                    best = v
+                elif fallback < 0:
+                    fallback = v
+            for w in nbr[v].tolist():
+                if w >= 0 and w not in seen:
+                    seen.add(w)
+                    queue.append(w)
+        target = best if best >= 0 else fallback if fallback >= 0 else here
         out[i] = target
         taken.add(target)
     return out
@@ -334,10 +358,10 @@ def _status(status: str) -> Status:
 
 
 def _unreachable_message(message: str, who: list[str]) -> str:
-    """`message` extended by the robots whose goals cannot be reached (they hold their places)."""
+    """`message` extended by the robots whose goals cannot be reached (they stay out of the way)."""
     return (message + "; " if message else "") + (
         f"goal unreachable from the current position for robot(s) {', '.join(who)}"
-        " (they hold their places)"
+        " (they stay out of the others' way)"
     )
 
 
