@@ -10,6 +10,8 @@ symmetric.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import numpy.typing as npt
 
@@ -18,6 +20,11 @@ from robomove.graph import GridGraph, IntArray
 Int32Array = npt.NDArray[np.int32]
 
 UNREACHABLE = -1
+
+
+class DistanceTimeout(Exception):
+    """The deadline passed while a distance table was being computed (planners turn it into
+    a "timeout" answer: on den520d a thousand goals take a second or more)."""
 
 
 def reverse_neighbors(graph: GridGraph) -> IntArray:
@@ -35,8 +42,14 @@ def reverse_neighbors(graph: GridGraph) -> IntArray:
     return rev
 
 
-def distance_table(graph: GridGraph, goals: IntArray) -> Int32Array:
-    """(len(goals), V) int32 distances to each goal; -1 where unreachable."""
+def distance_table(
+    graph: GridGraph, goals: IntArray, *, deadline: float | None = None
+) -> Int32Array:
+    """(len(goals), V) int32 distances to each goal; -1 where unreachable.
+
+    With `deadline` (a time.monotonic() value), raises DistanceTimeout once it has passed
+    (checked at every BFS level).
+    """
     goals = np.asarray(goals, dtype=np.int64)
     n_goals, n_nodes = len(goals), graph.num_nodes
     out = np.empty((n_goals, n_nodes), dtype=np.int32)
@@ -44,11 +57,13 @@ def distance_table(graph: GridGraph, goals: IntArray) -> Int32Array:
     chunk = max(1, min(n_goals, (1 << 21) // max(1, n_nodes)))
     rev = reverse_neighbors(graph)
     for lo in range(0, n_goals, chunk):
-        out[lo : lo + chunk] = _batched_bfs(rev, n_nodes, goals[lo : lo + chunk])
+        out[lo : lo + chunk] = _batched_bfs(rev, n_nodes, goals[lo : lo + chunk], deadline)
     return out
 
 
-def _batched_bfs(rev: IntArray, n_nodes: int, goals: IntArray) -> Int32Array:
+def _batched_bfs(
+    rev: IntArray, n_nodes: int, goals: IntArray, deadline: float | None = None
+) -> Int32Array:
     """Level-synchronous BFS from all `goals` at once over flattened (goal, node) indices."""
     n_goals = len(goals)
     level_type = np.int16 if n_nodes < 2**15 - 1 else np.int32
@@ -61,6 +76,8 @@ def _batched_bfs(rev: IntArray, n_nodes: int, goals: IntArray) -> Int32Array:
     dist[frontier_base + frontier_v] = 0
     level = 0
     while len(frontier_v):
+        if deadline is not None and time.monotonic() > deadline:
+            raise DistanceTimeout
         level += 1
         new_base: list[IntArray] = []
         new_v: list[IntArray] = []

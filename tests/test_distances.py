@@ -75,3 +75,18 @@ def test_reverse_neighbors_one_way() -> None:
     assert rev[1, E] == -1
     assert distances_from(g, 1).tolist() == [-1, 0]
     assert distances_from(g, 0).tolist() == [0, 1]
+
+
+def test_a_passed_deadline_stops_the_table() -> None:
+    import time
+
+    import pytest
+
+    from robomove.distances import DistanceTimeout
+
+    graph = GridGraph.from_free(np.ones((30, 30), dtype=bool))
+    goals = np.arange(0, 900, 7, dtype=np.int64)
+    with pytest.raises(DistanceTimeout):
+        distance_table(graph, goals, deadline=time.monotonic() - 1.0)
+    table = distance_table(graph, goals, deadline=time.monotonic() + 60.0)
+    assert np.array_equal(table, distance_table(graph, goals))

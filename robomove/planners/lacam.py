@@ -65,7 +65,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from robomove.distances import distance_table
+from robomove.distances import DistanceTimeout, distance_table
 from robomove.errors import PlanningError
 from robomove.graph import GridGraph, IntArray, MapfResult
 
@@ -766,7 +766,11 @@ def solve_lacam(
     if distances is not None and distances.shape == (n, n_nodes):
         dist = distances
     else:
-        dist = distance_table(graph, goals)
+        try:
+            dist = distance_table(graph, goals, deadline=deadline)
+        except DistanceTimeout:
+            message = "the deadline passed while the distance tables were computed"
+            return MapfResult("timeout", None, message=message, stats=stats)
     stats["distance_seconds"] = time.monotonic() - t_start
     d0 = dist[np.arange(n), starts]
     if np.any(d0 < 0):

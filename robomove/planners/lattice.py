@@ -22,7 +22,7 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from robomove.distances import distance_table, lower_bound
+from robomove.distances import DistanceTimeout, distance_table, lower_bound
 from robomove.errors import PlanningError
 from robomove.execute import execute_plan
 from robomove.graph import GridGraph, IntArray, MapfResult
@@ -276,15 +276,20 @@ def solve_on_lattice(
     if unreachable:
         goals = _stand_aside(graph, starts, goals, unreachable)
     # the decoupled solver needs the distance tables; LaCAM computes its own
-    dist = distance_table(graph, goals) if method != "lacam" else None
     priorities = [st.robot.priority for st in states]
-    result, path = _solve(method, graph, starts, goals, deadline, rng, dist, priorities)
+    try:
+        dist = distance_table(graph, goals, deadline=deadline) if method != "lacam" else None
+    except DistanceTimeout:
+        message = "the deadline passed while the distance tables were computed"
+        result, path, dist = MapfResult("timeout", None, message=message), "prioritized", None
+    else:
+        result, path = _solve(method, graph, starts, goals, deadline, rng, dist, priorities)
     stats: dict[str, float | int | str] = {"path": path, "lattice_nodes": graph.num_nodes}
     if dist is not None:
         stats["lower_bound"] = int(dist[np.arange(len(states)), starts].sum())
     elif "lower_bound" in result.stats:
         stats["lower_bound"] = result.stats["lower_bound"]
-    else:
+    elif result.status != "timeout":  # after a timeout, another table would only overrun more
         stats["lower_bound"] = lower_bound(graph, starts, goals)
     if unreachable:
         stats["unreachable"] = len(unreachable)
