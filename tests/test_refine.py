@@ -18,8 +18,8 @@ from robomove.distances import distance_table
 from robomove.errors import PlanningError
 from robomove.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
 from robomove.planners.lacam import sum_of_costs
-from robomove.planners.prioritized import _World, solve_prioritized
-from robomove.planners.refine import RefineStats, _bounded_sipp, refine_plan, stall_window
+from robomove.planners.prioritized import _sipp, _World, solve_prioritized
+from robomove.planners.refine import RefineStats, refine_plan, stall_window
 
 BENCH = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
 
@@ -357,7 +357,7 @@ def reference_arrival(g: GridGraph, others: np.ndarray, me: int, start: int, goa
 
 @settings(max_examples=60, deadline=None)
 @given(walked_plans(), st.integers(0, 2**16), st.sampled_from([1.0, 1.2, 2.0]))
-def test_bounded_sipp_is_optimal_and_valid(case: Case, seed: int, weight: float) -> None:
+def test_refine_sipp_is_optimal_and_valid(case: Case, seed: int, weight: float) -> None:
     """With weight 1 the refinement's SIPP arrives exactly as early as a brute-force search
     around the other agents' paths; weighted, it is no earlier and its path is valid; the bound
     is exact (one step less finds nothing)."""
@@ -375,7 +375,9 @@ def test_bounded_sipp_is_optimal_and_valid(case: Case, seed: int, weight: float)
     best = reference_arrival(g, others, i, start, goal)
     h = dist[i].tolist()
     far = time.monotonic() + 60
-    path = _bounded_sipp(world, i, start, goal, h, far, 10**9, weight)
+    # the refinement's policy of prioritized._sipp (no expansion budget)
+    refine_policy: dict[str, Any] = {"ties": "to_go", "weight": weight}
+    path = _sipp(world, i, start, goal, h, far, 1 << 62, bound=10**9, **refine_policy)
     if best < 0:
         assert path is None
         return
@@ -388,4 +390,4 @@ def test_bounded_sipp_is_optimal_and_valid(case: Case, seed: int, weight: float)
     full = np.vstack([paths, np.repeat(paths[-1:], horizon - len(paths), axis=0)])
     full[:, i] = path + [goal] * (horizon - len(path))
     assert plan_violations(g, full) == []
-    assert _bounded_sipp(world, i, start, goal, h, far, best - 1, weight) is None
+    assert _sipp(world, i, start, goal, h, far, 1 << 62, bound=best - 1, **refine_policy) is None

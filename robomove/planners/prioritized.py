@@ -9,7 +9,8 @@ and following. A robot may only finish at its goal once no robot planned before 
 any more, and from then on its goal is closed to everyone after it (parking). A search that
 waits for its goal to clear gives up a step of optimality each time it has expanded about
 twice its trip's length of states (`_sipp`): on open maps exact A* would flood the whole
-region the robot could reach before that step.
+region the robot could reach before that step. The same search, under another policy (a cost
+bound, weighted, ties by the time to go), replans agents in robomove.planners.refine.
 
 The default order keeps parked goals out of the way: robots whose goals others cross go late,
 robots whose starts others cross go early (`_default_order`); the starts of robots not planned
@@ -33,6 +34,7 @@ import itertools
 import time
 from collections import deque
 from collections.abc import Sequence
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -132,6 +134,12 @@ def _sipp(
     budget: int,
     guard: int = 0,
     patience: int | None = None,
+    *,
+    bound: int | None = None,
+    ties: Literal["h", "to_go"] = "h",
+    weight: float = 1.0,
+    tally: list[int] | None = None,
+    effort: list[int] | None = None,
 ) -> list[int] | None:
     """Safe interval path planning for agent i; None when no path exists within the bounds.
 
@@ -141,16 +149,35 @@ def _sipp(
     Vertex conflicts are ruled out by the intervals; swaps and right-angle following can only
     happen at the ends of an interval, where the move's departure is checked against the
     reservations (and postponed by a step when it fails). The search ends in the goal's last
-    interval, the one that never closes (no planned robot passes there any more).
+    interval, the one that never closes (no planned robot passes there any more). The start
+    guard (`guard` > 0): no arrival before step `guard` + 1 at the starts of robots not
+    planned yet (`world.pending`).
 
-    While the goal is still passed until step E, no arrival can be earlier than E: f is
-    max(g + h, E), a plateau on which every state with g + h <= E ties (ordered by h). When
-    arriving at exactly E is impossible (the robot that passes last leaves the goal towards
-    every free side), optimal A* must expand that whole plateau, an ellipse of detours up to
-    E - h(start) steps, before it looks at E + 1: tens of thousands of states on an open map.
-    So after `patience` expansions (default `_patience(h[start])`) the floor E is raised by
-    one step, and again after as many more: the answer is then at most that many steps later
-    than the best possible, and the search stays proportionate to the trip.
+    While the goal is still passed until step E, no arrival can be earlier than E: the final
+    arrival of a state is at least max(g + h, E). Two search policies share these states and
+    rules (one loop: they differ in the heap's key, the test that ends the search and
+    patience):
+
+    - ``ties="h"`` (prioritized planning): f = max(g + h, E), ties by h; the search ends as
+      soon as no state left can arrive earlier than the best arrival found. f is a plateau on
+      which every state with g + h <= E ties. When arriving at exactly E is impossible (the
+      robot that passes last leaves the goal towards every free side), optimal A* must
+      expand that whole plateau, an ellipse of detours up to E - h(start) steps, before it
+      looks at E + 1: tens of thousands of states on an open map. So after `patience`
+      expansions (default `_patience(h[start])`, 0: never) the floor E is raised by one step,
+      and again after as many more: the answer is then at most that many steps later than the
+      best possible, and the search stays proportionate to the trip.
+    - ``ties="to_go"`` (refinement, robomove.planners.refine): with r = max(g + h, E) - g the
+      least time still to go, f = g + `weight` * r, ties by r (the states that have already
+      waited for the goal first, rather than the whole space-time region before E by h); the
+      search ends when it expands the goal's last interval. `patience` is not used.
+
+    `bound` (either policy): only paths that arrive for good by that step; every state whose
+    final arrival would be later (max(g + h, E) > bound) is dropped, so a search that cannot
+    meet the bound ends at once instead of running to `budget`. `budget` caps the expansions.
+    The expansions of every search (except one the deadline cuts short) are added to
+    `world.expanded` and to `effort[0]` when given; `tally`, if given, receives the number of
+    expansions of a successful search.
     """
     if world.parked_from[goal] < _INF:
         return None
@@ -166,6 +193,11 @@ def _sipp(
     b_goal = busy[goal]
     last = b_goal[-1] if b_goal else -1
     floor = last + 1 if occ_get(last * nv + goal, i) != i else 0  # E of the docstring
+    cap = _INF if bound is None else bound
+    f0 = max(h[start], floor)
+    if f0 > cap:
+        return None
+    to_go = ties == "to_go"
     b_start = busy[start]
     k0 = bisect.bisect_right(b_start, 0)
     end0 = b_start[k0] - 1 if k0 < len(b_start) else _INF
@@ -174,14 +206,15 @@ def _sipp(
     key0 = k0 * nv + start
     best: dict[int, int] = {key0: 0}
     parent: dict[int, int] = {}
-    # (f, h, arrival, node, interval end, key): among equal f the state nearest the goal
-    heap: list[tuple[int, int, int, int, int, int]] = [
-        (max(h[start], floor), h[start], 0, start, end0, key0)
+    # (f, tie, arrival, node, interval end, key): among equal f the state nearest the goal
+    # (tie h) or with the least time to go (tie r)
+    heap: list[tuple[float, int, int, int, int, int]] = [
+        (weight * f0, f0, 0, start, end0, key0) if to_go else (f0, h[start], 0, start, end0, key0)
     ]
     expansions = 0
     check_at = 256  # the next expansion count at which the deadline is checked
     step = _patience(h[start]) if patience is None else patience
-    raise_at = step if floor and step > 0 else _INF
+    raise_at = step if floor and step > 0 and not to_go else _INF
     # the earliest arrival in the goal's last interval found so far, and its state
     goal_at, goal_key = (0, key0) if start == goal and end0 >= _INF else (_INF, -1)
     paths = world.paths
@@ -191,15 +224,17 @@ def _sipp(
         _f, _h, t0, v, end_v, key = pop(heap)
         if best[key] != t0:
             continue
-        if goal_at <= _f:  # no state left can arrive earlier
-            world.expanded += expansions
+        if goal_at <= _f:
+            # "h": no state left can arrive earlier; "to_go": this is the goal's last interval
+            # (the first state popped with f >= goal_at: its f is goal_at, its time to go 0)
+            _count(world, expansions, tally, effort)
             return _unfold(parent, best, goal_key, nv)
         expansions += 1
         if expansions >= raise_at:
             # a step later than the best possible: the states on the plateau now tie with
             # those one step above it, and go by h
             raise_at += step
-            floor = max(floor, _f) + 1
+            floor = max(floor, int(_f)) + 1
             heap = [(floor if e[0] < floor else e[0], *e[1:]) for e in heap]
             heapq.heapify(heap)
         if expansions >= check_at:
@@ -207,20 +242,23 @@ def _sipp(
             if time.monotonic() > deadline:
                 raise _Timeout
         if expansions > budget:
-            world.expanded += expansions
+            _count(world, expansions, None, effort)
             return None
         lim = end_v + 1  # the latest arrival at a neighbour
+        top_v = lim if end_v < cap else cap  # ... that can still meet the bound
+        t1 = t0 + 1  # the earliest arrival at a neighbour
+        reach = cap - t1  # the longest trip left from a neighbour
         kv = key_of[v]
         for w in nbr[v]:
             hw = h[w]
-            if hw < 0:
+            if hw < 0 or hw > reach:
                 continue
             bw = busy[w]
             pw = parked_from[w]
-            ta = t0 + 1  # earliest arrival at w
+            ta = t1  # earliest arrival at w
             k = bl(bw, ta)
             nb = len(bw)
-            top = pw - 1 if pw <= lim else lim  # the latest arrival (before w's parker)
+            top = pw - 1 if pw <= top_v else top_v  # the latest arrival (before w's parker)
             while ta <= top:
                 if k < nb and bw[k] == ta:  # w taken at ta: try its next gap
                     ta += 1
@@ -265,20 +303,38 @@ def _sipp(
                     found = tt
                     break
                 if found >= 0 and found < old:
-                    best[nkey] = found
-                    parent[nkey] = key
-                    if w == goal and end_w >= _INF and found < goal_at:
-                        goal_at, goal_key = found, nkey
-                        if found <= _f:
-                            world.expanded += expansions
-                            return _unfold(parent, best, nkey, nv)
                     fw = found + hw
-                    push(heap, (fw if fw > floor else floor, hw, found, w, end_w, nkey))
+                    if fw < floor:
+                        fw = floor
+                    if fw <= cap:
+                        best[nkey] = found
+                        parent[nkey] = key
+                        if w == goal and end_w >= _INF and found < goal_at:
+                            goal_at, goal_key = found, nkey
+                            if found <= _f and not to_go:  # "to_go" ends when it pops it
+                                _count(world, expansions, tally, effort)
+                                return _unfold(parent, best, nkey, nv)
+                        if to_go:
+                            rem = fw - found
+                            push(heap, (found + weight * rem, rem, found, w, end_w, nkey))
+                        else:
+                            push(heap, (fw, hw, found, w, end_w, nkey))
                 if end_w >= _INF:
                     break
                 ta = end_w + 1
-    world.expanded += expansions
+    _count(world, expansions, None, effort)
     return None
+
+
+def _count(
+    world: _World, expansions: int, tally: list[int] | None, effort: list[int] | None
+) -> None:
+    """Book a search's expansions (see `_sipp`; `tally` only for a successful search)."""
+    world.expanded += expansions
+    if tally is not None:
+        tally.append(expansions)
+    if effort is not None:
+        effort[0] += expansions
 
 
 def _patience(distance: int) -> int:

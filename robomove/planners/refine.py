@@ -28,12 +28,14 @@ rather than timed so that a seed gives the same plan whatever the load of the ma
 count tracks the time within a factor of two across the MovingAI maps, 270-590 thousand a
 second).
 
-The single-agent search (`_bounded_sipp`) is prioritized._sipp's SIPP with two changes that
-measured large on the MovingAI maps: states whose earliest final arrival exceeds what the
-neighbourhood can afford are dropped (a neighbourhood that cannot win is given up at once), and
-the search is weighted (f = t + w * time to go, w in 1.2..2): with the exact heuristic, plain
-A* expands the whole plateau of equally good states each time a crowd delays the agent, which
-on den520d cost up to a second per agent.
+The single-agent search is prioritized._sipp (the same states, intervals and conflict checks)
+under its refinement policy, with two changes that measured large on the MovingAI maps: states
+whose earliest final arrival exceeds what the neighbourhood can afford are dropped (`bound`: a
+neighbourhood that cannot win is given up at once), and the search is weighted (``ties="to_go"``,
+f = t + w * time to go, w in 1.2..2, ties by least time to go, no patience): with the exact
+heuristic, plain A* expands the whole plateau of equally good states each time a crowd delays
+the agent, which on den520d cost up to a second per agent. Its expansions are capped by an
+adaptive budget (`_Lns.search_budget`) and counted into the effort.
 
 The semantics of the replanning are those of prioritized planning: agents outside the
 neighbourhood keep their paths and park at their goals forever once they arrive; a replanned
@@ -57,7 +59,6 @@ maps), 30 on random-32-32-10 1.107 -> 1.005 in about 0.25 s (mean of 4 seeds).
 from __future__ import annotations
 
 import bisect
-import heapq
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -70,7 +71,7 @@ import numpy.typing as npt
 from robomove.distances import distance_table
 from robomove.errors import PlanningError
 from robomove.graph import GridGraph, IntArray, fast_plan_violations
-from robomove.planners.prioritized import _INF, _Timeout, _unfold, _World
+from robomove.planners.prioritized import _INF, _sipp, _Timeout, _World
 
 __all__ = ["RefineResult", "RefineStats", "StopReason", "refine_plan", "stall_window"]
 
@@ -135,143 +136,6 @@ def _arrivals(paths: IntArray, goals: IntArray) -> list[int]:
     away = paths != goals[None, :]
     last_away = len(paths) - 1 - np.argmax(away[::-1], axis=0)
     return np.where(away.any(axis=0), last_away + 1, 0).tolist()  # type: ignore[no-any-return]
-
-
-def _bounded_sipp(
-    world: _World,
-    i: int,
-    start: int,
-    goal: int,
-    h: list[int],
-    deadline: float,
-    bound: int,
-    weight: float = 1.0,
-    budget: int = 1 << 62,
-    tally: list[int] | None = None,
-    effort: list[int] | None = None,
-) -> list[int] | None:
-    """SIPP for agent i around `world` (the rules and states of prioritized._sipp), limited to
-    paths that arrive for good at `goal` by step `bound`: None when there is none.
-
-    prioritized._sipp bounds the search by its number of expansions, which in a crowded plan
-    makes every failure cost the whole budget; here every state whose f (earliest possible
-    final arrival) exceeds the bound is dropped, so a neighbourhood that cannot win is given up
-    at once. `budget` caps the expansions; `tally`, if given, receives the number of
-    expansions of a successful search; `effort`, if given, has its first item raised by the
-    expansions of every search, successful or not (the refinement's deterministic clock).
-    Kept next to it rather than in prioritized.py (owned elsewhere); the conflict checks are
-    the same, and the tests check every refined plan against robomove.graph.
-    """
-    if world.parked_from[goal] < _INF:
-        return None
-    nv = world.nv
-    busy = world.busy
-    parked_from = world.parked_from
-    nbr = world.nbr
-    occ_get = world.occ.get
-    key_of = world.key
-    raf = world.raf
-    paths = world.paths
-    bl = bisect.bisect_left
-    push = heapq.heappush
-    pop = heapq.heappop
-    b_goal = busy[goal]
-    last = b_goal[-1] if b_goal else -1
-    # the agent may only rest at its goal once nobody passes there any more
-    earliest_end = last + 1 if occ_get(last * nv + goal, i) != i else 0
-    if max(h[start], earliest_end) > bound:
-        return None
-    b_start = busy[start]
-    k0 = bisect.bisect_right(b_start, 0)
-    end0 = b_start[k0] - 1 if k0 < len(b_start) else _INF
-    if parked_from[start] < _INF:
-        end0 = min(end0, parked_from[start] - 1)
-    key0 = k0 * nv + start
-    best: dict[int, int] = {key0: 0}
-    parent: dict[int, int] = {}
-    # (f, f - arrival, arrival, node, interval end, key): among equal f the state with the
-    # least time still to go first. While the goal is passed until `earliest_end`, f is that
-    # step for every state early enough, and going by h alone (as prioritized._sipp does)
-    # floods the whole space-time region before it; the least time to go favours the states
-    # that have already waited
-    f0 = max(h[start], earliest_end)
-    heap: list[tuple[float, int, int, int, int, int]] = [(weight * f0, f0, 0, start, end0, key0)]
-    expansions = 0
-    while heap:
-        _f, _h, t0, v, end_v, key = pop(heap)
-        if best.get(key, -1) != t0:
-            continue
-        if v == goal and end_v >= _INF:
-            if tally is not None:
-                tally.append(expansions)
-            if effort is not None:
-                effort[0] += expansions
-            return _unfold(parent, best, key, nv)
-        expansions += 1
-        if expansions % 256 == 0 and time.monotonic() > deadline:
-            raise _Timeout
-        if expansions > budget:
-            if effort is not None:
-                effort[0] += expansions
-            return None
-        limit = end_v + 1 if end_v < bound else bound  # latest useful arrival at a neighbour
-        reach = bound - t0 - 1
-        for w in nbr[v]:
-            hw = h[w]
-            if hw < 0 or hw > reach:
-                continue
-            bw = busy[w]
-            pw = parked_from[w]
-            ta = t0 + 1
-            k = bl(bw, ta)
-            nb = len(bw)
-            while ta <= limit and ta < pw:
-                if k < nb and bw[k] == ta:  # w taken at ta: its next gap
-                    ta += 1
-                    k += 1
-                    continue
-                end_w = bw[k] - 1 if k < nb else _INF
-                if end_w >= pw and pw < _INF:
-                    end_w = pw - 1
-                tt = ta
-                found = -1
-                while tt <= end_w and tt - 1 <= end_v:
-                    d = tt - 1
-                    # someone at w as we leave v: only where w's interval begins
-                    j = occ_get(d * nv + w, i) if tt == ta and k and bw[k - 1] == d else i
-                    if j != i:  # it must leave, not towards v, and straight on
-                        pj = paths[j]
-                        nj = pj[tt] if tt < len(pj) else pj[-1]
-                        if nj in (v, w) or (not raf and 2 * key_of[w] != key_of[v] + key_of[nj]):
-                            tt += 1
-                            continue
-                    f = occ_get(tt * nv + v, i) if d == end_v else i
-                    if f != i:  # someone enters v as we leave: it must follow straight on
-                        pf_path = paths[f]
-                        pf = pf_path[d] if d < len(pf_path) else pf_path[-1]
-                        if pf == w or (not raf and 2 * key_of[v] != key_of[pf] + key_of[w]):
-                            tt += 1
-                            continue
-                    found = tt
-                    break
-                if found >= 0:
-                    fw = found + hw
-                    if fw < earliest_end:
-                        fw = earliest_end
-                    if fw <= bound:
-                        nkey = k * nv + w
-                        old = best.get(nkey)
-                        if old is None or found < old:
-                            best[nkey] = found
-                            parent[nkey] = key
-                            rem = fw - found
-                            push(heap, (found + weight * rem, rem, found, w, end_w, nkey))
-                if end_w >= _INF:
-                    break
-                ta = end_w + 1
-    if effort is not None:
-        effort[0] += expansions
-    return None
 
 
 class _Lns:
@@ -482,18 +346,19 @@ class _Lns:
         try:
             for i in order:
                 rest_lb -= floor[i]
-                path = _bounded_sipp(
+                path = _sipp(
                     world,
                     i,
                     self.starts[i],
                     self.goals[i],
                     self.heuristic(i),
                     deadline,
-                    old_sum - new_sum - rest_lb,
-                    weight,
                     self.search_budget(),
-                    self.tally,
-                    self.effort,
+                    bound=old_sum - new_sum - rest_lb,
+                    ties="to_go",
+                    weight=weight,
+                    tally=self.tally,
+                    effort=self.effort,
                 )
                 if path is None:
                     break
