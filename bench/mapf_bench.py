@@ -1,9 +1,9 @@
 """Benchmark of `solve_lacam` on the MovingAI instances of issue 5 (scenario 1, first N agents).
 
-Prints, per instance: success, planning seconds (distance tables included), sum of costs, the
-lower bound (sum of single-agent shortest paths), their ratio, makespan, and the ratio of the
-C++ LaCAM3 first solution for reference. Every plan is checked with
-`robomove.graph.fast_plan_violations` before it is counted as solved.
+Prints, per instance (robomove.bench.SPEED_CARD): success, planning seconds (distance tables
+included), sum of costs, the lower bound (sum of single-agent shortest paths), their ratio,
+makespan, and the ratio of the C++ LaCAM3 first solution for reference. Every plan is checked
+with `robomove.graph.fast_plan_violations` before it is counted as solved.
 
     .venv/bin/python bench/mapf_bench.py                      # all instances, 20 s each
     .venv/bin/python bench/mapf_bench.py --only random den520d --time-limit 30
@@ -22,23 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from robomove import movingai
+from robomove.bench import SPEED_CARD
 from robomove.graph import fast_plan_violations
 from robomove.planners.lacam import LacamOptions, solve_lacam, sum_of_costs
 
 BENCH_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
-
-# (map, agents, C++ LaCAM3 first-solution ratio of sum of costs to the lower bound)
-INSTANCES: tuple[tuple[str, int, float], ...] = (
-    ("random-32-32-10", 100, 1.03),
-    ("random-32-32-10", 200, 1.14),
-    ("random-32-32-10", 400, 1.93),
-    ("room-32-32-4", 200, 2.41),
-    ("maze-32-32-2", 100, 1.52),
-    ("warehouse-10-20-10-2-1", 500, 1.30),
-    ("warehouse-10-20-10-2-1", 1000, 2.02),
-    ("den520d", 500, 1.01),
-    ("den520d", 1000, 1.05),
-)
 
 
 def run_one(
@@ -149,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         header += f"{'refined':>9}"
     print(header)
     print("-" * len(header))
-    for map_name, agents, ref in INSTANCES:
+    for map_name, agents, ref in SPEED_CARD:
         if args.only and not any(s in map_name for s in args.only):
             continue
         if args.max_agents is not None and agents > args.max_agents:

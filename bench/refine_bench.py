@@ -1,9 +1,9 @@
 """Benchmark of `refine_plan` (LNS) on the MovingAI instances of issue 5 (scenario 1, first N).
 
-For each instance: the first plan (solve_prioritized when it solves, else solve_lacam), its
-ratio of sum of costs to the lower bound, then the ratio after each checkpoint of refinement
-(cumulative seconds, default 1, 2, 5, 10), the iterations and the counted effort (the
-deterministic measure of the adaptive rewards) per second, how often an
+For each instance (robomove.bench.SPEED_CARD): the first plan (solve_prioritized when it
+solves, else solve_lacam), its ratio of sum of costs to the lower bound, then the ratio after
+each checkpoint of refinement (cumulative seconds, default 1, 2, 5, 10), the iterations and the
+counted effort (the deterministic measure of the adaptive rewards) per second, how often an
 iteration improved or failed, and the stopping rule's verdict (when the default rule would have
 stopped and at what ratio). Every refined plan is checked with fast_plan_violations.
 
@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from robomove import movingai
+from robomove.bench import SPEED_CARD
 from robomove.distances import distance_table
 from robomove.graph import GridGraph, fast_plan_violations
 from robomove.planners.lacam import solve_lacam, sum_of_costs
@@ -30,19 +31,6 @@ from robomove.planners.prioritized import solve_prioritized
 from robomove.planners.refine import refine_plan
 
 BENCH_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
-
-# (map, agents, C++ LaCAM3 first-solution ratio of sum of costs to the lower bound)
-INSTANCES: tuple[tuple[str, int, float], ...] = (
-    ("random-32-32-10", 100, 1.03),
-    ("random-32-32-10", 200, 1.14),
-    ("random-32-32-10", 400, 1.93),
-    ("room-32-32-4", 200, 2.41),
-    ("maze-32-32-2", 100, 1.52),
-    ("warehouse-10-20-10-2-1", 500, 1.30),
-    ("warehouse-10-20-10-2-1", 1000, 2.02),
-    ("den520d", 500, 1.01),
-    ("den520d", 1000, 1.05),
-)
 
 
 def first_plan(
@@ -170,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.bench_dir.is_dir():
         print(f"no benchmark directory {args.bench_dir}", file=sys.stderr)
         return 2
-    for map_name, agents, cpp in INSTANCES:
+    for map_name, agents, cpp in SPEED_CARD:
         if args.only and map_name not in args.only:
             continue
         if args.agents and agents not in args.agents:

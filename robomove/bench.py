@@ -52,6 +52,22 @@ RunStatus = Literal["solved", "timeout", "infeasible", "incomplete", "invalid", 
 GRID_PLANNERS: tuple[str, ...] = ("grid-lacam", "grid-prioritized")
 """Discrete solvers run straight on the map's grid graph, bypassing the continuous pipeline."""
 KNOWN_PLANNERS: tuple[str, ...] = PLANNERS + GRID_PLANNERS
+SPEED_CARD: tuple[tuple[str, int, float], ...] = (
+    ("random-32-32-10", 100, 1.03),
+    ("random-32-32-10", 200, 1.14),
+    ("random-32-32-10", 400, 1.93),
+    ("room-32-32-4", 200, 2.41),
+    ("maze-32-32-2", 100, 1.52),
+    ("warehouse-10-20-10-2-1", 500, 1.30),
+    ("warehouse-10-20-10-2-1", 1000, 2.02),
+    ("den520d", 500, 1.01),
+    ("den520d", 1000, 1.05),
+)
+"""The MovingAI instances of the planners' issue (issue 5; scenario ``{map}-random-1.scen``,
+its first `agents` agents) as (map name, agents, ratio of the C++ LaCAM3 first solution's sum
+of costs to the lower bound): the table of bench/mapf_bench.py and bench/refine_bench.py. The
+C++ ratios play by the standard MAPF rules (right-angle following allowed), so they are a
+reference, not a like-for-like target (docs/benchmarks.md)."""
 CSV_FIELDS: tuple[str, ...] = (
     "map",
     "scen",
