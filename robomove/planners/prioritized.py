@@ -170,7 +170,7 @@ def _sipp(
     - ``ties="to_go"`` (refinement, robomove.planners.refine): with r = max(g + h, E) - g the
       least time still to go, f = g + `weight` * r, ties by r (the states that have already
       waited for the goal first, rather than the whole space-time region before E by h); the
-      search ends when it expands the goal's last interval. `patience` is not used.
+      search ends when the goal's last interval comes off the heap. `patience` is not used.
 
     `bound` (either policy): only paths that arrive for good by that step; every state whose
     final arrival would be later (max(g + h, E) > bound) is dropped, so a search that cannot
