@@ -39,7 +39,7 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from robomove.distances import distance_table
+from robomove.distances import DistanceTimeout, distance_table
 from robomove.graph import GridGraph, IntArray, MapfResult
 
 __all__ = ["solve_prioritized"]
@@ -407,7 +407,11 @@ def solve_prioritized(
         return MapfResult("solved", np.zeros((1, 0), dtype=np.int64))
     if len(set(s_arr.tolist())) < n or len(set(g_arr.tolist())) < n:
         return MapfResult("infeasible", None, message="two agents share a start or a goal")
-    dist = distance_table(graph, g_arr) if distances is None else distances
+    try:
+        dist = distance_table(graph, g_arr, deadline=deadline) if distances is None else distances
+    except DistanceTimeout:
+        message = "the deadline passed while the distance tables were computed"
+        return MapfResult("timeout", None, message=message)
     d0 = dist[np.arange(n), s_arr]
     unreachable = np.nonzero(d0 < 0)[0].tolist()
     if unreachable:

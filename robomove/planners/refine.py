@@ -68,7 +68,7 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from robomove.distances import distance_table
+from robomove.distances import DistanceTimeout, distance_table
 from robomove.errors import PlanningError
 from robomove.graph import GridGraph, IntArray, fast_plan_violations
 from robomove.planners.prioritized import _INF, _sipp, _Timeout, _World
@@ -472,7 +472,12 @@ def refine_plan(
     if distances is not None and distances.shape == (n, graph.num_nodes):
         dist = distances
     else:
-        dist = distance_table(graph, goals)
+        try:
+            dist = distance_table(graph, goals, deadline=deadline)
+        except DistanceTimeout:  # no time even for the tables: the plan as it came
+            initial = int(sum(_arrivals(paths, goals))) if n else 0
+            stats = RefineStats(initial, initial, 0, seconds=time.monotonic() - t0)
+            return RefineResult(paths, stats)
     initial = int(sum(_arrivals(paths, goals))) if n else 0
     lower = int(dist[np.arange(n), paths[0]].sum()) if n else 0
     stats = RefineStats(initial, initial, lower)
