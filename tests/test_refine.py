@@ -9,6 +9,7 @@ from typing import Any
 from unittest import mock
 
 import numpy as np
+import numpy.typing as npt
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -104,22 +105,29 @@ def test_needless_wait_is_removed() -> None:
     assert plan_violations(g, out) == []
 
 
-def test_crowded_detours_get_shorter() -> None:
-    """Robots that wander before going home (a walked plan on a larger open grid) are brought
-    much closer to their shortest paths, and the plan stays valid."""
-    rng = np.random.default_rng(3)
-    g = GridGraph.from_free(np.ones((8, 8), dtype=bool))
-    n = 12
-    q = rng.permutation(g.num_nodes)[:n].tolist()
-    rows = [list(q)]
-    for _ in range(200):
-        i = int(rng.integers(n))
+
+def _random_walk_plan(
+    *, seed: int, rows: int, cols: int, robots: int, steps: int
+) -> tuple[GridGraph, npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """An open grid and a plan in which, step after step, one random robot moves into a free
+    neighbour (always valid); the goals are where the walk ends."""
+    rng = np.random.default_rng(seed)
+    g = GridGraph.from_free(np.ones((rows, cols), dtype=bool))
+    q = rng.permutation(g.num_nodes)[:robots].tolist()
+    out = [list(q)]
+    for _ in range(steps):
+        i = int(rng.integers(robots))
         options = [int(w) for w in g.neighbors[q[i]] if w >= 0 and w not in q]
         if options:
             q[i] = options[int(rng.integers(len(options)))]
-        rows.append(list(q))
-    paths = np.array(rows, dtype=np.int64)
-    goals = paths[-1].copy()
+        out.append(list(q))
+    paths = np.array(out, dtype=np.int64)
+    return g, paths, paths[-1].copy()
+
+def test_crowded_detours_get_shorter() -> None:
+    """Robots that wander before going home (a walked plan on a larger open grid) are brought
+    much closer to their shortest paths, and the plan stays valid."""
+    g, paths, goals = _random_walk_plan(seed=3, rows=8, cols=8, robots=12, steps=200)
     out, stats = refine((g, paths, goals), stall_seconds=0.0, stall_iterations=200)
     before, after = sum_of_costs(paths, goals), sum_of_costs(out, goals)
     lb = stats.lower_bound
@@ -256,19 +264,7 @@ def test_a_plan_that_cannot_improve_stops_after_the_window() -> None:
     """Ten robots whose plan is as good as refinement gets (the result of a refinement run to
     its stall) are given up after exactly the stall window of iterations without a gain: for
     few robots 50 iterations (the default planner refines every plan, so this must be quick)."""
-    rng = np.random.default_rng(5)
-    g = GridGraph.from_free(np.ones((4, 6), dtype=bool))
-    n = 10
-    q = rng.permutation(g.num_nodes)[:n].tolist()
-    rows = [list(q)]
-    for _ in range(60):
-        i = int(rng.integers(n))
-        options = [int(w) for w in g.neighbors[q[i]] if w >= 0 and w not in q]
-        if options:
-            q[i] = options[int(rng.integers(len(options)))]
-        rows.append(list(q))
-    paths = np.array(rows, dtype=np.int64)
-    goals = paths[-1].copy()
+    g, paths, goals = _random_walk_plan(seed=5, rows=4, cols=6, robots=10, steps=60)
     done, stats = refine((g, paths, goals), seed=1)
     if stats.stop_reason == "lower_bound":  # pragma: no cover - depends on the walk
         pytest.skip("the walk was refined to its lower bound")
@@ -276,7 +272,7 @@ def test_a_plan_that_cannot_improve_stops_after_the_window() -> None:
     again, stats = refine((g, done, goals), seed=2)
     assert stats.stop_reason == "stalled"
     assert stats.improved == 0
-    assert stats.iterations == stall_window(n) == 50
+    assert stats.iterations == stall_window(10) == 50
     # equally cheap neighbourhoods are accepted, so the paths may move but not cost more
     assert sum_of_costs(again, goals) == sum_of_costs(done, goals)
     assert fast_plan_violations(g, again) == []
