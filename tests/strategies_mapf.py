@@ -214,3 +214,15 @@ def solvable_scenarios(
         grid_setting=PITCH,
     )
     return Generated(scenario, steps)
+
+
+@st.composite
+def small_grid_graphs(draw: st.DrawFn, max_side: int = 7) -> GridGraph:
+    """A 2..max_side square-ish grid with random blocked cells (every third cell kept free, so
+    the graph is never empty) and either follow rule: the graphs of the discrete tests."""
+    rows = draw(st.integers(2, max_side))
+    cols = draw(st.integers(2, max_side))
+    cells = rows * cols
+    free = np.array(draw(st.lists(st.booleans(), min_size=cells, max_size=cells)))
+    free = free.reshape(rows, cols) | (np.arange(cells).reshape(rows, cols) % 3 == 0)
+    return GridGraph.from_free(free, right_angle_follow=draw(st.booleans()))

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from strategies_mapf import small_grid_graphs
 
 from robomove import movingai
 from robomove.errors import PlanningError
@@ -49,12 +50,7 @@ def assert_valid(g: GridGraph, paths: np.ndarray, starts: list[int], goals: list
 def solvable(draw: st.DrawFn) -> tuple[GridGraph, list[int], list[int]]:
     """A grid with random blocked cells, robots, and goals reached from the starts by random
     single-robot moves into free neighbours (always valid steps), so a plan exists."""
-    rows = draw(st.integers(2, 6))
-    cols = draw(st.integers(2, 6))
-    cells = rows * cols
-    free = np.array(draw(st.lists(st.booleans(), min_size=cells, max_size=cells)))
-    free = free.reshape(rows, cols) | (np.arange(cells).reshape(rows, cols) % 3 == 0)
-    g = GridGraph.from_free(free, right_angle_follow=draw(st.booleans()))
+    g = draw(small_grid_graphs(max_side=6))
     n = draw(st.integers(1, max(1, min(8, g.num_nodes - 1))))
     starts = draw(st.permutations(range(g.num_nodes)))[:n]
     q = list(starts)

@@ -13,6 +13,7 @@ import numpy.typing as npt
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from strategies_mapf import small_grid_graphs
 
 from robomove import movingai
 from robomove.distances import distance_table
@@ -32,12 +33,7 @@ def walked_plans(draw: st.DrawFn) -> Case:
     """A grid with random blocked cells and a plan made of random single-robot moves into
     nodes nobody occupies (valid under every conflict rule), with waits in between; the goals
     are where the walk ends. Such plans waste many steps, so there is much to refine."""
-    rows = draw(st.integers(2, 7))
-    cols = draw(st.integers(2, 7))
-    cells = rows * cols
-    free = np.array(draw(st.lists(st.booleans(), min_size=cells, max_size=cells)))
-    free = free.reshape(rows, cols) | (np.arange(cells).reshape(rows, cols) % 3 == 0)
-    g = GridGraph.from_free(free, right_angle_follow=draw(st.booleans()))
+    g = draw(small_grid_graphs(max_side=7))
     n = draw(st.integers(1, max(1, min(8, g.num_nodes - 1))))
     q = draw(st.permutations(range(g.num_nodes)))[:n]
     rows_out = [list(q)]
