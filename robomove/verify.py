@@ -489,6 +489,8 @@ class _Checker:
                          f"robot {name} enters at {enter:g} s, after its removal at {due:g} s")
             return
         if left is None:
+            if due > self.t_end + self.t_tol:
+                return  # the run ended first (a time limit): that event never came
             self.out.add("presence", (name,), due, self.centre(*_interp(times, xy, due)),
                          f"robot {name} is not removed at {due:g} s")
         elif abs(left - due) > self.t_tol:

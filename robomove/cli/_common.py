@@ -49,7 +49,7 @@ def non_negative_number(text: str, what: str = "number") -> float:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a {what}, got {text!r}") from None
     if not value >= 0 or not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a {what} of 0 or more, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a finite {what} of 0 or more, got {text!r}")
     return value
 
 

@@ -82,7 +82,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         type=_non_negative,
         metavar="S",
         help="seconds each lattice plan may be improved for (default: hybrid up to half the "
-        "time left, stopping once it stalls; the other planners 0)",
+        "time left, stopping once it stalls; prioritized and lacam 0; paper ignores it)",
     )
 
 

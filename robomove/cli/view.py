@@ -247,6 +247,11 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return guarded(body)
 
 
+def _seconds_or_more(text: str) -> float:
+    """A finite number of seconds, 0 or more (argparse type of --refine)."""
+    return non_negative_number(text, "number of seconds")
+
+
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--planner", choices=PLANNERS, help="planner to use (default: the file's)")
     p.add_argument(
@@ -258,10 +263,10 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--refine",
-        type=non_negative_number,
+        type=_seconds_or_more,
         metavar="S",
         help="seconds each lattice plan may be improved for (default: hybrid up to half the "
-        "time left, stopping once it stalls; the other planners 0)",
+        "time left, stopping once it stalls; prioritized and lacam 0; paper ignores it)",
     )
     p.add_argument(
         "--speed",

@@ -163,6 +163,17 @@ def _stand_aside(
     return out
 
 
+def _refine_budget(problem: Problem, deadline: float) -> float:
+    """Hybrid's default refinement time for the plan of `problem`: `_REFINE_SHARE` of the
+    time left, shared with the replans of the events still to come (one per distinct event
+    time after now), so that a run with many events keeps time for their first plans (the
+    review found a run of den520d with 200 robots and 8 events timing out when every plan
+    took half of what was left)."""
+    later = {e.time for e in problem.scenario.events if e.time > problem.time}
+    left = max(0.0, deadline - time.monotonic())
+    return _REFINE_SHARE * left / (1 + len(later))
+
+
 def _refine(
     graph: GridGraph,
     paths: IntArray,
@@ -312,9 +323,7 @@ def solve_on_lattice(
         stats["first_sum_of_costs"] = stats["sum_of_costs"]
         budget = refine
         if budget is None:
-            budget = (
-                _REFINE_SHARE * max(0.0, deadline - time.monotonic()) if method == "hybrid" else 0.0
-            )
+            budget = _refine_budget(problem, deadline) if method == "hybrid" else 0.0
         if budget > 0.0 and len(states) > 1:
             paths = _refine(graph, paths, goals, budget, deadline, rng, dist, stats)
             stats["sum_of_costs"] = sum_of_costs(paths, goals)
