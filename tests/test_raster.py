@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -13,16 +11,9 @@ from robomove.model import Block, Event, RemoveObstacle, Robot, Scenario, Wall
 from robomove.render import raster as R
 from robomove.render.font import text_mask
 from robomove.trajectory import Track, Trajectory
+from robomove.verify import Violation
 
 L_SHAPE = ((0.0, 0.0), (200.0, 0.0), (200.0, 60.0), (120.0, 60.0), (120.0, 100.0), (0.0, 100.0))
-
-
-@dataclass(frozen=True)
-class FakeViolation:
-    kind: str
-    subjects: tuple[str, ...]
-    time: float
-    where: tuple[float, float] | None = None
 
 
 def make_run() -> tuple[Scenario, Trajectory]:
@@ -115,7 +106,7 @@ def test_trail_shows_the_path_taken_and_the_red_line_the_straight_one() -> None:
 
 def test_flagged_robot_is_red_at_the_violation_time_only() -> None:
     sc, tr = make_run()
-    v = FakeViolation("robot-wall", ("0",), 2.0, (60.0, 30.0))
+    v = Violation("robot-wall", ("0",), 2.0, (60.0, 30.0))
     r = R.Rasterizer(sc, tr, scale=1.0, violations=[v], flag_seconds=1.0)
     assert ink_at(r, r.frame(1.9), 60.5, 22.5) == R.robot_ink(0, R.SOLID)
     assert ink_at(r, r.frame(2.5), 72.5, 22.5) == R.FLAGGED

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,9 @@ from robomove.errors import RobomoveError
 from robomove.model import Robot, Scenario
 from robomove.render import raster as R
 from robomove.report import RunRecord, markdown, quality, robot_rows, write_report
+from robomove.results import Results, RobotResult
 from robomove.trajectory import Track, Trajectory
+from robomove.verify import Violation
 
 L_SHAPE = ((0.0, 0.0), (300.0, 0.0), (300.0, 100.0), (200.0, 100.0), (200.0, 200.0), (0.0, 200.0))
 
@@ -22,32 +23,6 @@ def _frames(im: object) -> int:
     """Number of frames of an opened (animated) image."""
     n: int = getattr(im, "n_frames", 1)
     return n
-
-
-@dataclass(frozen=True)
-class FakeViolation:
-    kind: str
-    subjects: tuple[str, ...]
-    time: float
-    where: tuple[float, float]
-
-
-@dataclass(frozen=True)
-class FakeRow:
-    name: str
-    priority: int
-    entered: float | None
-    arrived: float | None
-    distance: float
-    waiting: float
-    status: str
-
-
-@dataclass(frozen=True)
-class FakeResults:
-    robots: list[FakeRow]
-    makespan: float
-    sum_of_arrival_times: float
 
 
 def make_record(**kw: object) -> RunRecord:
@@ -81,7 +56,8 @@ def test_rows_and_quality_from_the_trajectory() -> None:
 
 
 def test_rows_and_quality_from_results_when_given() -> None:
-    res = FakeResults([FakeRow("0", 1, 0.0, 11.0, 240.0, 1.0, "arrived")], 11.0, 11.0)
+    row = RobotResult("0", 1, 0.0, 11.0, 240.0, 1.0, "arrived")
+    res = Results("scenarios/report-test.rmv", "Report test", "hybrid", "solved", 0.1, [row], [])
     rec = make_record(results=res)
     assert [r.arrived for r in robot_rows(rec)] == [11.0]
     assert quality(rec)["makespan"] == 11.0
@@ -89,7 +65,7 @@ def test_rows_and_quality_from_results_when_given() -> None:
 
 
 def test_markdown_content() -> None:
-    v = FakeViolation("robot-robot", ("0", "1"), 1.5, (30.0, 40.0))
+    v = Violation("robot-robot", ("0", "1"), 1.5, (30.0, 40.0))
     rec = make_record(violations=[v], stats={"sum_of_costs": 41})
     md = markdown(rec)
     assert md.startswith("# Report test\n")

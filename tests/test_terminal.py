@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import io
 import re
-from dataclasses import dataclass
 
 import numpy as np
 from hypothesis import given, settings
@@ -22,17 +21,10 @@ from robomove.render.terminal import (
     TerminalView,
 )
 from robomove.trajectory import Track, Trajectory
+from robomove.verify import Violation
 
 RECT = ((0.0, 0.0), (400.0, 0.0), (400.0, 200.0), (0.0, 200.0))
 ANSI = re.compile(r"\x1b\[[0-9;]*m")
-
-
-@dataclass(frozen=True)
-class FakeViolation:
-    kind: str
-    subjects: tuple[str, ...]
-    time: float
-    where: tuple[float, float] = (0.0, 0.0)
 
 
 def make_run() -> tuple[Scenario, Trajectory]:
@@ -123,7 +115,7 @@ def test_canvas_shows_the_robot_colour_where_it_is() -> None:
 
 def test_violations_in_the_panel() -> None:
     sc, tr = make_run()
-    v = FakeViolation("robot-robot", ("0", "7"), 3.0)
+    v = Violation("robot-robot", ("0", "7"), 3.0, (0.0, 0.0))
     view = TerminalView(sc, tr, violations=[v])
     text = "\n".join(plain(render(view.screen(Playback(16.0, time=3.2), 100, 30), 100, 30)))
     assert "checker: 1 violation(s)" in text
