@@ -31,12 +31,17 @@ def read_input(path: str) -> tuple[str, str]:
     return path, read_text(p)
 
 
-def positive_number(text: str, what: str = "number") -> float:
-    """An argparse type: a positive, finite number (`what` names it in the messages)."""
+def _parse_number(text: str, what: str) -> float:
+    """`text` as a float, or the argparse error naming `what`."""
     try:
-        value = float(text)
+        return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a {what}, got {text!r}") from None
+
+
+def positive_number(text: str, what: str = "number") -> float:
+    """An argparse type: a positive, finite number (`what` names it in the messages)."""
+    value = _parse_number(text, what)
     if not value > 0 or not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"expected a positive {what}, got {text!r}")
     return value
@@ -44,13 +49,25 @@ def positive_number(text: str, what: str = "number") -> float:
 
 def non_negative_number(text: str, what: str = "number") -> float:
     """An argparse type: a finite number >= 0 (`what` names it in the messages)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a {what}, got {text!r}") from None
+    value = _parse_number(text, what)
     if not value >= 0 or not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"expected a finite {what} of 0 or more, got {text!r}")
     return value
+
+
+def _refine_seconds(text: str) -> float:
+    return non_negative_number(text, "number of seconds")
+
+
+def add_refine_option(p: argparse.ArgumentParser) -> None:
+    """``--refine S`` of the commands that run a scenario (run, play, report)."""
+    p.add_argument(
+        "--refine",
+        type=_refine_seconds,
+        metavar="S",
+        help="seconds each lattice plan may be improved for (default: hybrid up to half the "
+        "time left, stopping once it stalls; prioritized and lacam 0; paper ignores it)",
+    )
 
 
 def report_error(exc: RobomoveError) -> None:

@@ -23,8 +23,8 @@ from rich.console import Console
 from robomove.cli._common import (
     EXIT_OK,
     EXIT_PROBLEMS,
+    add_refine_option,
     guarded,
-    non_negative_number,
     positive_number,
     read_input,
 )
@@ -37,11 +37,6 @@ from robomove.simulate import RunOutcome
 def _positive(text: str) -> float:
     """A positive, finite number of seconds (argparse type of the time options)."""
     return positive_number(text, "number of seconds")
-
-
-def _non_negative(text: str) -> float:
-    """A finite number of seconds, 0 or more (argparse type of --refine)."""
-    return non_negative_number(text, "number of seconds")
 
 
 def _positive_num(text: str) -> float:
@@ -77,13 +72,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         "see docs/simulation.md)",
     )
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
-    p.add_argument(
-        "--refine",
-        type=_non_negative,
-        metavar="S",
-        help="seconds each lattice plan may be improved for (default: hybrid up to half the "
-        "time left, stopping once it stalls; prioritized and lacam 0; paper ignores it)",
-    )
+    add_refine_option(p)
 
 
 def register(subparsers: Any) -> None:

@@ -27,8 +27,8 @@ from robomove import resources
 from robomove.cli._common import (
     EXIT_OK,
     EXIT_PROBLEMS,
+    add_refine_option,
     guarded,
-    non_negative_number,
     positive_number,
 )
 from robomove.errors import RobomoveError
@@ -247,11 +247,6 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return guarded(body)
 
 
-def _seconds_or_more(text: str) -> float:
-    """A finite number of seconds, 0 or more (argparse type of --refine)."""
-    return non_negative_number(text, "number of seconds")
-
-
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--planner", choices=PLANNERS, help="planner to use (default: the file's)")
     p.add_argument(
@@ -261,13 +256,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help="computing-time limit for planning, seconds (default 60)",
     )
-    p.add_argument(
-        "--refine",
-        type=_seconds_or_more,
-        metavar="S",
-        help="seconds each lattice plan may be improved for (default: hybrid up to half the "
-        "time left, stopping once it stalls; prioritized and lacam 0; paper ignores it)",
-    )
+    add_refine_option(p)
     p.add_argument(
         "--speed",
         type=positive_number,
