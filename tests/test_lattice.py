@@ -113,14 +113,19 @@ def test_two_robots_cannot_pass_in_a_one_wide_dead_end(planner: str) -> None:
         assert res.stats["path"] == "lacam"
 
 
-@pytest.mark.parametrize("planner", ["hybrid", "lacam", "prioritized"])
-def test_goal_in_a_sealed_room_is_infeasible_and_named(planner: str) -> None:
+def _sealed_room() -> Scenario:
+    """Robot "in" has its goal inside a room sealed by walls; "other" can reach its own."""
     room = Wall("room", ((100, 60), (160, 60), (160, 120), (100, 120), (100, 60)))
-    sc = Scenario(
+    return Scenario(
         workspace=((0, 0), (200, 0), (200, 200), (0, 200)),
         walls=(room,),
         robots=(Robot("in", (0, 0), (120, 80)), Robot("other", (0, 20), (40, 180))),
     )
+
+
+@pytest.mark.parametrize("planner", ["hybrid", "lacam", "prioritized"])
+def test_goal_in_a_sealed_room_is_infeasible_and_named(planner: str) -> None:
+    sc = _sealed_room()
     res = get_planner(planner).plan(
         _problem(sc), deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
     )
@@ -211,12 +216,7 @@ def test_an_unreachable_goal_stays_reported_when_the_search_runs_out(
 
     monkeypatch.setattr(lattice, "_lacam", out_of_time)
     monkeypatch.setattr(lattice, "solve_prioritized", out_of_time)  # hybrid falls back at once
-    room = Wall("room", ((100, 60), (160, 60), (160, 120), (100, 120), (100, 60)))
-    sc = Scenario(
-        workspace=((0, 0), (200, 0), (200, 200), (0, 200)),
-        walls=(room,),
-        robots=(Robot("in", (0, 0), (120, 80)), Robot("other", (0, 20), (40, 180))),
-    )
+    sc = _sealed_room()
     res = get_planner(planner).plan(
         _problem(sc), deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
     )
