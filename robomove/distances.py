@@ -97,6 +97,30 @@ def _batched_bfs(
     return dist.astype(np.int32).reshape(n_goals, n_nodes)
 
 
+def path_visits(graph: GridGraph, starts: IntArray, dist: Int32Array) -> IntArray:
+    """(V,) how many of the robots' greedy shortest paths pass each node (start and goal
+    included): robot k walks from ``starts[k]`` down row k of the distance table `dist`,
+    always to its first neighbour one step nearer (all robots stepped together with numpy).
+    Robots whose goal is unreachable (distance -1) count only their start."""
+    n = len(starts)
+    nbr = graph.neighbors
+    agents = np.arange(n)
+    cur = np.asarray(starts, dtype=np.int64).copy()
+    d = dist[agents, cur].astype(np.int64)
+    through = np.zeros(graph.num_nodes, dtype=np.int64)
+    np.add.at(through, cur, 1)
+    while True:
+        moving = np.nonzero(d > 0)[0]
+        if len(moving) == 0:
+            return through
+        cand = nbr[cur[moving]]  # (m, 4)
+        cd = np.where(cand >= 0, dist[moving[:, None], np.maximum(cand, 0)], -1)
+        pick = np.argmax(cd == (d[moving] - 1)[:, None], axis=1)
+        cur[moving] = cand[np.arange(len(moving)), pick]
+        d[moving] -= 1
+        np.add.at(through, cur[moving], 1)
+
+
 def distances_from(graph: GridGraph, goal: int) -> Int32Array:
     """(V,) int32 distances from every node to `goal` (-1 where unreachable)."""
     table = distance_table(graph, np.array([goal], dtype=np.int64))

@@ -22,7 +22,7 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from robomove.distances import DistanceTimeout, distance_table, lower_bound
+from robomove.distances import DistanceTimeout, distance_table, lower_bound, path_visits
 from robomove.errors import PlanningError
 from robomove.execute import execute_plan
 from robomove.graph import GridGraph, IntArray, MapfResult
@@ -128,19 +128,10 @@ def _stand_aside(
     if not moving:
         return out
     nbr = graph.neighbors
-    avoid = {int(starts[j]) for j in others}
-    if others:  # one shortest path of every other robot, traced down its distance table
+    avoid: set[int] = set()
+    if others:  # the other robots' starts and one shortest path of each
         table = distance_table(graph, goals[others])
-        for k, j in enumerate(others):
-            v, d = int(starts[j]), int(table[k, starts[j]])
-            while d > 0:
-                avoid.add(v)
-                for w in nbr[v].tolist():
-                    if w >= 0 and table[k, w] == d - 1:
-                        v, d = w, d - 1
-                        break
-                else:
-                    break
+        avoid = set(np.nonzero(path_visits(graph, starts[others], table))[0].tolist())
     for i in moving:
         here = int(starts[i])
         seen = {here}

@@ -39,7 +39,7 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from robomove.distances import DistanceTimeout, distance_table
+from robomove.distances import DistanceTimeout, distance_table, path_visits
 from robomove.graph import GridGraph, IntArray, MapfResult
 
 __all__ = ["solve_prioritized"]
@@ -538,22 +538,8 @@ def _default_order(
     cross goes early (it gets out of their way before they come); ties go to the longer trip.
     """
     n = len(starts)
-    nbr = graph.neighbors
     agents = np.arange(n)
-    cur = starts.copy()
-    d = dist[agents, cur].astype(np.int64)
-    through = np.zeros(graph.num_nodes, dtype=np.int64)
-    np.add.at(through, cur, 1)
-    while True:
-        moving = np.nonzero(d > 0)[0]
-        if len(moving) == 0:
-            break
-        cand = nbr[cur[moving]]  # (m, 4)
-        cd = np.where(cand >= 0, dist[moving[:, None], np.maximum(cand, 0)], -1)
-        pick = np.argmax(cd == (d[moving] - 1)[:, None], axis=1)
-        cur[moving] = cand[np.arange(len(moving)), pick]
-        d[moving] -= 1
-        np.add.at(through, cur[moving], 1)
+    through = path_visits(graph, starts, dist)
     goal_cross = through[goals] - 1  # minus the robot's own arrival
     start_cross = through[starts] - 1
     length = dist[agents, starts].astype(np.int64)
