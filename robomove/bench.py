@@ -88,6 +88,7 @@ CSV_FIELDS: tuple[str, ...] = (
     "peak_mb",
     "violations",
     "message",
+    "robot_fill",
 )
 
 
@@ -96,6 +97,9 @@ class RunSpec:
     """One benchmark run. Paths must be readable where the run executes (on every Dask worker).
 
     `planner` is one of KNOWN_PLANNERS or ``package.module:function`` naming a `PlanFunction`.
+    `robot_fill` is the robot's side as a fraction of a map cell: 1 (a robot fills its cell,
+    so it may not follow another around a corner) or at most 0.5 (the standard MAPF rules,
+    which is what the C++ reference figures play by); see `cell_size`.
     """
 
     map_path: str
@@ -107,6 +111,12 @@ class RunSpec:
     robot_size: float = DEFAULT_ROBOT_SIZE
     want_solution: bool = False
     memory_limit_mb: int | None = None
+    robot_fill: float = 1.0
+
+    @property
+    def cell_size(self) -> float:
+        """A map cell's side in pixels: the lattice pitch of the imported scenario."""
+        return self.robot_size / self.robot_fill
 
     @property
     def map_name(self) -> str:
@@ -148,6 +158,7 @@ class RunRecord:
     peak_mb: float | None = None
     violations: int | None = None
     message: str = ""
+    robot_fill: float = 1.0
     solution: str | None = field(default=None, repr=False)
 
     @classmethod
@@ -161,6 +172,7 @@ class RunRecord:
             seed=spec.seed,
             status=status,
             message=message,
+            robot_fill=spec.robot_fill,
         )
 
     def to_json(self) -> dict[str, Any]:
@@ -179,7 +191,8 @@ class RunRecord:
             if value is None:
                 row[name] = ""
             elif isinstance(value, float):
-                row[name] = f"{value:.6g}" if name != "time_limit" else f"{value:g}"
+                exact = name in ("time_limit", "robot_fill")
+                row[name] = f"{value:g}" if exact else f"{value:.6g}"
             else:
                 row[name] = str(value)
         return row
@@ -234,8 +247,13 @@ def plan_on_grid(name: str) -> PlanFunction:
     """
 
     def run(scenario: Scenario, time_limit: float, rng: np.random.Generator) -> Attempt:
+        from robomove.roadmap import right_angle_follow_is_safe
+
         free = scenario_free(scenario)
-        graph = GridGraph.from_free(free)
+        graph = GridGraph.from_free(
+            free,
+            right_angle_follow=right_angle_follow_is_safe(scenario.grid, scenario.robot_size),
+        )
         pairs = scenario_cells(scenario)
         starts = np.array([graph.index[y, x] for (x, y), _ in pairs], dtype=np.int64)
         goals = np.array([graph.index[y, x] for _, (x, y) in pairs], dtype=np.int64)
@@ -280,11 +298,11 @@ def resolve_planner(name: str) -> PlanFunction:
 
 
 def grid_trajectory(scenario: Scenario, graph: GridGraph, paths: IntArray) -> Trajectory:
-    """A discrete plan (T+1, n node ids) as a Trajectory: one cell per robot_size/speed seconds.
+    """A discrete plan (T+1, n node ids) as a Trajectory: one cell per grid/speed seconds.
 
     Each robot's trailing waits at its goal are dropped (a track holds its last point).
     """
-    s = scenario.robot_size
+    s = scenario.grid
     paths = np.asarray(paths, dtype=np.int64)
     tracks: dict[str, Track] = {}
     for i, robot in enumerate(scenario.robots):
@@ -372,10 +390,10 @@ def _bfs_batch(neighbors: IntArray, n_nodes: int, starts: IntArray, goals: IntAr
 def kei18_solution(scenario: Scenario, trajectory: Trajectory) -> str | None:
     """The plan in Kei18's text format, one ``t:(x,y),...`` line per step, agents in order.
 
-    Positions are sampled every robot_size/speed seconds; None when a sample is off the cell
+    Positions are sampled every grid/speed seconds; None when a sample is off the cell
     corners (a plan that is not synchronous on the grid cannot be written in that format).
     """
-    s = scenario.robot_size
+    s = scenario.grid
     if len({scenario.speed_of(r) for r in scenario.robots}) > 1:
         return None
     step = s / scenario.speed
@@ -437,7 +455,11 @@ def _run_spec(spec: RunSpec) -> RunRecord:
 
     plan = resolve_planner(spec.planner)
     scenario = import_movingai(
-        spec.map_path, spec.scen_path, agents=spec.agents, robot_size=spec.robot_size
+        spec.map_path,
+        spec.scen_path,
+        agents=spec.agents,
+        robot_size=spec.robot_size,
+        cell=spec.cell_size,
     )
     rng = np.random.default_rng(spec.seed)
     record = RunRecord.for_spec(spec, "error")
@@ -469,7 +491,7 @@ def _run_spec(spec: RunSpec) -> RunRecord:
                 f"{len(missing)} robots do not end on their goals: {', '.join(missing[:5])}"
             )
         else:
-            unit = {r.name: scenario.speed_of(r) / scenario.robot_size for r in scenario.robots}
+            unit = {r.name: scenario.speed_of(r) / scenario.grid for r in scenario.robots}
             costs = [t * unit[name] for name, t in arrivals.items() if t is not None]
             record.sum_of_costs = float(sum(costs))
             record.makespan = float(max(costs, default=0.0))
@@ -590,6 +612,7 @@ def make_specs(
     time_limit: float,
     seed: int = 0,
     robot_size: float = DEFAULT_ROBOT_SIZE,
+    robot_fill: float = 1.0,
     want_solution: bool = False,
     memory_limit_mb: int | None = None,
 ) -> list[RunSpec]:
@@ -599,6 +622,8 @@ def make_specs(
     in `scen_ids` (the benchmark's naming). With `scens`, each scen file goes with the map its
     name starts with (or with every map when there is only one).
     """
+    if not 0 < robot_fill <= 1:
+        raise RobomoveError(f"the robot fill must be in (0, 1], got {robot_fill:g}")
     for p in planners:
         if p not in KNOWN_PLANNERS and ":" not in p:
             raise RobomoveError(f"unknown planner {p!r}; choose one of {', '.join(KNOWN_PLANNERS)}")
@@ -628,6 +653,7 @@ def make_specs(
             robot_size,
             want_solution,
             memory_limit_mb,
+            robot_fill,
         )
         for mp, sp in pairs
         for n in agents
@@ -779,6 +805,7 @@ def read_records(path: str | Path) -> list[RunRecord]:
                     peak_mb=num("peak_mb"),
                     violations=None if violations is None else int(violations),
                     message=row["message"],
+                    robot_fill=float(row.get("robot_fill") or 1.0),
                 )
             )
         except (KeyError, TypeError, ValueError) as exc:

@@ -6,6 +6,10 @@ S = `robot_size` pixels, and a robot standing on that cell has its top-left corn
 axis-aligned blocks so the .rmv file stays small and the geometry stays cheap. With the
 default lattice pitch (``grid`` = robot_size) the lattice of the scenario is exactly the set
 of free cells, 4-connected, so a plan on the scenario is a plan on the MovingAI instance.
+
+A cell may also be larger than the robot (`cell`, which becomes the pitch ``grid``): the lattice
+is the same, and with cells at least twice the robot's side a robot may follow another around a
+corner, which makes the conflict rules those of standard MAPF (vertex and swap conflicts only).
 """
 
 from __future__ import annotations
@@ -111,21 +115,28 @@ def grid_to_scenario(
     agents: Sequence[tuple[Cell, Cell]] = (),
     *,
     robot_size: float = DEFAULT_ROBOT_SIZE,
+    cell: float | None = None,
     title: str | None = None,
 ) -> Scenario:
     """A scenario for a grid of free cells (rows, cols) and agents given as (start, goal) cells.
 
-    Cells are (x, y) = (column, row) as in MovingAI files. Agents become robots named
-    ``0 .. N-1`` in the given order. Raises RobomoveError when an agent's start or goal is
-    outside the map or on a blocked cell, or when two agents share a start or a goal.
+    Cells are (x, y) = (column, row) as in MovingAI files, squares of side `cell` pixels
+    (default: the robot size, so a robot fills its cell); a larger cell becomes the lattice
+    pitch (``grid``) and a robot stands in its cell's top-left corner. With ``cell >= 2 *
+    robot_size`` right-angle following is geometrically safe: the standard MAPF rules. Agents
+    become robots named ``0 .. N-1`` in the given order. Raises RobomoveError when an agent's
+    start or goal is outside the map or on a blocked cell, or when two agents share a start or
+    a goal.
     """
     free = np.asarray(free, dtype=bool)
     if free.ndim != 2 or free.size == 0:
         raise RobomoveError("a map needs at least one row and one column")
     if not robot_size > 0:
         raise RobomoveError(f"robot size must be positive, got {robot_size}")
+    if cell is not None and not cell >= robot_size:
+        raise RobomoveError(f"a cell ({cell}) must be at least as large as a robot ({robot_size})")
     rows, cols = free.shape
-    s = float(robot_size)
+    s = float(robot_size if cell is None else cell)
     blocks = tuple(
         Block(None, (c * s, r * s), (w * s, h * s)) for c, r, w, h in merge_rectangles(~free)
     )
@@ -150,13 +161,14 @@ def grid_to_scenario(
         robots=tuple(robots),
         title=title,
         workspace_size=(w_px, h_px),
-        robot_size_setting=s,
+        robot_size_setting=float(robot_size),
+        grid_setting=None if cell is None or cell == robot_size else s,
     )
 
 
 def scenario_cells(scenario: Scenario) -> list[tuple[Cell, Cell]]:
     """The (start, goal) cells of an imported scenario's robots, in robot order."""
-    s = scenario.robot_size
+    s = scenario.grid
     out: list[tuple[Cell, Cell]] = []
     for rb in scenario.robots:
         out.append(
@@ -171,10 +183,10 @@ def scenario_cells(scenario: Scenario) -> list[tuple[Cell, Cell]]:
 def scenario_free(scenario: Scenario) -> BoolArray:
     """The free-cell grid (rows, cols) of an imported scenario: the inverse of the blocks.
 
-    Cells have side robot_size and start at the workspace's top-left corner; a cell is blocked
-    when a block covers it.
+    Cells have side ``grid`` (the lattice pitch, by default the robot size) and start at the
+    workspace's top-left corner; a cell is blocked when a block covers it.
     """
-    s = scenario.robot_size
+    s = scenario.grid
     x0, y0, x1, y1 = scenario.bounds()
     cols, rows = round((x1 - x0) / s), round((y1 - y0) / s)
     free = np.ones((rows, cols), dtype=bool)
@@ -193,6 +205,7 @@ def import_movingai(
     *,
     agents: int | None = None,
     robot_size: float = DEFAULT_ROBOT_SIZE,
+    cell: float | None = None,
 ) -> Scenario:
     """Read a MovingAI .map (and optionally a .scen) and build the scenario.
 
@@ -202,7 +215,7 @@ def import_movingai(
     """
     grid = movingai.read_map(map_path)
     scen = movingai.read_scen(scen_path) if scen_path is not None else None
-    return movingai_to_scenario(grid, scen, agents=agents, robot_size=robot_size)
+    return movingai_to_scenario(grid, scen, agents=agents, robot_size=robot_size, cell=cell)
 
 
 def movingai_to_scenario(
@@ -211,6 +224,7 @@ def movingai_to_scenario(
     *,
     agents: int | None = None,
     robot_size: float = DEFAULT_ROBOT_SIZE,
+    cell: float | None = None,
 ) -> Scenario:
     """The scenario of a map read by robomove.movingai and, optionally, its scen's first agents."""
     title = grid.name
@@ -236,7 +250,9 @@ def movingai_to_scenario(
     elif agents:
         raise RobomoveError("a number of agents needs a scenario file")
     try:
-        return grid_to_scenario(grid.free, pairs, robot_size=robot_size, title=title)
+        return grid_to_scenario(
+            grid.free, pairs, robot_size=robot_size, cell=cell, title=title
+        )
     except RobomoveError as exc:
         if scen is None:
             raise

@@ -422,3 +422,33 @@ def test_hybrid_runs_report_their_first_plan_and_old_csv_files_still_read(tmp_pa
         writer.writerows(rows)
     (legacy,) = bench.read_records(old)
     assert legacy.first_seconds is None and legacy.status == "solved"
+
+
+def test_half_cell_robots_play_by_the_standard_rules(tmp_path: Path) -> None:
+    """With --robot-fill 0.5 (cells twice the robot's side) the grid solver may let robots follow
+    each other around corners, and the checker agrees that this is safe for robots of that
+    size, while the same motion by robots that fill their cells collides."""
+    from robomove.mapimport import import_movingai, scenario_cells, scenario_free
+    from robomove.verify import verify
+
+    m, sc = write_instance(tmp_path, agents=40)
+    half = import_movingai(m, sc, agents=40, robot_size=20.0, cell=40.0)
+    attempt = bench.plan_on_grid("grid-lacam")(half, 10.0, np.random.default_rng(0))
+    assert attempt.status == "solved" and attempt.trajectory is not None
+    assert verify(half, attempt.trajectory) == []
+    full = grid_to_scenario(scenario_free(half), scenario_cells(half), robot_size=40.0)
+    assert verify(full, attempt.trajectory) != []
+
+    specs = bench.make_specs(
+        [m], scens=[sc], agents=[40], planners=["hybrid"], time_limit=10, robot_fill=0.5
+    )
+    (record,) = [bench.run_spec(spec) for spec in specs]
+    assert record.status == "solved", record.message
+    assert record.robot_fill == 0.5 and record.soc_over_lb is not None
+    out = tmp_path / "runs.csv"
+    bench.write_csv(out, [record])
+    (again,) = bench.read_records(out)
+    assert again.robot_fill == 0.5 and again.sum_of_costs == record.sum_of_costs
+    with pytest.raises(RobomoveError, match="fill"):
+        bench.make_specs([m], scens=[sc], agents=[4], planners=["hybrid"], time_limit=1,
+                         robot_fill=0)

@@ -63,16 +63,19 @@ def test_rectangles_partition_the_blocked_cells(cells: list[list[bool]]) -> None
     assert len(rects) <= runs
 
 
-@given(grids, st.sampled_from([10.0, 20.0, 32.0]))
+@given(grids, st.sampled_from([10.0, 20.0, 32.0]), st.sampled_from([1.0, 0.75, 0.5, 0.4]))
 @settings(max_examples=60)
-def test_imported_lattice_is_the_grid(cells: list[list[bool]], size: float) -> None:
+def test_imported_lattice_is_the_grid(cells: list[list[bool]], size: float, fill: float) -> None:
     """The roadmap robomove builds from the imported geometry is exactly the map's 4-connected
-    grid of free cells: a plan of the scenario is a plan of the MovingAI instance."""
+    grid of free cells, whatever the robot's share of a cell: a plan of the scenario is a plan
+    of the MovingAI instance. Right-angle following is allowed once a robot fills at most half
+    of its cell (the standard MAPF rules)."""
     from robomove.graph import GridGraph
     from robomove.roadmap import build_lattice
 
     free = np.array(cells, dtype=bool)
-    s = grid_to_scenario(free, robot_size=size)
+    s = grid_to_scenario(free, robot_size=size * fill, cell=size)
+    assert s.grid == size and s.robot_size == size * fill
     assert np.array_equal(scenario_free(s), free)
     lattice = build_lattice(s, s.walls, s.blocks)
     expected = GridGraph.from_free(free)
@@ -93,7 +96,7 @@ def test_imported_lattice_is_the_grid(cells: list[list[bool]], size: float) -> N
             e = expected.neighbors[u, d]
             e_cell = None if e < 0 else tuple(expected.cells[e])
             assert w_cell == e_cell
-    assert got.right_angle_follow is False
+    assert got.right_angle_follow is (fill <= 0.5)
 
 
 def test_rectangles_merge_solid_areas() -> None:

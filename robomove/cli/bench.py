@@ -37,6 +37,14 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     imp.add_argument(
         "--robot-size", type=float, default=20.0, metavar="PX", help="pixels per cell (20)"
     )
+    imp.add_argument(
+        "--robot-fill",
+        type=float,
+        default=1.0,
+        metavar="F",
+        help="the robot's side as a fraction of a cell (1); 0.5 or less gives the standard MAPF "
+        "rules (a robot may follow another around a corner)",
+    )
     imp.add_argument("-o", "--output", metavar="OUT.rmv", help="write here instead of stdout")
     imp.set_defaults(handler=_import_handler)
 
@@ -85,6 +93,15 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="run on a Dask cluster (tcp://host:8786), or 'local' for a LocalCluster "
         "of --workers processes; needs robomove[cluster]",
     )
+    b.add_argument(
+        "--robot-fill",
+        type=float,
+        default=1.0,
+        metavar="F",
+        help="the robot's side as a fraction of a map cell (1: the robot fills it and may not "
+        "follow another around a corner; 0.5 or less: the standard MAPF rules of the C++ "
+        "reference figures)",
+    )
     b.add_argument("--memory-limit", type=int, metavar="MB", help="address space cap per run")
     b.add_argument("--csv", metavar="OUT.csv", help="write every run as a CSV row")
     b.add_argument(
@@ -106,7 +123,11 @@ def _import_handler(args: argparse.Namespace) -> int:
         from robomove.mapimport import import_movingai
 
         scenario = import_movingai(
-            args.map, args.scen, agents=args.agents, robot_size=args.robot_size
+            args.map,
+            args.scen,
+            agents=args.agents,
+            robot_size=args.robot_size * args.robot_fill,
+            cell=args.robot_size,
         )
         text = format_scenario(scenario)
         if args.output:
@@ -212,6 +233,7 @@ def _run(args: argparse.Namespace, console: Console) -> list[bench.RunRecord]:
         planners=planners,
         time_limit=args.time_limit,
         seed=args.seed,
+        robot_fill=args.robot_fill,
         want_solution=args.solutions is not None,
         memory_limit_mb=args.memory_limit,
     )
