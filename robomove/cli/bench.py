@@ -304,6 +304,9 @@ def results_table(records: Sequence[bench.RunRecord]) -> object:
         table.add_column("scen")
     table.add_column("agents", justify="right")
     table.add_column("planner")
+    fills = any(r.robot_fill != 1 for r in records)
+    if fills:  # robots smaller than a cell: at fill <= 0.5 the standard MAPF rules
+        table.add_column("fill", justify="right")
     table.add_column("status")
     refined = any(r.first_seconds is not None for r in records)
     names = ["seconds", "sum of costs", "makespan", "soc/lb"]
@@ -318,6 +321,7 @@ def results_table(records: Sequence[bench.RunRecord]) -> object:
         cells += [
             str(r.agents),
             r.planner,
+            *([f"{r.robot_fill:g}"] if fills else []),
             f"[{style.get(r.status, '')}]{r.status}[/]",
             _fmt(r.seconds, 3),
             _fmt(r.sum_of_costs, 0 if r.sum_of_costs is None or r.sum_of_costs.is_integer() else 1),
