@@ -11,11 +11,16 @@ stopped and at what ratio). Every refined plan is checked with fast_plan_violati
     .venv/bin/python bench/refine_bench.py --only random-32-32-10 --checkpoints 0.5 1 2
     .venv/bin/python bench/refine_bench.py --first lacam        # always start from LaCAM
     .venv/bin/python bench/refine_bench.py --plans /tmp/plans   # saved first plans
+    .venv/bin/python bench/refine_bench.py --standard-rules     # right-angle following allowed
+    .venv/bin/python bench/refine_bench.py --plans /tmp/plans --save-plans  # keep first plans
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import dataclasses
+import pstats
 import sys
 import time
 from pathlib import Path
@@ -86,12 +91,18 @@ def run_one(
     grid = movingai.read_map(args.bench_dir / f"{map_name}.map")
     scen = movingai.read_scen(args.bench_dir / f"{map_name}-random-1.scen")
     graph, starts, goals = movingai.instance(grid, scen, agents)
+    if args.standard_rules:
+        graph = dataclasses.replace(graph, right_angle_follow=True)
     dist = distance_table(graph, goals)
     lb = int(dist[np.arange(agents), starts].sum())
+    key = f"{map_name}_{agents}" + ("_std" if args.standard_rules else "")
     name, paths, first_s = first_plan(
-        graph, starts, goals, dist, args.first, 20.0, args.seed, args.plans, f"{map_name}_{agents}"
+        graph, starts, goals, dist, args.first, 20.0, args.seed, args.plans, key
     )
-    label = f"{map_name} {agents}"
+    if args.save_plans and args.plans is not None and paths is not None and first_s == first_s:
+        args.plans.mkdir(parents=True, exist_ok=True)
+        np.save(args.plans / f"{key}_{name}.npy", paths)
+    label = f"{map_name} {agents}" + (" std" if args.standard_rules else "")
     if paths is None:
         print(f"{label:32s} no first plan ({name}, {first_s:.2f} s)", flush=True)
         return
@@ -99,6 +110,9 @@ def run_one(
     took = "saved" if first_s != first_s else f"{first_s:.2f}s"
     cells = [f"{label:32s} {name:11s} {took:>6s}  first {soc0 / lb:.3f}"]
     # one run to the last checkpoint without the stall rule; the curve is read off its history
+    profile = cProfile.Profile() if args.profile else None
+    if profile is not None:
+        profile.enable()
     t1 = time.monotonic()
     res = refine_plan(
         graph,
@@ -109,7 +123,11 @@ def run_one(
         distances=dist,
         min_gain=0.0,
         check=False,
+        retiming=not args.no_retiming,
     )
+    if profile is not None:
+        profile.disable()
+        pstats.Stats(profile, stream=sys.stdout).sort_stats("tottime").print_stats(args.profile)
     st = res.stats
     bad = fast_plan_violations(graph, res.paths)
     if bad or not np.array_equal(res.paths[-1], goals):
@@ -122,6 +140,7 @@ def run_one(
     search_s = max(st.seconds - st.setup_seconds, 1e-9)
     cells.append(f"setup {st.setup_seconds:.2f}s {st.iterations_per_second:5.0f} it/s")
     cells.append(f"{st.effort / search_s / 1000:4.0f}k effort/s")
+    cells.append(f"{st.iterations} it ({st.improved} better, {st.failed} failed)")
     if args.stall:
         # the default stopping rule, from the first plan, with the last checkpoint as deadline
         t2 = time.monotonic()
@@ -153,6 +172,20 @@ def main(argv: list[str] | None = None) -> int:
         type=Path,
         default=None,
         help="a directory of saved first plans MAP_AGENTS_PLANNER.npy (used when present)",
+    )
+    parser.add_argument(
+        "--no-retiming", action="store_true", help="refine without tighten (retime, unloop)"
+    )
+    parser.add_argument(
+        "--save-plans", action="store_true", help="save first plans computed into --plans"
+    )
+    parser.add_argument(
+        "--standard-rules",
+        action="store_true",
+        help="right-angle following allowed (the rules of `robomove bench --robot-fill 0.5`)",
+    )
+    parser.add_argument(
+        "--profile", type=int, default=0, metavar="N", help="cProfile: print the top N functions"
     )
     args = parser.parse_args(argv)
     if not args.bench_dir.is_dir():

@@ -21,7 +21,14 @@ from robomove.errors import PlanningError
 from robomove.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
 from robomove.planners.lacam import sum_of_costs
 from robomove.planners.prioritized import _sipp, _World, solve_prioritized
-from robomove.planners.refine import RefineStats, refine_plan, stall_window
+from robomove.planners.refine import (
+    RefineStats,
+    refine_plan,
+    retime,
+    stall_window,
+    tighten,
+    unloop,
+)
 
 BENCH = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
 
@@ -79,7 +86,7 @@ def test_refined_plans_are_valid_and_no_costlier(case: Case, seed: int) -> None:
     assert costs[0] == sum_of_costs(paths, goals)
     assert costs[-1] == soc
     assert all(a > b for a, b in itertools.pairwise(costs))
-    assert stats.improved == len(costs) - 1
+    assert stats.improved + (stats.retime_gain > 0) == len(costs) - 1
     assert stats.iterations <= 60
     assert stats.stop_reason in ("lower_bound", "stalled", "iterations")
 
@@ -101,7 +108,6 @@ def test_needless_wait_is_removed() -> None:
     assert plan_violations(g, out) == []
 
 
-
 def _random_walk_plan(
     *, seed: int, rows: int, cols: int, robots: int, steps: int
 ) -> tuple[GridGraph, npt.NDArray[np.int64], npt.NDArray[np.int64]]:
@@ -119,6 +125,7 @@ def _random_walk_plan(
         out.append(list(q))
     paths = np.array(out, dtype=np.int64)
     return g, paths, paths[-1].copy()
+
 
 def test_crowded_detours_get_shorter() -> None:
     """Robots that wander before going home (a walked plan on a larger open grid) are brought
@@ -383,3 +390,144 @@ def test_refine_sipp_is_optimal_and_valid(case: Case, seed: int, weight: float) 
     full[:, i] = path + [goal] * (horizon - len(path))
     assert plan_violations(g, full) == []
     assert _sipp(world, i, start, goal, h, far, 1 << 62, bound=best - 1, **refine_policy) is None
+
+
+@st.composite
+def joint_walk_plans(draw: st.DrawFn) -> Case:
+    """A plan of random valid joint steps (all robots at once, following included when the
+    rules allow it: `right_angle_follow` is drawn) with random waits in between; the goals are
+    where it ends. Unlike `walked_plans`, robots enter nodes as others leave them."""
+    g = draw(small_grid_graphs(max_side=6))
+    g = GridGraph(g.index, g.cells, g.neighbors, draw(st.booleans()))
+    n = draw(st.integers(1, max(1, min(8, g.num_nodes - 1))))
+    cur = draw(st.permutations(range(g.num_nodes)))[:n]
+    rnd = draw(st.randoms(use_true_random=False))
+    nbr = g.neighbors.tolist()
+    rows_out = [list(cur)]
+    for _ in range(draw(st.integers(0, 25))):
+        nxt = [rnd.choice([v, *[w for w in nbr[v] if w >= 0]]) for v in cur]
+        while step_violations(g, np.asarray(cur), np.asarray(nxt)):
+            movers = [i for i in range(n) if nxt[i] != cur[i]]
+            i = rnd.choice(movers)
+            nxt[i] = cur[i]
+        rows_out.extend([list(nxt)] * draw(st.integers(1, 3)))
+        cur = nxt
+    paths = np.array(rows_out, dtype=np.int64)
+    return g, paths, paths[-1].copy()
+
+
+def _visits_of(paths: np.ndarray, i: int) -> tuple[list[int], list[int]]:
+    """Agent i's nodes with waits collapsed, and the step of arrival at each."""
+    col = paths[:, i].tolist()
+    nodes, steps = [col[0]], [0]
+    for t in range(1, len(col)):
+        if col[t] != col[t - 1]:
+            nodes.append(col[t])
+            steps.append(t)
+    return nodes, steps
+
+
+def _arrivals_of(paths: np.ndarray, goals: np.ndarray) -> list[int]:
+    return [
+        max([t + 1 for t in range(len(paths)) if paths[t, i] != goals[i]], default=0)
+        for i in range(paths.shape[1])
+    ]
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.one_of(joint_walk_plans(), walked_plans()))
+def test_retime_keeps_paths_and_order_and_is_never_later(case: Case) -> None:
+    """`retime` keeps each robot's nodes, only ever moves an arrival earlier, and the plan stays
+    valid under the graph's rules (with following allowed or not)."""
+    g, paths, goals = case
+    assert plan_violations(g, paths) == []
+    out = retime(g, paths)
+    assert plan_violations(g, out) == []
+    assert out[0].tolist() == paths[0].tolist()
+    assert out[-1].tolist() == goals.tolist()
+    for i in range(paths.shape[1]):
+        nodes, steps = _visits_of(paths, i)
+        new_nodes, new_steps = _visits_of(out, i)
+        assert new_nodes == nodes
+        assert all(a <= b for a, b in zip(new_steps, steps, strict=True))
+    assert len(out) <= len(paths)
+    # a second pass finds nothing more: every wait left is forced by the order of visits
+    assert retime(g, out).tolist() == out.tolist()
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.one_of(joint_walk_plans(), walked_plans()))
+def test_unloop_and_tighten_stay_valid_and_never_later(case: Case) -> None:
+    """`unloop` keeps the plan's length and validity and only removes round trips (each robot's
+    nodes become a subsequence, no arrival at the goal later); `tighten` likewise."""
+    g, paths, goals = case
+    before = _arrivals_of(paths, goals)
+    flat = unloop(paths)
+    assert flat.shape == paths.shape
+    assert plan_violations(g, flat) == []
+    assert flat[-1].tolist() == goals.tolist()
+    for i in range(paths.shape[1]):
+        nodes = iter(_visits_of(paths, i)[0])
+        assert all(v in nodes for v in _visits_of(flat, i)[0])  # a subsequence
+    assert all(a <= b for a, b in zip(_arrivals_of(flat, goals), before, strict=True))
+    tight = tighten(g, paths, goals, time.monotonic() + 60)
+    assert plan_violations(g, tight) == []
+    assert tight[0].tolist() == paths[0].tolist()
+    assert tight[-1].tolist() == goals.tolist()
+    assert all(a <= b for a, b in zip(_arrivals_of(tight, goals), before, strict=True))
+
+
+@pytest.mark.parametrize("follow", [False, True])
+def test_retime_follows_at_a_right_angle_only_when_allowed(follow: bool) -> None:
+    """Robot 0 goes east out of the corner, robot 1 comes up into the corner from below four
+    steps later than it could: retimed, robot 1 enters as robot 0 leaves (the standard rules)
+    or one step after (strict rules: following at a right angle overlaps)."""
+    g = GridGraph.from_free(np.ones((2, 3), dtype=bool), right_angle_follow=follow)
+    corner, east, below = int(g.index[0, 0]), int(g.index[0, 1]), int(g.index[1, 0])
+    rows = [[corner, below], [east, below]] + [[east, below]] * 4 + [[east, corner]]
+    paths = np.array(rows, dtype=np.int64)
+    out = retime(g, paths)
+    assert out.tolist() == ([[corner, below], [east, corner]] if follow else [*rows[:2], rows[-1]])
+    assert plan_violations(g, out) == []
+
+
+@pytest.mark.parametrize("follow", [False, True])
+def test_retime_keeps_a_side_step_and_its_rules(follow: bool) -> None:
+    """Two robots trade places through a side cell. Retimed, robot 0 enters the middle as robot
+    1 steps aside, and robot 1 comes back as robot 0 leaves, each in the same step with the
+    standard rules; with the strict ones (both are right-angle follows) a step later."""
+    free = np.zeros((2, 3), dtype=bool)
+    free[0, :] = True
+    free[1, 1] = True
+    g = GridGraph.from_free(free, right_angle_follow=follow)
+    a, m, b, side = (int(g.index[0, 0]), int(g.index[0, 1]), int(g.index[0, 2]), int(g.index[1, 1]))
+    rows = [[a, m], [a, side], [a, side], [m, side], [b, side], [b, side], [b, m], [b, a]]
+    paths = np.array(rows, dtype=np.int64)
+    assert plan_violations(g, paths) == []
+    out = retime(g, paths)
+    assert plan_violations(g, out) == []
+    if follow:
+        assert out.tolist() == [[a, m], [m, side], [b, m], [b, a]]
+    else:
+        assert out.tolist() == [[a, m], [a, side], [m, side], [b, side], [b, m], [b, a]]
+
+
+def test_unloop_lets_a_robot_stay_home() -> None:
+    """A robot that leaves its goal and comes back with nobody passing meanwhile now stays;
+    one whose node another robot visits meanwhile keeps its trip."""
+    g = GridGraph.from_free(np.ones((1, 4), dtype=bool))
+    v0, v1, v2, v3 = (int(g.index[0, c]) for c in range(4))
+    paths = np.array([[v0, v3], [v1, v3], [v0, v3], [v0, v2], [v0, v3]], dtype=np.int64)
+    out = unloop(paths)
+    assert out[:, 0].tolist() == [v0] * 5
+    assert out[:, 1].tolist() == [v3] * 5  # its trip to v2 and back: nobody else came by
+    free = np.zeros((2, 3), dtype=bool)
+    free[0, :] = True
+    free[1, 1] = True
+    g = GridGraph.from_free(free)
+    a, m, b, side = (int(g.index[0, 0]), int(g.index[0, 1]), int(g.index[0, 2]), int(g.index[1, 1]))
+    # robot 1 steps aside from m and back, robot 0 passes m meanwhile on its way from a to b
+    rows = [[a, m], [a, side], [m, side], [b, side], [b, m]]
+    busy = np.array(rows, dtype=np.int64)
+    assert plan_violations(g, busy) == []
+    assert unloop(busy).tolist() == busy.tolist()
