@@ -391,6 +391,9 @@ options = st.builds(
     pending_pulls=st.booleans(),
     pibt_runs=st.integers(1, 3),
     restart_rate=st.sampled_from([0.0, 0.001, 0.5, 1.0]),
+    scatter_margin=st.integers(0, 4),
+    scatter_margin_strict=st.integers(0, 4),
+    scatter_rounds=st.integers(1, 3),
 )
 
 

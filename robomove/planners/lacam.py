@@ -35,9 +35,15 @@ enters a node that another agent leaves only when both move in the same directio
   instead (the partner may not follow at a right angle), the pull is spread over two steps
   (``pending_pulls``): its node stays empty, and next step the partner enters it first and
   goes before the agent that stepped aside, so it passes before that one returns;
-- LaCAM3's scatter, simplified: every agent's shortest path is chosen among the equally short
-  ones to avoid the others' paths (above all moves others make the opposite way) and resting
-  goals; PIBT tries the path's next move first among equally near candidates;
+- LaCAM3's scatter: before the search every agent gets a path that may be up to
+  ``scatter_margin`` longer than its shortest, chosen (in random order, two rounds) to meet
+  the fewest other paths: the same node at the same time, the same edge the other way, a
+  node where another agent already rests. PIBT tries the path's next node first of all. It
+  is what closed most of the gap to the C++ LaCAM3 under the standard rules (warehouse 1000:
+  SoC/LB 2.97 -> 2.09). Under the strict rule the default is the simplified variant
+  (``scatter_margin_strict`` 0): shortest paths only, chosen among the equally short to avoid
+  the others' (above all moves others make the opposite way) and resting goals, and PIBT
+  prefers them only among equally near candidates;
 - candidates are ordered by distance to the goal, ties mostly going to free nodes, then at
   random (measured on warehouse 1000: always free first takes 3 times as long, never free
   first costs sum of costs on the small maps).
@@ -61,6 +67,7 @@ import sys
 import time
 from collections import deque
 from dataclasses import dataclass, field
+from heapq import heappop, heappush
 
 import numpy as np
 import numpy.typing as npt
@@ -83,8 +90,14 @@ class LacamOptions:
     best on the MovingAI benchmark (bench/mapf_bench.py). Completeness does not depend on them.
 
     - swap: LaCAM3's swap emulation for head-on meetings in corridors;
-    - scatter: spread the agents' shortest paths apart and let PIBT prefer them among equally
-      short moves; scatter_goal_weight is how much a path avoids resting agents' goals;
+    - scatter: spread the agents' paths apart before the search and let PIBT prefer them;
+    - scatter_margin (with right-angle following) and scatter_margin_strict (without): how
+      much longer than the shortest a scatter path may be. Above 0 the paths are LaCAM3's
+      (fewest meetings with the others' paths within the margin, PIBT takes the path's next
+      node first of all), 0 the simplified ones (shortest paths only, preferred among
+      equally near moves; scatter_goal_weight is how much they avoid resting agents' goals);
+    - scatter_rounds: at most this many rounds of LaCAM3's scatter (each replans the agents
+      whose paths still meet others'; stops early when a round does not reduce the meetings);
     - free_first: among equally near candidates, nodes nobody occupies now come first;
     - hold_freed: (without right-angle following) a node whose agent stepped aside for a
       pusher that may not follow it stays empty this step, kept for that pusher;
@@ -104,6 +117,9 @@ class LacamOptions:
     pending_pulls: bool = True
     pibt_runs: int = 1
     restart_rate: float = 0.01
+    scatter_margin: int = 10
+    scatter_margin_strict: int = 0
+    scatter_rounds: int = 2
 
 
 @dataclass(eq=False)
@@ -159,6 +175,12 @@ class _Search:
         self.scatter_keys: IntArray | None = None
         self.scatter_dirs: IntArray | None = None
         self.options = options
+        # the scatter paths' allowance over the shortest (0: shortest paths, no detours)
+        self.margin = (
+            options.scatter_margin if graph.right_angle_follow else options.scatter_margin_strict
+        )
+        self.scatter_meetings = -1
+        self.scatter_rounds = 0
         self.first_paths: IntArray | None = None
         # swap pulls left for the next step: (partner, agent that stepped aside, node)
         self.pulls: list[tuple[int, int, int]] = []  # of the last generated configuration
@@ -220,6 +242,152 @@ class _Search:
         order = np.argsort(np.array(keys, dtype=np.int64), kind="stable")
         self.scatter_keys = np.array(keys, dtype=np.int64)[order]
         self.scatter_dirs = np.array(dirs, dtype=np.int64)[order]
+
+    def build_scatter_detours(self, deadline: float) -> None:
+        """LaCAM3's scatter (after Han and Yu's space utilisation optimisation): each agent in
+        turn, in random order, takes the path to its goal at most `scatter_margin` longer
+        than the shortest that meets the fewest others' paths (same node at the same time,
+        the same edge the other way, or a node where another agent already rests), fewest
+        meetings first and then shortest; rounds go on while the meetings decrease. PIBT
+        then tries the path's next node first."""
+        n_nodes = self.graph.num_nodes
+        adj = self.adj
+        margin = self.margin
+        starts: list[int] = self.starts.tolist()
+        goals = self.goal_list
+        body: dict[int, list[int]] = {}  # t * V + v -> agents there at time t
+        rest: list[list[int]] = [[] for _ in range(n_nodes)]  # node -> arrival times (goals)
+        paths: list[list[int]] = [[] for _ in range(self.n)]
+        horizon = [0]  # the latest time step of any registered path
+
+        def cost(u: int, v: int, t: int) -> int:
+            c = 0
+            at = body.get((t + 1) * n_nodes + v)
+            if at:
+                c += len(at)
+            back = body.get((t + 1) * n_nodes + u)
+            if back:
+                fore = body.get(t * n_nodes + v)
+                if fore:
+                    c += sum(1 for j in back if j in fore)
+            for arrival in rest[v]:
+                if t + 1 > arrival:
+                    c += 1
+            return c
+
+        def meetings(i: int, path: list[int]) -> int:
+            """Meetings of agent i's path with the others' (i not registered)."""
+            c = 0
+            for t in range(len(path) - 1):
+                c += cost(path[t], path[t + 1], t)
+            last = len(path) - 1
+            g = path[-1]
+            for t in range(last + 1, horizon[0] + 1):
+                at = body.get(t * n_nodes + g)
+                if at:
+                    c += len(at)
+            return c
+
+        def enroll(i: int, path: list[int]) -> None:
+            for t, v in enumerate(path):
+                body.setdefault(t * n_nodes + v, []).append(i)
+            rest[path[-1]].append(len(path) - 1)
+            horizon[0] = max(horizon[0], len(path) - 1)
+
+        def clear(i: int, path: list[int]) -> None:
+            for t, v in enumerate(path):
+                body[t * n_nodes + v].remove(i)
+            rest[path[-1]].remove(len(path) - 1)
+
+        seen = [0] * n_nodes
+        parent = [-1] * n_nodes
+        stamp = 0
+        total = 0
+        best_total = -1
+        best_paths: list[list[int]] = paths
+        rounds = 0
+        while True:
+            rounds += 1
+            prev_total = total
+            order = self.rng.permutation(self.n).tolist()
+            expired = False
+            for i in order:
+                if time.monotonic() > deadline:
+                    expired = True
+                    break
+                if paths[i]:
+                    clear(i, paths[i])
+                    met = meetings(i, paths[i])
+                    if met == 0:
+                        enroll(i, paths[i])  # it meets nobody: leave it as it is
+                        continue
+                    total -= met
+                row = np.ascontiguousarray(self.dist[i]).data  # fast int indexing
+                s = starts[i]
+                goal = goals[i]
+                bound = row[s] + margin
+                stamp += 1
+                heap: list[tuple[int, int, int, int, int]] = [(0, row[s], 0, s, -1)]
+                while heap:
+                    c, _f, neg_g, v, par = heappop(heap)
+                    if seen[v] == stamp:
+                        continue
+                    seen[v] = stamp
+                    parent[v] = par
+                    if v == goal:
+                        break
+                    gv = -neg_g
+                    g1 = gv + 1
+                    next_base = g1 * n_nodes
+                    now_base = gv * n_nodes
+                    back = body.get(next_base + v)  # who is at v next: a swap if it comes from w
+                    for w in adj[v]:
+                        if w == s or seen[w] == stamp:
+                            continue
+                        dw = row[w]
+                        if dw + g1 > bound:
+                            continue
+                        k = c
+                        at = body.get(next_base + w)
+                        if at:
+                            k += len(at)
+                        if back:
+                            fore = body.get(now_base + w)
+                            if fore:
+                                k += sum(1 for j in back if j in fore)
+                        rw = rest[w]
+                        if rw:
+                            k += sum(1 for arrival in rw if g1 > arrival)
+                        heappush(heap, (k, g1 + dw, neg_g - 1, w, v))
+                path = [goal]
+                while path[-1] != s:
+                    path.append(parent[path[-1]])
+                path.reverse()
+                total += meetings(i, path)
+                enroll(i, path)
+                paths[i] = path
+            if best_total < 0 or total < best_total:
+                best_total = total
+                best_paths = [list(p) for p in paths]
+            if (
+                expired
+                or total == 0
+                or rounds >= self.options.scatter_rounds
+                or (rounds > 1 and total >= prev_total)
+            ):
+                break
+        self.scatter_meetings = best_total
+        self.scatter_rounds = rounds
+        nbr = self.nbr
+        keys: list[int] = []
+        dirs: list[int] = []
+        for i, path in enumerate(best_paths):
+            for t in range(len(path) - 1):
+                keys.append(i * n_nodes + path[t])
+                dirs.append(nbr[path[t]].index(path[t + 1]))
+        order_k = np.argsort(np.array(keys, dtype=np.int64), kind="stable")
+        self.scatter_keys = np.array(keys, dtype=np.int64)[order_k]
+        self.scatter_dirs = np.array(dirs, dtype=np.int64)[order_k]
 
     # ----- high-level nodes -----
 
@@ -295,7 +463,10 @@ class _Search:
             pos = np.minimum(np.searchsorted(skeys, want), len(skeys) - 1)
             hit = np.nonzero(skeys[pos] == want)[0]
             sdir = sdirs[pos[hit]]
-            key[hit, sdir] = d[hit, sdir] - 0.5
+            if self.margin > 0:
+                key[hit, sdir] = -1.0  # first of all (the path may make a detour)
+            else:
+                key[hit, sdir] = d[hit, sdir] - 0.5  # first among the equally near
         order: list[list[int]] = np.argsort(key, axis=1).tolist()
         return order
 
@@ -788,7 +959,13 @@ def solve_lacam(
     stats["lower_bound"] = int(d0.sum())
     search = _Search(graph, starts, goals, dist, rng, opts)
     if opts.scatter:
-        search.build_scatter(t_start + (deadline - t_start) / 4)
+        scatter_deadline = t_start + (deadline - t_start) / 4
+        if search.margin > 0:
+            search.build_scatter_detours(scatter_deadline)
+            stats["scatter_meetings"] = search.scatter_meetings
+            stats["scatter_rounds"] = search.scatter_rounds
+        else:
+            search.build_scatter(scatter_deadline)
         stats["scatter_seconds"] = time.monotonic() - t_start - float(stats["distance_seconds"])
     goal, status, run_stats = search.run(deadline, anytime, t_start)
     stats.update(run_stats)
