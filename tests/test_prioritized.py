@@ -211,21 +211,23 @@ def test_the_robots_own_priorities_decide_who_waits() -> None:
 def _swap_attempts(free: np.ndarray, starts: list[int], goals: list[int], stop: bool) -> int:
     graph = GridGraph.from_free(free)
     res = _solve(
-        graph, starts, goals, seconds=10, partial=False, max_attempts=4, stop_when_stuck=stop
+        graph, starts, goals, seconds=10, partial=False, max_attempts=6, stop_when_stuck=stop
     )
     assert res.status == "incomplete" and res.paths is None and res.failed
     return int(res.stats["attempts"])
 
 
 def test_stop_when_stuck_ends_retries_that_fail_as_many_robots_again() -> None:
-    # two robots swapping ends of a dead-end corridor: every attempt fails one of them
+    # two robots swapping ends of a dead-end corridor: every attempt fails one of them. The
+    # shortest-first order is retried once, fails as many, and gives way to the default order,
+    # which is retried once and fails as many again
     free = np.ones((1, 5), dtype=bool)
-    assert _swap_attempts(free, [0, 4], [4, 0], stop=False) == 4
-    assert _swap_attempts(free, [0, 4], [4, 0], stop=True) == 2
+    assert _swap_attempts(free, [0, 4], [4, 0], stop=False) == 6
+    assert _swap_attempts(free, [0, 4], [4, 0], stop=True) == 4
 
 
 def test_stop_when_stuck_ends_retries_after_an_attempt_that_fails_many() -> None:
-    # twenty such corridors, forty robots: the first attempt fails one in twenty (two) robots
+    # twenty such corridors, forty robots: an attempt fails one in twenty (two) robots
     free = np.zeros((39, 5), dtype=bool)
     free[::2] = True
     graph = GridGraph.from_free(free)
@@ -235,8 +237,9 @@ def test_stop_when_stuck_ends_retries_after_an_attempt_that_fails_many() -> None
         a, b = int(graph.index[r, 0]), int(graph.index[r, 4])
         starts += [a, b]
         goals += [b, a]
-    assert _swap_attempts(free, starts, goals, stop=False) == 4
-    assert _swap_attempts(free, starts, goals, stop=True) == 1
+    assert _swap_attempts(free, starts, goals, stop=False) == 6
+    # each of the two orders is tried once
+    assert _swap_attempts(free, starts, goals, stop=True) == 2
 
 
 def _plain_world(

@@ -36,6 +36,9 @@ PathName = Literal["prioritized", "lacam"]
 
 # the part of the time left that hybrid gives the decoupled solver
 _SHARE = 0.5
+# hybrid's prioritized attempts: shortest trips first, then the order that keeps goals out of
+# the way and two retries of it (robomove.planners.prioritized.solve_prioritized)
+ATTEMPTS = 4
 # at most this many seconds (and ten times the solving attempt's search effort) go to
 # improving the order of a prioritized solution in hybrid (robomove.planners.prioritized._polish)
 _POLISH = 1.0
@@ -92,7 +95,7 @@ def _solve(
         deadline=now + share,
         rng=rng,
         partial=False,
-        max_attempts=3,
+        max_attempts=ATTEMPTS,
         distances=dist,
         priorities=priorities,
         stop_when_stuck=True,

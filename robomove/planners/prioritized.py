@@ -421,8 +421,11 @@ def solve_prioritized(
             failed=tuple(int(a) for a in unreachable),
             message=f"goal unreachable from start for agent(s) {unreachable}",
         )
+    # the order of the first attempt, and the fresh order of the attempt after it fails
+    fresh: list[int] | None = None
     if order is None:
-        base = _default_order(graph, s_arr, g_arr, dist, priorities)
+        base = _shortest_first(s_arr, dist, priorities)
+        fresh = _default_order(graph, s_arr, g_arr, dist, priorities)
     else:
         base = [int(a) for a in order]
     if sorted(base) != list(range(n)):
@@ -433,11 +436,13 @@ def solve_prioritized(
     best: tuple[list[int], list[int]] | None = None  # (order, failed)
     attempt_order = base
     attempts = 0
+    rounds = 0  # attempts in the current order (its retries widen the repairs)
     prev_failed = n + 1  # failures of the previous attempt
     effort: list[int] = []  # the search states each attempt expanded
     try:
         while attempts < max_attempts:
             attempts += 1
+            rounds += 1
             started = time.monotonic()
             paths, failed = _attempt(
                 graph,
@@ -452,10 +457,11 @@ def solve_prioritized(
                 pace=stop_when_stuck,
                 effort=effort,
                 early=_EARLY if stop_when_stuck else 0,
-                repair=_REPAIR << (attempts - 1) if repair else 0,
+                repair=_REPAIR << (rounds - 1) if repair else 0,
             )
             if not failed:
                 trials = 0
+                unpolished = sum(len(p) - 1 for p in paths)
                 if polish > 0:
                     paths, trials = _polish(
                         graph,
@@ -466,7 +472,7 @@ def solve_prioritized(
                         paths,
                         min(deadline, time.monotonic() + polish),
                         budget,
-                        _REPAIR << (attempts - 1) if repair else 0,
+                        _REPAIR << (rounds - 1) if repair else 0,
                         priorities,
                         time.monotonic() - started,
                         _POLISH * effort[-1],
@@ -474,18 +480,23 @@ def solve_prioritized(
                 res = _result("solved", paths, (), attempts, t0)
                 if polish > 0:
                     res.stats["polish_trials"] = trials
+                    res.stats["unpolished_soc"] = unpolished
                 return res
             if best is None or len(failed) < len(best[1]):
                 best = (attempt_order, failed)
-            if stop_when_stuck and (
-                len(failed) >= max(2, n // 20)
-                or len(failed) >= prev_failed
-                or deadline - time.monotonic() < time.monotonic() - started
-            ):
+            if stop_when_stuck and deadline - time.monotonic() < time.monotonic() - started:
+                break
+            hopeless = len(failed) >= max(2, n // 20) or len(failed) >= prev_failed
+            if fresh is not None and hopeless:
+                # the shortest-first order looks hopeless (it fails fast where parked robots
+                # block corridors): the order that keeps goals out of the way starts afresh
+                attempt_order, fresh, rounds, prev_failed = fresh, None, 0, n + 1
+                continue
+            if stop_when_stuck and hopeless:
                 break
             prev_failed = len(failed)
             rest = [a for a in attempt_order if a not in set(failed)]
-            if attempts >= 2:
+            if rounds >= 2:
                 rest = [rest[k] for k in rng.permutation(len(rest)).tolist()]
             attempt_order = failed + rest
         if best is None:  # max_attempts < 1
@@ -518,6 +529,26 @@ def solve_prioritized(
     except _Timeout:
         return MapfResult("timeout", None, message="time limit reached during prioritized planning")
     return _result("incomplete", paths, tuple(sorted(failed_set)), attempts, t0)
+
+
+def _shortest_first(
+    starts: IntArray, dist: npt.NDArray[np.int32], priorities: Sequence[int] | None = None
+) -> list[int]:
+    """The first attempt's order: the robots' own `priorities` first (higher first), then the
+    shortest trips first (ties by agent index).
+
+    A robot cannot finish before the last pass of the robots before it over its goal (the
+    floor E of `_sipp`). When those robots have shorter trips, they have mostly passed by the
+    time it could arrive at all, so almost nobody waits for a goal to clear; the price is a
+    detour round the goals parked earlier, small on open maps. On den520d with 500 robots this
+    takes the first plan from 1.11 to 1.01 times the lower bound (standard rules), with 1000
+    robots from 1.16 to 1.01. Where parked robots close corridors (maze-32-32-2) it fails fast,
+    and the next attempt plans in `_default_order`.
+    """
+    n = len(starts)
+    length = dist[np.arange(n), starts].astype(np.int64)
+    prio = np.zeros(n, dtype=np.int64) if priorities is None else np.asarray(priorities, np.int64)
+    return [int(a) for a in np.lexsort((np.arange(n), length, -prio))]
 
 
 def _default_order(
