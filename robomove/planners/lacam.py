@@ -253,12 +253,15 @@ class _Search:
         n_nodes = self.graph.num_nodes
         adj = self.adj
         margin = self.margin
+        # a meeting costs this many steps of detour; above the margin, fewest meetings first
+        weight = margin + 1
         starts: list[int] = self.starts.tolist()
         goals = self.goal_list
         body: dict[int, list[int]] = {}  # t * V + v -> agents there at time t
         rest: list[list[int]] = [[] for _ in range(n_nodes)]  # node -> arrival times (goals)
         paths: list[list[int]] = [[] for _ in range(self.n)]
         horizon = [0]  # the latest time step of any registered path
+        used = [0] * n_nodes  # node -> how many registered path steps are there
 
         def cost(u: int, v: int, t: int) -> int:
             c = 0
@@ -291,15 +294,19 @@ class _Search:
         def enroll(i: int, path: list[int]) -> None:
             for t, v in enumerate(path):
                 body.setdefault(t * n_nodes + v, []).append(i)
+                used[v] += 1
             rest[path[-1]].append(len(path) - 1)
             horizon[0] = max(horizon[0], len(path) - 1)
 
         def clear(i: int, path: list[int]) -> None:
             for t, v in enumerate(path):
                 body[t * n_nodes + v].remove(i)
+                used[v] -= 1
             rest[path[-1]].remove(len(path) - 1)
 
-        seen = [0] * n_nodes
+        seen = [0] * n_nodes  # == stamp: closed in the current search
+        pushed = [0] * n_nodes  # == stamp: queued in the current search, with best_key
+        best_key = [0] * n_nodes
         parent = [-1] * n_nodes
         stamp = 0
         total = 0
@@ -325,11 +332,15 @@ class _Search:
                 row = np.ascontiguousarray(self.dist[i]).data  # fast int indexing
                 s = starts[i]
                 goal = goals[i]
-                bound = row[s] + margin
+                base = row[s]
+                bound = base + margin
                 stamp += 1
-                heap: list[tuple[int, int, int, int, int]] = [(0, row[s], 0, s, -1)]
+                # a priority queue on weight * meetings + f, then the deepest first
+                heap: list[tuple[int, int, int, int, int]] = [(0, 0, s, -1, 0)]
+                best_key[s] = 0
+                pushed[s] = stamp
                 while heap:
-                    c, _f, neg_g, v, par = heappop(heap)
+                    _key, neg_g, v, par, c = heappop(heap)
                     if seen[v] == stamp:
                         continue
                     seen[v] = stamp
@@ -348,17 +359,25 @@ class _Search:
                         if dw + g1 > bound:
                             continue
                         k = c
-                        at = body.get(next_base + w)
-                        if at:
-                            k += len(at)
-                        if back:
-                            fore = body.get(now_base + w)
-                            if fore:
-                                k += sum(1 for j in back if j in fore)
-                        rw = rest[w]
-                        if rw:
-                            k += sum(1 for arrival in rw if g1 > arrival)
-                        heappush(heap, (k, g1 + dw, neg_g - 1, w, v))
+                        if used[w]:  # some path passes w (else no look-ups)
+                            at = body.get(next_base + w)
+                            if at:
+                                k += len(at)
+                            if back:
+                                fore = body.get(now_base + w)
+                                if fore:
+                                    k += sum(1 for j in back if j in fore)
+                            rw = rest[w]
+                            if rw:
+                                k += sum(1 for arrival in rw if g1 > arrival)
+                        key = weight * k + g1 + dw
+                        if pushed[w] == stamp and best_key[w] < key:
+                            continue  # w waits in the queue with a better key
+                        pushed[w] = stamp
+                        best_key[w] = key
+                        heappush(heap, (key, -g1, w, v, k))
+                # the goal is always reached: the closed node nearest to it has a neighbour
+                # nearer still within the bound, and that one is queued
                 path = [goal]
                 while path[-1] != s:
                     path.append(parent[path[-1]])
@@ -959,7 +978,7 @@ def solve_lacam(
     stats["lower_bound"] = int(d0.sum())
     search = _Search(graph, starts, goals, dist, rng, opts)
     if opts.scatter:
-        scatter_deadline = t_start + (deadline - t_start) / 4
+        scatter_deadline = t_start + (deadline - t_start) / 2  # LaCAM3 gives it half
         if search.margin > 0:
             search.build_scatter_detours(scatter_deadline)
             stats["scatter_meetings"] = search.scatter_meetings
