@@ -12,9 +12,12 @@ twice its trip's length of states (`_sipp`): on open maps exact A* would flood t
 region the robot could reach before that step. The same search, under another policy (a cost
 bound, weighted, ties by the time to go), replans agents in robomove.planners.refine.
 
-The default order keeps parked goals out of the way: robots whose goals others cross go late,
-robots whose starts others cross go early (`_default_order`); the starts of robots not planned
-yet stay closed for the first few steps so that their owners can step aside.
+The first attempt plans the shortest trips first (`_shortest_first`): the robots before a
+robot then mostly pass its goal before it could arrive anyway, so few robots wait for a goal
+to clear. Where parked robots close corridors that order fails fast; the attempts then start
+afresh in an order that keeps parked goals out of the way: robots whose goals others cross go
+late, robots whose starts others cross go early (`_default_order`). The starts of robots not
+planned yet stay closed for the first few steps so that their owners can step aside.
 
 Prioritized planning is fast but incomplete: a robot can find itself walled in by the paths of
 the robots before it. Failed robots are retried first in a new order while time allows; what
@@ -55,7 +58,8 @@ _INF = 1 << 60
 # the clock of the attempts' pace (a module attribute so that tests can drive it)
 _clock = time.monotonic
 # with stop_when_stuck, an attempt ends after this many failures while fewer than three
-# quarters of the robots are planned
+# quarters of the robots are planned; an attempt in `_default_order` after the shortest-first
+# ones, after _EARLY - 1 (see `_attempt`)
 _EARLY = 3
 # polishing a solved plan expands at most this many times the states of the attempt that
 # solved it
@@ -372,20 +376,24 @@ def solve_prioritized(
     stop_when_stuck: bool = False,
     polish: float = 0.0,
 ) -> MapfResult:
-    """Plan agents one at a time in `order` (default: `_default_order`, see the module docstring).
+    """Plan agents one at a time in `order` (default: `_shortest_first`, then `_default_order`
+    once the attempts in that order look hopeless, see the module docstring).
 
-    `priorities` (larger is more important), when given without `order`, decide the first
-    attempt's order: higher priorities first, `_default_order`'s heuristic only among equals.
+    `priorities` (larger is more important), when given without `order`, decide both default
+    orders first: higher priorities first, the orders' own rules only among equals.
 
     Status: "solved" with every path; "incomplete" with `failed` agents (when `partial`, the
     plan keeps them at their starts and is valid for all agents, else `paths` is None);
     "infeasible" when some goal cannot be reached from its start even alone; "timeout".
     Without `partial` (the caller has a fallback), each attempt stops once one robot in twenty
     has failed.
+    An attempt looks hopeless when it fails one robot in twenty (and at least two), or no
+    fewer robots than the attempt before it in the same order; without `order`, the first
+    hopeless attempt switches to `_default_order` (its first attempt is not compared with
+    the earlier ones).
     With `stop_when_stuck` (for a caller with a faster fallback), the retries end as soon as
-    they look hopeless: an attempt fails one robot in twenty (and at least two), or fails no
-    fewer robots than the attempt before it, or took longer than the time left (the next one,
-    with wider repairs, is no faster). Measured on MovingAI maps, attempts that go on to
+    an attempt in the last order looks hopeless, or took longer than the time left (the next
+    one, with wider repairs, is no faster). Measured on MovingAI maps, attempts that go on to
     succeed fail few robots and fewer each time; those that never do stall or get worse.
     Each attempt also ends from the inside (see `_attempt`): at its third failure while fewer
     than three quarters of the robots are planned, or once its pace over the robots planned
@@ -456,7 +464,7 @@ def solve_prioritized(
                 stop_early=not partial,
                 pace=stop_when_stuck,
                 effort=effort,
-                early=_EARLY if stop_when_stuck else 0,
+                early=(_EARLY - (order is None and fresh is None)) if stop_when_stuck else 0,
                 repair=_REPAIR << (rounds - 1) if repair else 0,
             )
             if not failed:
@@ -603,8 +611,13 @@ def _attempt(
     many robots have failed while fewer than three quarters of the robots were planned:
     later robots find the space more crowded, so failures that early foretell many more. On
     the MovingAI maps (random, room, maze: scenarios 1-6; warehouse 500-1000: 1-4; den520d)
-    no pass that went on to succeed, or was followed by one that did, had more than one such
-    failure; random-32-32-10 with 400 robots has its third at about 240 of 400 planned.
+    no pass in `_default_order` that went on to succeed, or was followed by one that did, had
+    more than one such failure; random-32-32-10 with 400 robots has its third at about 240 of
+    400 planned. `solve_prioritized` therefore ends the attempts in that order at the second
+    (`_EARLY` - 1): on warehouse-10-20-10-2-1 with 1000 robots (standard rules, scenarios 1-4)
+    they now give up after 1.6-4.6 s instead of 3.6-8.6 s (machine load 2). Shortest-first
+    passes keep `_EARLY`: with 500 robots there (scenarios 1 and 4) the first one has two early
+    failures and its retry solves, 15% cheaper than the other order.
 
     With `pace`, the pass also ends (the robots not planned yet count as failed) once the
     mean time per robot so far, times the robots still to plan, says it cannot finish by
