@@ -11,7 +11,7 @@ from unittest import mock
 import numpy as np
 import numpy.typing as npt
 import pytest
-from hypothesis import given, settings
+from hypothesis import event, given, settings
 from hypothesis import strategies as st
 from strategies_mapf import small_grid_graphs
 
@@ -23,6 +23,7 @@ from robomove.planners.lacam import sum_of_costs
 from robomove.planners.prioritized import _sipp, _World, solve_prioritized
 from robomove.planners.refine import (
     RefineStats,
+    _fits,
     refine_plan,
     retime,
     stall_window,
@@ -86,7 +87,7 @@ def test_refined_plans_are_valid_and_no_costlier(case: Case, seed: int) -> None:
     assert costs[0] == sum_of_costs(paths, goals)
     assert costs[-1] == soc
     assert all(a > b for a, b in itertools.pairwise(costs))
-    assert stats.improved + (stats.retime_gain > 0) == len(costs) - 1
+    assert stats.improved + stats.retimes == len(costs) - 1
     assert stats.iterations <= 60
     assert stats.stop_reason in ("lower_bound", "stalled", "iterations")
 
@@ -531,3 +532,51 @@ def test_unloop_lets_a_robot_stay_home() -> None:
     busy = np.array(rows, dtype=np.int64)
     assert plan_violations(g, busy) == []
     assert unloop(busy).tolist() == busy.tolist()
+
+
+@settings(max_examples=120, deadline=None)
+@given(st.one_of(joint_walk_plans(), walked_plans()), st.integers(0, 2**16))
+def test_fits_agrees_with_the_rules(case: Case, seed: int) -> None:
+    """`_fits` says yes to every agent's own path around the others of a valid plan, and for a
+    path changed at random (a step replaced by a neighbour or a wait) it says yes exactly when
+    the plan with that path passes robomove.graph's rules (reaching the goal for good)."""
+    g, paths, goals = case
+    n = paths.shape[1]
+    world = _World(g, paths[0].tolist(), set())
+    arrive = [max(a, 0) for a in _arrivals_of(paths, goals)]
+    cols = paths.T.tolist()
+    for k in range(n):
+        world.reserve(k, cols[k][: arrive[k] + 1])
+    i = seed % n
+    own = world.unreserve(i)
+    assert _fits(world, i, own)
+    rng = np.random.default_rng(seed)
+    path = list(own) + [own[-1]] * int(rng.integers(0, 3))
+    t = int(rng.integers(1, len(path))) if len(path) > 1 else 0
+    if t:
+        options = [path[t - 1], *[int(w) for w in g.neighbors[path[t - 1]] if w >= 0]]
+        path[t] = options[int(rng.integers(len(options)))]
+        if (
+            t + 1 < len(path)
+            and path[t + 1] != path[t]
+            and path[t + 1] not in options_of(g, path[t])
+        ):
+            path = path[: t + 1]
+    while path[-1] != goals[i]:  # back to the goal the shortest way (the rest must still fit)
+        dist = distance_table(g, goals[i : i + 1])[0]
+        path.append(
+            next(int(w) for w in g.neighbors[path[-1]] if w >= 0 and dist[w] < dist[path[-1]])
+        )
+    while len(path) > 1 and path[-2] == path[-1]:
+        path.pop()
+    horizon = max(len(path), len(paths))
+    full = np.vstack([paths, np.repeat(paths[-1:], horizon - len(paths), axis=0)])
+    full[:, i] = path + [path[-1]] * (horizon - len(path))
+    fits = _fits(world, i, path)
+    event(f"fits {fits}")
+    assert fits == (plan_violations(g, full) == [])
+
+
+def options_of(g: GridGraph, v: int) -> list[int]:
+    """v and its neighbours."""
+    return [v, *[int(w) for w in g.neighbors[v] if w >= 0]]

@@ -105,6 +105,10 @@ _MIN_STALL = 50
 _H_EFFORT = 256
 # the heuristic tables of this many agents are kept as Python lists (one is 1 MB on den520d)
 _H_CACHE = 64
+# the search tightens the plan again (see `tighten`) after this much effort per step of the
+# sum of costs
+_RETIME_EVERY = 2
+_KEEP_OLD = 2
 
 
 @dataclass
@@ -125,7 +129,8 @@ class RefineStats:
     history: list[tuple[float, int]] = field(default_factory=list)
     weights: dict[str, float] = field(default_factory=dict)
     effort: int = 0  # expansions plus path steps (the measure of the adaptive rewards)
-    retime_gain: int = 0  # what `tighten` took off the sum of costs before the search
+    retime_gain: int = 0  # what `tighten` took off the sum of costs, in all
+    retimes: int = 0  # the times `tighten` lowered the sum of costs (each is in `history`)
 
     @property
     def iterations_per_second(self) -> float:
@@ -152,14 +157,14 @@ def _visits(paths: IntArray) -> tuple[IntArray, IntArray, IntArray, IntArray]:
     """The plan as visits, agent by agent in time order: (agent, node, step of arrival, the
     previous visit of the same node or -1). A visit is a stay at one node; waits are part of it.
     """
+    steps = len(paths)
     arrive = np.ones(paths.shape, dtype=bool)
     arrive[1:] = paths[1:] != paths[:-1]
-    t_idx, a_idx = np.nonzero(arrive)
-    order = np.lexsort((t_idx, a_idx))
-    agent = a_idx[order].astype(np.int64)
-    step = t_idx[order].astype(np.int64)
+    a_idx, t_idx = np.nonzero(arrive.T)  # agent by agent, in time order
+    agent = a_idx.astype(np.int64)
+    step = t_idx.astype(np.int64)
     node = paths[step, agent]
-    by_node = np.lexsort((step, node))
+    by_node = np.argsort(node * steps + step)
     pred = np.full(len(agent), -1, dtype=np.int64)
     same = node[by_node][1:] == node[by_node][:-1]
     pred[by_node[1:][same]] = by_node[:-1][same]
@@ -291,6 +296,40 @@ def tighten(
     return paths
 
 
+def _fits(world: _World, i: int, path: list[int]) -> bool:
+    """Whether agent i's `path` (ending at its goal for good) breaks none of the conflict rules
+    against the paths reserved in `world` (i's own taken back): no shared node, no swap, no
+    forbidden following, no node of an agent parked there, nobody at its goal afterwards."""
+    nv = world.nv
+    occ = world.occ.get
+    parked = world.parked_from
+    paths = world.paths
+    key = world.key
+    raf = world.raf
+    for t in range(1, len(path)):
+        u, v = path[t - 1], path[t]
+        j = occ(t * nv + v)
+        if (j is not None and j != i) or parked[v] <= t:
+            return False
+        if u == v:
+            continue
+        j = occ((t - 1) * nv + v)
+        if j is not None and j != i:  # j leaves v as i enters it: straight on, not to u
+            pj = paths[j]
+            x = pj[t] if t < len(pj) else pj[-1]
+            if x == u or (not raf and 2 * key[v] != key[u] + key[x]):
+                return False
+        j = occ(t * nv + u)
+        if j is not None and j != i:  # j enters u as i leaves it: straight on, not from v
+            pj = paths[j]
+            y = pj[t - 1] if t - 1 < len(pj) else pj[-1]
+            if y == v or (not raf and 2 * key[u] != key[y] + key[v]):
+                return False
+    goal, arrival = path[-1], len(path) - 1
+    times = world.busy[goal]
+    return not (times and times[-1] > arrival and occ(times[-1] * nv + goal, i) != i)
+
+
 class _Lns:
     """The state of one refinement: the reservation world, costs, adaptive weights."""
 
@@ -319,14 +358,12 @@ class _Lns:
         self.cap = budget
         self.starts: list[int] = paths[0].tolist()
         self.goals: list[int] = goals.tolist()
-        arrive = _arrivals(paths, goals)
-        self.cost = arrive
+        self.goal_arr = goals
         self.world = _World(graph, self.starts, set())
-        cols = paths.T.tolist()
-        for i in range(self.n):
-            self.world.reserve(i, cols[i][: arrive[i] + 1])
+        self.cost: list[int] = []
+        self.soc = 0
+        self.load(paths)
         self.lb: list[int] = dist[np.arange(self.n), paths[0]].tolist()
-        self.soc = sum(arrive)
         self.nbr = self.world.nbr
         degree = (graph.neighbors >= 0).sum(axis=1)
         junctions = np.nonzero(degree >= 3)[0]
@@ -338,6 +375,31 @@ class _Lns:
         self.h_weights = [1.0] * len(HEURISTICS)
         self.s_weights = [1.0] * len(SIZES)
         self.w_weights = [1.0] * len(self.search_weights)
+
+    def load(self, paths: IntArray) -> None:
+        """Make `paths` (a valid plan from the same starts to the goals) the current plan: the
+        reservations are rebuilt in bulk, as `_World.reserve` would have made them agent by
+        agent (the same occupancy, sorted busy times and parking), costs and sum of costs."""
+        world = self.world
+        nv = world.nv
+        arrive = _arrivals(paths, self.goal_arr)
+        steps = len(paths)
+        held = np.arange(steps)[:, None] <= np.asarray(arrive)[None, :]
+        t_idx, a_idx = np.nonzero(held)
+        nodes = paths[t_idx, a_idx]
+        world.occ = dict(zip((t_idx * nv + nodes).tolist(), a_idx.tolist(), strict=True))
+        by_node = np.lexsort((t_idx, nodes))
+        times = t_idx[by_node].tolist()
+        cuts = np.searchsorted(nodes[by_node], np.arange(nv + 1)).tolist()
+        world.busy = [times[cuts[v] : cuts[v + 1]] for v in range(nv)]
+        cols = paths.T.tolist()
+        world.paths = {i: cols[i][: arrive[i] + 1] for i in range(self.n)}
+        world.parked_from = [_INF] * nv
+        for i, g in enumerate(self.goals):
+            world.parked_from[g] = arrive[i]
+        world.pending = set()
+        self.cost = arrive
+        self.soc = sum(arrive)
 
     # -- neighbourhoods ------------------------------------------------------------------
 
@@ -499,6 +561,12 @@ class _Lns:
         try:
             for i in order:
                 rest_lb -= floor[i]
+                bound = old_sum - new_sum - rest_lb
+                # the old path, when it still fits around the new ones and the bound: the
+                # search need not do worse (a tighter bound) and falls back on it
+                keep = _KEEP_OLD and len(old[i]) - 1 <= bound and _fits(world, i, old[i])
+                if keep and _KEEP_OLD == 2:
+                    bound = len(old[i]) - 1
                 path = _sipp(
                     world,
                     i,
@@ -507,12 +575,14 @@ class _Lns:
                     self.heuristic(i),
                     deadline,
                     self.search_budget(),
-                    bound=old_sum - new_sum - rest_lb,
+                    bound=bound,
                     ties="to_go",
                     weight=weight,
                     tally=self.tally,
                     effort=self.effort,
                 )
+                if path is None and keep:
+                    path = old[i]
                 if path is None:
                     break
                 world.reserve(i, path)
@@ -639,22 +709,47 @@ def refine_plan(
     if n == 0:
         stats.stop_reason = "no_agents"
         return RefineResult(paths, stats)
-    work = tighten(graph, paths, goals, deadline) if retiming else paths
-    soc = int(sum(_arrivals(work, goals)))
+    tight = tighten(graph, paths, goals, deadline) if retiming else paths
+    soc = int(sum(_arrivals(tight, goals)))
     if soc < initial:
         stats.history.append((time.monotonic() - t0, soc))
         stats.retime_gain = initial - soc
-    lns = _Lns(graph, work, goals, dist, rng, expansions, tuple(search_weights))
+        stats.retimes = 1
+    lns = _Lns(graph, tight, goals, dist, rng, expansions, tuple(search_weights))
     stats.setup_seconds = time.monotonic() - t0
     # the sum of costs before each of the latest `window` iterations, for the stall rule
     window = stall_window(n, stall_iterations)
     marks: deque[int] = deque(maxlen=window)
     reason: StopReason = "deadline"
+    # tightening again: every `every` units of effort (see `_RETIME_EVERY`); the interval
+    # doubles when the last tightening bought less per unit of work than the search did
+    # meanwhile and halves (to no less than twice its work) when it bought more
+    every: int = _RETIME_EVERY * lns.soc
+    retime_at = every
+    since = (lns.soc, 0)  # the sum of costs and effort after the last tightening
     try:
         while True:
             if time.monotonic() >= deadline:
                 reason = "deadline"
                 break
+            if retiming and lns.effort[0] >= retime_at:
+                plan = lns.plan()
+                # its work, counted in visits (about one expansion's time each, with the load)
+                cells = int(np.count_nonzero(plan[1:] != plan[:-1])) + n
+                searched = (since[0] - lns.soc, lns.effort[0] - since[1])
+                cand = tighten(graph, plan, goals, deadline)
+                soc = int(sum(_arrivals(cand, goals)))
+                if soc < lns.soc:
+                    stats.retime_gain += lns.soc - soc
+                    stats.retimes += 1
+                    lns.load(cand)
+                    stats.history.append((time.monotonic() - t0, soc))
+                if (since[0] - soc - searched[0]) * searched[1] < searched[0] * cells:
+                    every *= 2
+                else:
+                    every = max(every // 2, 2 * cells)
+                since = (lns.soc, lns.effort[0])
+                retime_at = lns.effort[0] + every
             if lns.soc <= lower:
                 reason = "lower_bound"
                 break
