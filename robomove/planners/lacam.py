@@ -38,12 +38,13 @@ enters a node that another agent leaves only when both move in the same directio
 - LaCAM3's scatter: before the search every agent gets a path that may be up to
   ``scatter_margin`` longer than its shortest, chosen (in random order, two rounds) to meet
   the fewest other paths: the same node at the same time, the same edge the other way, a
-  node where another agent already rests. PIBT tries the path's next node first of all. It
-  is what closed most of the gap to the C++ LaCAM3 under the standard rules (warehouse 1000:
-  SoC/LB 2.97 -> 2.09). Under the strict rule the default is the simplified variant
-  (``scatter_margin_strict`` 0): shortest paths only, chosen among the equally short to avoid
-  the others' (above all moves others make the opposite way) and resting goals, and PIBT
-  prefers them only among equally near candidates;
+  node where another agent already rests, and without right-angle following also a move
+  into a node whose agent leaves it other than straight on. PIBT tries the path's next node
+  first of all. It is what closed most of the gap to the C++ LaCAM3 (warehouse 1000 SoC/LB
+  under the standard rules 2.97 -> 2.09, under the strict rule 4.25 -> 3.45). With a margin
+  of 0 the simplified variant of before remains: shortest paths only, chosen among the
+  equally short to avoid the others' (above all moves others make the opposite way) and
+  resting goals, preferred by PIBT only among equally near candidates;
 - candidates are ordered by distance to the goal, ties mostly going to free nodes, then at
   random (measured on warehouse 1000: always free first takes 3 times as long, never free
   first costs sum of costs on the small maps).
@@ -118,7 +119,7 @@ class LacamOptions:
     pibt_runs: int = 1
     restart_rate: float = 0.01
     scatter_margin: int = 10
-    scatter_margin_strict: int = 0
+    scatter_margin_strict: int = 10
     scatter_rounds: int = 2
 
 
@@ -247,11 +248,14 @@ class _Search:
         """LaCAM3's scatter (after Han and Yu's space utilisation optimisation): each agent in
         turn, in random order, takes the path to its goal at most `scatter_margin` longer
         than the shortest that meets the fewest others' paths (same node at the same time,
-        the same edge the other way, or a node where another agent already rests), fewest
-        meetings first and then shortest; rounds go on while the meetings decrease. PIBT
-        then tries the path's next node first."""
+        the same edge the other way, a node where another agent already rests, and without
+        right-angle following a move into a node whose agent leaves it other than straight
+        on, or out of one that an agent enters from the side), fewest meetings first and
+        then shortest. A later round replans only the agents whose paths still meet others',
+        and the rounds stop after `scatter_rounds` or when one does not reduce the meetings.
+        PIBT then tries the path's next node first. Stops at `deadline` (the paths so far
+        are kept)."""
         n_nodes = self.graph.num_nodes
-        adj = self.adj
         margin = self.margin
         # a meeting costs this many steps of detour; above the margin, fewest meetings first
         weight = margin + 1
@@ -263,17 +267,50 @@ class _Search:
         horizon = [0]  # the latest time step of any registered path
         used = [0] * n_nodes  # node -> how many registered path steps are there
 
-        def cost(u: int, v: int, t: int) -> int:
+        nbr = self.nbr
+        strict = not self.right_angle_follow
+
+        def follows(fore: list[int], back: list[int] | None, w: int, d: int, t: int) -> int:
+            """Without right-angle following: of the agents at w at time t (`fore`), those
+            that leave it at t + 1 other than straight on in direction d, while an agent
+            enters w from direction d (swaps, in `back`, are counted apart)."""
+            ahead = nbr[w][d]
             c = 0
-            at = body.get((t + 1) * n_nodes + v)
+            for j in fore:
+                pj = paths[j]
+                y = pj[t + 1] if t + 1 < len(pj) else pj[-1]
+                if y != w and y != ahead and (not back or j not in back):
+                    c += 1
+            return c
+
+        def followed(back: list[int], u: int, w: int, d: int, t: int) -> int:
+            """Without right-angle following: of the agents that enter u at t + 1 (`back`)
+            while an agent leaves it for w in direction d, those coming from elsewhere than
+            straight behind (swaps from w, and agents already at u, are counted apart)."""
+            c = 0
+            for j in back:
+                x = paths[j][t]
+                if x != w and x != u and nbr[x][d] != u:
+                    c += 1
+            return c
+
+        def cost(u: int, w: int, t: int) -> int:
+            """Meetings of a move u -> w at time t with the registered paths."""
+            c = 0
+            at = body.get((t + 1) * n_nodes + w)
             if at:
                 c += len(at)
             back = body.get((t + 1) * n_nodes + u)
-            if back:
-                fore = body.get(t * n_nodes + v)
+            fore = body.get(t * n_nodes + w)
+            if back and fore:
+                c += sum(1 for j in back if j in fore)
+            if strict:
+                d = nbr[u].index(w)
                 if fore:
-                    c += sum(1 for j in back if j in fore)
-            for arrival in rest[v]:
+                    c += follows(fore, back, w, d, t)
+                if back:
+                    c += followed(back, u, w, d, t)
+            for arrival in rest[w]:
                 if t + 1 > arrival:
                     c += 1
             return c
@@ -352,8 +389,10 @@ class _Search:
                     next_base = g1 * n_nodes
                     now_base = gv * n_nodes
                     back = body.get(next_base + v)  # who is at v next: a swap if it comes from w
-                    for w in adj[v]:
-                        if w == s or seen[w] == stamp:
+                    nv = nbr[v]
+                    for d in range(4):
+                        w = nv[d]
+                        if w < 0 or w == s or seen[w] == stamp:
                             continue
                         dw = row[w]
                         if dw + g1 > bound:
@@ -363,13 +402,17 @@ class _Search:
                             at = body.get(next_base + w)
                             if at:
                                 k += len(at)
-                            if back:
-                                fore = body.get(now_base + w)
-                                if fore:
+                            fore = body.get(now_base + w)
+                            if fore:
+                                if back:
                                     k += sum(1 for j in back if j in fore)
+                                if strict:
+                                    k += follows(fore, back, w, d, gv)
                             rw = rest[w]
                             if rw:
                                 k += sum(1 for arrival in rw if g1 > arrival)
+                        if strict and back:
+                            k += followed(back, v, w, d, gv)
                         key = weight * k + g1 + dw
                         if pushed[w] == stamp and best_key[w] < key:
                             continue  # w waits in the queue with a better key
@@ -397,7 +440,6 @@ class _Search:
                 break
         self.scatter_meetings = best_total
         self.scatter_rounds = rounds
-        nbr = self.nbr
         keys: list[int] = []
         dirs: list[int] = []
         for i, path in enumerate(best_paths):
