@@ -9,6 +9,7 @@ with `robomove.graph.fast_plan_violations` before it is counted as solved.
     .venv/bin/python bench/mapf_bench.py --only random den520d --time-limit 30
     .venv/bin/python bench/mapf_bench.py --anytime 5          # also LaCAM* refinement for 5 s
     .venv/bin/python bench/mapf_bench.py --standard-rules     # right-angle following allowed
+    .venv/bin/python bench/mapf_bench.py --scatter-margin 0   # the simplified scatter of before
 """
 
 from __future__ import annotations
@@ -98,6 +99,19 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--no-swap", action="store_true", help="LaCAM3's swap emulation off")
     parser.add_argument("--no-scatter", action="store_true", help="scatter paths off")
+    parser.add_argument(
+        "--scatter-margin",
+        type=int,
+        default=None,
+        help="how much longer than the shortest a scatter path may be (0: the simplified "
+        "scatter; default: LacamOptions' for the rules in use)",
+    )
+    parser.add_argument(
+        "--scatter-rounds",
+        type=int,
+        default=LacamOptions.scatter_rounds,
+        help="at most this many rounds of LaCAM3's scatter",
+    )
     parser.add_argument("--pibt-runs", type=int, default=1, help="PIBT runs per expansion")
     parser.add_argument(
         "--restart-rate",
@@ -128,7 +142,12 @@ def main(argv: list[str] | None = None) -> int:
         free_first=not args.no_free_first,
         hold_freed=not args.no_hold_freed,
         pending_pulls=not args.no_pending_pulls,
+        scatter_rounds=args.scatter_rounds,
     )
+    if args.scatter_margin is not None:
+        options = dataclasses.replace(
+            options, scatter_margin=args.scatter_margin, scatter_margin_strict=args.scatter_margin
+        )
     header = (
         f"{'map':<24}{'agents':>7}  {'status':<10}{'seconds':>9}{'SoC':>9}{'LB':>9}"
         f"{'SoC/LB':>8}{'LaCAM3':>8}{'makespan':>9}"

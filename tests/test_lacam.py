@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import sys
 import time
 from pathlib import Path
@@ -16,7 +17,7 @@ from strategies_mapf import small_grid_graphs
 from robomove import movingai
 from robomove.errors import PlanningError
 from robomove.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
-from robomove.planners.lacam import LacamOptions, solve_lacam, sum_of_costs
+from robomove.planners.lacam import LacamOptions, _Search, solve_lacam, sum_of_costs
 
 BENCH = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
 
@@ -420,3 +421,60 @@ def test_every_option_set_solves(
     assert status == "solved"
     assert paths is not None
     assert_valid(g, paths, starts, goals)
+
+
+def _scatter(
+    g: GridGraph, starts: list[int], goals: list[int], margin: int, rounds: int = 2, seed: int = 0
+) -> _Search:
+    """A search whose LaCAM3 scatter paths are built (margin > 0)."""
+    from robomove.distances import distance_table
+
+    opts = LacamOptions(scatter_margin=margin, scatter_margin_strict=margin, scatter_rounds=rounds)
+    table = distance_table(g, np.array(goals, dtype=np.int64))
+    search = _Search(
+        g,
+        np.array(starts, dtype=np.int64),
+        np.array(goals, dtype=np.int64),
+        table,
+        np.random.default_rng(seed),
+        opts,
+    )
+    search.build_scatter_detours(time.monotonic() + 30)
+    return search
+
+
+@settings(max_examples=60, deadline=None)
+@given(solvable(), st.integers(1, 6), st.integers(1, 3), st.integers(0, 3))
+def test_scatter_paths_are_simple_walks_within_the_margin(
+    case: tuple[GridGraph, list[int], list[int]], margin: int, rounds: int, seed: int
+) -> None:
+    g, starts, goals = case
+    search = _scatter(g, starts, goals, margin, rounds, seed)
+    assert 1 <= search.scatter_rounds <= rounds
+    for i, path in enumerate(search.scatter_paths):
+        assert path[0] == starts[i] and path[-1] == goals[i]
+        assert len(set(path)) == len(path)  # no node twice
+        for u, v in itertools.pairwise(path):
+            assert v in g.neighbors[u].tolist()
+        assert len(path) - 1 <= int(search.dist[i, starts[i]]) + margin
+    # PIBT's table: agent i at node u goes to the path's next node
+    n_nodes = g.num_nodes
+    assert search.scatter_keys is not None and search.scatter_dirs is not None
+    table = dict(zip(search.scatter_keys.tolist(), search.scatter_dirs.tolist(), strict=True))
+    for i, path in enumerate(search.scatter_paths):
+        for u, v in itertools.pairwise(path):
+            assert g.neighbors[u][table[i * n_nodes + u]] == v
+
+
+@pytest.mark.parametrize("right_angle_follow", [False, True])
+def test_scatter_detours_around_a_head_on_meeting(right_angle_follow: bool) -> None:
+    """Two robots swap ends of the middle row of a 3 x 5 grid: the straight row is the only
+    shortest path, so without a detour they meet head-on; with a margin of 2 one goes round."""
+    g = GridGraph.from_free(np.ones((3, 5), dtype=bool), right_angle_follow=right_angle_follow)
+    left, right = int(g.index[1, 0]), int(g.index[1, 4])
+    search = _scatter(g, [left, right], [right, left], margin=2)
+    assert search.scatter_meetings == 0
+    lengths = sorted(len(p) - 1 for p in search.scatter_paths)
+    assert lengths[0] >= 4 and lengths[1] == 6
+    straight = _scatter(g, [left, right], [right, left], margin=1)
+    assert straight.scatter_meetings > 0  # no detour fits in one step more

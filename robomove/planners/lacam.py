@@ -180,7 +180,8 @@ class _Search:
         self.margin = (
             options.scatter_margin if graph.right_angle_follow else options.scatter_margin_strict
         )
-        self.scatter_meetings = -1
+        self.scatter_meetings = -1  # of LaCAM3's scatter paths, when built
+        self.scatter_paths: list[list[int]] = []  # per agent its node sequence (or empty)
         self.scatter_rounds = 0
         self.first_paths: IntArray | None = None
         # swap pulls left for the next step: (partner, agent that stepped aside, node)
@@ -439,6 +440,7 @@ class _Search:
             ):
                 break
         self.scatter_meetings = best_total
+        self.scatter_paths = best_paths
         self.scatter_rounds = rounds
         keys: list[int] = []
         dirs: list[int] = []
