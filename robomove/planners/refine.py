@@ -109,6 +109,8 @@ _H_CACHE = 64
 # sum of costs
 _RETIME_EVERY = 2
 _KEEP_OLD = 2
+# the first tightening stops once a round gains less than this fraction of the sum of costs
+_TIGHT_GAIN = 0.002
 
 
 @dataclass
@@ -275,12 +277,17 @@ def unloop(paths: IntArray) -> IntArray:
 
 
 def tighten(
-    graph: GridGraph, paths: IntArray, goals: IntArray, deadline: float, rounds: int = 8
+    graph: GridGraph,
+    paths: IntArray,
+    goals: IntArray,
+    deadline: float,
+    rounds: int = 8,
+    min_gain: float = 0.0,
 ) -> IntArray:
-    """`unloop` then `retime`, repeated while the sum of costs falls (at most `rounds` times,
-    until `deadline`). On LaCAM's plans of the MovingAI maps with strict rules this is worth
-    more than seconds of LNS: random-32-32-10 400 4.82 -> 4.28 x LB in 0.06 s, warehouse 1000
-    4.16 -> 3.86 in 0.6 s."""
+    """`unloop` then `retime`, repeated while the sum of costs falls by more than `min_gain`
+    times itself (at most `rounds` times, none begun after `deadline`). On LaCAM's plans of
+    the MovingAI maps with strict rules this is worth more than seconds of LNS: random-32-32-10
+    400 4.82 -> 4.28 x LB in 0.06 s, warehouse 1000 4.16 -> 3.86 in 0.6 s."""
     soc = sum(_arrivals(paths, goals))
     for _ in range(rounds):
         if time.monotonic() >= deadline:
@@ -290,7 +297,7 @@ def tighten(
         if cost > soc:  # pragma: no cover - retime never delays a robot
             break
         paths = cand
-        if cost == soc:
+        if soc - cost <= min_gain * soc:
             break
         soc = cost
     return paths
@@ -709,7 +716,7 @@ def refine_plan(
     if n == 0:
         stats.stop_reason = "no_agents"
         return RefineResult(paths, stats)
-    tight = tighten(graph, paths, goals, deadline) if retiming else paths
+    tight = tighten(graph, paths, goals, deadline, min_gain=_TIGHT_GAIN) if retiming else paths
     soc = int(sum(_arrivals(tight, goals)))
     if soc < initial:
         stats.history.append((time.monotonic() - t0, soc))
@@ -727,12 +734,14 @@ def refine_plan(
     every: int = _RETIME_EVERY * lns.soc
     retime_at = every
     since = (lns.soc, 0)  # the sum of costs and effort after the last tightening
+    reserve = 0.0  # the seconds of the latest tightening: kept for the last one
     try:
         while True:
-            if time.monotonic() >= deadline:
+            if time.monotonic() >= deadline - reserve:
                 reason = "deadline"
                 break
             if retiming and lns.effort[0] >= retime_at:
+                reserve = time.monotonic()
                 plan = lns.plan()
                 # its work, counted in visits (about one expansion's time each, with the load)
                 cells = int(np.count_nonzero(plan[1:] != plan[:-1])) + n
@@ -750,6 +759,7 @@ def refine_plan(
                     every = max(every // 2, 2 * cells)
                 since = (lns.soc, lns.effort[0])
                 retime_at = lns.effort[0] + every
+                reserve = time.monotonic() - reserve
             if lns.soc <= lower:
                 reason = "lower_bound"
                 break
@@ -793,6 +803,14 @@ def refine_plan(
         reason = "deadline"
     out = lns.plan()
     stats.final_soc = lns.soc
+    if retiming and stats.iterations:
+        cand = tighten(graph, out, goals, deadline)
+        soc = int(sum(_arrivals(cand, goals)))
+        if soc < stats.final_soc:
+            stats.retime_gain += stats.final_soc - soc
+            stats.retimes += 1
+            stats.history.append((time.monotonic() - t0, soc))
+            out, stats.final_soc = cand, soc
     if check and (fast_plan_violations(graph, out) or not np.array_equal(out[-1], goals)):
         out = paths  # pragma: no cover - a safety net, see the docstring
         stats.final_soc = initial
