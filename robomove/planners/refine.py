@@ -535,16 +535,22 @@ class _Lns:
     # -- one iteration -------------------------------------------------------------------
 
     def replan(self, agents: list[int], deadline: float, weight: float) -> int | None:
-        """Replan `agents` in a random order; keep the new paths when their sum of costs is no
-        larger. Returns the gain (>= 0), or None when some agent found no path or the partial
-        sum exceeded the old one (the old paths are back)."""
+        """Replan `agents`, the least delayed first; keep the new paths when their sum of
+        costs is no larger. Returns the gain (>= 0), or None when some agent found no path or
+        the partial sum exceeded the old one (the old paths are back)."""
         world = self.world
         old = {i: world.unreserve(i) for i in agents}
         old_sum = sum(self.cost[i] for i in agents)
         # taking back, restoring or reserving paths and choosing the neighbourhood walk them:
         # their steps count as effort besides the expansions of the searches
         self.effort[0] += _ITERATION_EFFORT + sum(len(p) for p in old.values())
+        # the least delayed first (ties in a random order): they mostly find their old way
+        # again, and the delayed ones then search around them. Measured against a random
+        # order (the paper's), 5 s, 2 seeds: room-32-32-4 200 strict 2.64 -> 2.47 x LB,
+        # random-32-32-10 400 3.58 -> 3.53 (strict) and 1.84 -> 1.79 (std), warehouse 1000 std
+        # 2.134 -> 2.119; the most delayed first was worse than random (3.13 on room)
         order = [agents[k] for k in self.rng.permutation(len(agents)).tolist()]
+        order.sort(key=lambda a: self.cost[a] - self.lb[a])
         # each agent's earliest final arrival: its distance, and the step after the last
         # visit of its goal by an agent outside the neighbourhood (more reservations can only
         # make it later); when these already add up to more than before, give up at once
