@@ -24,8 +24,8 @@ from robomove import movingai
 from robomove.bench import SPEED_CARD
 from robomove.distances import distance_table
 from robomove.graph import fast_plan_violations
+from robomove.planners import lattice
 from robomove.planners.lacam import sum_of_costs
-from robomove.planners.lattice import ATTEMPTS
 from robomove.planners.prioritized import solve_prioritized
 
 BENCH_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
@@ -49,7 +49,9 @@ def run_one(
         graph = dataclasses.replace(graph, right_angle_follow=True)
     dist = distance_table(graph, goals)
     lb = int(dist[np.arange(len(starts)), starts].sum())
-    limit = 0.5 + 0.025 * agents if share is None else share  # hybrid's share of 20 s
+    # hybrid's share under `robomove bench -t 20` (about a second goes to the lattice and the
+    # distance tables first)
+    limit = min(lattice._SHARE * 19.0, 0.5 + 0.025 * agents) if share is None else share
     t0 = time.monotonic()
     res = solve_prioritized(
         graph,
@@ -58,7 +60,7 @@ def run_one(
         deadline=t0 + limit,
         rng=np.random.default_rng(seed),
         partial=False,
-        max_attempts=ATTEMPTS,
+        max_attempts=lattice.ATTEMPTS,
         distances=dist,
         stop_when_stuck=True,
         polish=polish,

@@ -34,8 +34,9 @@ __all__ = ["HybridPlanner", "LacamPlanner", "PrioritizedPlanner", "solve_on_latt
 
 PathName = Literal["prioritized", "lacam"]
 
-# the part of the time left that hybrid gives the decoupled solver
-_SHARE = 0.5
+# the part of the time left that hybrid gives the decoupled solver (its attempts that fail
+# mostly give up early; den520d with 1000 robots under strict rules needs 4-7 s of it at load 2)
+_SHARE = 0.6
 # hybrid's prioritized attempts: shortest trips first, then the order that keeps goals out of
 # the way and two retries of it (robomove.planners.prioritized.solve_prioritized)
 ATTEMPTS = 4
@@ -81,11 +82,11 @@ def _solve(
         return res, "prioritized"
     if method == "lacam":
         return _lacam(graph, starts, goals, deadline, rng), "lacam"
-    # hybrid: the decoupled solver gets three tries (each stops early when it goes badly, or
-    # when its pace says it cannot finish in time; the retries end when an attempt fails many
-    # robots, no fewer than the one before, or took longer than the time left) and half the
-    # time left, at most half a second plus 25 ms per robot (den520d with 1000 robots needs
-    # about 6 s); LaCAM, much faster in a crowd but with longer plans, the rest
+    # hybrid: the decoupled solver gets `ATTEMPTS` tries (each stops early when it goes badly,
+    # or when its pace says it cannot finish in time; the retries end when an attempt in the
+    # last order fails many robots, no fewer than the one before, or took longer than the time
+    # left) and `_SHARE` of the time left, at most half a second plus 25 ms per robot; LaCAM,
+    # much faster in a crowd but with longer plans, the rest
     now = time.monotonic()
     share = min(max(0.0, deadline - now) * _SHARE, 0.5 + 0.025 * len(starts))
     first = solve_prioritized(

@@ -14,10 +14,12 @@ bound, weighted, ties by the time to go), replans agents in robomove.planners.re
 
 The first attempt plans the shortest trips first (`_shortest_first`): the robots before a
 robot then mostly pass its goal before it could arrive anyway, so few robots wait for a goal
-to clear. Where parked robots close corridors that order fails fast; the attempts then start
-afresh in an order that keeps parked goals out of the way: robots whose goals others cross go
-late, robots whose starts others cross go early (`_default_order`). The starts of robots not
-planned yet stay closed for the first few steps so that their owners can step aside.
+to clear; its searches are weighted a little (`_WEIGHT`), since the robots planned last detour
+round many parked ones. Where parked robots close corridors that order fails fast; the
+attempts then start afresh in an order that keeps parked goals out of the way: robots whose
+goals others cross go late, robots whose starts others cross go early (`_default_order`).
+The starts of robots not planned yet stay closed for the first few steps so that their
+owners can step aside.
 
 Prioritized planning is fast but incomplete: a robot can find itself walled in by the paths of
 the robots before it. Failed robots are retried first in a new order while time allows; what
@@ -67,6 +69,11 @@ _POLISH = 10
 # a robot's search waiting for its goal to clear gives up one step of optimality after this
 # many expansions per step of its trip, plus this many (see _sipp)
 _PATIENCE = [2, 32]
+# the weight of the heuristic in the searches of the shortest-first attempts (see _sipp): on
+# den520d with 1000 robots (standard rules) 1.1 cuts the states expanded from 800k to 314k
+# (9.2 s to 3.7 s at load 2.8) for a sum of costs of 1.019 instead of 1.013 times the lower bound
+# (strict rules: 1.17M to 547k states, 1.029 to 1.037)
+_WEIGHT = 1.1
 
 
 class _Timeout(Exception):
@@ -87,6 +94,7 @@ class _World:
         self.parked_from: list[int] = [_INF] * self.nv
         self.pending: set[int] = set(starts)  # starts of the robots not planned yet
         self.expanded = 0  # search states expanded by _sipp in this world (a measure of effort)
+        self.weight = 1.0  # the heuristic's weight in the robots' searches (`_plan_one`)
         # busy[v]: the sorted times at which some robot is at v (the safe intervals of v are
         # the gaps, cut off at parked_from[v])
         self.busy: list[list[int]] = [[] for _ in range(self.nv)]
@@ -170,7 +178,10 @@ def _sipp(
       looks at E + 1: tens of thousands of states on an open map. So after `patience`
       expansions (default `_patience(h[start])`, 0: never) the floor E is raised by one step,
       and again after as many more: the answer is then at most that many steps later than the
-      best possible, and the search stays proportionate to the trip.
+      best possible, and the search stays proportionate to the trip. With `weight` w > 1 the
+      key is max(g + w * h, E) (weighted A*: an arrival at most about w times the best, found
+      deep first instead of after the whole plateau of equally short detours round the robots
+      parked on the way): prioritized's shortest-first attempts use w = `_WEIGHT`.
     - ``ties="to_go"`` (refinement, robomove.planners.refine): with r = max(g + h, E) - g the
       least time still to go, f = g + `weight` * r, ties by r (the states that have already
       waited for the goal first, rather than the whole space-time region before E by h); the
@@ -212,8 +223,11 @@ def _sipp(
     parent: dict[int, int] = {}
     # (f, tie, arrival, node, interval end, key): among equal f the state nearest the goal
     # (tie h) or with the least time to go (tie r)
+    weighted = weight != 1.0 and not to_go
     heap: list[tuple[float, int, int, int, int, int]] = [
-        (weight * f0, f0, 0, start, end0, key0) if to_go else (f0, h[start], 0, start, end0, key0)
+        (weight * f0, f0, 0, start, end0, key0)
+        if to_go
+        else (max(weight * h[start], floor) if weighted else f0, h[start], 0, start, end0, key0)
     ]
     expansions = 0
     check_at = 256  # the next expansion count at which the deadline is checked
@@ -321,6 +335,9 @@ def _sipp(
                         if to_go:
                             rem = fw - found
                             push(heap, (found + weight * rem, rem, found, w, end_w, nkey))
+                        elif weighted:
+                            kw = found + weight * hw
+                            push(heap, (kw if kw > floor else floor, hw, found, w, end_w, nkey))
                         else:
                             push(heap, (fw, hw, found, w, end_w, nkey))
                 if end_w >= _INF:
@@ -452,6 +469,10 @@ def solve_prioritized(
             attempts += 1
             rounds += 1
             started = time.monotonic()
+            # the shortest-first attempts search weighted (`_WEIGHT`); the attempts in the
+            # other order, exactly, and end at their second early failure (see `_attempt`)
+            first_order = order is None and fresh is not None
+            weight = _WEIGHT if first_order else 1.0
             paths, failed = _attempt(
                 graph,
                 s_arr,
@@ -464,8 +485,11 @@ def solve_prioritized(
                 stop_early=not partial,
                 pace=stop_when_stuck,
                 effort=effort,
-                early=(_EARLY - (order is None and fresh is None)) if stop_when_stuck else 0,
+                early=(_EARLY if first_order or order is not None else _EARLY - 1)
+                if stop_when_stuck
+                else 0,
                 repair=_REPAIR << (rounds - 1) if repair else 0,
+                weight=weight,
             )
             if not failed:
                 trials = 0
@@ -484,6 +508,7 @@ def solve_prioritized(
                         priorities,
                         time.monotonic() - started,
                         _POLISH * effort[-1],
+                        weight,
                     )
                 res = _result("solved", paths, (), attempts, t0)
                 if polish > 0:
@@ -603,6 +628,7 @@ def _attempt(
     early: int = 0,
     fixed: Sequence[tuple[int, list[int]]] = (),
     effort: list[int] | None = None,
+    weight: float = 1.0,
 ) -> tuple[list[list[int]], list[int]]:
     """One pass in `order`; agents in `static` stand still. Returns paths and failed agents
     (with `stop_early`, the pass ends once one robot in twenty has failed).
@@ -633,6 +659,7 @@ def _attempt(
     """
     s_list = starts.tolist()
     world = _World(graph, s_list, static)
+    world.weight = weight
     failed: list[int] = []
     planned: list[int] = []  # in priority order
     for j, fixed_path in fixed:
@@ -706,9 +733,9 @@ def _plan_one(
     """Agent i's path around the reservations (first with the start guard, then without)."""
     h = dist[i].tolist()
     world.pending.discard(start)
-    path = _sipp(world, i, start, goal, h, deadline, budget, _GUARD)
+    path = _sipp(world, i, start, goal, h, deadline, budget, _GUARD, weight=world.weight)
     if path is None and _GUARD:
-        path = _sipp(world, i, start, goal, h, deadline, budget)
+        path = _sipp(world, i, start, goal, h, deadline, budget, weight=world.weight)
     return path
 
 
@@ -779,6 +806,7 @@ def _polish(
     priorities: Sequence[int] | None,
     trial_seconds: float,
     effort: int = _INF,
+    weight: float = 1.0,
 ) -> tuple[list[list[int]], int]:
     """Improve a solved plan by changing the order; returns the best paths and the trials run.
 
@@ -852,6 +880,7 @@ def _polish(
                 repair=repair,
                 fixed=[(a, paths[a]) for a in new[:cut]],
                 effort=spent,
+                weight=weight,
             )
         except _Timeout:
             break
