@@ -50,7 +50,7 @@ from robomove.graph import GridGraph, IntArray, MapfResult
 __all__ = ["solve_prioritized"]
 
 # the starts of robots not planned yet are closed to the others for this many steps
-_GUARD = 4
+_GUARD = 2
 # a robot that fails takes back the plans of at most this many robots in its way, once
 _REPAIR = 4
 # ... and may do so this many times (a displaced robot that cannot replan at once waits its turn
