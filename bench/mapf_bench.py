@@ -109,8 +109,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--scatter-rounds",
         type=int,
-        default=LacamOptions.scatter_rounds,
-        help="at most this many rounds of LaCAM3's scatter",
+        default=None,
+        help="at most this many rounds of LaCAM3's scatter (default: LacamOptions' for the "
+        "rules in use)",
     )
     parser.add_argument("--pibt-runs", type=int, default=1, help="PIBT runs per expansion")
     parser.add_argument(
@@ -142,8 +143,11 @@ def main(argv: list[str] | None = None) -> int:
         free_first=not args.no_free_first,
         hold_freed=not args.no_hold_freed,
         pending_pulls=not args.no_pending_pulls,
-        scatter_rounds=args.scatter_rounds,
     )
+    if args.scatter_rounds is not None:
+        options = dataclasses.replace(
+            options, scatter_rounds=args.scatter_rounds, scatter_rounds_strict=args.scatter_rounds
+        )
     if args.scatter_margin is not None:
         options = dataclasses.replace(
             options, scatter_margin=args.scatter_margin, scatter_margin_strict=args.scatter_margin

@@ -395,6 +395,8 @@ options = st.builds(
     scatter_margin=st.integers(0, 4),
     scatter_margin_strict=st.integers(0, 4),
     scatter_rounds=st.integers(1, 3),
+    scatter_rounds_strict=st.integers(1, 3),
+    scatter_enough=st.sampled_from([0.0, 0.5, 100.0]),
 )
 
 
@@ -429,7 +431,12 @@ def _scatter(
     """A search whose LaCAM3 scatter paths are built (margin > 0)."""
     from robomove.distances import distance_table
 
-    opts = LacamOptions(scatter_margin=margin, scatter_margin_strict=margin, scatter_rounds=rounds)
+    opts = LacamOptions(
+        scatter_margin=margin,
+        scatter_margin_strict=margin,
+        scatter_rounds=rounds,
+        scatter_rounds_strict=rounds,
+    )
     table = distance_table(g, np.array(goals, dtype=np.int64))
     search = _Search(
         g,

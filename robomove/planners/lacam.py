@@ -98,7 +98,12 @@ class LacamOptions:
       node first of all), 0 the simplified ones (shortest paths only, preferred among
       equally near moves; scatter_goal_weight is how much they avoid resting agents' goals);
     - scatter_rounds: at most this many rounds of LaCAM3's scatter (each replans the agents
-      whose paths still meet others'; stops early when a round does not reduce the meetings);
+      whose paths still meet others'; stops early when a round does not reduce the meetings,
+      and after the second when no more than scatter_enough meetings per agent remain:
+      measured, a third round then costs a second on den520d 1000 and gains nothing, while
+      where many remain it gains 1-4 %: room-32-32-4 200, warehouse 500); scatter_rounds_strict
+      likewise without right-angle following (a third round there: as many losses as gains,
+      and on random-32-32-10 400 a slower search);
     - free_first: among equally near candidates, nodes nobody occupies now come first;
     - hold_freed: (without right-angle following) a node whose agent stepped aside for a
       pusher that may not follow it stays empty this step, kept for that pusher;
@@ -120,7 +125,9 @@ class LacamOptions:
     restart_rate: float = 0.01
     scatter_margin: int = 10
     scatter_margin_strict: int = 10
-    scatter_rounds: int = 2
+    scatter_rounds: int = 3
+    scatter_rounds_strict: int = 2
+    scatter_enough: float = 0.5
 
 
 @dataclass(eq=False)
@@ -182,6 +189,7 @@ class _Search:
         )
         self.scatter_meetings = -1  # of LaCAM3's scatter paths, when built
         self.scatter_paths: list[list[int]] = []  # per agent its node sequence (or empty)
+        self.scatter_history: list[int] = []  # the meetings after each round
         self.scatter_rounds = 0
         self.first_paths: IntArray | None = None
         # swap pulls left for the next step: (partner, agent that stepped aside, node)
@@ -260,6 +268,11 @@ class _Search:
         margin = self.margin
         # a meeting costs this many steps of detour; above the margin, fewest meetings first
         weight = margin + 1
+        max_rounds = (
+            self.options.scatter_rounds
+            if self.right_angle_follow
+            else self.options.scatter_rounds_strict
+        )
         starts: list[int] = self.starts.tolist()
         goals = self.goal_list
         body: dict[int, list[int]] = {}  # t * V + v -> agents there at time t
@@ -429,14 +442,16 @@ class _Search:
                 total += meetings(i, path)
                 enroll(i, path)
                 paths[i] = path
+            self.scatter_history.append(total)
             if best_total < 0 or total < best_total:
                 best_total = total
                 best_paths = [list(p) for p in paths]
             if (
                 expired
                 or total == 0
-                or rounds >= self.options.scatter_rounds
+                or rounds >= max_rounds
                 or (rounds > 1 and total >= prev_total)
+                or (rounds >= 2 and total <= self.options.scatter_enough * self.n)
             ):
                 break
         self.scatter_meetings = best_total
