@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--share", type=float, default=None, help="seconds for prioritized (default: hybrid's)"
     )
-    parser.add_argument("--polish", type=float, default=1.0, help="polish seconds (hybrid: 1)")
+    parser.add_argument("--polish", type=float, default=lattice._POLISH, help="polish seconds")
     parser.add_argument("--standard-rules", action="store_true", help="right-angle following")
     args = parser.parse_args(argv)
     header = (

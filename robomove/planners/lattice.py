@@ -41,8 +41,12 @@ _SHARE = 0.6
 # the way and two retries of it (robomove.planners.prioritized.solve_prioritized)
 ATTEMPTS = 4
 # at most this many seconds (and ten times the solving attempt's search effort) go to
-# improving the order of a prioritized solution in hybrid (robomove.planners.prioritized._polish)
-_POLISH = 1.0
+# improving the order of a prioritized solution in hybrid (robomove.planners.prioritized._polish).
+# Off: with the shortest trips first few robots wait for a goal to clear, polishing gained
+# 0.4-1% (random-32-32-10 400 std: 1.659 -> 1.652) for up to a second, and the refinement that
+# follows makes up for it (final sums of costs with and without it within the noise of the
+# time-cut refinement); random 400 std's first plan: 1.88 s with it, 0.82 s without (load 2.2)
+_POLISH = 0.0
 # hybrid refines its first plan for at most this part of the time left (the stall rule of
 # robomove.planners.refine usually ends it much earlier)
 _REFINE_SHARE = 0.5
