@@ -100,8 +100,9 @@ class LacamOptions:
     - scatter_rounds: at most this many rounds of LaCAM3's scatter (each replans the agents
       whose paths still meet others'; stops early when a round does not reduce the meetings,
       and after the second when no more than scatter_enough meetings per agent remain:
-      measured, a third round then costs a second on den520d 1000 and gains nothing, while
-      where many remain it gains 1-4 %: room-32-32-4 200, warehouse 500); scatter_rounds_strict
+      measured, a third round then costs a second on den520d 1000 (0.1 per agent) and gains
+      nothing, 0.15 s on random-32-32-10 400 (1.4) for 0.5 %, while room-32-32-4 200 (3.5)
+      gains 4 % and warehouse 1000 (3.1) 1 %); scatter_rounds_strict
       likewise without right-angle following (a third round there: as many losses as gains,
       and on random-32-32-10 400 a slower search);
     - free_first: among equally near candidates, nodes nobody occupies now come first;
@@ -127,7 +128,7 @@ class LacamOptions:
     scatter_margin_strict: int = 10
     scatter_rounds: int = 3
     scatter_rounds_strict: int = 2
-    scatter_enough: float = 0.5
+    scatter_enough: float = 1.5
 
 
 @dataclass(eq=False)
