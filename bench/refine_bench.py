@@ -13,6 +13,7 @@ stopped and at what ratio). Every refined plan is checked with fast_plan_violati
     .venv/bin/python bench/refine_bench.py --plans /tmp/plans   # saved first plans
     .venv/bin/python bench/refine_bench.py --standard-rules     # right-angle following allowed
     .venv/bin/python bench/refine_bench.py --plans /tmp/plans --save-plans  # keep first plans
+    .venv/bin/python bench/refine_bench.py --cpu  # checkpoints in CPU seconds (for A/B under load)
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ import dataclasses
 import pstats
 import sys
 import time
+import types
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +34,8 @@ from robomove import movingai
 from robomove.bench import SPEED_CARD
 from robomove.distances import distance_table
 from robomove.graph import GridGraph, fast_plan_violations
+from robomove.planners import prioritized as prioritized_module
+from robomove.planners import refine as refine_module
 from robomove.planners.lacam import solve_lacam, sum_of_costs
 from robomove.planners.prioritized import solve_prioritized
 from robomove.planners.refine import refine_plan
@@ -82,6 +87,18 @@ def first_plan(
     return "lacam", res.paths, time.monotonic() - t0
 
 
+def _cpu_clock(restore: bool = False) -> Callable[[], float]:
+    """With --cpu the refinement's clock (its deadline, its searches' deadline checks and its
+    history) is this process's CPU time instead of time.monotonic: on a machine shared with
+    other benchmarks a CPU second buys about the same work whatever the load, so that A/B
+    comparisons repeat to about 0.01-0.05 x LB instead of 0.1. `restore` puts the real clock
+    back. A bench-only device: the library reads time.monotonic, as it must for deadlines."""
+    clock = time if restore else types.SimpleNamespace(monotonic=time.process_time)
+    setattr(refine_module, "time", clock)  # noqa: B010 - the modules' `time`, swapped
+    setattr(prioritized_module, "time", clock)  # noqa: B010
+    return time.monotonic if restore else time.process_time
+
+
 def run_one(
     map_name: str,
     agents: int,
@@ -113,7 +130,8 @@ def run_one(
     profile = cProfile.Profile() if args.profile else None
     if profile is not None:
         profile.enable()
-    t1 = time.monotonic()
+    clock = _cpu_clock() if args.cpu else time.monotonic
+    t1 = clock()
     res = refine_plan(
         graph,
         paths,
@@ -125,6 +143,8 @@ def run_one(
         check=False,
         retiming=not args.no_retiming,
     )
+    if args.cpu:
+        _cpu_clock(restore=True)
     if profile is not None:
         profile.disable()
         pstats.Stats(profile, stream=sys.stdout).sort_stats("tottime").print_stats(args.profile)
@@ -143,7 +163,8 @@ def run_one(
     cells.append(f"{st.iterations} it ({st.improved} better, {st.failed} failed)")
     if args.stall:
         # the default stopping rule, from the first plan, with the last checkpoint as deadline
-        t2 = time.monotonic()
+        clock = _cpu_clock() if args.cpu else time.monotonic
+        t2 = clock()
         res = refine_plan(
             graph,
             paths,
@@ -152,6 +173,8 @@ def run_one(
             rng=np.random.default_rng(args.seed),
             distances=dist,
         )
+        if args.cpu:
+            _cpu_clock(restore=True)
         st = res.stats
         cells.append(f"rule: {st.stop_reason} at {st.seconds:.2f}s {st.final_soc / lb:.3f}")
     cells.append(f"(C++ {cpp:.2f})")
@@ -172,6 +195,11 @@ def main(argv: list[str] | None = None) -> int:
         type=Path,
         default=None,
         help="a directory of saved first plans MAP_AGENTS_PLANNER.npy (used when present)",
+    )
+    parser.add_argument(
+        "--cpu",
+        action="store_true",
+        help="time the refinement in CPU seconds (repeatable A/B on a loaded machine)",
     )
     parser.add_argument(
         "--no-retiming", action="store_true", help="refine without tighten (retime, unloop)"
