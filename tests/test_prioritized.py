@@ -17,6 +17,7 @@ from robomove.planners.prioritized import (
     _attempt,
     _default_order,
     _polish,
+    _shortest_first,
     _sipp,
     _Timeout,
     _World,
@@ -319,6 +320,122 @@ def test_patience_never_beats_the_exact_search_and_stays_valid(
     assert len(patient) >= len(exact)
     assert patient[0] == starts[last] and patient[-1] == goals[last]
     assert plan_violations(graph, _padded([*plans, patient])) == []
+
+
+@settings(max_examples=40, deadline=None)
+@given(instances(), st.sampled_from([1.1, 1.5, 2.0]))
+def test_a_weighted_search_stays_within_its_weight_of_the_exact_one(
+    inst: tuple[GridGraph, np.ndarray, np.ndarray], weight: float
+) -> None:
+    # the same reservations as above; without patience, weighted A* (key g + w * h) arrives
+    # at most w times later than the exact search, and finds a path exactly when it does
+    graph, starts_arr, goals_arr = inst
+    starts, goals = starts_arr.tolist(), goals_arr.tolist()
+    dist = distance_table(graph, goals_arr)
+    if dist[len(starts) - 1, starts[-1]] < 0:
+        return  # the last robot cannot reach its goal at all
+    world = _World(graph, starts, set())
+    plans: list[list[int]] = []
+    for i in range(len(starts) - 1):
+        path = _sipp(world, i, starts[i], goals[i], dist[i].tolist(), time.monotonic() + 10, 10**6)
+        if path is not None:
+            world.reserve(i, path)
+            plans.append(path)
+    last = len(starts) - 1
+    h = dist[last].tolist()
+    deadline = time.monotonic() + 10
+    exact = _sipp(world, last, starts[last], goals[last], h, deadline, 10**6, patience=0)
+    quick = _sipp(
+        world, last, starts[last], goals[last], h, deadline, 10**6, patience=0, weight=weight
+    )
+    assert (exact is None) == (quick is None)
+    if exact is None or quick is None:
+        return
+    assert len(exact) - 1 <= len(quick) - 1 <= weight * (len(exact) - 1)
+    assert quick[0] == starts[last] and quick[-1] == goals[last]
+    assert plan_violations(graph, _padded([*plans, quick])) == []
+
+
+@given(st.lists(st.integers(0, 30), min_size=1, max_size=12), st.data())
+def test_shortest_first_orders_by_priority_then_trip_length(
+    lengths: list[int], data: st.DataObject
+) -> None:
+    n = len(lengths)
+    prio = data.draw(st.lists(st.integers(0, 2), min_size=n, max_size=n))
+    # a table whose row k holds robot k's trip length at its start node k
+    dist = np.zeros((n, n), dtype=np.int32)
+    dist[np.arange(n), np.arange(n)] = lengths
+    starts = np.arange(n)
+    order = _shortest_first(starts, dist, prio)
+    assert sorted(order) == list(range(n))
+    assert order == sorted(range(n), key=lambda k: (-prio[k], lengths[k], k))
+    assert _shortest_first(starts, dist) == sorted(range(n), key=lambda k: (lengths[k], k))
+
+
+def _pockets(pairs: int) -> tuple[GridGraph, list[int], list[int]]:
+    """`pairs` corridors of five cells with a pocket under the fourth. In each, robot A (in the
+    pocket) has the short trip to the middle of the corridor, robot B the long one from its
+    east end to its west end, through A's goal: B must pass before A parks."""
+    free = np.zeros((3 * pairs, 5), dtype=bool)
+    for k in range(pairs):
+        free[3 * k, :] = True
+        free[3 * k + 1, 3] = True
+    graph = GridGraph.from_free(free)
+    idx = graph.index
+    starts: list[int] = []
+    goals: list[int] = []
+    for k in range(pairs):
+        r = 3 * k
+        starts += [int(idx[r + 1, 3]), int(idx[r, 4])]
+        goals += [int(idx[r, 2]), int(idx[r, 0])]
+    return graph, starts, goals
+
+
+def test_a_hopeless_shortest_first_attempt_gives_way_to_the_default_order() -> None:
+    # shortest trips first, each A parks before its B can pass: both Bs fail (one robot in
+    # twenty, and at least two: hopeless); the next attempt plans in _default_order, which
+    # puts each A (whose goal a B crosses) after its B, and solves
+    graph, starts, goals = _pockets(2)
+    dist = distance_table(graph, np.asarray(goals))
+    assert _shortest_first(np.asarray(starts), dist) == [0, 2, 1, 3]
+    assert _default_order(graph, np.asarray(starts), np.asarray(goals), dist) == [1, 3, 0, 2]
+    first = _solve(graph, starts, goals, order=[0, 2, 1, 3], max_attempts=1, repair=False)
+    assert first.status == "incomplete" and first.failed == (1, 3)
+    res = _solve(graph, starts, goals, max_attempts=2, repair=False)
+    assert res.status == "solved" and res.stats["attempts"] == 2
+    assert res.paths is not None and plan_violations(graph, res.paths) == []
+    # hybrid's way (no partial plan): an attempt ends at its first failure, so the first one
+    # fails one robot; its retry (that robot first) fails one again, and gives way too
+    for stop in (False, True):
+        res = _solve(
+            graph, starts, goals, partial=False, max_attempts=3, repair=False, stop_when_stuck=stop
+        )
+        assert res.status == "solved" and res.stats["attempts"] == 3
+        assert res.paths is not None and plan_violations(graph, res.paths) == []
+
+
+def test_the_shortest_first_attempts_are_weighted_and_the_others_end_sooner(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    seen: list[tuple[int, float]] = []
+    real = prioritized._attempt
+
+    def spy(*args: Any, **kwargs: Any) -> tuple[list[list[int]], list[int]]:
+        seen.append((kwargs["early"], kwargs["weight"]))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(prioritized, "_attempt", spy)
+    graph, starts, goals = _pockets(2)
+    res = _solve(
+        graph, starts, goals, partial=False, max_attempts=3, repair=False, stop_when_stuck=True
+    )
+    assert res.status == "solved"
+    w, early = prioritized._WEIGHT, prioritized._EARLY
+    assert w > 1.0
+    assert seen == [(early, w), (early, w), (early - 1, 1.0)]
+    seen.clear()
+    _solve(graph, starts, goals, order=[1, 3, 0, 2], partial=False, stop_when_stuck=True)
+    assert seen == [(early, 1.0)]  # an order given: searched exactly, the usual early rule
 
 
 def _corridors_and_crowd(extra: int) -> tuple[GridGraph, list[int], list[int], list[int]]:
