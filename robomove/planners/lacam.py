@@ -36,8 +36,8 @@ enters a node that another agent leaves only when both move in the same directio
   (``pending_pulls``): its node stays empty, and next step the partner enters it first and
   goes before the agent that stepped aside, so it passes before that one returns;
 - LaCAM3's scatter: before the search every agent gets a path that may be up to
-  ``scatter_margin`` longer than its shortest, chosen (in random order, two rounds) to meet
-  the fewest other paths: the same node at the same time, the same edge the other way, a
+  ``scatter_margin`` longer than its shortest, chosen (in random order, two or three rounds)
+  to meet the fewest other paths: the same node at the same time, the same edge the other way, a
   node where another agent already rests, and without right-angle following also a move
   into a node whose agent leaves it other than straight on. PIBT tries the path's next node
   first of all. It is what closed most of the gap to the C++ LaCAM3 (warehouse 1000 SoC/LB
@@ -262,9 +262,10 @@ class _Search:
         right-angle following a move into a node whose agent leaves it other than straight
         on, or out of one that an agent enters from the side), fewest meetings first and
         then shortest. A later round replans only the agents whose paths still meet others',
-        and the rounds stop after `scatter_rounds` or when one does not reduce the meetings.
-        PIBT then tries the path's next node first. Stops at `deadline` (the paths so far
-        are kept)."""
+        and the rounds stop after `scatter_rounds` (`scatter_rounds_strict`), when one does
+        not reduce the meetings, or after the second when at most `scatter_enough` meetings
+        per agent remain. PIBT then tries the path's next node first. Stops at `deadline`
+        (the paths so far are kept)."""
         n_nodes = self.graph.num_nodes
         margin = self.margin
         # a meeting costs this many steps of detour; above the margin, fewest meetings first
@@ -407,7 +408,7 @@ class _Search:
                     nv = nbr[v]
                     for d in range(4):
                         w = nv[d]
-                        if w < 0 or w == s or seen[w] == stamp:
+                        if w < 0 or seen[w] == stamp:  # (the start is closed first)
                             continue
                         dw = row[w]
                         if dw + g1 > bound:
