@@ -284,6 +284,7 @@ class _Search:
         used = [0] * n_nodes  # node -> how many registered path steps are there
 
         nbr = self.nbr
+        moves = [[(d, w) for d, w in enumerate(row[:4]) if w >= 0] for row in nbr]
         strict = not self.right_angle_follow
 
         def follows(fore: list[int], back: list[int] | None, w: int, d: int, t: int) -> int:
@@ -405,10 +406,8 @@ class _Search:
                     next_base = g1 * n_nodes
                     now_base = gv * n_nodes
                     back = body.get(next_base + v)  # who is at v next: a swap if it comes from w
-                    nv = nbr[v]
-                    for d in range(4):
-                        w = nv[d]
-                        if w < 0 or seen[w] == stamp:  # (the start is closed first)
+                    for d, w in moves[v]:
+                        if seen[w] == stamp:  # (the start is closed first)
                             continue
                         dw = row[w]
                         if dw + g1 > bound:
@@ -421,14 +420,26 @@ class _Search:
                             fore = body.get(now_base + w)
                             if fore:
                                 if back:
-                                    k += sum(1 for j in back if j in fore)
+                                    for j in back:
+                                        if j in fore:
+                                            k += 1
                                 if strict:
-                                    k += follows(fore, back, w, d, gv)
+                                    ahead = nbr[w][d]  # `follows`, inlined
+                                    for j in fore:
+                                        pj = paths[j]
+                                        y = pj[g1] if g1 < len(pj) else pj[-1]
+                                        if y != w and y != ahead and (not back or j not in back):
+                                            k += 1
                             rw = rest[w]
                             if rw:
-                                k += sum(1 for arrival in rw if g1 > arrival)
+                                for arrival in rw:
+                                    if g1 > arrival:
+                                        k += 1
                         if strict and back:
-                            k += followed(back, v, w, d, gv)
+                            for j in back:  # `followed`, inlined
+                                x = paths[j][gv]
+                                if x != w and x != v and nbr[x][d] != v:
+                                    k += 1
                         key = weight * k + g1 + dw
                         if pushed[w] == stamp and best_key[w] < key:
                             continue  # w waits in the queue with a better key
