@@ -1050,7 +1050,8 @@ def solve_lacam(
     stats["lower_bound"] = int(d0.sum())
     search = _Search(graph, starts, goals, dist, rng, opts)
     if opts.scatter:
-        scatter_deadline = t_start + (deadline - t_start) / 2  # LaCAM3 gives it half
+        now = time.monotonic()
+        scatter_deadline = now + (deadline - now) / 2  # LaCAM3 gives it half the time left
         if search.margin > 0:
             search.build_scatter_detours(scatter_deadline)
             stats["scatter_meetings"] = search.scatter_meetings
