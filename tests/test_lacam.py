@@ -485,3 +485,27 @@ def test_scatter_detours_around_a_head_on_meeting(right_angle_follow: bool) -> N
     assert lengths[0] >= 4 and lengths[1] == 6
     straight = _scatter(g, [left, right], [right, left], margin=1)
     assert straight.scatter_meetings > 0  # no detour fits in one step more
+
+
+def test_scatter_cut_short_by_its_deadline_still_solves() -> None:
+    """A scatter whose deadline has passed leaves agents without paths (PIBT then goes by
+    distance alone); the search still solves the instance."""
+    g = GridGraph.from_free(np.ones((4, 6), dtype=bool))
+    starts, goals = [0, 1, 2, 3], [23, 22, 21, 20]
+    from robomove.distances import distance_table
+
+    search = _Search(
+        g,
+        np.array(starts, dtype=np.int64),
+        np.array(goals, dtype=np.int64),
+        distance_table(g, np.array(goals, dtype=np.int64)),
+        np.random.default_rng(0),
+        LacamOptions(),
+    )
+    search.build_scatter_detours(time.monotonic() - 1)
+    assert search.scatter_paths == [[], [], [], []]
+    assert search.scatter_keys is not None and len(search.scatter_keys) == 0
+    goal, status, _ = search.run(time.monotonic() + 10, False, time.monotonic())
+    assert status == "solved" and goal is not None
+    assert search.first_paths is not None
+    assert_valid(g, search.first_paths, starts, goals)
