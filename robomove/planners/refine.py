@@ -2,10 +2,22 @@
 
 Follows Li et al., "Anytime Multi-Agent Path Finding via Large Neighborhood Search" (IJCAI
 2021): repeatedly choose a *neighbourhood* of a few agents, take back their paths, replan them
-one by one in a random order by safe interval path planning (SIPP) around everyone else, and
-keep the new paths when the neighbourhood's sum of costs did not get worse (else restore the
-old ones). Every accepted step keeps the plan valid under robomove.graph's strict conflict
-rules, so the plan can be handed out at any time.
+one by one (the least delayed first) by safe interval path planning (SIPP) around everyone
+else, and keep the new paths when the neighbourhood's sum of costs did not get worse (else
+restore the old ones). Every accepted step keeps the plan valid under robomove.graph's
+conflict rules, so the plan can be handed out at any time.
+
+Tightening (`tighten`, before the search, again and again during it, and once at its end):
+the plan's temporal plan graph keeps each robot's sequence of nodes and each node's sequence of
+visitors, and `retime` moves every robot as early as those orders allow (waits nothing forces
+disappear, and so do the steps they cost every robot held up behind them); `unloop` first
+turns round trips back to a node nobody visited meanwhile into waits. Neither makes any robot
+arrive later, both are numpy passes over the plan (0.01 s on random-32-32-10 with 400 robots,
+0.1-0.3 s on warehouse with 1000), and on crowded first plans they are worth more than
+seconds of search: the LNS replans a few robots at a time with everyone else's timing fixed,
+while a tightening moves everyone at once. The interval between tightenings is counted in
+effort (deterministic); it doubles when the last one bought less per unit of work than the
+search did meanwhile and halves when it bought more.
 
 Neighbourhoods (the paper's section 4.2, simplified):
 
@@ -35,7 +47,11 @@ neighbourhood that cannot win is given up at once), and the search is weighted (
 f = t + w * time to go, w in 1.2..2, ties by least time to go, no patience): with the exact
 heuristic, plain A* expands the whole plateau of equally good states each time a crowd delays
 the agent, which on den520d cost up to a second per agent. Its expansions are capped by an
-adaptive budget (`_Lns.search_budget`) and counted into the effort.
+adaptive budget (`_Lns.search_budget`) and counted into the effort. When a replanned agent's
+old path still fits around the new paths of the agents replanned before it (`_fits`), the
+search's bound is that path's cost and the old path is its fallback: the iteration goes on
+instead of failing, and the search ends sooner (crowded warehouse plans: most iterations used to
+fail on a search run to its budget).
 
 The semantics of the replanning are those of prioritized planning: agents outside the
 neighbourhood keep their paths and park at their goals forever once they arrive; a replanned
@@ -46,8 +62,9 @@ larger than that of the input.
 Stopping rule (`refine_plan`): at the deadline, at the lower bound (no plan can be cheaper), or
 when the search has stalled: the last W iterations lowered the sum of costs by less than
 `min_gain` (0.001) times it, where W = `stall_window(n)` = 4 n for n agents, at least 50 (or
-`stall_iterations` when given). Only the deadline reads the clock, so for a given seed the plan
-is the same on any machine unless the deadline cuts the run short. Four iterations per agent
+`stall_iterations` when given). Only the deadline reads the clock (the search's, and whether a
+tightening round still fits before it), so for a given seed the plan is the same on any machine
+unless the deadline cuts the run short. Four iterations per agent
 (the agent-based neighbourhoods give every delayed agent a few turns) let the rule wait through
 the slow start of large instances (500 robots: 2000 iterations, half a minute at 70 a second)
 and the long tail of medium ones (random-32-32-10 100: stalled at 1.053 of the lower bound
@@ -111,6 +128,8 @@ _RETIME_EVERY = 2
 _KEEP_OLD = 2
 # the first tightening stops once a round gains less than this fraction of the sum of costs
 _TIGHT_GAIN = 0.002
+# a generous estimate of a tightening round's seconds per cell of the plan (measured 0.1-0.3 us)
+_ROUND_SECONDS_PER_CELL = 1e-6
 
 
 @dataclass
@@ -285,12 +304,15 @@ def tighten(
     min_gain: float = 0.0,
 ) -> IntArray:
     """`unloop` then `retime`, repeated while the sum of costs falls by more than `min_gain`
-    times itself (at most `rounds` times, none begun after `deadline`). On LaCAM's plans of
-    the MovingAI maps with strict rules this is worth more than seconds of LNS: random-32-32-10
-    400 4.82 -> 4.28 x LB in 0.06 s, warehouse 1000 4.16 -> 3.86 in 0.6 s."""
+    times itself: at most `rounds` times, and no round begun that would likely end after
+    `deadline`. On LaCAM's plans of the MovingAI maps with strict rules this is worth more
+    than seconds of LNS: random-32-32-10 400 4.82 -> 4.28 x LB in 0.06 s, warehouse 1000
+    4.16 -> 3.86 in 0.6 s."""
     soc = sum(_arrivals(paths, goals))
     for _ in range(rounds):
-        if time.monotonic() >= deadline:
+        # a round takes about 0.3 us per plan cell (0.2 s on warehouse 1000 x 600 steps):
+        # none is begun that would end after the deadline
+        if time.monotonic() + _ROUND_SECONDS_PER_CELL * paths.size >= deadline:
             break
         cand = retime(graph, unloop(paths))
         cost = sum(_arrivals(cand, goals))
