@@ -414,14 +414,14 @@ def test_a_hopeless_shortest_first_attempt_gives_way_to_the_default_order() -> N
         assert res.paths is not None and plan_violations(graph, res.paths) == []
 
 
-def test_the_shortest_first_attempts_are_weighted_and_the_others_end_sooner(
+def test_the_shortest_first_attempts_are_weighted_and_guarded_longer_the_others_end_sooner(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    seen: list[tuple[int, float]] = []
+    seen: list[tuple[int, float, int]] = []
     real = prioritized._attempt
 
     def spy(*args: Any, **kwargs: Any) -> tuple[list[list[int]], list[int]]:
-        seen.append((kwargs["early"], kwargs["weight"]))
+        seen.append((kwargs["early"], kwargs["weight"], kwargs["guard"]))
         return real(*args, **kwargs)
 
     monkeypatch.setattr(prioritized, "_attempt", spy)
@@ -431,11 +431,13 @@ def test_the_shortest_first_attempts_are_weighted_and_the_others_end_sooner(
     )
     assert res.status == "solved"
     w, early = prioritized._WEIGHT, prioritized._EARLY
+    first, later = prioritized._GUARD_FIRST, prioritized._GUARD
     assert w > 1.0
-    assert seen == [(early, w), (early, w), (early - 1, 1.0)]
+    assert seen == [(early, w, first), (early, w, first), (early - 1, 1.0, later)]
     seen.clear()
     _solve(graph, starts, goals, order=[1, 3, 0, 2], partial=False, stop_when_stuck=True)
-    assert seen == [(early, 1.0)]  # an order given: searched exactly, the usual early rule
+    # an order given: searched exactly, the usual early rule and start guard
+    assert seen == [(early, 1.0, later)]
 
 
 def _corridors_and_crowd(extra: int) -> tuple[GridGraph, list[int], list[int], list[int]]:
