@@ -24,6 +24,7 @@ from robomove.planners.prioritized import _sipp, _World, solve_prioritized
 from robomove.planners.refine import (
     RefineStats,
     _fits,
+    _Lns,
     refine_plan,
     retime,
     stall_window,
@@ -580,3 +581,26 @@ def test_fits_agrees_with_the_rules(case: Case, seed: int) -> None:
 def options_of(g: GridGraph, v: int) -> list[int]:
     """v and its neighbours."""
     return [v, *[int(w) for w in g.neighbors[v] if w >= 0]]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.one_of(joint_walk_plans(), walked_plans()))
+def test_bulk_load_builds_the_world_reserve_would(case: Case) -> None:
+    """`_Lns.load` (the reservations rebuilt with numpy after a tightening) gives the same
+    occupancy, busy times, parking and paths as reserving each agent's path one by one."""
+    g, paths, goals = case
+    n = paths.shape[1]
+    dist = distance_table(g, goals)
+    lns = _Lns(g, paths, goals, dist, np.random.default_rng(0), 100, (1.5,))
+    world = _World(g, paths[0].tolist(), set())
+    arrive = _arrivals_of(paths, goals)
+    cols = paths.T.tolist()
+    for i in range(n):
+        world.reserve(i, cols[i][: arrive[i] + 1])
+    assert lns.world.occ == world.occ
+    assert lns.world.busy == world.busy
+    assert lns.world.parked_from == world.parked_from
+    assert lns.world.paths == world.paths
+    assert lns.world.pending == world.pending
+    assert lns.cost == arrive
+    assert lns.soc == sum(arrive)
