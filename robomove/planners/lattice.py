@@ -37,8 +37,9 @@ PathName = Literal["prioritized", "lacam"]
 # the part of the time left that hybrid gives the decoupled solver (its attempts that fail
 # mostly give up early; den520d with 1000 robots under strict rules needs 4-7 s of it at load 2)
 _SHARE = 0.6
-# hybrid's prioritized attempts: shortest trips first, then the order that keeps goals out of
-# the way and two retries of it (robomove.planners.prioritized.solve_prioritized)
+# hybrid's prioritized attempts: shortest trips first (retried while the failures fall), then
+# the order that keeps goals out of the way, retried likewise
+# (robomove.planners.prioritized.solve_prioritized)
 ATTEMPTS = 4
 # at most this many seconds (and ten times the solving attempt's search effort) go to
 # improving the order of a prioritized solution in hybrid (robomove.planners.prioritized._polish).
