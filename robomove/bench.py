@@ -436,9 +436,11 @@ def run_spec(spec: RunSpec) -> RunRecord:
     except MemoryError:
         return _with_memory(RunRecord.for_spec(spec, "error", "out of memory"))
     except Exception as exc:  # a crash of a planner is a result of the benchmark too
-        if spec.memory_limit_mb and isinstance(exc, SystemError):
+        if spec.memory_limit_mb and isinstance(exc, SystemError | SyntaxError):
             # Under an address-space limit CPython can report a failed allocation as a
-            # SystemError ("returned NULL without setting an exception") instead of MemoryError.
+            # SystemError ("returned NULL without setting an exception") instead of MemoryError,
+            # or, when it happens while a module is being compiled, as a SyntaxError. The
+            # message keeps the original error.
             return _with_memory(
                 RunRecord.for_spec(spec, "error", f"out of memory ({type(exc).__name__}: {exc})")
             )
