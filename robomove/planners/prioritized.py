@@ -248,6 +248,11 @@ def _sipp(
         _f, _h, t0, v, end_v, key = pop(heap)
         if best[key] != t0:
             continue
+        if _f < floor and not to_go:
+            # keyed before the floor was last raised: it now ties with the states at the floor
+            # (the same order as re-keying the whole heap at the raise, for a fraction of it)
+            push(heap, (floor, _h, t0, v, end_v, key))
+            continue
         if goal_at <= _f:
             # "h": no state left can arrive earlier; "to_go": this is the goal's last interval
             # (the first state popped with f >= goal_at: its f is goal_at, its time to go 0)
@@ -259,8 +264,6 @@ def _sipp(
             # those one step above it, and go by h
             raise_at += step
             floor = max(floor, int(_f)) + 1
-            heap = [(floor if e[0] < floor else e[0], *e[1:]) for e in heap]
-            heapq.heapify(heap)
         if expansions >= check_at:
             check_at += 256
             if time.monotonic() > deadline:
