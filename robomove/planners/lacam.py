@@ -192,6 +192,7 @@ class _Search:
         self.scatter_paths: list[list[int]] = []  # per agent its node sequence (or empty)
         self.scatter_history: list[int] = []  # the meetings after each round
         self.scatter_rounds = 0
+        self.scatter_kept = 0  # replanned agents that kept their old scatter path
         self.first_paths: IntArray | None = None
         # swap pulls left for the next step: (partner, agent that stepped aside, node)
         self.pulls: list[tuple[int, int, int]] = []  # of the last generated configuration
@@ -367,6 +368,7 @@ class _Search:
         best_total = -1
         best_paths: list[list[int]] = paths
         rounds = 0
+        kept = 0  # replanned agents whose old path no new one beat (the search was cut)
         while True:
             rounds += 1
             prev_total = total
@@ -376,13 +378,22 @@ class _Search:
                 if time.monotonic() > deadline:
                     expired = True
                     break
-                if paths[i]:
-                    clear(i, paths[i])
-                    met = meetings(i, paths[i])
+                old = paths[i]
+                # keys above the old path's are never popped before a path at least as good
+                # is found: they are not queued (and if none is, the old path stays)
+                cut = _BIG
+                met = 0
+                if old:
+                    clear(i, old)
+                    met = meetings(i, old)
                     if met == 0:
-                        enroll(i, paths[i])  # it meets nobody: leave it as it is
+                        enroll(i, old)  # it meets nobody: leave it as it is
                         continue
                     total -= met
+                    moves_met = 0
+                    for t in range(len(old) - 1):
+                        moves_met += cost(old[t], old[t + 1], t)
+                    cut = weight * moves_met + len(old) - 1
                 row = np.ascontiguousarray(self.dist[i]).data  # fast int indexing
                 s = starts[i]
                 goal = goals[i]
@@ -393,6 +404,7 @@ class _Search:
                 heap: list[tuple[int, int, int, int, int]] = [(0, 0, s, -1, 0)]
                 best_key[s] = 0
                 pushed[s] = stamp
+                found = False
                 while heap:
                     _key, neg_g, v, par, c = heappop(heap)
                     if seen[v] == stamp:
@@ -400,12 +412,15 @@ class _Search:
                     seen[v] = stamp
                     parent[v] = par
                     if v == goal:
+                        found = True
                         break
                     gv = -neg_g
                     g1 = gv + 1
                     next_base = g1 * n_nodes
                     now_base = gv * n_nodes
                     back = body.get(next_base + v)  # who is at v next: a swap if it comes from w
+                    # where the agents entering v come from (the strict rule's `followed`)
+                    came = [paths[j][gv] for j in back] if strict and back else None
                     for d, w in moves[v]:
                         if seen[w] == stamp:  # (the start is closed first)
                             continue
@@ -435,17 +450,21 @@ class _Search:
                                 for arrival in rw:
                                     if g1 > arrival:
                                         k += 1
-                        if strict and back:
-                            for j in back:  # `followed`, inlined
-                                x = paths[j][gv]
+                        if came:
+                            for x in came:  # `followed`, inlined
                                 if x != w and x != v and nbr[x][d] != v:
                                     k += 1
                         key = weight * k + g1 + dw
-                        if pushed[w] == stamp and best_key[w] < key:
-                            continue  # w waits in the queue with a better key
+                        if key > cut or (pushed[w] == stamp and best_key[w] < key):
+                            continue  # beyond the old path, or w waits with a better key
                         pushed[w] = stamp
                         best_key[w] = key
                         heappush(heap, (key, -g1, w, v, k))
+                if not found:
+                    total += met
+                    enroll(i, old)
+                    kept += 1
+                    continue
                 # the goal is always reached: the closed node nearest to it has a neighbour
                 # nearer still within the bound, and that one is queued
                 path = [goal]
@@ -470,6 +489,7 @@ class _Search:
         self.scatter_meetings = best_total
         self.scatter_paths = best_paths
         self.scatter_rounds = rounds
+        self.scatter_kept = kept
         keys: list[int] = []
         dirs: list[int] = []
         for i, path in enumerate(best_paths):
