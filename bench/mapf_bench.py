@@ -113,6 +113,11 @@ def main(argv: list[str] | None = None) -> int:
         help="at most this many rounds of LaCAM3's scatter (default: LacamOptions' for the "
         "rules in use)",
     )
+    parser.add_argument(
+        "--scatter-ties",
+        action="store_true",
+        help="scatter paths only break ties among equally near candidates (not first of all)",
+    )
     parser.add_argument("--pibt-runs", type=int, default=1, help="PIBT runs per expansion")
     parser.add_argument(
         "--restart-rate",
@@ -143,6 +148,7 @@ def main(argv: list[str] | None = None) -> int:
         free_first=not args.no_free_first,
         hold_freed=not args.no_hold_freed,
         pending_pulls=not args.no_pending_pulls,
+        scatter_first=not args.scatter_ties,
     )
     if args.scatter_rounds is not None:
         options = dataclasses.replace(

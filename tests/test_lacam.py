@@ -397,6 +397,8 @@ options = st.builds(
     scatter_rounds=st.integers(1, 3),
     scatter_rounds_strict=st.integers(1, 3),
     scatter_enough=st.sampled_from([0.0, 0.5, 100.0]),
+    scatter_first=st.booleans(),
+    scatter_crowded_strict=st.sampled_from([0.0, 0.5, 100.0]),
 )
 
 
@@ -509,3 +511,29 @@ def test_scatter_cut_short_by_its_deadline_still_solves() -> None:
     assert status == "solved" and goal is not None
     assert search.first_paths is not None
     assert_valid(g, search.first_paths, starts, goals)
+
+
+@pytest.mark.parametrize("right_angle_follow", [False, True])
+def test_crowded_scatter_falls_back_to_shortest_paths(right_angle_follow: bool) -> None:
+    """Without right-angle following, a scatter that leaves more meetings per agent than
+    scatter_crowded_strict is replaced by the simplified one (shortest paths as tie-breaks);
+    under the standard rules it is kept. Both plans pass the checker."""
+    g = GridGraph.from_free(np.ones((3, 5), dtype=bool), right_angle_follow=right_angle_follow)
+    left, right = int(g.index[1, 0]), int(g.index[1, 4])
+    starts, goals = [left, right], [right, left]
+    for crowded, expect in ((0.0, not right_angle_follow), (100.0, False)):
+        opts = LacamOptions(
+            scatter_margin=1, scatter_margin_strict=1, scatter_crowded_strict=crowded
+        )
+        r = solve_lacam(
+            g,
+            np.array(starts, dtype=np.int64),
+            np.array(goals, dtype=np.int64),
+            deadline=time.monotonic() + 10,
+            rng=np.random.default_rng(0),
+            options=opts,
+        )
+        assert int(r.stats["scatter_meetings"]) > 0  # a margin of 1 cannot avoid the meeting
+        assert ("scatter_crowded" in r.stats) == expect
+        assert r.status == "solved" and r.paths is not None
+        assert_valid(g, r.paths, starts, goals)

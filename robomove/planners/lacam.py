@@ -105,6 +105,13 @@ class LacamOptions:
       gains 4 % and warehouse 1000 (3.1) 1 %); scatter_rounds_strict
       likewise without right-angle following (a third round there: as many losses as gains,
       and on random-32-32-10 400 a slower search);
+    - scatter_first: PIBT tries the next node of an agent's scatter path first of all (else
+      only among equally near candidates; measured, warehouse 500 strict 1.68 -> 2.12);
+    - scatter_crowded_strict: without right-angle following, when LaCAM3's scatter leaves
+      more than this many meetings per agent, its paths are too entangled to be followed
+      first of all and the simplified scatter (shortest paths, ties only) replaces them
+      (measured, strict rule, seeds 0-5 SoC/LB: maze-32-32-2 100, 6.8-7.2 meetings per
+      agent, 2.73 -> 2.45; room-32-32-4 200, 5.6-5.8, keeps its detours: 5.29, 5.66 without);
     - free_first: among equally near candidates, nodes nobody occupies now come first;
     - hold_freed: (without right-angle following) a node whose agent stepped aside for a
       pusher that may not follow it stays empty this step, kept for that pusher;
@@ -129,6 +136,8 @@ class LacamOptions:
     scatter_rounds: int = 3
     scatter_rounds_strict: int = 2
     scatter_enough: float = 1.5
+    scatter_first: bool = True
+    scatter_crowded_strict: float = 6.3
 
 
 @dataclass(eq=False)
@@ -574,7 +583,7 @@ class _Search:
             pos = np.minimum(np.searchsorted(skeys, want), len(skeys) - 1)
             hit = np.nonzero(skeys[pos] == want)[0]
             sdir = sdirs[pos[hit]]
-            if self.margin > 0:
+            if self.margin > 0 and self.options.scatter_first:
                 key[hit, sdir] = -1.0  # first of all (the path may make a detour)
             else:
                 key[hit, sdir] = d[hit, sdir] - 0.5  # first among the equally near
@@ -1076,6 +1085,12 @@ def solve_lacam(
             search.build_scatter_detours(scatter_deadline)
             stats["scatter_meetings"] = search.scatter_meetings
             stats["scatter_rounds"] = search.scatter_rounds
+            stats["scatter_kept"] = search.scatter_kept
+            crowded = opts.scatter_crowded_strict * n
+            if not graph.right_angle_follow and search.scatter_meetings > crowded:
+                search.margin = 0  # PIBT takes the paths below as tie-breaks only
+                search.build_scatter(scatter_deadline)
+                stats["scatter_crowded"] = 1
         else:
             search.build_scatter(scatter_deadline)
         stats["scatter_seconds"] = time.monotonic() - t_start - float(stats["distance_seconds"])
