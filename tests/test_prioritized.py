@@ -220,11 +220,11 @@ def _swap_attempts(free: np.ndarray, starts: list[int], goals: list[int], stop: 
 
 def test_stop_when_stuck_ends_retries_that_fail_as_many_robots_again() -> None:
     # two robots swapping ends of a dead-end corridor: every attempt fails one of them. The
-    # shortest-first order is retried once, fails as many, and gives way to the default order,
-    # which is retried once and fails as many again
+    # shortest-first order fails more than one robot in a hundred and gives way at once to
+    # the default order, which is retried once and fails as many again
     free = np.ones((1, 5), dtype=bool)
     assert _swap_attempts(free, [0, 4], [4, 0], stop=False) == 6
-    assert _swap_attempts(free, [0, 4], [4, 0], stop=True) == 4
+    assert _swap_attempts(free, [0, 4], [4, 0], stop=True) == 3
 
 
 def test_stop_when_stuck_ends_retries_after_an_attempt_that_fails_many() -> None:
@@ -405,23 +405,23 @@ def test_a_hopeless_shortest_first_attempt_gives_way_to_the_default_order() -> N
     assert res.status == "solved" and res.stats["attempts"] == 2
     assert res.paths is not None and plan_violations(graph, res.paths) == []
     # hybrid's way (no partial plan): an attempt ends at its first failure, so the first one
-    # fails one robot; its retry (that robot first) fails one again, and gives way too
+    # fails one robot, more than one in a hundred: it gives way too
     for stop in (False, True):
         res = _solve(
-            graph, starts, goals, partial=False, max_attempts=3, repair=False, stop_when_stuck=stop
+            graph, starts, goals, partial=False, max_attempts=2, repair=False, stop_when_stuck=stop
         )
-        assert res.status == "solved" and res.stats["attempts"] == 3
+        assert res.status == "solved" and res.stats["attempts"] == 2
         assert res.paths is not None and plan_violations(graph, res.paths) == []
 
 
-def test_the_shortest_first_attempts_are_weighted_and_guarded_longer_the_others_end_sooner(
+def test_the_shortest_first_attempts_are_weighted_and_the_others_end_sooner(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    seen: list[tuple[int, float, int]] = []
+    seen: list[tuple[int, float]] = []
     real = prioritized._attempt
 
     def spy(*args: Any, **kwargs: Any) -> tuple[list[list[int]], list[int]]:
-        seen.append((kwargs["early"], kwargs["weight"], kwargs["guard"]))
+        seen.append((kwargs["early"], kwargs["weight"]))
         return real(*args, **kwargs)
 
     monkeypatch.setattr(prioritized, "_attempt", spy)
@@ -431,13 +431,39 @@ def test_the_shortest_first_attempts_are_weighted_and_guarded_longer_the_others_
     )
     assert res.status == "solved"
     w, early = prioritized._WEIGHT, prioritized._EARLY
-    first, later = prioritized._GUARD_FIRST, prioritized._GUARD
     assert w > 1.0
-    assert seen == [(early, w, first), (early, w, first), (early - 1, 1.0, later)]
+    assert seen == [(early, w), (early - 1, 1.0)]
     seen.clear()
     _solve(graph, starts, goals, order=[1, 3, 0, 2], partial=False, stop_when_stuck=True)
-    # an order given: searched exactly, the usual early rule and start guard
-    assert seen == [(early, 1.0, later)]
+    assert seen == [(early, 1.0)]  # an order given: searched exactly, the usual early rule
+
+
+def test_a_shortest_first_attempt_that_fails_few_is_retried_in_that_order(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # one dead-end corridor whose two robots must swap ends (one of them fails every time)
+    # and 120 robots already at their goals in a field: one failure in 122 robots is few, so
+    # the shortest-first order is retried before the default order takes over
+    free = np.zeros((13, 12), dtype=bool)
+    free[0, :5] = True
+    free[2:, :] = True
+    graph = GridGraph.from_free(free)
+    idx = graph.index
+    field = [int(v) for v in idx[2:, :].ravel()[:120]]
+    starts = [int(idx[0, 0]), int(idx[0, 4]), *field]
+    goals = [int(idx[0, 4]), int(idx[0, 0]), *field]
+    seen: list[float] = []
+    real = prioritized._attempt
+
+    def spy(*args: Any, **kwargs: Any) -> tuple[list[list[int]], list[int]]:
+        seen.append(kwargs["weight"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(prioritized, "_attempt", spy)
+    res = _solve(graph, starts, goals, partial=False, max_attempts=3, stop_when_stuck=True)
+    assert res.status == "incomplete" and len(res.failed) == 1
+    w = prioritized._WEIGHT
+    assert seen == [w, w, 1.0]
 
 
 def _corridors_and_crowd(extra: int) -> tuple[GridGraph, list[int], list[int], list[int]]:

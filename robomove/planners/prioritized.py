@@ -49,13 +49,11 @@ from robomove.graph import GridGraph, IntArray, MapfResult
 
 __all__ = ["solve_prioritized"]
 
-# the starts of robots not planned yet are closed to the others for this many steps; in the
-# shortest-first attempts for more (their long trips planned last start among many robots
-# that have passed already: with 2 steps, den520d with 1000 robots under strict rules has one
-# robot that cannot leave its start in time, and needs a second attempt, 4 s more). Two
-# steps elsewhere: random-32-32-10 400 std is solved (1.659) in the default order's retries
-_GUARD = 2
-_GUARD_FIRST = 4
+# the starts of robots not planned yet are closed to the others for this many steps (2 gave
+# random-32-32-10 200 strict 1.257 instead of 1.282 times the lower bound, and solved 400
+# std, but over random 100-400, room 100-200 and maze 70-100, scenarios 1-6, strict rules,
+# prioritized solved 48 of 96 instead of 53, and den520d 1000 strict needed a second attempt)
+_GUARD = 4
 # a robot that fails takes back the plans of at most this many robots in its way, once
 _REPAIR = 4
 # ... and may do so this many times (a displaced robot that cannot replan at once waits its turn
@@ -64,6 +62,12 @@ _REPAIR_TRIES = 2
 _INF = 1 << 60
 # the clock of the attempts' pace (a module attribute so that tests can drive it)
 _clock = time.monotonic
+# a shortest-first attempt that fails at most one robot in this many is retried in that order
+# (the failed robots first); otherwise the attempts go on in `_default_order`. Retried after
+# more failures, on room-32-32-4 and maze-32-32-2 (strict rules, 100 robots) it solved with
+# plans up to 25% longer than the other order's (room 100 scenario 3: 1.93 vs 1.55 x LB);
+# warehouse-10-20-10-2-1 500 (5 failures) gains 15% by the retry
+_FEW = 100
 # with stop_when_stuck, an attempt ends after this many failures while fewer than three
 # quarters of the robots are planned; an attempt in `_default_order` after the shortest-first
 # ones, after _EARLY - 1 (see `_attempt`)
@@ -100,7 +104,6 @@ class _World:
         self.pending: set[int] = set(starts)  # starts of the robots not planned yet
         self.expanded = 0  # search states expanded by _sipp in this world (a measure of effort)
         self.weight = 1.0  # the heuristic's weight in the robots' searches (`_plan_one`)
-        self.guard = _GUARD  # ... and their start guard
         # busy[v]: the sorted times at which some robot is at v (the safe intervals of v are
         # the gaps, cut off at parked_from[v])
         self.busy: list[list[int]] = [[] for _ in range(self.nv)]
@@ -478,12 +481,10 @@ def solve_prioritized(
             attempts += 1
             rounds += 1
             started = time.monotonic()
-            # the shortest-first attempts search weighted (`_WEIGHT`) with a longer start
-            # guard; the attempts in the other order, exactly, and end at their second early
-            # failure (see `_attempt`)
+            # the shortest-first attempts search weighted (`_WEIGHT`); the attempts in the
+            # other order, exactly, and end at their second early failure (see `_attempt`)
             first_order = order is None and fresh is not None
             weight = _WEIGHT if first_order else 1.0
-            guard = _GUARD_FIRST if first_order else _GUARD
             paths, failed = _attempt(
                 graph,
                 s_arr,
@@ -501,7 +502,6 @@ def solve_prioritized(
                 else 0,
                 repair=_REPAIR << (rounds - 1) if repair else 0,
                 weight=weight,
-                guard=guard,
             )
             if not failed:
                 trials = 0
@@ -532,9 +532,10 @@ def solve_prioritized(
             if stop_when_stuck and deadline - time.monotonic() < time.monotonic() - started:
                 break
             hopeless = len(failed) >= max(2, n // 20) or len(failed) >= prev_failed
-            if fresh is not None and hopeless:
+            if fresh is not None and (hopeless or _FEW * len(failed) > n):
                 # the shortest-first order looks hopeless (it fails fast where parked robots
-                # block corridors): the order that keeps goals out of the way starts afresh
+                # block corridors), or failed more than one robot in `_FEW`: the order that
+                # keeps goals out of the way starts afresh
                 attempt_order, fresh, rounds, prev_failed = fresh, None, 0, n + 1
                 continue
             if stop_when_stuck and hopeless:
@@ -641,7 +642,6 @@ def _attempt(
     fixed: Sequence[tuple[int, list[int]]] = (),
     effort: list[int] | None = None,
     weight: float = 1.0,
-    guard: int = _GUARD,
 ) -> tuple[list[list[int]], list[int]]:
     """One pass in `order`; agents in `static` stand still. Returns paths and failed agents
     (with `stop_early`, the pass ends once one robot in twenty has failed).
@@ -673,7 +673,6 @@ def _attempt(
     s_list = starts.tolist()
     world = _World(graph, s_list, static)
     world.weight = weight
-    world.guard = guard
     failed: list[int] = []
     planned: list[int] = []  # in priority order
     for j, fixed_path in fixed:
@@ -747,8 +746,8 @@ def _plan_one(
     """Agent i's path around the reservations (first with the start guard, then without)."""
     h = dist[i].tolist()
     world.pending.discard(start)
-    path = _sipp(world, i, start, goal, h, deadline, budget, world.guard, weight=world.weight)
-    if path is None and world.guard:
+    path = _sipp(world, i, start, goal, h, deadline, budget, _GUARD, weight=world.weight)
+    if path is None and _GUARD:
         path = _sipp(world, i, start, goal, h, deadline, budget, weight=world.weight)
     return path
 
@@ -781,7 +780,7 @@ def _repair(
     g_list = goals.tolist()
     blockers = [j for j in reversed(planned) if g_list[j] in on_path]
     nv = world.nv
-    for t in range(1, world.guard + 2):
+    for t in range(1, _GUARD + 2):
         j = world.occ.get(t * nv + start, i)
         if j != i and j not in blockers:
             blockers.append(j)
