@@ -418,8 +418,8 @@ def solve_prioritized(
     has failed.
     An attempt looks hopeless when it fails one robot in twenty (and at least two), or no
     fewer robots than the attempt before it in the same order; without `order`, the first
-    hopeless attempt switches to `_default_order` (its first attempt is not compared with
-    the earlier ones).
+    shortest-first attempt that looks hopeless or fails more than one robot in `_FEW`
+    switches to `_default_order` (its first attempt is not compared with the earlier ones).
     With `stop_when_stuck` (for a caller with a faster fallback), the retries end as soon as
     an attempt in the last order looks hopeless, or took longer than the time left (the next
     one, with wider repairs, is no faster). Measured on MovingAI maps, attempts that go on to
@@ -587,9 +587,10 @@ def _shortest_first(
     floor E of `_sipp`). When those robots have shorter trips, they have mostly passed by the
     time it could arrive at all, so almost nobody waits for a goal to clear; the price is a
     detour round the goals parked earlier, small on open maps. On den520d with 500 robots this
-    takes the first plan from 1.11 to 1.01 times the lower bound (standard rules), with 1000
-    robots from 1.16 to 1.01. Where parked robots close corridors (maze-32-32-2) it fails fast,
-    and the next attempt plans in `_default_order`.
+    takes the first plan from 1.112 to 1.007 times the lower bound (standard rules, exact
+    searches; 1.011 weighted by `_WEIGHT`), with 1000 robots from 1.156 to 1.013 (1.019);
+    strict rules 1.134 to 1.014 (1.018) and 1.185 to 1.029 (1.037). Where parked robots close
+    corridors (maze-32-32-2) it fails fast, and the next attempt plans in `_default_order`.
     """
     n = len(starts)
     length = dist[np.arange(n), starts].astype(np.int64)
