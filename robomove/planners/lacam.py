@@ -287,11 +287,11 @@ class _Search:
         )
         starts: list[int] = self.starts.tolist()
         goals = self.goal_list
-        body: dict[int, list[int]] = {}  # t * V + v -> agents there at time t
+        # node -> {time step -> agents there then}: small tables, read twice per move tried
+        body: list[dict[int, list[int]]] = [{} for _ in range(n_nodes)]
         rest: list[list[int]] = [[] for _ in range(n_nodes)]  # node -> arrival times (goals)
         paths: list[list[int]] = [[] for _ in range(self.n)]
         horizon = [0]  # the latest time step of any registered path
-        used = [0] * n_nodes  # node -> how many registered path steps are there
 
         nbr = self.nbr
         moves = [[(d, w) for d, w in enumerate(row[:4]) if w >= 0] for row in nbr]
@@ -324,11 +324,11 @@ class _Search:
         def cost(u: int, w: int, t: int) -> int:
             """Meetings of a move u -> w at time t with the registered paths."""
             c = 0
-            at = body.get((t + 1) * n_nodes + w)
+            at = body[w].get(t + 1)
             if at:
                 c += len(at)
-            back = body.get((t + 1) * n_nodes + u)
-            fore = body.get(t * n_nodes + w)
+            back = body[u].get(t + 1)
+            fore = body[w].get(t)
             if back and fore:
                 c += sum(1 for j in back if j in fore)
             if strict:
@@ -350,22 +350,25 @@ class _Search:
             last = len(path) - 1
             g = path[-1]
             for t in range(last + 1, horizon[0] + 1):
-                at = body.get(t * n_nodes + g)
+                at = body[g].get(t)
                 if at:
                     c += len(at)
             return c
 
         def enroll(i: int, path: list[int]) -> None:
             for t, v in enumerate(path):
-                body.setdefault(t * n_nodes + v, []).append(i)
-                used[v] += 1
+                body[v].setdefault(t, []).append(i)
             rest[path[-1]].append(len(path) - 1)
             horizon[0] = max(horizon[0], len(path) - 1)
 
         def clear(i: int, path: list[int]) -> None:
             for t, v in enumerate(path):
-                body[t * n_nodes + v].remove(i)
-                used[v] -= 1
+                there = body[v]
+                agents = there[t]
+                if len(agents) == 1:
+                    del there[t]  # an empty table: nobody passes v, no look-ups there
+                else:
+                    agents.remove(i)
             rest[path[-1]].remove(len(path) - 1)
 
         seen = [0] * n_nodes  # == stamp: closed in the current search
@@ -425,9 +428,7 @@ class _Search:
                         break
                     gv = -neg_g
                     g1 = gv + 1
-                    next_base = g1 * n_nodes
-                    now_base = gv * n_nodes
-                    back = body.get(next_base + v)  # who is at v next: a swap if it comes from w
+                    back = body[v].get(g1)  # who is at v next: a swap if it comes from w
                     # where the agents entering v come from (the strict rule's `followed`)
                     came = [paths[j][gv] for j in back] if strict and back else None
                     for d, w in moves[v]:
@@ -437,11 +438,12 @@ class _Search:
                         if dw + g1 > bound:
                             continue
                         k = c
-                        if used[w]:  # some path passes w (else no look-ups)
-                            at = body.get(next_base + w)
+                        bw = body[w]
+                        if bw:  # some path passes w (else no look-ups)
+                            at = bw.get(g1)
                             if at:
                                 k += len(at)
-                            fore = body.get(now_base + w)
+                            fore = bw.get(gv)
                             if fore:
                                 if back:
                                     for j in back:
