@@ -34,11 +34,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from robomove.dsl import load
 from robomove.graph import GridGraph, IntArray, plan_violations, step_violations
 from robomove.mapimport import movingai_to_scenario
 from robomove.model import Robot, Scenario
 from robomove.movingai import read_map, read_scen
 from robomove.planners import get_planner
+from robomove.planners.base import PlanResult, Problem
 from robomove.planners.lacam import solve_lacam
 from robomove.planners.prioritized import solve_prioritized
 from robomove.planners.refine import retime, tighten, unloop
@@ -332,3 +334,37 @@ def test_half_cell_robots_on_movingai_maps(name: str, agents: int) -> None:
     stats = out.stats
     if "sum_of_costs" in stats and "lower_bound" in stats:
         assert float(stats["sum_of_costs"]) >= float(stats["lower_bound"])
+
+
+class _TimesOutFrom:
+    """The hybrid planner until simulated time `t_out`, then out of time at every replan."""
+
+    name = "times-out-later"
+
+    def __init__(self, t_out: float) -> None:
+        self.t_out = t_out
+        self.inner = get_planner("hybrid", refine=0.0)
+
+    def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
+        if problem.time >= self.t_out:
+            return PlanResult("timeout", {}, message="no time")
+        return self.inner.plan(problem, deadline=deadline, rng=rng)
+
+
+def test_block_removed_after_a_timeout_is_not_a_violation(tmp_path: Path) -> None:
+    # BUG (robomove/verify.py, obstacle presence): after 6acfff7 the checker no longer judges
+    # robot removals after the run's end, but a block raised before a timeout and removed by
+    # an event after the end still gives "k still stands after its removal at 4 s": the run
+    # ends at 2 s with k listed as (2, None), "until the end". Seen with the bundled
+    # scenarios/doors.rmv: `simulate(load("scenarios/doors.rmv"), get_planner("hybrid"),
+    # time_limit=0.03..0.05)` times out at 10-15 s and the crate (removed at 20 s) is reported.
+    path = tmp_path / "late.rmv"
+    path.write_text(
+        "workspace 200 x 200\ngrid 20\nrobot a (0,0) -> (180,180)\n"
+        "at 2 add block k (100,0) 20 x 20\nat 4 remove block k\n"
+    )
+    sc = load(path)
+    out = simulate(sc, _TimesOutFrom(2.0), time_limit=5.0)
+    assert out.status == "timeout"
+    assert out.trajectory.end_time < 4.0
+    assert verify(sc, out.trajectory) == []
