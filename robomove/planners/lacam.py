@@ -291,7 +291,6 @@ class _Search:
         body: list[dict[int, list[int]]] = [{} for _ in range(n_nodes)]
         rest: list[list[int]] = [[] for _ in range(n_nodes)]  # node -> arrival times (goals)
         paths: list[list[int]] = [[] for _ in range(self.n)]
-        horizon = [0]  # the latest time step of any registered path
 
         nbr = self.nbr
         moves = [[(d, w) for d, w in enumerate(row[:4]) if w >= 0] for row in nbr]
@@ -342,24 +341,23 @@ class _Search:
                     c += 1
             return c
 
-        def meetings(i: int, path: list[int]) -> int:
-            """Meetings of agent i's path with the others' (i not registered)."""
+        def meetings(i: int, path: list[int]) -> tuple[int, int]:
+            """Meetings of agent i's path with the others' (i not registered): those of its
+            moves (what the search counts), and all, with those at its goal after it."""
             c = 0
             for t in range(len(path) - 1):
                 c += cost(path[t], path[t + 1], t)
             last = len(path) - 1
-            g = path[-1]
-            for t in range(last + 1, horizon[0] + 1):
-                at = body[g].get(t)
-                if at:
-                    c += len(at)
-            return c
+            after = 0
+            for t, at in body[path[-1]].items():
+                if t > last:
+                    after += len(at)
+            return c, c + after
 
         def enroll(i: int, path: list[int]) -> None:
             for t, v in enumerate(path):
                 body[v].setdefault(t, []).append(i)
             rest[path[-1]].append(len(path) - 1)
-            horizon[0] = max(horizon[0], len(path) - 1)
 
         def clear(i: int, path: list[int]) -> None:
             for t, v in enumerate(path):
@@ -397,14 +395,11 @@ class _Search:
                 met = 0
                 if old:
                     clear(i, old)
-                    met = meetings(i, old)
+                    moves_met, met = meetings(i, old)
                     if met == 0:
                         enroll(i, old)  # it meets nobody: leave it as it is
                         continue
                     total -= met
-                    moves_met = 0
-                    for t in range(len(old) - 1):
-                        moves_met += cost(old[t], old[t + 1], t)
                     cut = weight * moves_met + len(old) - 1
                 row = np.ascontiguousarray(self.dist[i]).data  # fast int indexing
                 s = starts[i]
@@ -482,7 +477,7 @@ class _Search:
                 while path[-1] != s:
                     path.append(parent[path[-1]])
                 path.reverse()
-                total += meetings(i, path)
+                total += meetings(i, path)[1]
                 enroll(i, path)
                 paths[i] = path
             self.scatter_history.append(total)
