@@ -201,7 +201,7 @@ class _Search:
         self.scatter_paths: list[list[int]] = []  # per agent its node sequence (or empty)
         self.scatter_history: list[int] = []  # the meetings after each round
         self.scatter_rounds = 0
-        self.scatter_kept = 0  # replanned agents that kept their old scatter path
+        self.scatter_retried = 0  # replans searched again without the old path's cut
         self.first_paths: IntArray | None = None
         # swap pulls left for the next step: (partner, agent that stepped aside, node)
         self.pulls: list[tuple[int, int, int]] = []  # of the last generated configuration
@@ -378,7 +378,7 @@ class _Search:
         best_total = -1
         best_paths: list[list[int]] = paths
         rounds = 0
-        kept = 0  # replanned agents whose old path no new one beat (the search was cut)
+        retried = 0  # replans whose cut search found no path (searched again uncut)
         while True:
             rounds += 1
             prev_total = total
@@ -390,7 +390,7 @@ class _Search:
                     break
                 old = paths[i]
                 # keys above the old path's are never popped before a path at least as good
-                # is found: they are not queued (and if none is, the old path stays)
+                # is found: they are not queued (and if none is, the search runs again without)
                 cut = _BIG
                 met = 0
                 if old:
@@ -406,71 +406,77 @@ class _Search:
                 goal = goals[i]
                 base = row[s]
                 bound = base + margin
-                stamp += 1
-                # a priority queue on weight * meetings + f, then the deepest first
-                heap: list[tuple[int, int, int, int, int]] = [(0, 0, s, -1, 0)]
-                best_key[s] = 0
-                pushed[s] = stamp
-                found = False
-                while heap:
-                    _key, neg_g, v, par, c = heappop(heap)
-                    if seen[v] == stamp:
-                        continue
-                    seen[v] = stamp
-                    parent[v] = par
-                    if v == goal:
-                        found = True
-                        break
-                    gv = -neg_g
-                    g1 = gv + 1
-                    back = body[v].get(g1)  # who is at v next: a swap if it comes from w
-                    # where the agents entering v come from (the strict rule's `followed`)
-                    came = [paths[j][gv] for j in back] if strict and back else None
-                    for d, w in moves[v]:
-                        if seen[w] == stamp:  # (the start is closed first)
+                for _attempt in range(2):
+                    stamp += 1
+                    # a priority queue on weight * meetings + f, then the deepest first
+                    heap: list[tuple[int, int, int, int, int]] = [(0, 0, s, -1, 0)]
+                    best_key[s] = 0
+                    pushed[s] = stamp
+                    found = False
+                    while heap:
+                        _key, neg_g, v, par, c = heappop(heap)
+                        if seen[v] == stamp:
                             continue
-                        dw = row[w]
-                        if dw + g1 > bound:
-                            continue
-                        k = c
-                        bw = body[w]
-                        if bw:  # some path passes w (else no look-ups)
-                            at = bw.get(g1)
-                            if at:
-                                k += len(at)
-                            fore = bw.get(gv)
-                            if fore:
-                                if back:
-                                    for j in back:
-                                        if j in fore:
+                        seen[v] = stamp
+                        parent[v] = par
+                        if v == goal:
+                            found = True
+                            break
+                        gv = -neg_g
+                        g1 = gv + 1
+                        back = body[v].get(g1)  # who is at v next: a swap if it comes from w
+                        # where the agents entering v come from (the strict rule's `followed`)
+                        came = [paths[j][gv] for j in back] if strict and back else None
+                        for d, w in moves[v]:
+                            if seen[w] == stamp:  # (the start is closed first)
+                                continue
+                            dw = row[w]
+                            if dw + g1 > bound:
+                                continue
+                            k = c
+                            bw = body[w]
+                            if bw:  # some path passes w (else no look-ups)
+                                at = bw.get(g1)
+                                if at:
+                                    k += len(at)
+                                fore = bw.get(gv)
+                                if fore:
+                                    if back:
+                                        for j in back:
+                                            if j in fore:
+                                                k += 1
+                                    if strict:
+                                        ahead = nbr[w][d]  # `follows`, inlined
+                                        for j in fore:
+                                            pj = paths[j]
+                                            y = pj[g1] if g1 < len(pj) else pj[-1]
+                                            if (
+                                                y != w
+                                                and y != ahead
+                                                and (not back or j not in back)
+                                            ):
+                                                k += 1
+                                rw = rest[w]
+                                if rw:
+                                    for arrival in rw:
+                                        if g1 > arrival:
                                             k += 1
-                                if strict:
-                                    ahead = nbr[w][d]  # `follows`, inlined
-                                    for j in fore:
-                                        pj = paths[j]
-                                        y = pj[g1] if g1 < len(pj) else pj[-1]
-                                        if y != w and y != ahead and (not back or j not in back):
-                                            k += 1
-                            rw = rest[w]
-                            if rw:
-                                for arrival in rw:
-                                    if g1 > arrival:
+                            if came:
+                                for x in came:  # `followed`, inlined
+                                    if x != w and x != v and nbr[x][d] != v:
                                         k += 1
-                        if came:
-                            for x in came:  # `followed`, inlined
-                                if x != w and x != v and nbr[x][d] != v:
-                                    k += 1
-                        key = weight * k + g1 + dw
-                        if key > cut or (pushed[w] == stamp and best_key[w] < key):
-                            continue  # beyond the old path, or w waits with a better key
-                        pushed[w] = stamp
-                        best_key[w] = key
-                        heappush(heap, (key, -g1, w, v, k))
-                if not found:
-                    total += met
-                    enroll(i, old)
-                    kept += 1
-                    continue
+                            key = weight * k + g1 + dw
+                            if key > cut or (pushed[w] == stamp and best_key[w] < key):
+                                continue  # beyond the old path, or w waits with a better key
+                            pushed[w] = stamp
+                            best_key[w] = key
+                            heappush(heap, (key, -g1, w, v, k))
+                    if found or cut == _BIG:
+                        break
+                    # no path as good as the old one within the cut: search again uncut (the
+                    # old path kept instead was measured worse: room-32-32-4 2.39 -> 2.54)
+                    cut = _BIG
+                    retried += 1
                 # the goal is always reached: the closed node nearest to it has a neighbour
                 # nearer still within the bound, and that one is queued
                 path = [goal]
@@ -495,7 +501,7 @@ class _Search:
         self.scatter_meetings = best_total
         self.scatter_paths = best_paths
         self.scatter_rounds = rounds
-        self.scatter_kept = kept
+        self.scatter_retried = retried
         keys: list[int] = []
         dirs: list[int] = []
         for i, path in enumerate(best_paths):
@@ -1082,7 +1088,7 @@ def solve_lacam(
             search.build_scatter_detours(scatter_deadline)
             stats["scatter_meetings"] = search.scatter_meetings
             stats["scatter_rounds"] = search.scatter_rounds
-            stats["scatter_kept"] = search.scatter_kept
+            stats["scatter_retried"] = search.scatter_retried
             crowded = opts.scatter_crowded_strict * n
             if not graph.right_angle_follow and search.scatter_meetings > crowded:
                 search.margin = 0  # PIBT takes the paths below as tie-breaks only
