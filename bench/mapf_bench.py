@@ -118,6 +118,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="scatter paths only break ties among equally near candidates (not first of all)",
     )
+    parser.add_argument(
+        "--scatter-crowded",
+        type=float,
+        default=LacamOptions.scatter_crowded_strict,
+        help="strict rule: above this many scatter meetings per agent, the simplified scatter",
+    )
     parser.add_argument("--pibt-runs", type=int, default=1, help="PIBT runs per expansion")
     parser.add_argument(
         "--restart-rate",
@@ -149,6 +155,7 @@ def main(argv: list[str] | None = None) -> int:
         hold_freed=not args.no_hold_freed,
         pending_pulls=not args.no_pending_pulls,
         scatter_first=not args.scatter_ties,
+        scatter_crowded_strict=args.scatter_crowded,
     )
     if args.scatter_rounds is not None:
         options = dataclasses.replace(

@@ -110,8 +110,8 @@ class LacamOptions:
     - scatter_crowded_strict: without right-angle following, when LaCAM3's scatter leaves
       more than this many meetings per agent, its paths are too entangled to be followed
       first of all and the simplified scatter (shortest paths, ties only) replaces them
-      (measured, strict rule, seeds 0-5 SoC/LB: maze-32-32-2 100, 6.8-7.2 meetings per
-      agent, 2.73 -> 2.45; room-32-32-4 200, 5.6-5.8, keeps its detours: 5.29, 5.66 without);
+      (measured, strict rule, seeds 0-5 SoC/LB: maze-32-32-2 100, about 7 meetings per
+      agent, 2.87 -> 2.46; room-32-32-4 200, about 5.8, keeps its detours: 5.29);
     - free_first: among equally near candidates, nodes nobody occupies now come first;
     - hold_freed: (without right-angle following) a node whose agent stepped aside for a
       pusher that may not follow it stays empty this step, kept for that pusher;
