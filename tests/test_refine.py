@@ -140,9 +140,9 @@ def test_crowded_detours_get_shorter() -> None:
     assert fast_plan_violations(g, out) == []
 
 
-def test_blocked_corridor_is_not_made_worse_and_stalls() -> None:
-    """Two robots pass in a corridor with one side pocket: the plan cannot reach the lower
-    bound, so the refinement ends by the stall rule (not the deadline) and keeps a valid plan."""
+def _corridor_plan() -> Case:
+    """Two robots pass in a corridor with one side pocket (b ducks in while a passes): 14
+    steps in all where the lower bound is 8, and no cheaper plan exists."""
     free = np.zeros((2, 5), dtype=bool)
     free[0, :] = True
     free[1, 2] = True
@@ -151,7 +151,6 @@ def test_blocked_corridor_is_not_made_worse_and_stalls() -> None:
     pocket = int(g.index[1, 2])
     mid = int(g.index[0, 2])
     c1, c3 = int(g.index[0, 1]), int(g.index[0, 3])
-    # b ducks into the pocket while a passes
     rows = [
         [a, b],
         [c1, c3],
@@ -164,8 +163,45 @@ def test_blocked_corridor_is_not_made_worse_and_stalls() -> None:
         [b, a],
     ]
     paths = np.array(rows, dtype=np.int64)
+    return g, paths, paths[-1].copy()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_stall_least_delayed_first_gets_one_more_window_in_random_order(seed: int) -> None:
+    """Far from the lower bound (14 vs 8) neighbourhoods are replanned least delayed first;
+    when that stalls, the search goes on for one more window in a random order, and only then
+    stops: exactly two windows of iterations on a plan that cannot improve."""
+    case = _corridor_plan()
+    out, stats = refine(case, seed=seed, stall_iterations=40)
+    assert (stats.initial_soc, stats.final_soc, stats.lower_bound) == (14, 14, 8)
+    assert stats.stop_reason == "stalled"
+    assert stats.iterations == 2 * 40
+    assert stats.improved == 0
+    assert plan_violations(case[0], out) == []
+
+
+def test_the_order_is_least_delayed_first_only_far_from_the_lower_bound() -> None:
+    """`_Lns.least_first`: above 1.5 times the lower bound until the search stalls in that
+    order (`random_phase`), never at or below it."""
+    g, paths, goals = _corridor_plan()
+    dist = distance_table(g, goals)
+    lns = _Lns(g, paths, goals, dist, np.random.default_rng(0), 100, (1.5,))
+    assert (lns.soc, lns.lb_sum) == (14, 8)
+    assert lns.least_first()
+    lns.soc = 13  # the rule reads the current sum of costs: above 1.5 x 8
+    assert lns.least_first()
+    lns.soc = 12  # at 1.5 x LB: a random order
+    assert not lns.least_first()
+    lns.soc = 14
+    lns.random_phase = True  # stalled least delayed first: a random order from then on
+    assert not lns.least_first()
+
+
+def test_blocked_corridor_is_not_made_worse_and_stalls() -> None:
+    """Two robots pass in a corridor with one side pocket: the plan cannot reach the lower
+    bound, so the refinement ends by the stall rule (not the deadline) and keeps a valid plan."""
+    g, paths, goals = _corridor_plan()
     assert plan_violations(g, paths) == []
-    goals = paths[-1].copy()
     out, stats = refine((g, paths, goals), stall_seconds=0.0, stall_iterations=40)
     assert stats.stop_reason == "stalled"
     assert sum_of_costs(out, goals) <= sum_of_costs(paths, goals)

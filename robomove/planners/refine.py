@@ -2,7 +2,8 @@
 
 Follows Li et al., "Anytime Multi-Agent Path Finding via Large Neighborhood Search" (IJCAI
 2021): repeatedly choose a *neighbourhood* of a few agents, take back their paths, replan them
-one by one (the least delayed first) by safe interval path planning (SIPP) around everyone
+one by one (the least delayed first in a crowd, else in a random order: `_Lns.least_first`)
+by safe interval path planning (SIPP) around everyone
 else, and keep the new paths when the neighbourhood's sum of costs did not get worse (else
 restore the old ones). Every accepted step keeps the plan valid under robomove.graph's
 conflict rules, so the plan can be handed out at any time.
@@ -62,9 +63,11 @@ larger than that of the input.
 Stopping rule (`refine_plan`): at the deadline, at the lower bound (no plan can be cheaper), or
 when the search has stalled: the last W iterations lowered the sum of costs by less than
 `min_gain` (0.001) times it, where W = `stall_window(n)` = 4 n for n agents, at least 50 (or
-`stall_iterations` when given). Only the deadline reads the clock (the search's, and whether a
-tightening round still fits before it), so for a given seed the plan is the same on any machine
-unless the deadline cuts the run short. Four iterations per agent
+`stall_iterations` when given). A stall with the least delayed first (a plan above 1.5 x the
+lower bound) is followed by one more window in a random order before the search stops
+(a crowd that stalled may still move in that order). Only the deadline reads the clock (the
+search's, and whether a tightening round still fits before it), so for a given seed the plan is
+the same on any machine unless the deadline cuts the run short. Four iterations per agent
 (the agent-based neighbourhoods give every delayed agent a few turns) let the rule wait through
 the slow start of large instances (500 robots: 2000 iterations, half a minute at 70 a second)
 and the long tail of medium ones (random-32-32-10 100: stalled at 1.053 of the lower bound
@@ -130,6 +133,9 @@ _KEEP_OLD = 2
 _TIGHT_GAIN = 0.002
 # a generous estimate of a tightening round's seconds per cell of the plan (measured 0.1-0.3 us)
 _ROUND_SECONDS_PER_CELL = 1e-6
+# a neighbourhood is replanned least delayed agent first while the plan costs more than this
+# many times the lower bound, in a random order below (see `_Lns.least_first`)
+_NEAR = 1.5
 
 
 @dataclass
@@ -404,6 +410,10 @@ class _Lns:
         self.h_weights = [1.0] * len(HEURISTICS)
         self.s_weights = [1.0] * len(SIZES)
         self.w_weights = [1.0] * len(self.search_weights)
+        # replan a neighbourhood least delayed agent first (True) or in a random order
+        self.lb_sum = int(sum(self.lb))
+        # set when the search stalled with the least delayed first: a random order from then
+        self.random_phase = False
 
     def load(self, paths: IntArray) -> None:
         """Make `paths` (a valid plan from the same starts to the goals) the current plan: the
@@ -566,13 +576,15 @@ class _Lns:
         # taking back, restoring or reserving paths and choosing the neighbourhood walk them:
         # their steps count as effort besides the expansions of the searches
         self.effort[0] += _ITERATION_EFFORT + sum(len(p) for p in old.values())
-        # the least delayed first (ties in a random order): they mostly find their old way
-        # again, and the delayed ones then search around them. Measured against a random
-        # order (the paper's), 5 s, 2 seeds: room-32-32-4 200 strict 2.64 -> 2.47 x LB,
+        # in a crowd the least delayed first (ties in a random order): they mostly find their
+        # old way again, and the delayed ones then search around them. Measured against a
+        # random order (the paper's), 5 s, 2 seeds: room-32-32-4 200 strict 2.64 -> 2.47 x LB,
         # random-32-32-10 400 3.58 -> 3.53 (strict) and 1.84 -> 1.79 (std), warehouse 1000 std
-        # 2.134 -> 2.119; the most delayed first was worse than random (3.13 on room)
+        # 2.134 -> 2.119; the most delayed first was worse than random (3.13 on room). Near
+        # the lower bound a random order (see `least_first`)
         order = [agents[k] for k in self.rng.permutation(len(agents)).tolist()]
-        order.sort(key=lambda a: self.cost[a] - self.lb[a])
+        if self.least_first():
+            order.sort(key=lambda a: self.cost[a] - self.lb[a])
         # each agent's earliest final arrival: its distance, and the step after the last
         # visit of its goal by an agent outside the neighbourhood (more reservations can only
         # make it later); when these already add up to more than before, give up at once
@@ -638,6 +650,15 @@ class _Lns:
         gain = old_sum - new_sum
         self.soc -= gain
         return gain
+
+    def least_first(self) -> bool:
+        """Whether a neighbourhood is replanned least delayed agent first (else in a random
+        order, the paper's): while the plan costs more than `_NEAR` times the lower bound and
+        the search has not stalled in that order. In a crowd the least delayed mostly find
+        their old way again and the delayed ones then search around them (room-32-32-4 200
+        strict 2.64 -> 2.47 x LB); near the optimum that order gets stuck (random-32-32-10
+        200 strict from 1.425: 1.344 after 10 CPU s, random order 1.253)."""
+        return not self.random_phase and self.soc > _NEAR * self.lb_sum
 
     def search_budget(self) -> int:
         """The expansions a search may take: `_BUDGET_FACTOR` times the 90th percentile of
@@ -795,8 +816,13 @@ def refine_plan(
                 reason = "iterations"
                 break
             if len(marks) == window and marks[0] - lns.soc < min_gain * lns.soc:
-                reason = "stalled"
-                break
+                if not lns.least_first():
+                    reason = "stalled"
+                    break
+                # stalled with the least delayed first: one more window in a random order
+                # (the paper's), which keeps finding gains on near-optimal plans
+                lns.random_phase = True
+                marks.clear()
             marks.append(lns.soc)
             hk = lns.choose(lns.h_weights)
             sk = lns.choose(lns.s_weights)
