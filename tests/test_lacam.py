@@ -460,6 +460,9 @@ def test_scatter_paths_are_simple_walks_within_the_margin(
     g, starts, goals = case
     search = _scatter(g, starts, goals, margin, rounds, seed)
     assert 1 <= search.scatter_rounds <= rounds
+    # the paths kept are those of the round with the fewest meetings
+    assert search.scatter_meetings == min(search.scatter_history)
+    assert 0 <= search.scatter_retried <= len(starts) * (search.scatter_rounds - 1)
     for i, path in enumerate(search.scatter_paths):
         assert path[0] == starts[i] and path[-1] == goals[i]
         assert len(set(path)) == len(path)  # no node twice
