@@ -176,7 +176,7 @@ def test_crowded_plan_is_solved_when_the_horizon_allows() -> None:
 # --------------------------------------------------------------------------- refine passes
 
 
-@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_graphs(), st.randoms(use_true_random=False), st.integers(0, 40), st.integers(1, 14))
 def test_tightening_keeps_random_plans_valid_and_no_later(
     graph: GridGraph, rnd: random.Random, steps: int, agents: int
@@ -201,7 +201,7 @@ def test_tightening_keeps_random_plans_valid_and_no_later(
 # --------------------------------------------------------------------------- completeness
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_graphs(max_rows=3, max_cols=4), st.randoms(use_true_random=False), st.integers(1, 3))
 def test_lacam_is_complete_and_prioritized_honest_on_tiny_graphs(
     graph: GridGraph, rnd: random.Random, agents: int
@@ -269,7 +269,7 @@ def test_rotation_is_infeasible_under_the_strict_rule_at_once() -> None:
 # --------------------------------------------------------------------------- the pipeline
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
 @given(solvable_scenarios(max_robots=14), st.sampled_from(["hybrid", "lacam"]), st.booleans())
 def test_pipeline_solves_checker_clean(generated: Generated, planner: str, refine: bool) -> None:
     sc = generated.scenario
@@ -287,7 +287,7 @@ def test_pipeline_solves_checker_clean(generated: Generated, planner: str, refin
     assert not out.not_arrived
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
 @given(solvable_scenarios(max_robots=20, off_lattice=False), st.sampled_from(["hybrid", "lacam"]))
 def test_pipeline_with_half_pitch_robots(generated: Generated, planner: str) -> None:
     # robots shrunk to half the pitch after the draw: every move that was clear stays clear
@@ -301,7 +301,7 @@ def test_pipeline_with_half_pitch_robots(generated: Generated, planner: str) -> 
     assert out.status == "solved", out.messages
 
 
-@settings(max_examples=10, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=20, deadline=None, suppress_health_check=list(HealthCheck))
 @given(
     solvable_scenarios(max_robots=10, events="remove"),
     st.sampled_from(["hybrid", "lacam", "prioritized"]),
