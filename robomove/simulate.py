@@ -288,10 +288,15 @@ class _Run:
         horizon: float,
         deadline: float,
         rng: np.random.Generator,
+        *,
+        cut_plans: bool = True,
     ) -> None:
         self.sc = scenario
         self.planner = planner
         self.horizon = horizon
+        # whether a plan that runs past the horizon is cut there (an explicit horizon) or kept
+        # (the default one, which is only there to stop planners that never finish)
+        self.cut_plans = cut_plans
         self.deadline = deadline
         self.rng = rng
         self.size = scenario.robot_size
@@ -507,8 +512,14 @@ class _Run:
             for p in self.pending:
                 nxt = min(nxt, self.clear_time(p, t))
             if nxt == math.inf:
-                ends = [self.tracks[n].end for n in self.present]
-                return min(max([t, *ends]), self.horizon)
+                end = max([t] + [self.tracks[n].end for n in self.present])
+                if end > self.horizon and self.cut_plans:
+                    self.messages.append(
+                        f"the horizon ({self.horizon:g} s) ended the run; the plan went on to "
+                        f"{end:g} s (give a longer --horizon)"
+                    )
+                    return self.horizon
+                return end
             if nxt > self.horizon:
                 return self.horizon
             t = max(nxt, t)
@@ -524,17 +535,22 @@ def simulate(
 ) -> RunOutcome:
     """Run `scenario` through time with `planner`; never hangs.
 
-    `horizon` bounds simulated time (default `default_horizon`); `time_limit` bounds the
+    `horizon` bounds simulated time: a plan is cut there. Without it `default_horizon` bounds
+    what planners that may never finish (the paper's method) simulate, and a finished plan
+    that runs longer is kept whole. `time_limit` bounds the
     wall-clock seconds spent planning, over all replans together. The status is
     ``timeout`` when the time limit ended the run, ``solved`` when every robot that entered
     arrived (at its goal at the end) or was removed, otherwise the last planner's
     ``infeasible`` if it said so, else ``incomplete``.
     """
+    explicit = horizon is not None
     if horizon is None:
         horizon = default_horizon(scenario)
     if rng is None:
         rng = np.random.default_rng(0)
-    run = _Run(scenario, planner, float(horizon), time.monotonic() + time_limit, rng)
+    run = _Run(
+        scenario, planner, float(horizon), time.monotonic() + time_limit, rng, cut_plans=explicit
+    )
     end = run.run()
     for tb in run.tracks.values():
         if tb.left is None and tb.end > end:

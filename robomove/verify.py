@@ -672,7 +672,9 @@ class _Checker:
                 if a < start - self.t_tol:
                     self.out.add("presence", (label,), a, where,
                                  f"{label} stands at {a:g} s, before its add event at {start:g} s")
-                if b > t_rem + self.t_tol:
+                # nothing after the trajectory's end is judged: a removal due after a run
+                # that ended early (a time limit) has not happened yet
+                if min(b, self.t_end) > t_rem + self.t_tol:
                     self.out.add("presence", (label,), t_rem, where,
                                  f"{label} still stands after its removal at {t_rem:g} s")
             # once standing it must stay until its removal (a top-level one from time 0)

@@ -145,12 +145,12 @@ def _crowded_square() -> Scenario:
 
 
 def test_crowded_plan_is_not_cut_by_the_horizon() -> None:
-    # BUG (robomove/simulate.py default_horizon, with lacam.py's long first plans): the
+    # Was a bug (robomove/simulate.py default_horizon, with lacam.py's long first plans): the
     # horizon is (7 + 2) * (60 + 60) / 20 = 54 s, LaCAM's plan with seed 0 ends after it
     # (56 s at 10:45 UTC), so the run stops at 54 s with r1, r2 (and r4) short of their goals:
     # status "incomplete", messages only "not arrived: r1, r2". With horizon=1000 the same
-    # plan is solved. The horizon should cover any plan the planner returns (or the run
-    # should say that the horizon ended it).
+    # plan is solved. Fixed by the lead: the default horizon no longer cuts a finished plan (an
+    # explicit one does, and says so).
     sc = _crowded_square()
     out = simulate(
         sc, get_planner("lacam", refine=0.0), time_limit=10.0, rng=np.random.default_rng(0)
@@ -171,6 +171,20 @@ def test_crowded_plan_is_solved_when_the_horizon_allows() -> None:
     )
     assert out.status == "solved", out.messages
     assert verify(sc, out.trajectory) == []
+
+
+def test_an_explicit_horizon_cuts_the_plan_and_says_so() -> None:
+    # the lead's fix: a horizon the user gives still cuts the run, and the messages say why
+    sc = _crowded_square()
+    out = simulate(
+        sc,
+        get_planner("lacam", refine=0.0),
+        time_limit=10.0,
+        horizon=20.0,
+        rng=np.random.default_rng(0),
+    )
+    assert out.status == "incomplete" and out.trajectory.end_time == 20.0
+    assert any("horizon (20 s) ended the run" in m for m in out.messages), out.messages
 
 
 # --------------------------------------------------------------------------- refine passes
@@ -352,7 +366,8 @@ class _TimesOutFrom:
 
 
 def test_block_removed_after_a_timeout_is_not_a_violation(tmp_path: Path) -> None:
-    # BUG (robomove/verify.py, obstacle presence): after 6acfff7 the checker no longer judges
+    # Was a bug, fixed by the lead (robomove/verify.py, obstacle presence): after 6acfff7 the
+    # checker no longer judges
     # robot removals after the run's end, but a block raised before a timeout and removed by
     # an event after the end still gives "k still stands after its removal at 4 s": the run
     # ends at 2 s with k listed as (2, None), "until the end". Seen with the bundled

@@ -68,8 +68,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         "--horizon",
         type=_positive,
         metavar="S",
-        help="simulated seconds after which the run stops (default: derived from the scenario, "
-        "see docs/simulation.md)",
+        help="simulated seconds after which the run stops, cutting the plan (default: a bound "
+        "derived from the scenario that stops only planners that never finish; "
+        "docs/simulation.md)",
     )
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
     add_refine_option(p)
