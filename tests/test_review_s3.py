@@ -33,6 +33,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from strategies_mapf import Generated, solvable_scenarios
 
 from robomove.dsl import load
 from robomove.graph import GridGraph, IntArray, plan_violations, step_violations
@@ -47,7 +48,6 @@ from robomove.planners.refine import retime, tighten, unloop
 from robomove.roadmap import build_lattice
 from robomove.simulate import simulate
 from robomove.verify import verify
-from tests.strategies_mapf import Generated, solvable_scenarios
 
 MOVINGAI = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
 
