@@ -249,6 +249,8 @@ def movingai_to_scenario(
         title = f"{grid.name}, {scen.name}, {len(pairs)} agents"
     elif agents:
         raise RobomoveError("a number of agents needs a scenario file")
+    if cell is not None and cell != robot_size:
+        title += f", robots {robot_size / cell:g} of a cell"
     try:
         return grid_to_scenario(
             grid.free, pairs, robot_size=robot_size, cell=cell, title=title

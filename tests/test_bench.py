@@ -452,3 +452,13 @@ def test_half_cell_robots_play_by_the_standard_rules(tmp_path: Path) -> None:
     with pytest.raises(RobomoveError, match="fill"):
         bench.make_specs([m], scens=[sc], agents=[4], planners=["hybrid"], time_limit=1,
                          robot_fill=0)
+
+
+def test_import_names_a_bad_fill(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    m, sc = write_instance(tmp_path, agents=3)
+    for bad in ("0", "1.5", "nan"):
+        assert main(["import", str(m), "--scen", str(sc), "--robot-fill", bad]) == 2
+        assert "--robot-fill must be in (0, 1]" in capsys.readouterr().err
+    assert main(["import", str(m), "--scen", str(sc), "--robot-fill", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert "robot_size 10" in out and "grid 20" in out and "robots 0.5 of a cell" in out

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import multiprocessing
 import sys
 from collections.abc import Iterator, Sequence
@@ -35,7 +36,11 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--agents", type=int, metavar="N", help="use the first N agents (default: all)"
     )
     imp.add_argument(
-        "--robot-size", type=float, default=20.0, metavar="PX", help="pixels per cell (20)"
+        "--robot-size",
+        type=float,
+        default=20.0,
+        metavar="PX",
+        help="pixels per cell (20); the robot's side is PX x F (--robot-fill)",
     )
     imp.add_argument(
         "--robot-fill",
@@ -122,6 +127,10 @@ def _import_handler(args: argparse.Namespace) -> int:
         from robomove.fmt import format_scenario
         from robomove.mapimport import import_movingai
 
+        if not 0 < args.robot_fill <= 1:
+            raise RobomoveError(f"--robot-fill must be in (0, 1], got {args.robot_fill:g}")
+        if not 0 < args.robot_size < math.inf:
+            raise RobomoveError(f"--robot-size must be a positive number, got {args.robot_size:g}")
         scenario = import_movingai(
             args.map,
             args.scen,
