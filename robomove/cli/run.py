@@ -58,6 +58,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         help="the planner (default: the scenario's `planner` setting, else hybrid)",
     )
     p.add_argument(
+        "-t",
         "--time-limit",
         type=_positive,
         default=60.0,

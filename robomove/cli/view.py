@@ -250,6 +250,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--planner", choices=PLANNERS, help="planner to use (default: the file's)")
     p.add_argument(
+        "-t",
         "--time-limit",
         type=positive_number,
         default=60.0,
