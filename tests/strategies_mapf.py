@@ -174,15 +174,24 @@ def solvable_scenarios(
             evs.append(Event(round(rnd.uniform(0.0, 6.0), 2), action))
     elif events == "add":
         used = set(chosen) | set(goals)
-        free = [v for v in nodes if v not in used]
+
+        def clear_of_goals(v: int) -> bool:
+            # an original robot's goal may be off its node: the added robot's start and goal
+            # must not overlap that square, or it could never enter or park (found by review)
+            xy = lattice.position(v)
+            return not any(geometry.square_overlaps_square(xy, q, size) for q in goal_pts)
+
+        free = [v for v in nodes if v not in used and clear_of_goals(v)]
         rnd.shuffle(free)
-        goal_free = [v for v in nodes if v not in set(goals)]
+        goal_free = [v for v in nodes if v not in set(goals) and clear_of_goals(v)]
         rnd.shuffle(goal_free)
         for k in range(n_added):
             if not free:
                 break
             s_node = free.pop()
-            g_node = next(v for v in goal_free if v != s_node)
+            g_node = next((v for v in goal_free if v != s_node), None)
+            if g_node is None:
+                break
             goal_free.remove(g_node)
             if g_node in free:
                 free.remove(g_node)

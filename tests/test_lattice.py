@@ -65,7 +65,7 @@ def test_prioritized_is_clean_whatever_it_says(gen: Generated) -> None:
 @given(
     st.one_of(
         solvable_scenarios(max_robots=12, events="remove"),
-        solvable_scenarios(max_robots=12, events="add", off_lattice=False),
+        solvable_scenarios(max_robots=12, events="add"),
     ),
     st.sampled_from(["hybrid", "lacam"]),
 )
