@@ -175,15 +175,16 @@ def solvable_scenarios(
     elif events == "add":
         used = set(chosen) | set(goals)
 
-        def clear_of_goals(v: int) -> bool:
-            # an original robot's goal may be off its node: the added robot's start and goal
-            # must not overlap that square, or it could never enter or park (found by review)
+        def clear_of(v: int, points: list[Point]) -> bool:
+            # the original robots' starts and goals may be off their nodes: an added robot's
+            # start must not overlap them (the language forbids overlapping starts) and its
+            # goal must not overlap theirs, or it could never park (found by review)
             xy = lattice.position(v)
-            return not any(geometry.square_overlaps_square(xy, q, size) for q in goal_pts)
+            return not any(geometry.square_overlaps_square(xy, q, size) for q in points)
 
-        free = [v for v in nodes if v not in used and clear_of_goals(v)]
+        free = [v for v in nodes if v not in used and clear_of(v, start_pts + goal_pts)]
         rnd.shuffle(free)
-        goal_free = [v for v in nodes if v not in set(goals) and clear_of_goals(v)]
+        goal_free = [v for v in nodes if v not in set(goals) and clear_of(v, goal_pts)]
         rnd.shuffle(goal_free)
         for k in range(n_added):
             if not free:
