@@ -41,11 +41,9 @@ def run_one(
     standard_rules: bool = False,
 ) -> dict[str, object]:
     """Solve one instance; the returned row holds the figures of the table."""
-    grid = movingai.read_map(bench_dir / f"{map_name}.map")
-    scen = movingai.read_scen(bench_dir / f"{map_name}-random-1.scen")
-    graph, starts, goals = movingai.instance(grid, scen, agents)
-    if standard_rules:
-        graph = dataclasses.replace(graph, right_angle_follow=True)
+    graph, starts, goals = movingai.benchmark_instance(
+        bench_dir, map_name, agents, standard_rules=standard_rules
+    )
     t0 = time.monotonic()
     result = solve_lacam(
         graph,

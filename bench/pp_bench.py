@@ -13,7 +13,6 @@ their ratio, the attempts, and the same before polishing. Every solved plan is c
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -42,11 +41,9 @@ def run_one(
     standard_rules: bool,
 ) -> dict[str, object]:
     """Solve one instance as hybrid's first try does; the returned row holds the figures."""
-    grid = movingai.read_map(bench_dir / f"{map_name}.map")
-    scen = movingai.read_scen(bench_dir / f"{map_name}-random-1.scen")
-    graph, starts, goals = movingai.instance(grid, scen, agents)
-    if standard_rules:
-        graph = dataclasses.replace(graph, right_angle_follow=True)
+    graph, starts, goals = movingai.benchmark_instance(
+        bench_dir, map_name, agents, standard_rules=standard_rules
+    )
     dist = distance_table(graph, goals)
     lb = int(dist[np.arange(len(starts)), starts].sum())
     # hybrid's share under `robomove bench -t 20` (about a second goes to the lattice and the

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import cProfile
-import dataclasses
 import pstats
 import sys
 import time
@@ -105,11 +104,9 @@ def run_one(
     cpp: float,
     args: argparse.Namespace,
 ) -> None:
-    grid = movingai.read_map(args.bench_dir / f"{map_name}.map")
-    scen = movingai.read_scen(args.bench_dir / f"{map_name}-random-1.scen")
-    graph, starts, goals = movingai.instance(grid, scen, agents)
-    if args.standard_rules:
-        graph = dataclasses.replace(graph, right_angle_follow=True)
+    graph, starts, goals = movingai.benchmark_instance(
+        args.bench_dir, map_name, agents, standard_rules=args.standard_rules
+    )
     dist = distance_table(graph, goals)
     lb = int(dist[np.arange(agents), starts].sum())
     key = f"{map_name}_{agents}" + ("_std" if args.standard_rules else "")

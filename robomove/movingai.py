@@ -218,16 +218,22 @@ def _parse_scen_lines(name: str, lines: list[str]) -> MovingAIScen:
     return MovingAIScen(Path(name).stem, tuple(agents))
 
 
-def map_to_graph(grid: MovingAIMap) -> GridGraph:
-    """The 4-connected grid graph of a map's free cells; robots are as large as a cell, so a
-    robot may not follow another at a right angle (``right_angle_follow=False``)."""
-    return GridGraph.from_free(grid.free, right_angle_follow=False)
+def map_to_graph(grid: MovingAIMap, *, standard_rules: bool = False) -> GridGraph:
+    """The 4-connected grid graph of a map's free cells. By default robots are as large as a
+    cell, so a robot may not follow another at a right angle (``right_angle_follow=False``);
+    `standard_rules` allows it (robots at most half a cell: the standard MAPF rules)."""
+    return GridGraph.from_free(grid.free, right_angle_follow=standard_rules)
 
 
 def instance(
-    grid: MovingAIMap, scen: MovingAIScen, agents: int | None = None
+    grid: MovingAIMap,
+    scen: MovingAIScen,
+    agents: int | None = None,
+    *,
+    standard_rules: bool = False,
 ) -> tuple[GridGraph, IntArray, IntArray]:
-    """(graph, starts, goals) of the first `agents` agents of `scen` on `grid` (node ids).
+    """(graph, starts, goals) of the first `agents` agents of `scen` on `grid` (node ids),
+    under the strict rule or, with `standard_rules`, the standard MAPF rules (map_to_graph).
 
     RobomoveError when the scenario has too few agents, was made for another map size, or puts
     a start or goal on a blocked cell.
@@ -237,7 +243,7 @@ def instance(
         raise RobomoveError(
             f"{scen.name}: asked for {agents} agents but the file has {len(scen.agents)}"
         )
-    graph = map_to_graph(grid)
+    graph = map_to_graph(grid, standard_rules=standard_rules)
     starts = np.empty(len(chosen), dtype=np.int64)
     goals = np.empty(len(chosen), dtype=np.int64)
     for i, a in enumerate(chosen):
@@ -252,6 +258,22 @@ def instance(
                 raise RobomoveError(f"{scen.name}: agent {i}'s {label} ({x}, {y}) is blocked")
             out[i] = v
     return graph, starts, goals
+
+
+def benchmark_instance(
+    folder: str | Path,
+    map_name: str,
+    agents: int | None = None,
+    *,
+    scen_id: int = 1,
+    standard_rules: bool = False,
+) -> tuple[GridGraph, IntArray, IntArray]:
+    """`instance` of ``MAP.map`` with ``MAP-random-I.scen`` from a benchmark folder (the
+    MovingAI layout), as the bench scripts load their instances."""
+    folder = Path(folder)
+    grid = read_map(folder / f"{map_name}.map")
+    scen = read_scen(folder / f"{map_name}-random-{scen_id}.scen")
+    return instance(grid, scen, agents, standard_rules=standard_rules)
 
 
 def format_solution(graph: GridGraph, paths: IntArray) -> str:

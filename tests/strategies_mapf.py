@@ -64,10 +64,13 @@ def _workspace(rnd: random.Random, cols: int, rows: int, shape: str) -> tuple[Po
     return ((nw, 0.0), (w, 0.0), (w, h), (0.0, h), (0.0, nh), (nw, nh))  # top left
 
 
-def random_walk(graph: GridGraph, starts: list[int], steps: int, rnd: random.Random) -> list[int]:
-    """Where `steps` random valid joint moves take the agents (movers that would break a rule
-    are made to wait, one at a time, until the step is valid)."""
+def random_walk_plan(
+    graph: GridGraph, starts: list[int], steps: int, rnd: random.Random
+) -> list[list[int]]:
+    """A valid plan of `steps` random joint moves from `starts`, one row per step (movers that
+    would break a rule are made to wait, one at a time, until the step is valid)."""
     cur = list(starts)
+    rows = [list(cur)]
     nbr = graph.neighbors.tolist()
     for _ in range(steps):
         nxt = [rnd.choice([v, *[w for w in nbr[v] if w >= 0]]) for v in cur]
@@ -76,7 +79,13 @@ def random_walk(graph: GridGraph, starts: list[int], steps: int, rnd: random.Ran
             i = rnd.choice(movers)
             nxt[i] = cur[i]  # all waiting is always valid, so this ends
         cur = nxt
-    return cur
+        rows.append(list(cur))
+    return rows
+
+
+def random_walk(graph: GridGraph, starts: list[int], steps: int, rnd: random.Random) -> list[int]:
+    """Where `steps` random valid joint moves take the agents (`random_walk_plan`'s end)."""
+    return random_walk_plan(graph, starts, steps, rnd)[-1]
 
 
 def _offset(

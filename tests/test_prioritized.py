@@ -6,6 +6,7 @@ import time
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -289,6 +290,20 @@ def _padded(paths: list[list[int]]) -> IntArray:
     return np.array([[p[min(t, len(p) - 1)] for p in paths] for t in range(horizon)])
 
 
+def _all_but_the_last(
+    graph: GridGraph, starts: list[int], goals: list[int], dist: npt.NDArray[np.int32]
+) -> tuple[_World, list[list[int]]]:
+    """The robots before the last one planned one by one (exact searches) and reserved."""
+    world = _World(graph, starts, set())
+    plans: list[list[int]] = []
+    for i in range(len(starts) - 1):
+        path = _sipp(world, i, starts[i], goals[i], dist[i].tolist(), time.monotonic() + 10, 10**6)
+        if path is not None:
+            world.reserve(i, path)
+            plans.append(path)
+    return world, plans
+
+
 @settings(max_examples=60, deadline=None)
 @given(instances(), st.integers(1, 40))
 def test_patience_never_beats_the_exact_search_and_stays_valid(
@@ -301,13 +316,7 @@ def test_patience_never_beats_the_exact_search_and_stays_valid(
     dist = distance_table(graph, goals_arr)
     if dist[len(starts) - 1, starts[-1]] < 0:
         return  # the last robot cannot reach its goal at all
-    world = _World(graph, starts, set())
-    plans: list[list[int]] = []
-    for i in range(len(starts) - 1):
-        path = _sipp(world, i, starts[i], goals[i], dist[i].tolist(), time.monotonic() + 10, 10**6)
-        if path is not None:
-            world.reserve(i, path)
-            plans.append(path)
+    world, plans = _all_but_the_last(graph, starts, goals, dist)
     last = len(starts) - 1
     h = dist[last].tolist()
     deadline = time.monotonic() + 10
@@ -334,13 +343,7 @@ def test_a_weighted_search_stays_within_its_weight_of_the_exact_one(
     dist = distance_table(graph, goals_arr)
     if dist[len(starts) - 1, starts[-1]] < 0:
         return  # the last robot cannot reach its goal at all
-    world = _World(graph, starts, set())
-    plans: list[list[int]] = []
-    for i in range(len(starts) - 1):
-        path = _sipp(world, i, starts[i], goals[i], dist[i].tolist(), time.monotonic() + 10, 10**6)
-        if path is not None:
-            world.reserve(i, path)
-            plans.append(path)
+    world, plans = _all_but_the_last(graph, starts, goals, dist)
     last = len(starts) - 1
     h = dist[last].tolist()
     deadline = time.monotonic() + 10

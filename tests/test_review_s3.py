@@ -33,7 +33,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from strategies_mapf import Generated, solvable_scenarios
+from strategies_mapf import Generated, random_walk_plan, solvable_scenarios
 
 from robomove.dsl import load
 from robomove.graph import GridGraph, IntArray, plan_violations, step_violations
@@ -57,18 +57,7 @@ MOVINGAI = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movi
 
 def _walk_plan(graph: GridGraph, starts: list[int], steps: int, rnd: random.Random) -> IntArray:
     """A valid plan (steps+1, n): random joint moves, movers that break a rule made to wait."""
-    cur = list(starts)
-    rows = [list(cur)]
-    nbr = graph.neighbors.tolist()
-    for _ in range(steps):
-        nxt = [rnd.choice([v, *[w for w in nbr[v] if w >= 0]]) for v in cur]
-        while step_violations(graph, np.asarray(cur), np.asarray(nxt)):
-            movers = [i for i in range(len(cur)) if nxt[i] != cur[i]]
-            i = rnd.choice(movers)
-            nxt[i] = cur[i]
-        cur = nxt
-        rows.append(list(cur))
-    return np.asarray(rows, dtype=np.int64)
+    return np.asarray(random_walk_plan(graph, starts, steps, rnd), dtype=np.int64)
 
 
 def _arrivals(paths: IntArray, goals: IntArray) -> list[int]:
