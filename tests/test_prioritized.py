@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
-import numpy.typing as npt
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -290,18 +289,33 @@ def _padded(paths: list[list[int]]) -> IntArray:
     return np.array([[p[min(t, len(p) - 1)] for p in paths] for t in range(horizon)])
 
 
-def _all_but_the_last(
-    graph: GridGraph, starts: list[int], goals: list[int], dist: npt.NDArray[np.int32]
-) -> tuple[_World, list[list[int]]]:
-    """The robots before the last one planned one by one (exact searches) and reserved."""
+class _Setup(NamedTuple):
+    graph: GridGraph
+    starts: list[int]
+    goals: list[int]
+    world: _World
+    plans: list[list[int]]
+    last: int
+    h: list[int]
+
+
+def _around_the_others(inst: tuple[GridGraph, np.ndarray, np.ndarray]) -> _Setup | None:
+    """The robots before the last one planned one by one (exact searches) and reserved, and the
+    last robot's heuristic; None when the last robot cannot reach its goal at all."""
+    graph, starts_arr, goals_arr = inst
+    starts, goals = starts_arr.tolist(), goals_arr.tolist()
+    dist = distance_table(graph, goals_arr)
+    last = len(starts) - 1
+    if dist[last, starts[-1]] < 0:
+        return None
     world = _World(graph, starts, set())
     plans: list[list[int]] = []
-    for i in range(len(starts) - 1):
+    for i in range(last):
         path = _sipp(world, i, starts[i], goals[i], dist[i].tolist(), time.monotonic() + 10, 10**6)
         if path is not None:
             world.reserve(i, path)
             plans.append(path)
-    return world, plans
+    return _Setup(graph, starts, goals, world, plans, last, dist[last].tolist())
 
 
 @settings(max_examples=60, deadline=None)
@@ -311,14 +325,10 @@ def test_patience_never_beats_the_exact_search_and_stays_valid(
 ) -> None:
     # the robots before the last one are planned one by one (exact searches); then the last
     # robot's exact and patient searches are compared around the same reservations
-    graph, starts_arr, goals_arr = inst
-    starts, goals = starts_arr.tolist(), goals_arr.tolist()
-    dist = distance_table(graph, goals_arr)
-    if dist[len(starts) - 1, starts[-1]] < 0:
+    setup = _around_the_others(inst)
+    if setup is None:
         return  # the last robot cannot reach its goal at all
-    world, plans = _all_but_the_last(graph, starts, goals, dist)
-    last = len(starts) - 1
-    h = dist[last].tolist()
+    graph, starts, goals, world, plans, last, h = setup
     deadline = time.monotonic() + 10
     exact = _sipp(world, last, starts[last], goals[last], h, deadline, 10**6, patience=0)
     patient = _sipp(world, last, starts[last], goals[last], h, deadline, 10**6, patience=patience)
@@ -338,14 +348,10 @@ def test_a_weighted_search_stays_within_its_weight_of_the_exact_one(
 ) -> None:
     # the same reservations as above; without patience, weighted A* (key g + w * h) arrives
     # at most w times later than the exact search, and finds a path exactly when it does
-    graph, starts_arr, goals_arr = inst
-    starts, goals = starts_arr.tolist(), goals_arr.tolist()
-    dist = distance_table(graph, goals_arr)
-    if dist[len(starts) - 1, starts[-1]] < 0:
+    setup = _around_the_others(inst)
+    if setup is None:
         return  # the last robot cannot reach its goal at all
-    world, plans = _all_but_the_last(graph, starts, goals, dist)
-    last = len(starts) - 1
-    h = dist[last].tolist()
+    graph, starts, goals, world, plans, last, h = setup
     deadline = time.monotonic() + 10
     exact = _sipp(world, last, starts[last], goals[last], h, deadline, 10**6, patience=0)
     quick = _sipp(
