@@ -297,11 +297,12 @@ class _Setup(NamedTuple):
     plans: list[list[int]]
     last: int
     h: list[int]
+    exact: list[int] | None
 
 
 def _around_the_others(inst: tuple[GridGraph, np.ndarray, np.ndarray]) -> _Setup | None:
-    """The robots before the last one planned one by one (exact searches) and reserved, and the
-    last robot's heuristic; None when the last robot cannot reach its goal at all."""
+    """The robots before the last one planned one by one (exact searches) and reserved, the
+    last robot's heuristic and its exact search; None when it cannot reach its goal at all."""
     graph, starts_arr, goals_arr = inst
     starts, goals = starts_arr.tolist(), goals_arr.tolist()
     dist = distance_table(graph, goals_arr)
@@ -315,7 +316,11 @@ def _around_the_others(inst: tuple[GridGraph, np.ndarray, np.ndarray]) -> _Setup
         if path is not None:
             world.reserve(i, path)
             plans.append(path)
-    return _Setup(graph, starts, goals, world, plans, last, dist[last].tolist())
+    h = dist[last].tolist()
+    exact = _sipp(
+        world, last, starts[last], goals[last], h, time.monotonic() + 10, 10**6, patience=0
+    )
+    return _Setup(graph, starts, goals, world, plans, last, h, exact)
 
 
 @settings(max_examples=60, deadline=None)
@@ -328,9 +333,8 @@ def test_patience_never_beats_the_exact_search_and_stays_valid(
     setup = _around_the_others(inst)
     if setup is None:
         return  # the last robot cannot reach its goal at all
-    graph, starts, goals, world, plans, last, h = setup
+    graph, starts, goals, world, plans, last, h, exact = setup
     deadline = time.monotonic() + 10
-    exact = _sipp(world, last, starts[last], goals[last], h, deadline, 10**6, patience=0)
     patient = _sipp(world, last, starts[last], goals[last], h, deadline, 10**6, patience=patience)
     # raising the floor only reorders the search: it finds a path exactly when A* does
     assert (exact is None) == (patient is None)
@@ -351,9 +355,8 @@ def test_a_weighted_search_stays_within_its_weight_of_the_exact_one(
     setup = _around_the_others(inst)
     if setup is None:
         return  # the last robot cannot reach its goal at all
-    graph, starts, goals, world, plans, last, h = setup
+    graph, starts, goals, world, plans, last, h, exact = setup
     deadline = time.monotonic() + 10
-    exact = _sipp(world, last, starts[last], goals[last], h, deadline, 10**6, patience=0)
     quick = _sipp(
         world, last, starts[last], goals[last], h, deadline, 10**6, patience=0, weight=weight
     )
