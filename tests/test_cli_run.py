@@ -200,3 +200,11 @@ def test_gif_options_reject_non_positive_without_talking_of_seconds(
     err = capsys.readouterr().err
     assert f"argument {option}: expected a positive number, got '0'" in err
     assert "seconds" not in err.splitlines()[-1]
+
+
+def test_an_unknown_option_gets_the_subcommands_usage(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "--no-such-option"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: robomove run") and "--no-such-option" in err
