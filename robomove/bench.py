@@ -432,7 +432,9 @@ def run_spec(spec: RunSpec) -> RunRecord:
     try:
         return _run_spec(spec)
     except RobomoveError as exc:
-        return _with_memory(RunRecord.for_spec(spec, "error", str(exc).splitlines()[0]))
+        # the first line of a diagnostic reads "FILE:LINE:COL: error: ..."; the status says error
+        first = str(exc).splitlines()[0].replace(": error: ", ": ", 1)
+        return _with_memory(RunRecord.for_spec(spec, "error", first))
     except MemoryError:
         return _with_memory(RunRecord.for_spec(spec, "error", "out of memory"))
     except Exception as exc:  # a crash of a planner is a result of the benchmark too

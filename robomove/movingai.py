@@ -62,14 +62,33 @@ class MovingAIScen:
     agents: tuple[ScenAgent, ...]
 
 
-def _error(path: str, line_no: int, line: str, message: str, hint: str | None = None) -> None:
+def _error(
+    path: str,
+    line_no: int,
+    line: str,
+    message: str,
+    hint: str | None = None,
+    *,
+    span: tuple[int, int] | None = None,
+) -> None:
+    """Raise InputFormatError at `line`; `span` (1-based column, width) marks a part of it."""
+    column, width = span if span is not None else (1, max(1, len(line)))
     raise InputFormatError(
-        [
-            Diagnostic(
-                message, path, line_no, 1, source_line=line, width=max(1, len(line)), hint=hint
-            )
-        ]
+        [Diagnostic(message, path, line_no, column, source_line=line, width=width, hint=hint)]
     )
+
+
+def _field_span(raw: str, index: int) -> tuple[int, int]:
+    """Column (1-based) and width of the `index`-th whitespace-separated field of `raw`."""
+    pos = 0
+    for k, text in enumerate(raw.split("\t") if "\t" in raw else raw.split()):
+        pos = raw.index(text, pos)
+        if k == index:
+            stripped = text.strip()
+            start = pos + (len(text) - len(text.lstrip()))
+            return start + 1, max(1, len(stripped))
+        pos += len(text)
+    return 1, max(1, len(raw))
 
 
 def _read_text(path: str | Path) -> tuple[str, list[str]]:
@@ -201,21 +220,40 @@ def _parse_scen_lines(name: str, lines: list[str]) -> MovingAIScen:
         cols = [c.strip() for c in cols]
         if len(cols) != 9:
             _error(name, k, raw, f"expected 9 tab-separated columns, found {len(cols)}")
+        what = ("bucket", "", "map width", "map height", "start x", "start y", "goal x", "goal y")
+        for j, label in enumerate(what):
+            if label and not _is_int(cols[j]):
+                _error(
+                    name,
+                    k,
+                    raw,
+                    f"field {j + 1} ({label}) must be an integer, got {cols[j]!r}",
+                    span=_field_span(raw, j),
+                )
         try:
-            bucket, mw, mh, sx, sy, gx, gy = (int(cols[j]) for j in (0, 2, 3, 4, 5, 6, 7))
             opt = float(cols[8])
         except ValueError:
             _error(
                 name,
                 k,
                 raw,
-                "columns 1 and 3-8 must be integers and column 9 a number",
+                f"field 9 (optimal length) must be a number, got {cols[8]!r}",
+                span=_field_span(raw, 8),
             )
+        bucket, mw, mh, sx, sy, gx, gy = (int(cols[j]) for j in (0, 2, 3, 4, 5, 6, 7))
         for label, (x, y) in (("start", (sx, sy)), ("goal", (gx, gy))):
             if not (0 <= x < mw and 0 <= y < mh):
                 _error(name, k, raw, f"{label} ({x}, {y}) is outside the {mw} x {mh} map")
         agents.append(ScenAgent(bucket, cols[1], mw, mh, (sx, sy), (gx, gy), opt))
     return MovingAIScen(Path(name).stem, tuple(agents))
+
+
+def _is_int(text: str) -> bool:
+    try:
+        int(text)
+    except ValueError:
+        return False
+    return True
 
 
 def map_to_graph(grid: MovingAIMap, *, standard_rules: bool = False) -> GridGraph:

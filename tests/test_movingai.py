@@ -107,7 +107,8 @@ def test_parse_scen() -> None:
         ("version 2\n", 1, "version 1"),
         ("", 1, "version 1"),
         ("version 1\n0\ttiny.map\t3\t2\t0\t0\t2\t0\n", 2, "9 tab-separated"),
-        ("version 1\n0\ttiny.map\t3\t2\t0\tx\t2\t0\t4\n", 2, "must be integers"),
+        ("version 1\n0\ttiny.map\t3\t2\t0\tx\t2\t0\t4\n", 2, "field 6 (start y) must be an"),
+        ("version 1\n0\ttiny.map\t3\t2\t0\t0\t2\t0\tz\n", 2, "field 9 (optimal length)"),
         ("version 1\n0\ttiny.map\t3\t2\t0\t0\t3\t0\t4\n", 2, "outside"),
     ],
 )
@@ -117,6 +118,15 @@ def test_malformed_scen(text: str, line: int, needle: str) -> None:
     diag = info.value.diagnostics[0]
     assert (diag.file, diag.line) == ("bad.scen", line)
     assert needle in diag.message
+
+
+def test_a_bad_scen_field_is_pointed_at() -> None:
+    with pytest.raises(InputFormatError) as info:
+        movingai.parse_scen("version 1\n0 tiny.map 3 2 0 0 2 q0 4\n", name="bad.scen")
+    diag = info.value.diagnostics[0]
+    assert (diag.line, diag.column, diag.width) == (2, 22, 2)
+    assert diag.source_line is not None
+    assert diag.source_line[diag.column - 1 : diag.column - 1 + diag.width] == "q0"
 
 
 def test_instance_errors() -> None:
