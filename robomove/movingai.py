@@ -203,6 +203,18 @@ def parse_scen(text: str, *, name: str = "<scen>") -> MovingAIScen:
     return _parse_scen_lines(name, text.splitlines())
 
 
+# the integer fields of a .scen line (0-based index, name); field 2 is the map's file name
+_INT_FIELDS = (
+    (0, "bucket"),
+    (2, "map width"),
+    (3, "map height"),
+    (4, "start x"),
+    (5, "start y"),
+    (6, "goal x"),
+    (7, "goal y"),
+)
+
+
 def _parse_scen_lines(name: str, lines: list[str]) -> MovingAIScen:
     if not lines or lines[0].split() != ["version", "1"]:
         _error(
@@ -220,9 +232,11 @@ def _parse_scen_lines(name: str, lines: list[str]) -> MovingAIScen:
         cols = [c.strip() for c in cols]
         if len(cols) != 9:
             _error(name, k, raw, f"expected 9 tab-separated columns, found {len(cols)}")
-        what = ("bucket", "", "map width", "map height", "start x", "start y", "goal x", "goal y")
-        for j, label in enumerate(what):
-            if label and not _is_int(cols[j]):
+        ints: list[int] = []
+        for j, label in _INT_FIELDS:
+            try:
+                ints.append(int(cols[j]))
+            except ValueError:
                 _error(
                     name,
                     k,
@@ -240,20 +254,12 @@ def _parse_scen_lines(name: str, lines: list[str]) -> MovingAIScen:
                 f"field 9 (optimal length) must be a number, got {cols[8]!r}",
                 span=_field_span(raw, 8),
             )
-        bucket, mw, mh, sx, sy, gx, gy = (int(cols[j]) for j in (0, 2, 3, 4, 5, 6, 7))
+        bucket, mw, mh, sx, sy, gx, gy = ints
         for label, (x, y) in (("start", (sx, sy)), ("goal", (gx, gy))):
             if not (0 <= x < mw and 0 <= y < mh):
                 _error(name, k, raw, f"{label} ({x}, {y}) is outside the {mw} x {mh} map")
         agents.append(ScenAgent(bucket, cols[1], mw, mh, (sx, sy), (gx, gy), opt))
     return MovingAIScen(Path(name).stem, tuple(agents))
-
-
-def _is_int(text: str) -> bool:
-    try:
-        int(text)
-    except ValueError:
-        return False
-    return True
 
 
 def map_to_graph(grid: MovingAIMap, *, standard_rules: bool = False) -> GridGraph:

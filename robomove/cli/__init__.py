@@ -40,11 +40,12 @@ def _subcommand_parser(
     parser: argparse.ArgumentParser, command: str | None
 ) -> argparse.ArgumentParser | None:
     """The parser of sub-command `command`, when there is one."""
+    if command is None:
+        return None
     for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction) and command is not None:
+        if isinstance(action, argparse._SubParsersAction):
             found = action.choices.get(command)
-            if isinstance(found, argparse.ArgumentParser):
-                return found
+            return found if isinstance(found, argparse.ArgumentParser) else None
     return None
 
 

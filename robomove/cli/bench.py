@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 import multiprocessing
 import sys
 from collections.abc import Iterator, Sequence
@@ -15,7 +14,7 @@ from pathlib import Path
 from rich.console import Console
 
 from robomove import bench
-from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded
+from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded, positive_number
 from robomove.errors import RobomoveError
 from robomove.fileio import atomic_write_text
 
@@ -37,7 +36,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     imp.add_argument(
         "--robot-size",
-        type=float,
+        type=positive_number,
         default=20.0,
         metavar="PX",
         help="pixels per cell (20); the robot's side is PX x F (--robot-fill)",
@@ -129,8 +128,6 @@ def _import_handler(args: argparse.Namespace) -> int:
 
         if not 0 < args.robot_fill <= 1:
             raise RobomoveError(f"--robot-fill must be in (0, 1], got {args.robot_fill:g}")
-        if not 0 < args.robot_size < math.inf:
-            raise RobomoveError(f"--robot-size must be a positive number, got {args.robot_size:g}")
         scenario = import_movingai(
             args.map,
             args.scen,
