@@ -195,3 +195,11 @@ def fast_plan_violations(graph: GridGraph, paths: IntArray) -> list[str]:
         if bad:
             out.extend(f"step {t}: {m}" for m in step_violations(graph, prev, nxt))
     return out
+
+
+def arrivals(paths: IntArray, goals: IntArray) -> IntArray:
+    """Per agent of a plan (T+1, n), the step of its final arrival at its goal: one past the
+    last step it is away from it, 0 when it never is. Their sum is the plan's sum of costs."""
+    away = np.asarray(paths) != np.asarray(goals)[None, :]
+    last_away = len(away) - 1 - np.argmax(away[::-1], axis=0)
+    return np.where(away.any(axis=0), last_away + 1, 0)

@@ -75,7 +75,7 @@ def refine(case: Case, seed: int = 0, **kw: Any) -> tuple[np.ndarray, RefineStat
 def test_refined_plans_are_valid_and_no_costlier(case: Case, seed: int) -> None:
     g, paths, goals = case
     assert plan_violations(g, paths) == []  # the generator's own promise
-    out, stats = refine(case, seed, max_iterations=60, stall_seconds=0.0, stall_iterations=30)
+    out, stats = refine(case, seed, max_iterations=60, stall_iterations=30)
     assert plan_violations(g, out) == []
     assert out[0].tolist() == paths[0].tolist()
     assert out[-1].tolist() == goals.tolist()
@@ -133,7 +133,7 @@ def test_crowded_detours_get_shorter() -> None:
     """Robots that wander before going home (a walked plan on a larger open grid) are brought
     much closer to their shortest paths, and the plan stays valid."""
     g, paths, goals = _random_walk_plan(seed=3, rows=8, cols=8, robots=12, steps=200)
-    out, stats = refine((g, paths, goals), stall_seconds=0.0, stall_iterations=200)
+    out, stats = refine((g, paths, goals), stall_iterations=200)
     before, after = sum_of_costs(paths, goals), sum_of_costs(out, goals)
     lb = stats.lower_bound
     assert after - lb < (before - lb) / 4
@@ -202,7 +202,7 @@ def test_blocked_corridor_is_not_made_worse_and_stalls() -> None:
     bound, so the refinement ends by the stall rule (not the deadline) and keeps a valid plan."""
     g, paths, goals = _corridor_plan()
     assert plan_violations(g, paths) == []
-    out, stats = refine((g, paths, goals), stall_seconds=0.0, stall_iterations=40)
+    out, stats = refine((g, paths, goals), stall_iterations=40)
     assert stats.stop_reason == "stalled"
     assert sum_of_costs(out, goals) <= sum_of_costs(paths, goals)
     assert sum_of_costs(out, goals) > stats.lower_bound

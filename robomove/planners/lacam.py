@@ -75,7 +75,7 @@ import numpy.typing as npt
 
 from robomove.distances import DistanceTimeout, distance_table
 from robomove.errors import PlanningError
-from robomove.graph import GridGraph, IntArray, MapfResult
+from robomove.graph import GridGraph, IntArray, MapfResult, arrivals
 
 STAY = 4
 BUSY = 5
@@ -992,15 +992,7 @@ def _backtrack(node: HighLevelNode) -> IntArray:
 
 def sum_of_costs(paths: IntArray, goals: IntArray) -> int:
     """For each agent, the time step of its final arrival at its goal, summed."""
-    paths = np.asarray(paths)
-    if paths.shape[1] == 0:
-        return 0
-    away = paths != np.asarray(goals)[None, :]
-    # last step at which the agent is away, +1; 0 when it never is
-    t_count = len(paths)
-    last_away = t_count - 1 - np.argmax(away[::-1], axis=0)
-    arrival = np.where(away.any(axis=0), last_away + 1, 0)
-    return int(arrival.sum())
+    return int(arrivals(paths, goals).sum())
 
 
 def solve_lacam(

@@ -41,13 +41,9 @@ _SHARE = 0.6
 # the order that keeps goals out of the way, retried likewise
 # (robomove.planners.prioritized.solve_prioritized)
 ATTEMPTS = 4
-# at most this many seconds (and ten times the solving attempt's search effort) go to
-# improving the order of a prioritized solution in hybrid (robomove.planners.prioritized._polish).
-# Off: with the shortest trips first few robots wait for a goal to clear, polishing gained
-# 0.4-1% (random-32-32-10 400 std: 1.659 -> 1.652) for up to a second, and the refinement that
-# follows makes up for it (final sums of costs with and without it within the noise of the
-# time-cut refinement); random 400 std's first plan: 1.88 s with it, 0.82 s without (load 2.2)
-_POLISH = 0.0
+# no polishing of a prioritized solution (robomove.planners.prioritized._polish): with the
+# shortest trips first it gained 0.4-1 % for up to a second, and the refinement that follows
+# makes up for it (random 400 std's first plan: 1.88 s with it, 0.82 s without, load 2.2)
 # hybrid refines its first plan for at most this part of the time left (the stall rule of
 # robomove.planners.refine usually ends it much earlier)
 _REFINE_SHARE = 0.5
@@ -105,7 +101,6 @@ def _solve(
         distances=dist,
         priorities=priorities,
         stop_when_stuck=True,
-        polish=_POLISH,
     )
     if first.status in ("solved", "infeasible"):
         first.stats["prioritized_seconds"] = time.monotonic() - now
@@ -233,7 +228,8 @@ def solve_on_lattice(
     """Plan `problem` on its lattice with `method` ("prioritized", "lacam" or "hybrid").
 
     `refine` is the most seconds spent refining a complete plan (robomove.planners.refine);
-    None means `_REFINE_SHARE` of the time left for "hybrid" and none for the others; 0 never.
+    None means hybrid's share of the time left (`_refine_budget`) and none for the others; 0
+    never.
     """
     t_begin = time.monotonic()
     scenario = problem.scenario
@@ -254,7 +250,8 @@ def solve_on_lattice(
         dtype=np.int64,
     )
     # a goal the lattice cannot reach is a clear error before the run starts; after an event
-    # (a wall or block raised over it) the robot holds its place and is reported infeasible
+    # (a wall or block raised over it) the robot steps aside (`_stand_aside`) and is reported
+    # infeasible
     covered: list[int] = []
     goal_nodes: list[int] = []
     for i, st in enumerate(states):

@@ -90,7 +90,7 @@ import numpy.typing as npt
 
 from robomove.distances import DistanceTimeout, distance_table
 from robomove.errors import PlanningError
-from robomove.graph import GridGraph, IntArray, fast_plan_violations
+from robomove.graph import GridGraph, IntArray, arrivals, fast_plan_violations
 from robomove.planners.prioritized import _INF, _sipp, _Timeout, _World
 
 __all__ = [
@@ -128,7 +128,6 @@ _H_CACHE = 64
 # the search tightens the plan again (see `tighten`) after this much effort per step of the
 # sum of costs
 _RETIME_EVERY = 2
-_KEEP_OLD = 2
 # the first tightening stops once a round gains less than this fraction of the sum of costs
 _TIGHT_GAIN = 0.002
 # a generous estimate of a tightening round's seconds per cell of the plan (measured 0.1-0.3 us)
@@ -174,10 +173,8 @@ class RefineResult:
 
 
 def _arrivals(paths: IntArray, goals: IntArray) -> list[int]:
-    """Per agent, the step of its final arrival at its goal (0 when it never leaves it)."""
-    away = paths != goals[None, :]
-    last_away = len(paths) - 1 - np.argmax(away[::-1], axis=0)
-    return np.where(away.any(axis=0), last_away + 1, 0).tolist()  # type: ignore[no-any-return]
+    """Per agent, the step of its final arrival at its goal (robomove.graph.arrivals)."""
+    return arrivals(paths, goals).tolist()  # type: ignore[no-any-return]
 
 
 def _visits(paths: IntArray) -> tuple[IntArray, IntArray, IntArray, IntArray]:
@@ -410,7 +407,6 @@ class _Lns:
         self.h_weights = [1.0] * len(HEURISTICS)
         self.s_weights = [1.0] * len(SIZES)
         self.w_weights = [1.0] * len(self.search_weights)
-        # replan a neighbourhood least delayed agent first (True) or in a random order
         self.lb_sum = int(sum(self.lb))
         # set when the search stalled with the least delayed first: a random order from then
         self.random_phase = False
@@ -567,7 +563,7 @@ class _Lns:
     # -- one iteration -------------------------------------------------------------------
 
     def replan(self, agents: list[int], deadline: float, weight: float) -> int | None:
-        """Replan `agents`, the least delayed first; keep the new paths when their sum of
+        """Replan `agents` in the order of `least_first`; keep the new paths when their sum of
         costs is no larger. Returns the gain (>= 0), or None when some agent found no path or
         the partial sum exceeded the old one (the old paths are back)."""
         world = self.world
@@ -598,21 +594,19 @@ class _Lns:
             end = last + 1 if last >= 0 and occ.get(last * nv + self.goals[i], i) != i else 0
             floor[i] = max(self.lb[i], end)
         rest_lb = sum(floor.values())
-        if rest_lb > old_sum:
-            for i in agents:
-                world.reserve(i, old[i])
-            return None
         new_sum = 0
         done: list[int] = []
         ok = False
         try:
+            if rest_lb > old_sum:
+                return None  # `finally` puts the old paths back
             for i in order:
                 rest_lb -= floor[i]
                 bound = old_sum - new_sum - rest_lb
                 # the old path, when it still fits around the new ones and the bound: the
                 # search need not do worse (a tighter bound) and falls back on it
-                keep = _KEEP_OLD and len(old[i]) - 1 <= bound and _fits(world, i, old[i])
-                if keep and _KEEP_OLD == 2:
+                keep = len(old[i]) - 1 <= bound and _fits(world, i, old[i])
+                if keep:
                     bound = len(old[i]) - 1
                 path = _sipp(
                     world,
@@ -708,7 +702,6 @@ def refine_plan(
     deadline: float,
     rng: np.random.Generator,
     distances: npt.NDArray[np.int32] | None = None,
-    stall_seconds: float = 0.5,
     stall_iterations: int | None = None,
     min_gain: float = 0.001,
     max_iterations: int | None = None,
@@ -727,13 +720,12 @@ def refine_plan(
     input is not a valid plan of the graph ending at `goals`.
 
     The other options: `stall_iterations` (the stall window; None: 4 per agent, at least 50),
-    `min_gain` (the stall rule of the module docstring; 0 turns it off), `stall_seconds` (no
-    longer used: the stall rule counts iterations, not seconds, so that runs are reproducible;
-    kept for callers),
-    `max_iterations`, `search_weights` (the weights of the single-agent search among which
-    the refinement adapts; 1.0 alone is optimal but slow in a crowd) and `expansions` (the
-    most states one single-agent search may expand). For a given `rng` seed the result is the
-    same on every machine as long as the deadline does not stop the run.
+    `min_gain` (the stall rule of the module docstring; 0 turns it off; it counts iterations,
+    not seconds, so that runs are reproducible), `max_iterations`, `search_weights` (the
+    weights of the single-agent search among which the refinement adapts; 1.0 alone is optimal
+    but slow in a crowd) and `expansions` (the most states one single-agent search may expand).
+    For a given `rng` seed the result is the same on every machine as long as the deadline
+    does not stop the run.
     """
     t0 = time.monotonic()
     paths = np.asarray(paths, dtype=np.int64)
@@ -749,16 +741,15 @@ def refine_plan(
         bad = fast_plan_violations(graph, paths)
         if bad:
             raise PlanningError(f"the plan to refine is not valid: {bad[0]}")
+    initial = int(sum(_arrivals(paths, goals)))
     if distances is not None and distances.shape == (n, graph.num_nodes):
         dist = distances
     else:
         try:
             dist = distance_table(graph, goals, deadline=deadline)
         except DistanceTimeout:  # no time even for the tables: the plan as it came
-            initial = int(sum(_arrivals(paths, goals))) if n else 0
             stats = RefineStats(initial, initial, 0, seconds=time.monotonic() - t0)
             return RefineResult(paths, stats)
-    initial = int(sum(_arrivals(paths, goals))) if n else 0
     lower = int(dist[np.arange(n), paths[0]].sum()) if n else 0
     stats = RefineStats(initial, initial, lower)
     stats.history.append((0.0, initial))
