@@ -565,9 +565,11 @@ class _Search:
     # ----- the configuration generator -----
 
     def sorted_candidates(self, q: IntArray) -> list[list[int]]:
-        """Per agent, its move directions (0-3, STAY) nearest-to-goal first: among equally
-        near ones the next move of its scatter path, then (with free_first) nodes nobody
-        occupies now, then at random. Moves that do not exist come last."""
+        """Per agent, its move directions (0-3, STAY): the next move of its scatter path first
+        of all when the scatter has detours (`scatter_margin` > 0 and `scatter_first`), else
+        nearest-to-goal first with that move first among equally near ones; then (with
+        free_first) nodes nobody occupies now, then at random. Moves that do not exist come
+        last."""
         cand = self.nbr5[q]
         valid = cand >= 0
         d = self.dist[self.rows, np.where(valid, cand, 0)].astype(np.float64)

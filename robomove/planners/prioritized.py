@@ -424,9 +424,10 @@ def solve_prioritized(
     an attempt in the last order looks hopeless, or took longer than the time left (the next
     one, with wider repairs, is no faster). Measured on MovingAI maps, attempts that go on to
     succeed fail few robots and fewer each time; those that never do stall or get worse.
-    Each attempt also ends from the inside (see `_attempt`): at its third failure while fewer
-    than three quarters of the robots are planned, or once its pace over the robots planned
-    so far says it cannot finish before `deadline`.
+    With `stop_when_stuck`, each attempt also ends from the inside (see `_attempt`): at its
+    third failure (second, in the goal-crossing order after shortest-first attempts) while
+    fewer than three quarters of the robots are planned, or once its pace over the robots
+    planned so far says it cannot finish before `deadline`.
     With `repair`, a robot that finds no path takes back the plans of a few robots in its way
     (parked on its shortest path, or about to run over its start), goes first, and replans them.
     `rng` shuffles the order of later retries. `distances`, if given, is
@@ -541,7 +542,8 @@ def solve_prioritized(
             if stop_when_stuck and hopeless:
                 break
             prev_failed = len(failed)
-            rest = [a for a in attempt_order if a not in set(failed)]
+            retry = set(failed)
+            rest = [a for a in attempt_order if a not in retry]
             if rounds >= 2:
                 rest = [rest[k] for k in rng.permutation(len(rest)).tolist()]
             attempt_order = failed + rest
