@@ -216,7 +216,7 @@ class _Search:
             ((deg_arr[graph.neighbors] == 1) & (graph.neighbors >= 0)).any(axis=1).tolist()
         )
 
-    def build_scatter(self, deadline: float, rounds: int = 1) -> None:
+    def build_scatter(self, deadline: float) -> None:
         """Spread the agents' shortest paths apart (after LaCAM3's scatter, without its detours):
         each agent follows its distance table down to the goal, choosing among equally short
         moves the one least used by the other agents' paths, and most of all avoiding moves
@@ -232,32 +232,28 @@ class _Search:
             )  # agents rest there: pass elsewhere when as short
         paths: list[list[tuple[int, int]]] = [[] for _ in range(self.n)]
         starts: list[int] = self.starts.tolist()
-        for _round in range(rounds):
-            for i in range(self.n):
-                if time.monotonic() > deadline:
-                    return
-                for u, d in paths[i]:
-                    edge_use[4 * u + d] -= 1
-                    node_use[nbr[u][d]] -= 1
-                row = self.dist[i]
-                goal = self.goal_list[i]
-                u = starts[i]
-                path: list[tuple[int, int]] = []
-                while u != goal:
-                    here = row[u]
-                    best_d, best_w, best_c = -1, -1, -1
-                    for d in range(4):
-                        w = nbr[u][d]
-                        if w < 0 or row[w] != here - 1:
-                            continue
-                        c = 4 * edge_use[4 * w + (d ^ 1)] + node_use[w]
-                        if best_d < 0 or c < best_c:
-                            best_d, best_w, best_c = d, w, c
-                    path.append((u, best_d))
-                    edge_use[4 * u + best_d] += 1
-                    node_use[best_w] += 1
-                    u = best_w
-                paths[i] = path
+        for i in range(self.n):
+            if time.monotonic() > deadline:
+                return
+            row = self.dist[i]
+            goal = self.goal_list[i]
+            u = starts[i]
+            path: list[tuple[int, int]] = []
+            while u != goal:
+                here = row[u]
+                best_d, best_w, best_c = -1, -1, -1
+                for d in range(4):
+                    w = nbr[u][d]
+                    if w < 0 or row[w] != here - 1:
+                        continue
+                    c = 4 * edge_use[4 * w + (d ^ 1)] + node_use[w]
+                    if best_d < 0 or c < best_c:
+                        best_d, best_w, best_c = d, w, c
+                path.append((u, best_d))
+                edge_use[4 * u + best_d] += 1
+                node_use[best_w] += 1
+                u = best_w
+            paths[i] = path
         keys = [i * n_nodes + u for i, path in enumerate(paths) for u, _ in path]
         dirs = [d for path in paths for _, d in path]
         order = np.argsort(np.array(keys, dtype=np.int64), kind="stable")
