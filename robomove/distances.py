@@ -24,7 +24,11 @@ UNREACHABLE = -1
 
 class DistanceTimeout(Exception):
     """The deadline passed while a distance table was being computed (planners turn it into
-    a "timeout" answer: on den520d a thousand goals take a second or more)."""
+    a "timeout" answer: on den520d a thousand goals take a second or more). Its text is the
+    answer's message."""
+
+    def __init__(self) -> None:
+        super().__init__("the deadline passed while the distance tables were computed")
 
 
 def reverse_neighbors(graph: GridGraph) -> IntArray:

@@ -1052,8 +1052,8 @@ def solve_lacam(
     else:
         try:
             dist = distance_table(graph, goals, deadline=deadline)
-        except DistanceTimeout:
-            message = "the deadline passed while the distance tables were computed"
+        except DistanceTimeout as exc:
+            message = str(exc)
             return MapfResult("timeout", None, message=message, stats=stats)
     stats["distance_seconds"] = time.monotonic() - t_start
     d0 = dist[np.arange(n), starts]

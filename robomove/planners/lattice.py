@@ -287,8 +287,8 @@ def solve_on_lattice(
     priorities = [st.robot.priority for st in states]
     try:
         dist = distance_table(graph, goals, deadline=deadline) if method != "lacam" else None
-    except DistanceTimeout:
-        message = "the deadline passed while the distance tables were computed"
+    except DistanceTimeout as exc:
+        message = str(exc)
         result, path, dist = MapfResult("timeout", None, message=message), "prioritized", None
     else:
         result, path = _solve(method, graph, starts, goals, deadline, rng, dist, priorities)

@@ -447,8 +447,8 @@ def solve_prioritized(
         return MapfResult("infeasible", None, message="two agents share a start or a goal")
     try:
         dist = distance_table(graph, g_arr, deadline=deadline) if distances is None else distances
-    except DistanceTimeout:
-        message = "the deadline passed while the distance tables were computed"
+    except DistanceTimeout as exc:
+        message = str(exc)
         return MapfResult("timeout", None, message=message)
     d0 = dist[np.arange(n), s_arr]
     unreachable = np.nonzero(d0 < 0)[0].tolist()
