@@ -2,12 +2,12 @@
 
 Prints, per instance (robomove.bench.SPEED_CARD, scenario 1, first N agents): status, seconds
 (distance tables excluded, as hybrid computes them before), sum of costs, the lower bound,
-their ratio, the attempts, and the same before polishing. Every solved plan is checked with
-`robomove.graph.fast_plan_violations`.
+their ratio, the attempts, and (with --polish) the same before polishing. Every solved
+plan is checked with `robomove.graph.fast_plan_violations`.
 
     .venv/bin/python bench/pp_bench.py                         # all instances, strict rules
     .venv/bin/python bench/pp_bench.py --only den520d --standard-rules
-    .venv/bin/python bench/pp_bench.py --share 10 --no-polish  # the solving attempts alone
+    .venv/bin/python bench/pp_bench.py --share 10 --polish 1   # with 1 s of polishing
 """
 
 from __future__ import annotations
@@ -87,7 +87,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--share", type=float, default=None, help="seconds for prioritized (default: hybrid's)"
     )
-    parser.add_argument("--polish", type=float, default=lattice._POLISH, help="polish seconds")
+    parser.add_argument(
+        "--polish", type=float, default=0.0, help="polish seconds (0, as hybrid)"
+    )
     parser.add_argument("--standard-rules", action="store_true", help="right-angle following")
     args = parser.parse_args(argv)
     header = (
