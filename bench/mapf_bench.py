@@ -21,13 +21,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+from benchdata import ENVIRONMENT, SHIPPED, movingai_dir
 
 from robomove import movingai
 from robomove.bench import SPEED_CARD
 from robomove.graph import fast_plan_violations
 from robomove.planners.lacam import LacamOptions, solve_lacam, sum_of_costs
-
-BENCH_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
 
 
 def run_one(
@@ -85,7 +84,12 @@ def run_one(
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--bench-dir", type=Path, default=BENCH_DIR)
+    parser.add_argument(
+        "--data",
+        type=Path,
+        default=movingai_dir(),
+        help=f"folder of MovingAI .map and .scen files (default: ${ENVIRONMENT} or {SHIPPED})",
+    )
     parser.add_argument("--time-limit", type=float, default=20.0, help="seconds per instance")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
@@ -177,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.max_agents is not None and agents > args.max_agents:
             continue
         row = run_one(
-            args.bench_dir,
+            args.data,
             map_name,
             agents,
             args.time_limit,

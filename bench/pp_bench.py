@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from benchdata import ENVIRONMENT, SHIPPED, movingai_dir
 
 from robomove import movingai
 from robomove.bench import SPEED_CARD
@@ -26,8 +27,6 @@ from robomove.graph import fast_plan_violations
 from robomove.planners import lattice
 from robomove.planners.lacam import sum_of_costs
 from robomove.planners.prioritized import solve_prioritized
-
-BENCH_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
 
 
 def run_one(
@@ -80,16 +79,19 @@ def run_one(
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--bench-dir", type=Path, default=BENCH_DIR)
+    parser.add_argument(
+        "--data",
+        type=Path,
+        default=movingai_dir(),
+        help=f"folder of MovingAI .map and .scen files (default: ${ENVIRONMENT} or {SHIPPED})",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--only", nargs="*", default=[], help="substrings of map names")
     parser.add_argument("--agents", type=int, nargs="*", default=[], help="only these counts")
     parser.add_argument(
         "--share", type=float, default=None, help="seconds for prioritized (default: hybrid's)"
     )
-    parser.add_argument(
-        "--polish", type=float, default=0.0, help="polish seconds (0, as hybrid)"
-    )
+    parser.add_argument("--polish", type=float, default=0.0, help="polish seconds (0, as hybrid)")
     parser.add_argument("--standard-rules", action="store_true", help="right-angle following")
     args = parser.parse_args(argv)
     header = (
@@ -104,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.agents and agents not in args.agents:
             continue
         row = run_one(
-            args.bench_dir,
+            args.data,
             map_name,
             agents,
             share=args.share,

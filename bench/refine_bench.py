@@ -28,6 +28,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from benchdata import ENVIRONMENT, SHIPPED, movingai_dir
 
 from robomove import movingai
 from robomove.bench import SPEED_CARD
@@ -38,8 +39,6 @@ from robomove.planners import refine as refine_module
 from robomove.planners.lacam import solve_lacam, sum_of_costs
 from robomove.planners.prioritized import solve_prioritized
 from robomove.planners.refine import refine_plan
-
-BENCH_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
 
 
 def first_plan(
@@ -105,7 +104,7 @@ def run_one(
     args: argparse.Namespace,
 ) -> None:
     graph, starts, goals = movingai.benchmark_instance(
-        args.bench_dir, map_name, agents, standard_rules=args.standard_rules
+        args.data, map_name, agents, standard_rules=args.standard_rules
     )
     dist = distance_table(graph, goals)
     lb = int(dist[np.arange(agents), starts].sum())
@@ -180,7 +179,12 @@ def run_one(
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--bench-dir", type=Path, default=BENCH_DIR)
+    parser.add_argument(
+        "--data",
+        type=Path,
+        default=movingai_dir(),
+        help=f"folder of MovingAI .map and .scen files (default: ${ENVIRONMENT} or {SHIPPED})",
+    )
     parser.add_argument("--only", nargs="*", default=None, help="map names to keep")
     parser.add_argument("--agents", type=int, nargs="*", default=None, help="agent counts to keep")
     parser.add_argument("--checkpoints", type=float, nargs="+", default=[1.0, 2.0, 5.0, 10.0])
@@ -213,8 +217,8 @@ def main(argv: list[str] | None = None) -> int:
         "--profile", type=int, default=0, metavar="N", help="cProfile: print the top N functions"
     )
     args = parser.parse_args(argv)
-    if not args.bench_dir.is_dir():
-        print(f"no benchmark directory {args.bench_dir}", file=sys.stderr)
+    if not args.data.is_dir():
+        print(f"no benchmark directory {args.data}", file=sys.stderr)
         return 2
     for map_name, agents, cpp in SPEED_CARD:
         if args.only and map_name not in args.only:

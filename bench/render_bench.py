@@ -75,8 +75,10 @@ def bench_gif(frames: int, robots: int, rng: np.random.Generator) -> None:
         t4 = time.perf_counter()
     print(f"GIF: {frames} frames of {w} x {h} px, {robots} robots")
     print(f"  drawing frames   {t1 - t0:6.3f} s  ({frames / (t1 - t0):7.0f} frames/s)")
-    print(f"  encoding (PIL)   {t2 - t1:6.3f} s  ({frames / (t2 - t1):7.0f} frames/s)  "
-          f"target <= 0.6 s  {'ok' if t2 - t1 <= 0.6 else 'SLOW'}")
+    print(
+        f"  encoding (PIL)   {t2 - t1:6.3f} s  ({frames / (t2 - t1):7.0f} frames/s)  "
+        f"target <= 0.6 s  {'ok' if t2 - t1 <= 0.6 else 'SLOW'}"
+    )
     print(f"  file size        {size / 1024:6.0f} KiB")
     print(f"  write_gif, whole run ({len(schedule)} frames at 10 fps): {t4 - t3:6.3f} s")
 
@@ -99,8 +101,10 @@ def bench_terminal(frames: int, robots: int, rng: np.random.Generator) -> None:
     elapsed = time.perf_counter() - t0
     fps = frames / elapsed
     print(f"terminal: {frames} screens of 160 x 50 cells, {robots} robots (canvas + panel)")
-    print(f"  {elapsed:6.3f} s  ({fps:6.1f} frames/s)  target >= 25  "
-          f"{'ok' if fps >= 25 else 'SLOW'}; {len(sink.getvalue()) / 1024:.0f} KiB per screen")
+    print(
+        f"  {elapsed:6.3f} s  ({fps:6.1f} frames/s)  target >= 25  "
+        f"{'ok' if fps >= 25 else 'SLOW'}; {len(sink.getvalue()) / 1024:.0f} KiB per screen"
+    )
 
 
 def main() -> None:

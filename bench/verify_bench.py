@@ -30,8 +30,14 @@ def build(n_robots: int, n_pieces: int, rng: np.random.Generator) -> tuple[Scena
     side = int(np.ceil(np.sqrt(n_robots)))
     width = side * BLOCK * SIZE
     # a non-rectangular workspace: the square with a notch cut from its top-right corner
-    ws = ((0.0, 0.0), (width - 2 * SIZE, 0.0), (width - 2 * SIZE, SIZE), (width, SIZE),
-          (width, width), (0.0, width))
+    ws = (
+        (0.0, 0.0),
+        (width - 2 * SIZE, 0.0),
+        (width - 2 * SIZE, SIZE),
+        (width, SIZE),
+        (width, width),
+        (0.0, width),
+    )
     walls = []
     for k in range(1, side):
         v = k * BLOCK * SIZE
@@ -50,7 +56,8 @@ def build(n_robots: int, n_pieces: int, rng: np.random.Generator) -> tuple[Scena
             m = moves[rng.integers(len(moves))]
             nxt = cell + m
             if not (bx <= nxt[0] < bx + BLOCK and by <= nxt[1] < by + BLOCK) or (
-                    by == 0 and nxt[1] == 0):
+                by == 0 and nxt[1] == 0
+            ):
                 nxt = cell
             dt = SIZE / SPEED if m.any() else float(rng.integers(1, 3))
             t += dt
@@ -62,13 +69,19 @@ def build(n_robots: int, n_pieces: int, rng: np.random.Generator) -> tuple[Scena
         robots.append(Robot(name, start, (float(pts[-1][0]), float(pts[-1][1]))))
         tracks[name] = Track(name, np.array(times), np.array(pts, dtype=np.float64))
     end = max(float(tr.times[-1]) for tr in tracks.values())
-    sc = Scenario(workspace=ws, walls=tuple(walls), robots=tuple(robots),
-                  robot_size_setting=SIZE, speed_setting=SPEED)
+    sc = Scenario(
+        workspace=ws,
+        walls=tuple(walls),
+        robots=tuple(robots),
+        robot_size_setting=SIZE,
+        speed_setting=SPEED,
+    )
     return sc, Trajectory(tracks, {}, end)
 
 
-def build_mixed(n_robots: int, n_pieces: int, rng: np.random.Generator
-                ) -> tuple[Scenario, Trajectory]:
+def build_mixed(
+    n_robots: int, n_pieces: int, rng: np.random.Generator
+) -> tuple[Scenario, Trajectory]:
     """Off-lattice random walks with piece durations from 0.05 s to 50 s (long waits among
     short steps): the case a single time bucket handles badly."""
     side = 3000.0
@@ -79,12 +92,12 @@ def build_mixed(n_robots: int, n_pieces: int, rng: np.random.Generator
         xy = np.cumsum(rng.normal(0, 0.5, size=(n_pieces + 1, 2)), axis=0)
         xy = np.clip(xy + rng.uniform(0, side, 2), 0, side)
         name = str(i)
-        robots.append(Robot(name, (float(xy[0, 0]), float(xy[0, 1])),
-                            (float(xy[-1, 0]), float(xy[-1, 1]))))
+        robots.append(
+            Robot(name, (float(xy[0, 0]), float(xy[0, 1])), (float(xy[-1, 0]), float(xy[-1, 1])))
+        )
         tracks[name] = Track(name, times, xy)
     ws = ((0.0, 0.0), (side + SIZE, 0.0), (side + SIZE, side + SIZE), (0.0, side + SIZE))
-    sc = Scenario(workspace=ws, robots=tuple(robots), robot_size_setting=SIZE,
-                  speed_setting=100.0)
+    sc = Scenario(workspace=ws, robots=tuple(robots), robot_size_setting=SIZE, speed_setting=100.0)
     return sc, Trajectory(tracks, {}, max(float(t.times[-1]) for t in tracks.values()))
 
 
@@ -107,7 +120,7 @@ def main() -> None:
     print(f"clean run: {best:.3f} s (best of {args.repeat}), {len(found)} violations")
     # break it: shift a tenth of the robots by half a cell so they cross walls and neighbours
     broken = dict(tr.tracks)
-    for name in list(broken)[:: 10]:
+    for name in list(broken)[::10]:
         old = broken[name]
         broken[name] = Track(name, old.times, old.xy + np.array([SIZE / 2, 0.0]))
     tr2 = Trajectory(broken, {}, tr.end_time)
@@ -117,8 +130,10 @@ def main() -> None:
     sc3, tr3 = build_mixed(args.robots, args.pieces, rng)
     t0 = time.perf_counter()
     found = list(verify(sc3, tr3))
-    print(f"mixed durations (0.05 s to 50 s pieces, off-lattice): "
-          f"{time.perf_counter() - t0:.3f} s, {len(found)} violations")
+    print(
+        f"mixed durations (0.05 s to 50 s pieces, off-lattice): "
+        f"{time.perf_counter() - t0:.3f} s, {len(found)} violations"
+    )
 
 
 if __name__ == "__main__":

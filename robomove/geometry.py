@@ -286,8 +286,14 @@ def moving_squares_overlap(
 
 
 def _hull_axis_separated(
-    d0x: float, d0y: float, d1x: float, d1y: float, size: float,
-    seg: Sequence[Point], ux: float, uy: float,
+    d0x: float,
+    d0y: float,
+    d1x: float,
+    d1y: float,
+    size: float,
+    seg: Sequence[Point],
+    ux: float,
+    uy: float,
 ) -> bool:
     """Weak separation along (ux, uy) of the hull of squares at d0, d1 and the points `seg`."""
     if ux == 0 and uy == 0:
@@ -397,9 +403,7 @@ def _squares_meet_one_segment(
     return meets
 
 
-def squares_meet_segments(
-    points: npt.ArrayLike, size: float, segments: npt.ArrayLike
-) -> BoolArray:
+def squares_meet_segments(points: npt.ArrayLike, size: float, segments: npt.ArrayLike) -> BoolArray:
     """For each square (rows of `points`, shape (n, 2)): whether any segment (rows
     (ax, ay, bx, by) of `segments`, shape (m, 4)) meets its open interior. Same semantics as
     square_meets_segment.
@@ -434,9 +438,7 @@ def squares_meet_rects(points: npt.ArrayLike, size: float, rects: npt.ArrayLike)
     return out
 
 
-def squares_in_polygon(
-    points: npt.ArrayLike, size: float, polygon: Sequence[Point]
-) -> BoolArray:
+def squares_in_polygon(points: npt.ArrayLike, size: float, polygon: Sequence[Point]) -> BoolArray:
     """For each square (rows of `points`): whether its closed square lies within the closed
     simple `polygon`. Same semantics as square_in_polygon.
 

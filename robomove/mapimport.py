@@ -252,9 +252,7 @@ def movingai_to_scenario(
     if cell is not None and cell != robot_size:
         title += f", robots {robot_size / cell:g} of a cell"
     try:
-        return grid_to_scenario(
-            grid.free, pairs, robot_size=robot_size, cell=cell, title=title
-        )
+        return grid_to_scenario(grid.free, pairs, robot_size=robot_size, cell=cell, title=title)
     except RobomoveError as exc:
         if scen is None:
             raise

@@ -224,8 +224,7 @@ def results_table(results: Results, *, title: str | None = None) -> Table:
     table = Table(title=title if title is not None else results.title)
     for col in ("robot", "priority", "entered", "arrived", "distance", "waiting", "status"):
         table.add_column(col, justify="left" if col in ("robot", "status") else "right")
-    styles = {"arrived": "green", "removed": "yellow", "not_arrived": "red",
-              "never_entered": "dim"}
+    styles = {"arrived": "green", "removed": "yellow", "not_arrived": "red", "never_entered": "dim"}
     for r in results.robots:
         table.add_row(
             r.name,

@@ -162,8 +162,10 @@ class Trajectory:
                 raise fail("end_time must be a finite number")
             for name, spans in obstacles.items():
                 if any(not math.isfinite(a) or (b is not None and not b >= a) for a, b in spans):
-                    raise fail(f"obstacle {name}: each interval is [start, end or null], "
-                               "finite, with end >= start")
+                    raise fail(
+                        f"obstacle {name}: each interval is [start, end or null], "
+                        "finite, with end >= start"
+                    )
         except InputFormatError:
             raise
         except (KeyError, TypeError, ValueError) as exc:
@@ -195,7 +197,14 @@ class Trajectory:
             lines = text.splitlines()
             source = lines[exc.lineno - 1] if 0 < exc.lineno <= len(lines) else ""
             raise InputFormatError(
-                [Diagnostic(f"not valid JSON: {exc.msg}", file, exc.lineno, exc.colno,
-                            source_line=source)]
+                [
+                    Diagnostic(
+                        f"not valid JSON: {exc.msg}",
+                        file,
+                        exc.lineno,
+                        exc.colno,
+                        source_line=source,
+                    )
+                ]
             ) from None
         return cls.from_json(data, file=file)

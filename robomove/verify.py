@@ -93,19 +93,25 @@ class _Collector:
         self.found: dict[tuple[str, tuple[str, ...]], Violation] = {}
 
     def add(
-        self, kind: str, subjects: tuple[str, ...], time: float, where: tuple[float, float],
+        self,
+        kind: str,
+        subjects: tuple[str, ...],
+        time: float,
+        where: tuple[float, float],
         detail: str = "",
     ) -> None:
         key = (kind, subjects)
         old = self.found.get(key)
         if old is None or time < old.time:
-            self.found[key] = Violation(kind, subjects, float(time), (float(where[0]),
-                                                                     float(where[1])), detail)
+            self.found[key] = Violation(
+                kind, subjects, float(time), (float(where[0]), float(where[1])), detail
+            )
 
     def result(self) -> list[Violation]:
         order = {k: i for i, k in enumerate(KINDS)}
-        return sorted(self.found.values(), key=lambda v: (v.time, order.get(v.kind, 99),
-                                                          v.subjects))
+        return sorted(
+            self.found.values(), key=lambda v: (v.time, order.get(v.kind, 99), v.subjects)
+        )
 
 
 # --------------------------------------------------------------------------- pieces
@@ -155,8 +161,10 @@ def _interp(times: FloatArray, xy: FloatArray, t: float) -> tuple[float, float]:
         return (float(xy[-1, 0]), float(xy[-1, 1]))
     ta, tb = float(times[k - 1]), float(times[k])
     u = (t - ta) / (tb - ta) if tb > ta else 1.0
-    return (float(xy[k - 1, 0] + u * (xy[k, 0] - xy[k - 1, 0])),
-            float(xy[k - 1, 1] + u * (xy[k, 1] - xy[k - 1, 1])))
+    return (
+        float(xy[k - 1, 0] + u * (xy[k, 0] - xy[k - 1, 0])),
+        float(xy[k - 1, 1] + u * (xy[k, 1] - xy[k - 1, 1])),
+    )
 
 
 # --------------------------------------------------------------------------- grid hash
@@ -197,8 +205,9 @@ def _keys(comps: Sequence[IntArray], base: Sequence[int], size: Sequence[int]) -
     return inverse.reshape(-1).astype(np.int64)
 
 
-def _first_common_cell(cell: Sequence[IntArray], lo_a: Sequence[IntArray],
-                       lo_b: Sequence[IntArray]) -> BoolArray:
+def _first_common_cell(
+    cell: Sequence[IntArray], lo_a: Sequence[IntArray], lo_b: Sequence[IntArray]
+) -> BoolArray:
     """Whether `cell` is the first cell two boxes share (the maximum of their low corners),
     so that a pair found in several shared cells is kept once."""
     keep = np.ones(len(cell[0]), dtype=np.bool_)
@@ -207,9 +216,7 @@ def _first_common_cell(cell: Sequence[IntArray], lo_a: Sequence[IntArray],
     return keep
 
 
-def _self_join(
-    los: list[IntArray], his: list[IntArray]
-) -> tuple[IntArray, IntArray]:
+def _self_join(los: list[IntArray], his: list[IntArray]) -> tuple[IntArray, IntArray]:
     """Pairs (i < j by entry order) of boxes that share a cell, each pair once."""
     if len(los[0]) < 2:
         return np.empty(0, np.int64), np.empty(0, np.int64)
@@ -225,8 +232,11 @@ def _self_join(
     end_of = np.repeat(ends, lengths)
     count = end_of - np.arange(n) - 1
     first = np.repeat(np.arange(n, dtype=np.int64), count)
-    second = first + 1 + (np.arange(len(first), dtype=np.int64)
-                          - np.repeat(np.cumsum(count) - count, count))
+    second = (
+        first
+        + 1
+        + (np.arange(len(first), dtype=np.int64) - np.repeat(np.cumsum(count) - count, count))
+    )
     a, b = o[first], o[second]
     cell = [c[order][first] for c in comps]
     keep = _first_common_cell(cell, [lo[a] for lo in los], [lo[b] for lo in los])
@@ -240,13 +250,16 @@ def _cross_join(
     if not len(a_los[0]) or not len(b_los[0]):
         return np.empty(0, np.int64), np.empty(0, np.int64)
     base = [min(int(x.min()), int(y.min())) for x, y in zip(a_los, b_los, strict=True)]
-    size = [max(int(x.max()), int(y.max())) - bb + 1
-            for x, y, bb in zip(a_his, b_his, base, strict=True)]
+    size = [
+        max(int(x.max()), int(y.max())) - bb + 1
+        for x, y, bb in zip(a_his, b_his, base, strict=True)
+    ]
     a_owner, a_comps = _expand(a_los, a_his)
     b_owner, b_comps = _expand(b_los, b_his)
     n_a = len(a_owner)
-    both = _keys([np.concatenate((x, y)) for x, y in zip(a_comps, b_comps, strict=True)],
-                 base, size)
+    both = _keys(
+        [np.concatenate((x, y)) for x, y in zip(a_comps, b_comps, strict=True)], base, size
+    )
     a_keys, b_keys = both[:n_a], both[n_a:]
     order = np.argsort(a_keys, kind="stable")
     a_sorted, a_own = a_keys[order], a_owner[order]
@@ -254,8 +267,9 @@ def _cross_join(
     stop = np.searchsorted(a_sorted, b_keys, side="right")
     count = stop - start
     jb = np.repeat(np.arange(len(b_keys), dtype=np.int64), count)
-    pos = np.repeat(start, count) + (np.arange(len(jb), dtype=np.int64)
-                                     - np.repeat(np.cumsum(count) - count, count))
+    pos = np.repeat(start, count) + (
+        np.arange(len(jb), dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
+    )
     ia, ib = a_own[pos], b_owner[jb]
     cell = [c[jb] for c in b_comps]
     keep = _first_common_cell(cell, [x[ia] for x in a_los], [y[ib] for y in b_los])
@@ -275,8 +289,9 @@ def _first_per_key(keys: IntArray, times: FloatArray) -> IntArray:
 # --------------------------------------------------------------------------- exact tests
 
 
-def _slab(r0: FloatArray, w: FloatArray, lo: float | FloatArray, hi: float | FloatArray
-          ) -> tuple[FloatArray, FloatArray]:
+def _slab(
+    r0: FloatArray, w: FloatArray, lo: float | FloatArray, hi: float | FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """Open parameter interval where ``r0 + u * w`` lies strictly in (lo, hi)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         a = (lo - r0) / w
@@ -289,8 +304,14 @@ def _slab(r0: FloatArray, w: FloatArray, lo: float | FloatArray, hi: float | Flo
 
 
 def _segment_in_open_square(
-    px: FloatArray, py: FloatArray, s: float, eps: float,
-    ax: FloatArray, ay: FloatArray, ex: FloatArray, ey: FloatArray,
+    px: FloatArray,
+    py: FloatArray,
+    s: float,
+    eps: float,
+    ax: FloatArray,
+    ay: FloatArray,
+    ex: FloatArray,
+    ey: FloatArray,
 ) -> BoolArray:
     """Liang-Barsky: does segment a + w e, w in [0, 1], meet the open square (shrunk by eps)?"""
     wlo_x, whi_x = _slab(ax, ex, px + eps, px + s - eps)
@@ -301,8 +322,16 @@ def _segment_in_open_square(
 
 
 def _first_segment_hit(
-    qx0: FloatArray, qy0: FloatArray, qx1: FloatArray, qy1: FloatArray, s: float, eps: float,
-    ax: FloatArray, ay: FloatArray, bx: FloatArray, by: FloatArray,
+    qx0: FloatArray,
+    qy0: FloatArray,
+    qx1: FloatArray,
+    qy1: FloatArray,
+    s: float,
+    eps: float,
+    ax: FloatArray,
+    ay: FloatArray,
+    bx: FloatArray,
+    by: FloatArray,
 ) -> tuple[BoolArray, FloatArray]:
     """For squares sweeping q0 -> q1 (u in [0, 1]): whether each meets its segment a-b in the
     open interior, and the first u it does.
@@ -330,16 +359,18 @@ def _first_segment_hit(
     mid = (k[:, 1:] + k[:, :-1]) / 2
     px = qx0[:, None] + mid * mx[:, None]
     py = qy0[:, None] + mid * my[:, None]
-    meets = _segment_in_open_square(px, py, s, eps, ax[:, None], ay[:, None], ex[:, None],
-                                    ey[:, None])
+    meets = _segment_in_open_square(
+        px, py, s, eps, ax[:, None], ay[:, None], ex[:, None], ey[:, None]
+    )
     hit: BoolArray = np.any(meets, axis=1)
     j = np.argmax(meets, axis=1)
     u = k[np.arange(len(k)), j]
     return hit, u
 
 
-def _point_in_polygon(cx: FloatArray, cy: FloatArray, polygon: Sequence[tuple[float, float]]
-                      ) -> BoolArray:
+def _point_in_polygon(
+    cx: FloatArray, cy: FloatArray, polygon: Sequence[tuple[float, float]]
+) -> BoolArray:
     """Crossing-number test for points known not to lie on the boundary."""
     inside = np.zeros(cx.shape, dtype=np.bool_)
     n = len(polygon)
@@ -395,30 +426,55 @@ class _Checker:
             times, xy = track.times, track.xy
             if name not in self.index:
                 if len(times):
-                    self.out.add("presence", (name,), float(times[0]),
-                                 self.centre(*xy[0]), f"robot {name} is not in the scenario")
+                    self.out.add(
+                        "presence",
+                        (name,),
+                        float(times[0]),
+                        self.centre(*xy[0]),
+                        f"robot {name} is not in the scenario",
+                    )
                 continue
             if not len(times):
                 if track.left is not None:
                     start = self.robots[self.index[name]].start
-                    self.out.add("presence", (name,), float(track.left), self.centre(*start),
-                                 f"robot {name} leaves but never entered")
+                    self.out.add(
+                        "presence",
+                        (name,),
+                        float(track.left),
+                        self.centre(*start),
+                        f"robot {name} leaves but never entered",
+                    )
                 continue
             robot = self.robots[self.index[name]]
             enter = float(times[0])
             due = self.sc.entry_time(name)
             sx, sy = robot.start
             if abs(xy[0, 0] - sx) > self.pos_tol or abs(xy[0, 1] - sy) > self.pos_tol:
-                self.out.add("wrong-start", (name,), enter, self.centre(*xy[0]),
-                             f"robot {name} enters at ({xy[0, 0]:g}, {xy[0, 1]:g}), "
-                             f"not at its start ({sx:g}, {sy:g})")
+                self.out.add(
+                    "wrong-start",
+                    (name,),
+                    enter,
+                    self.centre(*xy[0]),
+                    f"robot {name} enters at ({xy[0, 0]:g}, {xy[0, 1]:g}), "
+                    f"not at its start ({sx:g}, {sy:g})",
+                )
             elif enter < due - self.t_tol:
-                self.out.add("wrong-start", (name,), enter, self.centre(*xy[0]),
-                             f"robot {name} enters at {enter:g} s, before its event at {due:g} s")
+                self.out.add(
+                    "wrong-start",
+                    (name,),
+                    enter,
+                    self.centre(*xy[0]),
+                    f"robot {name} enters at {enter:g} s, before its event at {due:g} s",
+                )
             elif name in self.declared and enter > self.t_tol:
                 # a declared robot stands on its start at 0: validation keeps that square clear
-                self.out.add("wrong-start", (name,), enter, self.centre(*xy[0]),
-                             f"robot {name} is declared but enters only at {enter:g} s")
+                self.out.add(
+                    "wrong-start",
+                    (name,),
+                    enter,
+                    self.centre(*xy[0]),
+                    f"robot {name} is declared but enters only at {enter:g} s",
+                )
             stop = self.t_end if track.left is None else float(track.left)
             self.check_removal(name, track.left, enter, removals.get(name), times, xy)
             if stop < enter:
@@ -452,8 +508,13 @@ class _Checker:
             declared = self.tr.tracks.get(robot.name)
             absent = declared is None or not len(declared.times)
             if absent and removals.get(robot.name, 1.0) > 0.0:
-                self.out.add("presence", (robot.name,), 0.0, self.centre(*robot.start),
-                             f"robot {robot.name} is declared but absent from the trajectory")
+                self.out.add(
+                    "presence",
+                    (robot.name,),
+                    0.0,
+                    self.centre(*robot.start),
+                    f"robot {robot.name} is declared but absent from the trajectory",
+                )
         # robots removed by an event but never present before it are fine
         if not owners:
             empty = np.empty(0)
@@ -462,7 +523,11 @@ class _Checker:
         return _Pieces(np.concatenate(owners), c[0], c[1], c[2], c[3], c[4], c[5])
 
     def motion_after_left(
-        self, name: str, stop: float, stop_xy: tuple[float, float], times: FloatArray,
+        self,
+        name: str,
+        stop: float,
+        stop_xy: tuple[float, float],
+        times: FloatArray,
         xy: FloatArray,
     ) -> None:
         """Breakpoints at or after the robot left must not move it."""
@@ -471,32 +536,62 @@ class _Checker:
         if len(moved):
             i = int(moved[0])
             t_move = stop if i == 0 else float(times[i - 1])
-            self.out.add("presence", (name,), t_move, self.centre(*after[i]),
-                         f"robot {name} moves after it left at {stop:g} s")
+            self.out.add(
+                "presence",
+                (name,),
+                t_move,
+                self.centre(*after[i]),
+                f"robot {name} moves after it left at {stop:g} s",
+            )
 
     def check_removal(
-        self, name: str, left: float | None, enter: float, due: float | None,
-        times: FloatArray, xy: FloatArray,
+        self,
+        name: str,
+        left: float | None,
+        enter: float,
+        due: float | None,
+        times: FloatArray,
+        xy: FloatArray,
     ) -> None:
         """A robot leaves exactly when an event removes it, and at no other time."""
         if due is None:
             if left is not None:
-                self.out.add("presence", (name,), left, self.centre(*_interp(times, xy, left)),
-                             f"robot {name} leaves at {left:g} s but no event removes it")
+                self.out.add(
+                    "presence",
+                    (name,),
+                    left,
+                    self.centre(*_interp(times, xy, left)),
+                    f"robot {name} leaves at {left:g} s but no event removes it",
+                )
             return
         if enter > due + self.t_tol:
-            self.out.add("presence", (name,), enter, self.centre(*xy[0]),
-                         f"robot {name} enters at {enter:g} s, after its removal at {due:g} s")
+            self.out.add(
+                "presence",
+                (name,),
+                enter,
+                self.centre(*xy[0]),
+                f"robot {name} enters at {enter:g} s, after its removal at {due:g} s",
+            )
             return
         if left is None:
             if due > self.t_end + self.t_tol:
                 return  # the run ended first (a time limit): that event never came
-            self.out.add("presence", (name,), due, self.centre(*_interp(times, xy, due)),
-                         f"robot {name} is not removed at {due:g} s")
+            self.out.add(
+                "presence",
+                (name,),
+                due,
+                self.centre(*_interp(times, xy, due)),
+                f"robot {name} is not removed at {due:g} s",
+            )
         elif abs(left - due) > self.t_tol:
             t = min(left, due)
-            self.out.add("presence", (name,), t, self.centre(*_interp(times, xy, t)),
-                         f"robot {name} leaves at {left:g} s, its removal is at {due:g} s")
+            self.out.add(
+                "presence",
+                (name,),
+                t,
+                self.centre(*_interp(times, xy, t)),
+                f"robot {name} leaves at {left:g} s, its removal is at {due:g} s",
+            )
 
     def check_speed(self, pc: _Pieces) -> None:
         speeds = np.array([self.sc.speed_of(r) for r in self.robots], dtype=np.float64)
@@ -507,10 +602,13 @@ class _Checker:
         for i in bad[_first_per_key(pc.robot[bad], pc.t0[bad])]:
             r = self.robots[int(pc.robot[i])]
             rate = "an instant jump" if dt[i] <= 0 else f"{step[i] / dt[i]:g} px/s"
-            self.out.add("too-fast", (r.name,), float(pc.t0[i]),
-                         self.centre(float(pc.x0[i]), float(pc.y0[i])),
-                         f"robot {r.name} moves at {rate}, its speed is "
-                         f"{speeds[pc.robot[i]]:g} px/s")
+            self.out.add(
+                "too-fast",
+                (r.name,),
+                float(pc.t0[i]),
+                self.centre(float(pc.x0[i]), float(pc.y0[i])),
+                f"robot {r.name} moves at {rate}, its speed is {speeds[pc.robot[i]]:g} px/s",
+            )
 
     def check_entry_inside(self, pc: _Pieces) -> None:
         """The workspace test at each robot's entry (afterwards the boundary sweep covers it)."""
@@ -522,9 +620,13 @@ class _Checker:
         inside = _point_in_polygon(cx, cy, self.sc.workspace)
         for i in idx[~inside]:
             name = self.robots[int(pc.robot[i])].name
-            self.out.add("outside-workspace", (name,), float(pc.t0[i]),
-                         self.centre(float(pc.x0[i]), float(pc.y0[i])),
-                         f"robot {name} enters outside the workspace")
+            self.out.add(
+                "outside-workspace",
+                (name,),
+                float(pc.t0[i]),
+                self.centre(float(pc.x0[i]), float(pc.y0[i])),
+                f"robot {name} enters outside the workspace",
+            )
 
     # ---------------------------------------------------------------- robot vs robot
 
@@ -536,9 +638,11 @@ class _Checker:
         b = float(np.median(pos)) if len(pos) else 1.0
         for _ in range(40):  # coarsen until the replicated entries fit (a bounded number)
             nx = np.ceil((np.maximum(pc.x0, pc.x1) + self.s) / c) - np.floor(
-                np.minimum(pc.x0, pc.x1) / c)
+                np.minimum(pc.x0, pc.x1) / c
+            )
             ny = np.ceil((np.maximum(pc.y0, pc.y1) + self.s) / c) - np.floor(
-                np.minimum(pc.y0, pc.y1) / c)
+                np.minimum(pc.y0, pc.y1) / c
+            )
             if 2.0 * float(np.sum(nx * ny)) <= _MAX_ENTRIES:
                 break
             c *= 2
@@ -562,25 +666,28 @@ class _Checker:
         ratio = np.maximum((t1 - t0) / b, 1.0)
         level = np.ceil(np.log(ratio) / math.log(4.0) - 1e-9).astype(np.int64)
         level = np.maximum(level, 0)
-        level += (t1 - t0) > b * 4.0 ** level
+        level += (t1 - t0) > b * 4.0**level
         out_a: list[IntArray] = []
         out_b: list[IntArray] = []
         for lev in np.unique(level).tolist():
-            bucket = b * 4.0 ** lev
+            bucket = b * 4.0**lev
             here = np.flatnonzero(level == lev)
             th = _cells(t0[here], t1[here], bucket, closed=False)
-            ia, ib = _self_join([th[0], cx[0][here], cy[0][here]],
-                                [th[1], cx[1][here], cy[1][here]])
+            ia, ib = _self_join(
+                [th[0], cx[0][here], cy[0][here]], [th[1], cx[1][here], cy[1][here]]
+            )
             out_a.append(here[ia])
             out_b.append(here[ib])
             finer = np.flatnonzero(level < lev)
             if len(finer):
                 tf = _cells(t0[finer], t1[finer], bucket, closed=False)
                 # the coarse side is the smaller one: it is sorted, the finer side searched
-                jc, jf = _cross_join([th[0], cx[0][here], cy[0][here]],
-                                     [th[1], cx[1][here], cy[1][here]],
-                                     [tf[0], cx[0][finer], cy[0][finer]],
-                                     [tf[1], cx[1][finer], cy[1][finer]])
+                jc, jf = _cross_join(
+                    [th[0], cx[0][here], cy[0][here]],
+                    [th[1], cx[1][here], cy[1][here]],
+                    [tf[0], cx[0][finer], cy[0][finer]],
+                    [tf[1], cx[1][finer], cy[1][finer]],
+                )
                 out_a.append(here[jc])
                 out_b.append(finer[jf])
         a = np.concatenate(out_a) if out_a else np.empty(0, np.int64)
@@ -624,9 +731,13 @@ class _Checker:
             xa, ya = xi[h] + enter[h] * vxi[h], yi[h] + enter[h] * vyi[h]
             xb, yb = xj[h] + enter[h] * vxj[h], yj[h] + enter[h] * vyj[h]
             na, nb = self.robots[int(a[k])].name, self.robots[int(bb[k])].name
-            self.out.add("robot-robot", (na, nb), tt,
-                         ((xa + xb) / 2 + s / 2, (ya + yb) / 2 + s / 2),
-                         f"robots {na} and {nb} overlap")
+            self.out.add(
+                "robot-robot",
+                (na, nb),
+                tt,
+                ((xa + xb) / 2 + s / 2, (ya + yb) / 2 + s / 2),
+                f"robots {na} and {nb} overlap",
+            )
 
     # ---------------------------------------------------------------- obstacles
 
@@ -662,33 +773,54 @@ class _Checker:
             else:
                 raw = [(0.0, math.inf)]
                 if label in listed:
-                    self.check_listing_covers(label, listed[label],
-                                              self.obstacle_point(wall, block))
+                    self.check_listing_covers(
+                        label, listed[label], self.obstacle_point(wall, block)
+                    )
             spans = sorted((a, b) for a, b in raw if b >= a)
             out.append(_Obstacle(label, wall, block, spans, t_add is not None))
             where = self.obstacle_point(wall, block)
             start = 0.0 if t_add is None else t_add
             for a, b in spans:
                 if a < start - self.t_tol:
-                    self.out.add("presence", (label,), a, where,
-                                 f"{label} stands at {a:g} s, before its add event at {start:g} s")
+                    self.out.add(
+                        "presence",
+                        (label,),
+                        a,
+                        where,
+                        f"{label} stands at {a:g} s, before its add event at {start:g} s",
+                    )
                 # nothing after the trajectory's end is judged: a removal due after a run
                 # that ended early (a time limit) has not happened yet
                 if min(b, self.t_end) > t_rem + self.t_tol:
-                    self.out.add("presence", (label,), t_rem, where,
-                                 f"{label} still stands after its removal at {t_rem:g} s")
+                    self.out.add(
+                        "presence",
+                        (label,),
+                        t_rem,
+                        where,
+                        f"{label} still stands after its removal at {t_rem:g} s",
+                    )
             # once standing it must stay until its removal (a top-level one from time 0)
             must_from = spans[0][0] if (t_add is not None and spans) else start
             must_to = min(t_rem, self.t_end)
             if t_add is None or spans:
                 gap = self.first_gap(spans, must_from, must_to)
                 if gap is not None:
-                    self.out.add("presence", (label,), gap, where,
-                                 f"{label} is missing at {gap:g} s, before its removal")
+                    self.out.add(
+                        "presence",
+                        (label,),
+                        gap,
+                        where,
+                        f"{label} is missing at {gap:g} s, before its removal",
+                    )
         for label, spans_listed in listed.items():
             if label not in known and spans_listed:
-                self.out.add("presence", (label,), float(spans_listed[0][0]), (0.0, 0.0),
-                             f"{label} is not a wall or block of the scenario")
+                self.out.add(
+                    "presence",
+                    (label,),
+                    float(spans_listed[0][0]),
+                    (0.0, 0.0),
+                    f"{label} is not a wall or block of the scenario",
+                )
         return out
 
     def check_listing_covers(
@@ -697,8 +829,13 @@ class _Checker:
         full = [(a, math.inf if b is None else b) for a, b in spans]
         gap = self.first_gap(sorted(full), 0.0, self.t_end)
         if gap is not None:
-            self.out.add("presence", (label,), gap, where,
-                         f"{label} has no events yet is missing at {gap:g} s")
+            self.out.add(
+                "presence",
+                (label,),
+                gap,
+                where,
+                f"{label} has no events yet is missing at {gap:g} s",
+            )
 
     def first_gap(self, spans: list[tuple[float, float]], a: float, b: float) -> float | None:
         """The first moment in [a, b] not covered by the sorted spans, or None."""
@@ -749,12 +886,13 @@ class _Checker:
             seg = np.array([r[:6] for r in seg_rows], dtype=np.float64)
             owner = np.array([r[6] for r in seg_rows], dtype=np.int64)
             seg_raised = np.array([r[7] for r in seg_rows], dtype=np.bool_)
-            sx = _cells(np.minimum(seg[:, 0], seg[:, 2]), np.maximum(seg[:, 0], seg[:, 2]), c,
-                        closed=True)
-            sy = _cells(np.minimum(seg[:, 1], seg[:, 3]), np.maximum(seg[:, 1], seg[:, 3]), c,
-                        closed=True)
-            ip, ig = _cross_join([pcx[0], pcy[0]], [pcx[1], pcy[1]], [sx[0], sy[0]],
-                                 [sx[1], sy[1]])
+            sx = _cells(
+                np.minimum(seg[:, 0], seg[:, 2]), np.maximum(seg[:, 0], seg[:, 2]), c, closed=True
+            )
+            sy = _cells(
+                np.minimum(seg[:, 1], seg[:, 3]), np.maximum(seg[:, 1], seg[:, 3]), c, closed=True
+            )
+            ip, ig = _cross_join([pcx[0], pcy[0]], [pcx[1], pcy[1]], [sx[0], sy[0]], [sx[1], sy[1]])
             self.sweep_hits(pc, ip, ig, seg, owner, seg_raised, obstacles, rect=False)
         if rect_rows:
             rc = np.array([r[:6] for r in rect_rows], dtype=np.float64)
@@ -762,13 +900,20 @@ class _Checker:
             rect_raised = np.array([r[7] for r in rect_rows], dtype=np.bool_)
             rx = _cells(rc[:, 0], rc[:, 2], c, closed=False)
             ry = _cells(rc[:, 1], rc[:, 3], c, closed=False)
-            ip, ig = _cross_join([pcx[0], pcy[0]], [pcx[1], pcy[1]], [rx[0], ry[0]],
-                                 [rx[1], ry[1]])
+            ip, ig = _cross_join([pcx[0], pcy[0]], [pcx[1], pcy[1]], [rx[0], ry[0]], [rx[1], ry[1]])
             self.sweep_hits(pc, ip, ig, rc, owner, rect_raised, obstacles, rect=True)
 
     def sweep_hits(
-        self, pc: _Pieces, ip: IntArray, ig: IntArray, geo: FloatArray, owner: IntArray,
-        raised: BoolArray, obstacles: list[_Obstacle], *, rect: bool,
+        self,
+        pc: _Pieces,
+        ip: IntArray,
+        ig: IntArray,
+        geo: FloatArray,
+        owner: IntArray,
+        raised: BoolArray,
+        obstacles: list[_Obstacle],
+        *,
+        rect: bool,
     ) -> None:
         s, eps = self.s, self.eps
         t0, t1 = pc.t0[ip], pc.t1[ip]
@@ -789,10 +934,12 @@ class _Checker:
         if not rect:
             # cheap exact pre-filter: the swept square's open box must meet the segment's box
             # (this drops robots sliding along axis-parallel walls before the costly test)
-            near = ((np.minimum(qx0, qx1) + eps < np.maximum(g[:, 0], g[:, 2]))
-                    & (np.maximum(qx0, qx1) + s - eps > np.minimum(g[:, 0], g[:, 2]))
-                    & (np.minimum(qy0, qy1) + eps < np.maximum(g[:, 1], g[:, 3]))
-                    & (np.maximum(qy0, qy1) + s - eps > np.minimum(g[:, 1], g[:, 3])))
+            near = (
+                (np.minimum(qx0, qx1) + eps < np.maximum(g[:, 0], g[:, 2]))
+                & (np.maximum(qx0, qx1) + s - eps > np.minimum(g[:, 0], g[:, 2]))
+                & (np.minimum(qy0, qy1) + eps < np.maximum(g[:, 1], g[:, 3]))
+                & (np.maximum(qy0, qy1) + s - eps > np.minimum(g[:, 1], g[:, 3]))
+            )
             sel = np.flatnonzero(near)
             ip, ig, lo, hi, g = ip[sel], ig[sel], lo[sel], hi[sel], g[sel]
             qx0, qy0, qx1, qy1 = qx0[sel], qy0[sel], qx1[sel], qy1[sel]
@@ -802,8 +949,9 @@ class _Checker:
             u = np.maximum(np.maximum(ulx, uly), 0.0)
             hit = u < np.minimum(np.minimum(uhx, uhy), 1.0)
         else:
-            hit, u = _first_segment_hit(qx0, qy0, qx1, qy1, s, eps, g[:, 0], g[:, 1], g[:, 2],
-                                        g[:, 3])
+            hit, u = _first_segment_hit(
+                qx0, qy0, qx1, qy1, s, eps, g[:, 0], g[:, 1], g[:, 2], g[:, 3]
+            )
         h = np.flatnonzero(hit)
         if not len(h):
             return
@@ -817,23 +965,32 @@ class _Checker:
             name = self.robots[int(rob[k])].name
             where = self.centre(float(xh[k]), float(yh[k]))
             if own[k] < 0:
-                self.out.add("outside-workspace", (name,), float(t_hit[k]), where,
-                             f"robot {name} leaves the workspace")
+                self.out.add(
+                    "outside-workspace",
+                    (name,),
+                    float(t_hit[k]),
+                    where,
+                    f"robot {name} leaves the workspace",
+                )
             else:
                 label = obstacles[int(own[k])].label
                 kind = "robot-block" if rect else "robot-wall"
                 what = "overlaps block" if rect else "crosses wall"
-                self.out.add(kind, (name, label), float(t_hit[k]), where,
-                             f"robot {name} {what} {label}")
+                self.out.add(
+                    kind, (name, label), float(t_hit[k]), where, f"robot {name} {what} {label}"
+                )
         # an obstacle raised while a robot overlaps it: the hit is at the start of its span
         at_raise = raised[ig[h]] & (np.abs(t_hit - geo[ig[h], 4]) <= self.t_tol)
         for k in np.flatnonzero(at_raise):
             name = self.robots[int(rob[k])].name
             label = obstacles[int(own[k])].label
-            self.out.add("presence", (label, name), float(t_hit[k]),
-                         self.centre(float(xh[k]), float(yh[k])),
-                         f"{label} is raised at {float(t_hit[k]):g} s while robot {name} "
-                         "overlaps it")
+            self.out.add(
+                "presence",
+                (label, name),
+                float(t_hit[k]),
+                self.centre(float(xh[k]), float(yh[k])),
+                f"{label} is raised at {float(t_hit[k]):g} s while robot {name} overlaps it",
+            )
 
     def run(self) -> list[Violation]:
         pc = self.robot_pieces()

@@ -242,6 +242,7 @@ def test_csv_and_plot(tmp_path: Path) -> None:
 # Real runs: every run in a fresh process, judged by the checker
 
 
+@pytest.mark.slow
 def test_claimed_solutions_are_checked(tmp_path: Path, importable_tests: None) -> None:
     m, _sc = write_instance(tmp_path, agents=4)
     specs = bench.make_specs(
@@ -277,6 +278,7 @@ def check_csv(path: Path, planners: list[str], agents: list[int]) -> list[dict[s
     return rows
 
 
+@pytest.mark.slow
 def test_bench_cli_process_pool(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     m, _sc = write_instance(tmp_path)
     out, sol = tmp_path / "runs.csv", tmp_path / "solutions"
@@ -321,6 +323,7 @@ def test_bench_cli_process_pool(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert "its folder does not exist" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_bench_on_dask_local_cluster(tmp_path: Path) -> None:
     """The same sweep on a Dask cluster: its executor directly, and `--scheduler ADDRESS`."""
     from dask.distributed import Client, LocalCluster
@@ -424,6 +427,7 @@ def test_hybrid_runs_report_their_first_plan_and_old_csv_files_still_read(tmp_pa
     assert legacy.first_seconds is None and legacy.status == "solved"
 
 
+@pytest.mark.slow
 def test_half_cell_robots_play_by_the_standard_rules(tmp_path: Path) -> None:
     """With --robot-fill 0.5 (cells twice the robot's side) the grid solver may let robots follow
     each other around corners, and the checker agrees that this is safe for robots of that
@@ -450,8 +454,9 @@ def test_half_cell_robots_play_by_the_standard_rules(tmp_path: Path) -> None:
     (again,) = bench.read_records(out)
     assert again.robot_fill == 0.5 and again.sum_of_costs == record.sum_of_costs
     with pytest.raises(RobomoveError, match="fill"):
-        bench.make_specs([m], scens=[sc], agents=[4], planners=["hybrid"], time_limit=1,
-                         robot_fill=0)
+        bench.make_specs(
+            [m], scens=[sc], agents=[4], planners=["hybrid"], time_limit=1, robot_fill=0
+        )
 
 
 def test_import_names_a_bad_fill(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

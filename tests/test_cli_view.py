@@ -89,6 +89,7 @@ def test_report_command(scenario_file: Path, tmp_path: Path) -> None:
         assert _frames(im) > 2
 
 
+@pytest.mark.slow
 def test_demo_without_a_terminal(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:

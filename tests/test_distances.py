@@ -46,7 +46,7 @@ def graphs(draw: st.DrawFn) -> GridGraph:
     return GridGraph.from_free(free, blocked_moves=blocked & draw(st.booleans()))
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=150)
 @given(graphs(), st.data())
 def test_table_matches_plain_bfs(g: GridGraph, data: st.DataObject) -> None:
     goals = data.draw(st.lists(st.integers(0, g.num_nodes - 1), min_size=1, max_size=5))

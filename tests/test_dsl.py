@@ -7,7 +7,7 @@ from pathlib import Path
 
 import lark
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.lark import from_lark
 from strategies import scenarios
@@ -347,13 +347,14 @@ def assert_parses_or_positioned_error(text: str) -> None:
             assert not shows_lark_names(d.message, d.hint), d.render()
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@pytest.mark.slow
+@settings(max_examples=150)
 @given(from_lark(_grammar_for_generation(), explicit=EXPLICIT))
 def test_grammar_generated_text_parses_or_fails_cleanly(text: str) -> None:
     assert_parses_or_positioned_error(text)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=60)
 @given(from_lark(_grammar_for_generation(), explicit=EXPLICIT))
 def test_grammar_generated_text_is_syntactically_valid(text: str) -> None:
     dsl.parse_statements(text)  # padded terminals: the grammar's strings lex and parse
@@ -391,13 +392,14 @@ def mutated(draw: st.DrawFn) -> str:
     return text
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@pytest.mark.slow
+@settings(max_examples=200)
 @given(mutated())
 def test_mutated_files_parse_or_fail_cleanly(text: str) -> None:
     assert_parses_or_positioned_error(text)
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=100)
 @given(st.text(max_size=60))
 def test_arbitrary_text_parses_or_fails_cleanly(text: str) -> None:
     assert_parses_or_positioned_error(text)

@@ -5,7 +5,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+import pytest
+from hypothesis import given, settings
 from strategies_mapf import Generated, solvable_scenarios
 
 from robomove.execute import compress, execute_plan
@@ -56,7 +57,8 @@ def _entries(
     return out
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@pytest.mark.slow
+@settings(max_examples=40)
 @given(solvable_scenarios(max_robots=20))
 def test_own_speeds_keep_the_plan_order_and_pass_the_checker(gen: Generated) -> None:
     sc = gen.scenario

@@ -79,14 +79,16 @@ def test_format_scenario_escapes_titles_and_refuses_what_cannot_be_written() -> 
         fmt.format_scenario(Scenario(workspace=s.workspace, robots=(Robot("a b", (0, 0), (1, 1)),)))
 
 
-@settings(max_examples=150, deadline=None)
+@pytest.mark.slow
+@settings(max_examples=150)
 @given(scenarios())
 def test_round_trip(s: Scenario) -> None:
     text = fmt.format_scenario(s)
     assert dsl.parse(text) == s
 
 
-@settings(max_examples=100, deadline=None)
+@pytest.mark.slow
+@settings(max_examples=100)
 @given(scenarios())
 def test_formatting_is_idempotent(s: Scenario) -> None:
     text = fmt.format_scenario(s)
@@ -194,7 +196,8 @@ def messy_renderings(draw: st.DrawFn) -> tuple[Scenario, str]:
     return s, "\n".join(noisy) + draw(st.sampled_from(["", "\n", "\n\n"]))
 
 
-@settings(max_examples=100, deadline=None)
+@pytest.mark.slow
+@settings(max_examples=100)
 @given(messy_renderings())
 def test_format_text_keeps_the_meaning_of_messy_files(case: tuple[Scenario, str]) -> None:
     s, text = case

@@ -112,8 +112,18 @@ def clip_polygon(poly: list[Q], win: list[Q]) -> list[Q]:
 
 def area(poly: list[Q]) -> F:
     n = len(poly)
-    return abs(sum((poly[i][0] * poly[(i + 1) % n][1] - poly[(i + 1) % n][0] * poly[i][1]
-                    for i in range(n)), F(0))) / 2
+    return (
+        abs(
+            sum(
+                (
+                    poly[i][0] * poly[(i + 1) % n][1] - poly[(i + 1) % n][0] * poly[i][1]
+                    for i in range(n)
+                ),
+                F(0),
+            )
+        )
+        / 2
+    )
 
 
 def fq(p: tuple[int, int]) -> Q:
@@ -121,6 +131,7 @@ def fq(p: tuple[int, int]) -> Q:
 
 
 # ------------------------------------------------------------------ static
+
 
 @given(pt, size, pt, pt)
 def test_square_meets_segment_matches_oracle(p, s, a, b) -> None:

@@ -103,7 +103,7 @@ def test_schedule_speeds_up_to_respect_max_frames() -> None:
     assert frames[-1].time == 100.0
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=25)
 @given(
     fps=st.floats(1.0, 120.0),
     move=st.floats(0.5, 30.0),

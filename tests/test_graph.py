@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -85,7 +86,8 @@ def plans(draw: st.DrawFn) -> tuple[GridGraph, np.ndarray]:
     return g, np.array(paths, dtype=np.int64)
 
 
-@settings(max_examples=300, deadline=None)
+@pytest.mark.slow
+@settings(max_examples=300)
 @given(plans())
 def test_fast_checker_agrees(case: tuple[GridGraph, np.ndarray]) -> None:
     g, paths = case

@@ -6,20 +6,18 @@ import dataclasses
 import itertools
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from shipped_data import MOVINGAI
 from strategies_mapf import small_grid_graphs
 
 from robomove import movingai
 from robomove.errors import PlanningError
 from robomove.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
 from robomove.planners.lacam import LacamOptions, _Search, solve_lacam, sum_of_costs
-
-BENCH = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
 
 
 def solve(
@@ -64,7 +62,7 @@ def solvable(draw: st.DrawFn) -> tuple[GridGraph, list[int], list[int]]:
     return g, list(starts), q
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60)
 @given(solvable(), st.integers(0, 3))
 def test_solvable_instances_are_solved(
     case: tuple[GridGraph, list[int], list[int]], seed: int
@@ -113,7 +111,7 @@ def tiny(draw: st.DrawFn) -> tuple[GridGraph, list[int], list[int]]:
     return g, list(starts), list(goals)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60)
 @given(tiny())
 def test_complete_on_tiny_graphs(case: tuple[GridGraph, list[int], list[int]]) -> None:
     """Solved exactly when a brute-force search finds a plan; infeasible otherwise."""
@@ -242,11 +240,10 @@ def test_sum_of_costs_counts_final_arrival() -> None:
     assert sum_of_costs(paths[:1], np.array([0, 5])) == 0
 
 
-@pytest.mark.skipif(not BENCH.is_dir(), reason="MovingAI files not present")
 @pytest.mark.parametrize("agents", [8, 24, 32])
 def test_empty_8_8(agents: int) -> None:
-    grid = movingai.read_map(BENCH / "empty-8-8.map")
-    scen = movingai.read_scen(BENCH / "empty-8-8-random-1.scen")
+    grid = movingai.read_map(MOVINGAI / "empty-8-8.map")
+    scen = movingai.read_scen(MOVINGAI / "empty-8-8-random-1.scen")
     g, starts, goals = movingai.instance(grid, scen, agents)
     r = solve_lacam(g, starts, goals, deadline=time.monotonic() + 20, rng=np.random.default_rng(0))
     assert r.status == "solved"
@@ -256,13 +253,13 @@ def test_empty_8_8(agents: int) -> None:
     assert int(r.stats["sum_of_costs"]) >= int(r.stats["lower_bound"])
 
 
-@pytest.mark.skipif(not BENCH.is_dir(), reason="MovingAI files not present")
+@pytest.mark.slow
 @pytest.mark.parametrize("right_angle_follow", [False, True])
 def test_warehouse_aisles(right_angle_follow: bool) -> None:
     """One-wide aisles full of robots resting at their goals, trains meeting head-on: the
     case that needs LaCAM3's swap emulation for pushed agents too, and pending pulls."""
-    grid = movingai.read_map(BENCH / "warehouse-10-20-10-2-1.map")
-    scen = movingai.read_scen(BENCH / "warehouse-10-20-10-2-1-random-1.scen")
+    grid = movingai.read_map(MOVINGAI / "warehouse-10-20-10-2-1.map")
+    scen = movingai.read_scen(MOVINGAI / "warehouse-10-20-10-2-1-random-1.scen")
     g, starts, goals = movingai.instance(grid, scen, 300)
     g = dataclasses.replace(g, right_angle_follow=right_angle_follow)
     r = solve_lacam(g, starts, goals, deadline=time.monotonic() + 30, rng=np.random.default_rng(0))
@@ -305,7 +302,7 @@ def fixed_moves(draw: st.DrawFn) -> tuple[GridGraph, list[int], list[tuple[int, 
     return g, q, moves
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200)
 @given(fixed_moves())
 def test_constraint_pruning_matches_the_rules(
     case: tuple[GridGraph, list[int], list[tuple[int, int]]],
@@ -337,6 +334,7 @@ def test_constraint_pruning_matches_the_rules(
             break
 
 
+@pytest.mark.slow
 def test_anytime_is_no_worse() -> None:
     g = GridGraph.from_free(np.ones((4, 4), dtype=bool))
     starts = [0, 1, 2, 3, 4]
@@ -402,7 +400,7 @@ options = st.builds(
 )
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60)
 @given(tiny(), options)
 def test_every_option_set_is_complete(
     case: tuple[GridGraph, list[int], list[int]], opts: LacamOptions
@@ -415,7 +413,7 @@ def test_every_option_set_is_complete(
         assert_valid(g, paths, starts, goals)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30)
 @given(solvable(), options)
 def test_every_option_set_solves(
     case: tuple[GridGraph, list[int], list[int]], opts: LacamOptions
@@ -452,7 +450,7 @@ def _scatter(
     return search
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60)
 @given(solvable(), st.integers(1, 6), st.integers(1, 3), st.integers(0, 3))
 def test_scatter_paths_are_simple_walks_within_the_margin(
     case: tuple[GridGraph, list[int], list[int]], margin: int, rounds: int, seed: int

@@ -7,12 +7,12 @@ robomove.simulate and are judged by robomove.verify, which shares no code with t
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
+from shipped_data import MOVINGAI
 from strategies_mapf import Generated, solvable_scenarios
 
 from robomove import validate
@@ -24,7 +24,7 @@ from robomove.resources import bundled_scenarios
 from robomove.simulate import simulate
 from robomove.verify import verify
 
-FAST = settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FAST = settings(max_examples=50)
 
 
 def _run(
@@ -39,6 +39,7 @@ def _run(
     return out.status, out.not_arrived, violations, dict(out.stats)
 
 
+@pytest.mark.slow
 @FAST
 @given(solvable_scenarios(), st.sampled_from(["hybrid", "lacam"]))
 def test_complete_planners_solve_solvable_scenarios(gen: Generated, planner: str) -> None:
@@ -52,6 +53,7 @@ def test_complete_planners_solve_solvable_scenarios(gen: Generated, planner: str
         assert stats["path"] == "lacam"
 
 
+@pytest.mark.slow
 @FAST
 @given(solvable_scenarios())
 def test_prioritized_is_clean_whatever_it_says(gen: Generated) -> None:
@@ -61,7 +63,7 @@ def test_prioritized_is_clean_whatever_it_says(gen: Generated) -> None:
         assert not_arrived == ()
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40)
 @given(
     st.one_of(
         solvable_scenarios(max_robots=12, events="remove"),
@@ -69,17 +71,19 @@ def test_prioritized_is_clean_whatever_it_says(gen: Generated) -> None:
     ),
     st.sampled_from(["hybrid", "lacam"]),
 )
+@pytest.mark.slow
 def test_events_keep_runs_solved_and_clean(gen: Generated, planner: str) -> None:
     status, not_arrived, violations, stats = _run(gen.scenario, planner)
     assert violations == []
     assert status == "solved", (status, not_arrived, stats)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40)
 @given(
     solvable_scenarios(max_robots=12, events="any"),
     st.sampled_from(["hybrid", "lacam", "prioritized"]),
 )
+@pytest.mark.slow
 def test_walls_and_blocks_added_while_running_stay_clean(gen: Generated, planner: str) -> None:
     """Added walls and blocks may shut robots in, so arriving is not promised; safety is."""
     _status, _not_arrived, violations, _stats = _run(gen.scenario, planner)
@@ -193,6 +197,7 @@ def test_tracks_start_at_ready_and_stats_are_reported() -> None:
     assert int(res.stats["makespan"]) >= 13
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("planner", ["prioritized", "lacam", "hybrid"])
 def test_every_bundled_scenario_is_checker_clean(planner: str) -> None:
     from robomove.dsl import load
@@ -244,10 +249,7 @@ def test_a_block_raised_over_a_goal_makes_that_robot_infeasible_not_the_run_an_e
     assert verify(sc, out.trajectory) == []
 
 
-MOVINGAI = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
-
-
-@pytest.mark.skipif(not MOVINGAI.is_dir(), reason="MovingAI files not present")
+@pytest.mark.slow
 def test_hybrid_refines_its_first_plan_and_reports_both() -> None:
     from robomove.mapimport import import_movingai
     from robomove.planners.lattice import HybridPlanner

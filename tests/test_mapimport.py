@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from shipped_data import MOVINGAI
 
 from robomove.errors import InputFormatError, RobomoveError
 from robomove.mapimport import (
@@ -18,8 +19,6 @@ from robomove.mapimport import (
     scenario_cells,
     scenario_free,
 )
-
-MOVINGAI = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
 
 
 def write_map(path: Path, rows: list[str]) -> Path:
@@ -47,6 +46,7 @@ grids = st.integers(1, 12).flatmap(
 )
 
 
+@pytest.mark.slow
 @given(grids)
 @settings(max_examples=200)
 def test_rectangles_partition_the_blocked_cells(cells: list[list[bool]]) -> None:

@@ -6,12 +6,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from shipped_data import MOVINGAI
 
 from robomove import movingai
 from robomove.errors import InputFormatError, RobomoveError
-
-BENCH = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
-needs_bench = pytest.mark.skipif(not BENCH.is_dir(), reason="MovingAI files not present")
 
 SHIPPED = {
     "empty-8-8": (8, 8, 64, 32),
@@ -23,15 +21,14 @@ SHIPPED = {
 }
 
 
-@needs_bench
 @pytest.mark.parametrize("name", sorted(SHIPPED))
 def test_shipped_maps_and_scenarios(name: str) -> None:
     width, height, free, agents = SHIPPED[name]
-    grid = movingai.read_map(BENCH / f"{name}.map")
+    grid = movingai.read_map(MOVINGAI / f"{name}.map")
     assert (grid.width, grid.height) == (width, height)
     assert grid.free.shape == (height, width)
     assert int(grid.free.sum()) == free
-    scen = movingai.read_scen(BENCH / f"{name}-random-1.scen")
+    scen = movingai.read_scen(MOVINGAI / f"{name}-random-1.scen")
     assert len(scen.agents) == agents
     graph, starts, goals = movingai.instance(grid, scen, min(agents, 50))
     assert graph.num_nodes == free

@@ -421,7 +421,7 @@ def test_time_limit_zero_is_a_timeout() -> None:
 lane_y = st.lists(st.integers(0, 10), min_size=1, max_size=6, unique=True)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30)
 @given(lane_y, st.data())
 def test_random_separate_lanes_always_arrive_cleanly(lanes: list[int], data: st.DataObject) -> None:
     """Robots on lanes 40 px apart, each going left or right, at any speed: all arrive."""

@@ -84,7 +84,12 @@ def test_paper_method_brings_every_robot_home_checker_clean() -> None:
     assert found == ()
     assert out.entered["5"] == pytest.approx(6.0)
     assert _arrivals(PAPER, "paper") == {
-        "0": 29.0, "1": 29.0, "2": 27.0, "3": 22.0, "4": 28.0, "5": 27.0,
+        "0": 29.0,
+        "1": 29.0,
+        "2": 27.0,
+        "3": 22.0,
+        "4": 28.0,
+        "5": 27.0,
     }
 
 
@@ -141,4 +146,3 @@ def test_guaranteeing_planners_solve_both_files(name: str, planner: str) -> None
     out, found = _run(name, planner)
     assert out.status == "solved", out.messages
     assert found == ()
-

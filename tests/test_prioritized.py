@@ -56,7 +56,8 @@ def instances(draw: st.DrawFn) -> tuple[GridGraph, np.ndarray, np.ndarray]:
     return graph, np.asarray(perm[:n]), np.asarray(goals_perm[:n])
 
 
-@settings(max_examples=80, deadline=None)
+@pytest.mark.slow
+@settings(max_examples=80)
 @given(instances())
 def test_every_returned_plan_is_valid(inst: tuple[GridGraph, np.ndarray, np.ndarray]) -> None:
     graph, starts, goals = inst
@@ -323,7 +324,7 @@ def _around_the_others(inst: tuple[GridGraph, np.ndarray, np.ndarray]) -> _Setup
     return _Setup(graph, starts, goals, world, plans, last, h, exact)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60)
 @given(instances(), st.integers(1, 40))
 def test_patience_never_beats_the_exact_search_and_stays_valid(
     inst: tuple[GridGraph, np.ndarray, np.ndarray], patience: int
@@ -345,7 +346,7 @@ def test_patience_never_beats_the_exact_search_and_stays_valid(
     assert plan_violations(graph, _padded([*plans, patient])) == []
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40)
 @given(instances(), st.sampled_from([1.1, 1.5, 2.0]))
 def test_a_weighted_search_stays_within_its_weight_of_the_exact_one(
     inst: tuple[GridGraph, np.ndarray, np.ndarray], weight: float
@@ -579,7 +580,7 @@ def test_polish_lets_a_robot_park_before_a_robot_that_can_go_round() -> None:
     assert trials == 0 and kept == paths
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40)
 @given(instances())
 def test_polish_never_raises_the_cost_and_keeps_the_plan_valid(
     inst: tuple[GridGraph, np.ndarray, np.ndarray],

@@ -131,8 +131,9 @@ def test_result_box_fills_in_as_robots_arrive() -> None:
 
 def test_box_gets_its_own_strip_when_the_corner_is_floor() -> None:
     sc, tr = make_run()
-    rect = Scenario(workspace=((0.0, 0.0), (200.0, 0.0), (200.0, 100.0), (0.0, 100.0)),
-                    robots=sc.robots)
+    rect = Scenario(
+        workspace=((0.0, 0.0), (200.0, 0.0), (200.0, 100.0), (0.0, 100.0)), robots=sc.robots
+    )
     with_box = R.Rasterizer(rect, tr, scale=1.0)
     without = R.Rasterizer(rect, tr, scale=1.0, show_box=False)
     assert with_box.layout.width > without.layout.width
@@ -181,7 +182,7 @@ def test_font_masks() -> None:
     assert text_mask("12", 3).shape == (15, 21)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40)
 @given(
     x=st.floats(0.0, 180.0),
     y=st.floats(0.0, 40.0),
@@ -198,7 +199,7 @@ def test_robot_drawn_where_it_stands_at_any_scale(x: float, y: float, scale: flo
     assert ink_at(r, f, x + 16.0, y + 16.0) == R.robot_ink(0, R.SOLID)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30)
 @given(w=st.integers(20, 300), h=st.integers(10, 120))
 def test_fit_scale_fits(w: int, h: int) -> None:
     sc, tr = make_run()

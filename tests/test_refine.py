@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import itertools
 import time
-from pathlib import Path
 from typing import Any
 from unittest import mock
 
@@ -13,6 +12,7 @@ import numpy.typing as npt
 import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
+from shipped_data import MOVINGAI
 from strategies_mapf import small_grid_graphs
 
 from robomove import movingai
@@ -31,8 +31,6 @@ from robomove.planners.refine import (
     tighten,
     unloop,
 )
-
-BENCH = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
 
 Case = tuple[GridGraph, np.ndarray, np.ndarray]
 
@@ -70,7 +68,7 @@ def refine(case: Case, seed: int = 0, **kw: Any) -> tuple[np.ndarray, RefineStat
     return res.paths, res.stats
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=80)
 @given(walked_plans(), st.integers(0, 2**16))
 def test_refined_plans_are_valid_and_no_costlier(case: Case, seed: int) -> None:
     g, paths, goals = case
@@ -229,7 +227,7 @@ def outcome(res: Any) -> tuple[list[list[int]], int, int, int, str, list[int]]:
     return res.paths.tolist(), st_.final_soc, st_.iterations, st_.effort, st_.stop_reason, costs
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40)
 @given(walked_plans(), st.integers(0, 2**16), st.integers(0, 2**16))
 def test_same_seed_same_plan_whatever_the_clock(case: Case, seed: int, clock: int) -> None:
     """Two refinements with one seed, one of them under a clock that jumps at random (a loaded
@@ -247,8 +245,8 @@ def test_same_seed_same_plan_whatever_the_clock(case: Case, seed: int, clock: in
 
 def movingai_case(map_name: str, agents: int) -> tuple[Case, np.ndarray]:
     """A MovingAI instance (scenario 1, first `agents`), its prioritized plan and distances."""
-    grid = movingai.read_map(BENCH / f"{map_name}.map")
-    scen = movingai.read_scen(BENCH / f"{map_name}-random-1.scen")
+    grid = movingai.read_map(MOVINGAI / f"{map_name}.map")
+    scen = movingai.read_scen(MOVINGAI / f"{map_name}-random-1.scen")
     g, starts, goals = movingai.instance(grid, scen, agents)
     dist = distance_table(g, goals)
     first = solve_prioritized(
@@ -264,7 +262,7 @@ def movingai_case(map_name: str, agents: int) -> tuple[Case, np.ndarray]:
     return (g, first.paths, goals), dist
 
 
-@pytest.mark.skipif(not BENCH.is_dir(), reason="MovingAI files not present")
+@pytest.mark.slow
 @pytest.mark.parametrize("agents", [10, 60])
 def test_same_seed_same_plan_on_random_32_32_10(agents: int) -> None:
     """On random-32-32-10 from the prioritized plan, two calls with one seed and a generous
@@ -392,7 +390,7 @@ def reference_arrival(g: GridGraph, others: np.ndarray, me: int, start: int, goa
     return -1
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60)
 @given(walked_plans(), st.integers(0, 2**16), st.sampled_from([1.0, 1.2, 2.0]))
 def test_refine_sipp_is_optimal_and_valid(case: Case, seed: int, weight: float) -> None:
     """With weight 1 the refinement's SIPP arrives exactly as early as a brute-force search
@@ -472,7 +470,8 @@ def _arrivals_of(paths: np.ndarray, goals: np.ndarray) -> list[int]:
     ]
 
 
-@settings(max_examples=150, deadline=None)
+@pytest.mark.slow
+@settings(max_examples=150)
 @given(st.one_of(joint_walk_plans(), walked_plans()))
 def test_retime_keeps_paths_and_order_and_is_never_later(case: Case) -> None:
     """`retime` keeps each robot's nodes, only ever moves an arrival earlier, and the plan stays
@@ -493,7 +492,8 @@ def test_retime_keeps_paths_and_order_and_is_never_later(case: Case) -> None:
     assert retime(g, out).tolist() == out.tolist()
 
 
-@settings(max_examples=150, deadline=None)
+@pytest.mark.slow
+@settings(max_examples=150)
 @given(st.one_of(joint_walk_plans(), walked_plans()))
 def test_unloop_and_tighten_stay_valid_and_never_later(case: Case) -> None:
     """`unloop` keeps the plan's length and validity and only removes round trips (each robot's
@@ -571,7 +571,8 @@ def test_unloop_lets_a_robot_stay_home() -> None:
     assert unloop(busy).tolist() == busy.tolist()
 
 
-@settings(max_examples=120, deadline=None)
+@pytest.mark.slow
+@settings(max_examples=120)
 @given(st.one_of(joint_walk_plans(), walked_plans()), st.integers(0, 2**16))
 def test_fits_agrees_with_the_rules(case: Case, seed: int) -> None:
     """`_fits` says yes to every agent's own path around the others of a valid plan, and for a
@@ -619,7 +620,7 @@ def options_of(g: GridGraph, v: int) -> list[int]:
     return [v, *[int(w) for w in g.neighbors[v] if w >= 0]]
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60)
 @given(st.one_of(joint_walk_plans(), walked_plans()))
 def test_bulk_load_builds_the_world_reserve_would(case: Case) -> None:
     """`_Lns.load` (the reservations rebuilt with numpy after a tightening) gives the same

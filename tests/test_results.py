@@ -41,8 +41,10 @@ def scenario() -> Scenario:
             Robot("c", (0, 200), (100, 200)),
             Robot("d", (0, 300), (100, 300)),
         ),
-        events=(Event(3.0, RemoveRobot("c")),
-                Event(1.0, AddRobot(Robot("e", (300, 300), (300, 340))))),
+        events=(
+            Event(3.0, RemoveRobot("c")),
+            Event(1.0, AddRobot(Robot("e", (300, 300), (300, 340)))),
+        ),
         title="results test",
     )
 
@@ -54,8 +56,15 @@ def run() -> Results:
             # waits 1 s, moves 100 px in 5 s, arrives at 6 s and stays
             "a": track("a", (0, 0, 0), (1, 0, 0), (6, 100, 0)),
             # reaches its goal at 5 s, leaves it, comes back at 9 s
-            "b": track("b", (0, 0, 100), (5, 100, 100), (6, 80, 100), (7, 80, 100),
-                       (8, 100, 100), (9, 100, 100)),
+            "b": track(
+                "b",
+                (0, 0, 100),
+                (5, 100, 100),
+                (6, 80, 100),
+                (7, 80, 100),
+                (8, 100, 100),
+                (9, 100, 100),
+            ),
             # removed at 3 s on the way
             "c": track("c", (0, 0, 200), (5, 100, 200), left=3.0),
             # moves then is stuck until the end of the run
@@ -64,8 +73,9 @@ def run() -> Results:
         {},
         end_time=10.0,
     )
-    return compute_results(sc, tr, violations=[], planner="test", plan_seconds=0.5,
-                           stats={"sum_of_costs": 12})
+    return compute_results(
+        sc, tr, violations=[], planner="test", plan_seconds=0.5, stats={"sum_of_costs": 12}
+    )
 
 
 def test_per_robot_figures() -> None:
@@ -73,8 +83,13 @@ def test_per_robot_figures() -> None:
     rows = {r.name: r for r in res.robots}
     assert [r.name for r in res.robots] == ["a", "b", "c", "d", "e"]
     a, b, c, d, e = (rows[n] for n in "abcde")
-    assert (a.entered, a.arrived, a.distance, a.waiting, a.status) == (0.0, 6.0, 100.0, 1.0,
-                                                                      "arrived")
+    assert (a.entered, a.arrived, a.distance, a.waiting, a.status) == (
+        0.0,
+        6.0,
+        100.0,
+        1.0,
+        "arrived",
+    )
     assert a.priority == 2
     # arrival is the last time it reached the goal; the 1 s pause at (80,100) is waiting
     assert (b.arrived, b.distance, b.waiting, b.status) == (8.0, 140.0, 1.0, "arrived")
@@ -91,23 +106,41 @@ def test_per_robot_figures() -> None:
 def test_json_layout_matches_the_contract() -> None:
     res = run()
     data = json.loads(json.dumps(res.to_json()))
-    for key in ("format", "scenario", "title", "planner", "status", "plan_seconds", "makespan",
-                "sum_of_arrival_times", "robots", "violations", "verified"):
+    for key in (
+        "format",
+        "scenario",
+        "title",
+        "planner",
+        "status",
+        "plan_seconds",
+        "makespan",
+        "sum_of_arrival_times",
+        "robots",
+        "violations",
+        "verified",
+    ):
         assert key in data
     assert data["format"] == FORMAT
     assert data["planner"] == "test" and data["plan_seconds"] == 0.5
     assert data["stats"] == {"sum_of_costs": 12}
     assert data["verified"] is True and data["violations"] == []
-    assert set(data["robots"][0]) == {"name", "priority", "entered", "arrived", "distance",
-                                      "waiting", "status"}
+    assert set(data["robots"][0]) == {
+        "name",
+        "priority",
+        "entered",
+        "arrived",
+        "distance",
+        "waiting",
+        "status",
+    }
     assert data["robots"][4]["entered"] is None and data["robots"][4]["arrived"] is None
 
 
 def test_violations_make_it_unverified_and_run_checker_by_default() -> None:
-    sc = Scenario(workspace=BOX, robots=(Robot("a", (0, 0), (40, 0)), Robot("b", (40, 0),
-                                                                            (0, 0))))
-    tr = Trajectory({"a": track("a", (0, 0, 0), (2, 40, 0)),
-                     "b": track("b", (0, 40, 0), (2, 0, 0))}, {}, 2.0)
+    sc = Scenario(workspace=BOX, robots=(Robot("a", (0, 0), (40, 0)), Robot("b", (40, 0), (0, 0))))
+    tr = Trajectory(
+        {"a": track("a", (0, 0, 0), (2, 40, 0)), "b": track("b", (0, 40, 0), (2, 0, 0))}, {}, 2.0
+    )
     res = compute_results(sc, tr)  # the checker runs here
     assert not res.verified
     assert res.to_json()["violations"][0]["kind"] == "robot-robot"
@@ -127,17 +160,32 @@ def test_tables_render() -> None:
     buf = io.StringIO()
     console = Console(file=buf, width=120, color_system=None)
     console.print(results_table(res))
-    console.print(violations_table([Violation("too-fast", ("a",), 1.25, (10.0, 10.0),
-                                              "robot a moves at 40 px/s")]))
+    console.print(
+        violations_table(
+            [Violation("too-fast", ("a",), 1.25, (10.0, 10.0), "robot a moves at 40 px/s")]
+        )
+    )
     text = buf.getvalue()
-    for word in ("robot", "waiting", "never entered", "not arrived", "too-fast", "1.250",
-                 "makespan 8.0"):
+    for word in (
+        "robot",
+        "waiting",
+        "never entered",
+        "not arrived",
+        "too-fast",
+        "1.250",
+        "makespan 8.0",
+    ):
         assert word in text
 
 
-@settings(max_examples=60, deadline=None)
-@given(st.lists(st.tuples(st.integers(0, 3), st.integers(-2, 2), st.integers(-2, 2)),
-                min_size=1, max_size=12))
+@settings(max_examples=60)
+@given(
+    st.lists(
+        st.tuples(st.integers(0, 3), st.integers(-2, 2), st.integers(-2, 2)),
+        min_size=1,
+        max_size=12,
+    )
+)
 def test_figures_are_consistent(steps) -> None:
     # a random walk: distance is the sum of step lengths; waiting + moving time <= presence
     t, x, y = 0.0, 100.0, 100.0

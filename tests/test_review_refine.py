@@ -72,6 +72,7 @@ def _many_events(tmp_path: Path) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_default_refinement_leaves_time_for_later_events(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

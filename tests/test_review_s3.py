@@ -33,6 +33,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from shipped_data import MOVINGAI
 from strategies_mapf import Generated, random_walk_plan, solvable_scenarios
 
 from robomove.dsl import load
@@ -48,9 +49,6 @@ from robomove.planners.refine import retime, tighten, unloop
 from robomove.roadmap import build_lattice
 from robomove.simulate import simulate
 from robomove.verify import verify
-
-MOVINGAI = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "movingai"
-
 
 # --------------------------------------------------------------------------- helpers
 
@@ -179,7 +177,8 @@ def test_an_explicit_horizon_cuts_the_plan_and_says_so() -> None:
 # --------------------------------------------------------------------------- refine passes
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@pytest.mark.slow
+@settings(max_examples=300)
 @given(_graphs(), st.randoms(use_true_random=False), st.integers(0, 40), st.integers(1, 14))
 def test_tightening_keeps_random_plans_valid_and_no_later(
     graph: GridGraph, rnd: random.Random, steps: int, agents: int
@@ -204,7 +203,8 @@ def test_tightening_keeps_random_plans_valid_and_no_later(
 # --------------------------------------------------------------------------- completeness
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@pytest.mark.slow
+@settings(max_examples=150)
 @given(_graphs(max_rows=3, max_cols=4), st.randoms(use_true_random=False), st.integers(1, 3))
 def test_lacam_is_complete_and_prioritized_honest_on_tiny_graphs(
     graph: GridGraph, rnd: random.Random, agents: int
@@ -272,7 +272,8 @@ def test_rotation_is_infeasible_under_the_strict_rule_at_once() -> None:
 # --------------------------------------------------------------------------- the pipeline
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+@pytest.mark.slow
+@settings(max_examples=60, suppress_health_check=list(HealthCheck))
 @given(solvable_scenarios(max_robots=14), st.sampled_from(["hybrid", "lacam"]), st.booleans())
 def test_pipeline_solves_checker_clean(generated: Generated, planner: str, refine: bool) -> None:
     sc = generated.scenario
@@ -290,7 +291,8 @@ def test_pipeline_solves_checker_clean(generated: Generated, planner: str, refin
     assert not out.not_arrived
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+@pytest.mark.slow
+@settings(max_examples=60, suppress_health_check=list(HealthCheck))
 @given(solvable_scenarios(max_robots=20, off_lattice=False), st.sampled_from(["hybrid", "lacam"]))
 def test_pipeline_with_half_pitch_robots(generated: Generated, planner: str) -> None:
     # robots shrunk to half the pitch after the draw: every move that was clear stays clear
@@ -304,7 +306,7 @@ def test_pipeline_with_half_pitch_robots(generated: Generated, planner: str) -> 
     assert out.status == "solved", out.messages
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=20, suppress_health_check=list(HealthCheck))
 @given(
     solvable_scenarios(max_robots=10, events="remove"),
     st.sampled_from(["hybrid", "lacam", "prioritized"]),
@@ -321,10 +323,10 @@ def test_fixed_seed_without_refinement_is_deterministic(generated: Generated, pl
     assert runs[0] == runs[1]
 
 
-@pytest.mark.skipif(not MOVINGAI.is_dir(), reason="MovingAI benchmarks not present")
 @pytest.mark.parametrize(
     "name,agents", [("maze-32-32-2", 20), ("room-32-32-4", 40), ("empty-8-8", 32)]
 )
+@pytest.mark.slow
 def test_half_cell_robots_on_movingai_maps(name: str, agents: int) -> None:
     grid = read_map(MOVINGAI / f"{name}.map")
     scen = read_scen(MOVINGAI / f"{name}-random-1.scen")

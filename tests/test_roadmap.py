@@ -82,7 +82,7 @@ def _move_clear(
     )
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60)
 @given(worlds())
 def test_nodes_and_moves_agree_with_the_scalar_geometry(
     world: tuple[Scenario, list[Wall], list[Block]],
@@ -179,6 +179,7 @@ def test_lattice_is_cached_per_obstacle_set() -> None:
     assert build_lattice(sc, [], []) is not one
 
 
+@pytest.mark.slow
 def test_large_map_with_thousands_of_blocks() -> None:
     rng = np.random.default_rng(0)
     side = 20.0

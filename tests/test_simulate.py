@@ -394,7 +394,7 @@ def eventful(draw: st.DrawFn) -> Scenario:
     return scenario(*robots, events=tuple(events))
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40)
 @given(eventful(), st.sampled_from(["straight", "steps"]))
 def test_runs_keep_their_invariants(sc: Scenario, which: str) -> None:
     planner = StraightPlanner() if which == "straight" else StepPlanner()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import re
+from typing import Literal
 
 import numpy as np
 from hypothesis import given, settings
@@ -42,10 +43,19 @@ def make_run() -> tuple[Scenario, Trajectory]:
     return sc, tr
 
 
-def render(renderable: object, width: int, height: int, system: str = "truecolor") -> str:
+def render(
+    renderable: object,
+    width: int,
+    height: int,
+    system: Literal["standard", "256", "truecolor"] = "truecolor",
+) -> str:
     out = io.StringIO()
     console = Console(
-        file=out, width=width, height=height, color_system=system, force_terminal=True  # type: ignore[arg-type]
+        file=out,
+        width=width,
+        height=height,
+        color_system=system,
+        force_terminal=True,
     )
     console.print(renderable)
     return out.getvalue()
@@ -161,7 +171,7 @@ def test_step_only_while_paused() -> None:
     assert pb.time == 0.0
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40)
 @given(st.lists(st.sampled_from([" ", ".", "+", "-", "r", "x"]), max_size=30))
 def test_speed_stays_on_the_ladder_and_time_in_range(keys: list[str]) -> None:
     pb = Playback(end_time=3.0)

@@ -23,16 +23,20 @@ def trajectories(draw: st.DrawFn) -> Trajectory:
         n = draw(st.integers(0, 5))
         gaps = draw(st.lists(st.floats(0, 100), min_size=n, max_size=n))
         times = np.cumsum(gaps) if n else np.empty(0)
-        xy = np.array(draw(st.lists(st.tuples(finite, finite), min_size=n, max_size=n)),
-                      dtype=float).reshape(-1, 2)
+        xy = np.array(
+            draw(st.lists(st.tuples(finite, finite), min_size=n, max_size=n)), dtype=float
+        ).reshape(-1, 2)
         left = draw(st.none() | st.floats(0, 1000))
         tracks[name] = Track(name, times, xy, left)
     obstacles = {
         name: [(a, None if b is None else a + b) for a, b in spans]
-        for name, spans in draw(st.dictionaries(
-            st.text("wxyz@0", min_size=1, max_size=3),
-            st.lists(st.tuples(st.floats(0, 100), st.none() | st.floats(0, 100)), max_size=3),
-            max_size=3)).items()
+        for name, spans in draw(
+            st.dictionaries(
+                st.text("wxyz@0", min_size=1, max_size=3),
+                st.lists(st.tuples(st.floats(0, 100), st.none() | st.floats(0, 100)), max_size=3),
+                max_size=3,
+            )
+        ).items()
     }
     return Trajectory(tracks, obstacles, draw(st.floats(0, 1e4)))
 
@@ -51,8 +55,9 @@ def test_round_trip(tr: Trajectory) -> None:
 
 
 def test_save_and_load(tmp_path) -> None:
-    tr = Trajectory({"a": Track("a", [0, 1], [[0, 0], [20, 0]], left=1.0)}, {"w": [(2.0, None)]},
-                    3.0)
+    tr = Trajectory(
+        {"a": Track("a", [0, 1], [[0, 0], [20, 0]], left=1.0)}, {"w": [(2.0, None)]}, 3.0
+    )
     path = tmp_path / "t.json"
     tr.save(path)
     back = Trajectory.load(path)
@@ -62,27 +67,33 @@ def test_save_and_load(tmp_path) -> None:
 
 
 def _doc(**over: object) -> str:
-    data: dict[str, object] = {"format": FORMAT, "end_time": 2.0,
-                               "robots": [{"name": "a", "points": [[0, 0, 0], [1, 20, 0]]}],
-                               "obstacles": []}
+    data: dict[str, object] = {
+        "format": FORMAT,
+        "end_time": 2.0,
+        "robots": [{"name": "a", "points": [[0, 0, 0], [1, 20, 0]]}],
+        "obstacles": [],
+    }
     data.update(over)
     return json.dumps(data)
 
 
-@pytest.mark.parametrize("text, words", [
-    ("{", "not valid JSON"),
-    ('{"format": "other"}', "not a robomove trajectory"),
-    (_doc(robots=[{"name": "a", "points": [[1, 0, 0], [0, 1, 1]]}]), "must not decrease"),
-    (_doc(robots=[{"name": "a", "points": [[0, 0]]}]), "points must be a list of [t, x, y]"),
-    (_doc(robots=[{"name": "a", "points": "abc"}]), "points must be a list of [t, x, y]"),
-    (_doc(robots=5), '"robots" must be a list'),
-    ("  \n", "the trajectory file is empty"),
-    (_doc(robots=[{"points": [[0, 0, 0]]}]), "malformed"),
-    (_doc(robots=[{"name": "a", "points": [[0, 0, 0]]}, {"name": "a", "points": []}]), "twice"),
-    (_doc(end_time="soon"), "malformed"),
-    (_doc(obstacles=[{"name": "w", "present": [[3, 1]]}]), "interval"),
-    (_doc(obstacles=[{"name": "w", "present": [[None, 1]]}]), "malformed"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("{", "not valid JSON"),
+        ('{"format": "other"}', "not a robomove trajectory"),
+        (_doc(robots=[{"name": "a", "points": [[1, 0, 0], [0, 1, 1]]}]), "must not decrease"),
+        (_doc(robots=[{"name": "a", "points": [[0, 0]]}]), "points must be a list of [t, x, y]"),
+        (_doc(robots=[{"name": "a", "points": "abc"}]), "points must be a list of [t, x, y]"),
+        (_doc(robots=5), '"robots" must be a list'),
+        ("  \n", "the trajectory file is empty"),
+        (_doc(robots=[{"points": [[0, 0, 0]]}]), "malformed"),
+        (_doc(robots=[{"name": "a", "points": [[0, 0, 0]]}, {"name": "a", "points": []}]), "twice"),
+        (_doc(end_time="soon"), "malformed"),
+        (_doc(obstacles=[{"name": "w", "present": [[3, 1]]}]), "interval"),
+        (_doc(obstacles=[{"name": "w", "present": [[None, 1]]}]), "malformed"),
+    ],
+)
 def test_malformed_input_is_a_clear_error(text: str, words: str) -> None:
     with pytest.raises(InputFormatError) as info:
         Trajectory.loads(text, file="t.json")

@@ -338,7 +338,8 @@ def test_programmatic_scenario_without_source() -> None:
         validate.validate(s)
 
 
-@settings(max_examples=80, deadline=None)
+@pytest.mark.slow
+@settings(max_examples=80)
 @given(scenarios())
 def test_generated_scenarios_are_valid(s: Scenario) -> None:
     assert validate.check(s) == []
@@ -351,7 +352,7 @@ def test_generated_scenarios_are_valid(s: Scenario) -> None:
 coords = st.integers(-10, 120).map(float)
 
 
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=120)
 @given(
     st.lists(st.tuples(coords, coords, st.sampled_from([0.0, 2.0, 5.0])), min_size=1, max_size=25),
     st.sampled_from([10.0, 20.0, 7.5]),
@@ -378,7 +379,7 @@ def test_robot_overlaps_match_brute_force(
     assert validate._first_overlaps(squares, size) == expected
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=80)
 @given(
     st.lists(
         st.tuples(st.integers(0, 4), st.integers(0, 4), st.sampled_from([0.0, 2.0, 5.0])),
@@ -423,12 +424,13 @@ def test_many_robots_on_one_spot_are_reported_once_each() -> None:
 segments = st.tuples(coords, coords, coords, coords)
 
 
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=120)
 @given(
     st.lists(st.tuples(coords, coords), min_size=1, max_size=12, unique=True),
     st.lists(segments, max_size=6),
     st.lists(st.tuples(coords, coords, st.integers(1, 60), st.integers(1, 60)), max_size=4),
 )
+@pytest.mark.slow
 def test_wall_and_block_checks_match_brute_force(
     starts: list[tuple[float, float]],
     segs: list[tuple[float, float, float, float]],

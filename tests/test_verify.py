@@ -33,8 +33,14 @@ L_SHAPE = ((0.0, 0.0), (200.0, 0.0), (200.0, 80.0), (80.0, 80.0), (80.0, 200.0),
 
 
 def scen(*robots: Robot, workspace=BOX, walls=(), blocks=(), events=(), speed=20.0) -> Scenario:
-    return Scenario(workspace=workspace, walls=tuple(walls), blocks=tuple(blocks),
-                    robots=tuple(robots), events=tuple(events), speed_setting=speed)
+    return Scenario(
+        workspace=workspace,
+        walls=tuple(walls),
+        blocks=tuple(blocks),
+        robots=tuple(robots),
+        events=tuple(events),
+        speed_setting=speed,
+    )
 
 
 def track(name: str, *pts: tuple[float, float, float], left: float | None = None) -> Track:
@@ -61,37 +67,52 @@ def only(vs: list[Violation], kind: str) -> Violation:
 
 def test_robot_robot_head_on() -> None:
     sc = scen(Robot("a", (0, 100), (100, 100)), Robot("b", (100, 100), (0, 100)))
-    vs = verify(sc, traj(track("a", (0, 0, 100), (5, 100, 100)),
-                         track("b", (0, 100, 100), (5, 0, 100))))
+    vs = verify(
+        sc, traj(track("a", (0, 0, 100), (5, 100, 100)), track("b", (0, 100, 100), (5, 0, 100)))
+    )
     assert kinds(vs) == [("robot-robot", ("a", "b"))]
     # gap 100 closes at 40 px/s; the squares (side 20) start to overlap at t = 2
     assert vs[0].time == pytest.approx(2.0, abs=1e-6)
     assert vs[0].where == pytest.approx((60.0, 110.0))
-    assert vs[0].to_json() == {"kind": "robot-robot", "subjects": ["a", "b"],
-                               "time": vs[0].time, "where": [60.0, 110.0]}
+    assert vs[0].to_json() == {
+        "kind": "robot-robot",
+        "subjects": ["a", "b"],
+        "time": vs[0].time,
+        "where": [60.0, 110.0],
+    }
 
 
 @pytest.mark.parametrize("size", [7.5, 20.0, 33.0])
 def test_robot_size_is_honoured(size: float) -> None:
-    sc = Scenario(workspace=BOX, robots=(Robot("a", (0, 100), (100, 100)),
-                                         Robot("b", (100, 100), (0, 100))),
-                  robot_size_setting=size)
-    vs = verify(sc, traj(track("a", (0, 0, 100), (5, 100, 100)),
-                         track("b", (0, 100, 100), (5, 0, 100))))
+    sc = Scenario(
+        workspace=BOX,
+        robots=(Robot("a", (0, 100), (100, 100)), Robot("b", (100, 100), (0, 100))),
+        robot_size_setting=size,
+    )
+    vs = verify(
+        sc, traj(track("a", (0, 0, 100), (5, 100, 100)), track("b", (0, 100, 100), (5, 0, 100)))
+    )
     assert only(vs, "robot-robot").time == pytest.approx((100 - size) / 40, abs=1e-6)
     # side by side at exactly one robot size apart: touching, clean
-    sc2 = Scenario(workspace=BOX, robots=(Robot("a", (0, 0), (100, 0)),
-                                          Robot("b", (0, size), (100, size))),
-                   robot_size_setting=size)
-    assert verify(sc2, traj(track("a", (0, 0, 0), (5, 100, 0)),
-                            track("b", (0, 0, size), (5, 100, size)))) == []
+    sc2 = Scenario(
+        workspace=BOX,
+        robots=(Robot("a", (0, 0), (100, 0)), Robot("b", (0, size), (100, size))),
+        robot_size_setting=size,
+    )
+    assert (
+        verify(
+            sc2, traj(track("a", (0, 0, 0), (5, 100, 0)), track("b", (0, 0, size), (5, 100, size)))
+        )
+        == []
+    )
 
 
 def test_robot_robot_between_breakpoints_is_found() -> None:
     # they cross at right angles in the middle of one long piece each: no sample is needed
     sc = scen(Robot("a", (0, 100), (200, 100)), Robot("b", (100, 0), (100, 200)))
-    vs = verify(sc, traj(track("a", (0, 0, 100), (10, 200, 100)),
-                         track("b", (0, 100, 0), (10, 100, 200))))
+    vs = verify(
+        sc, traj(track("a", (0, 0, 100), (10, 200, 100)), track("b", (0, 100, 0), (10, 100, 200)))
+    )
     v = only(vs, "robot-robot")
     assert v.time == pytest.approx(4.0, abs=1e-6)
 
@@ -122,8 +143,7 @@ def test_robot_wall_unnamed_and_diagonal() -> None:
 
 def test_no_tunnelling_through_thin_wall() -> None:
     # one 200 px jump over a 1 px tall wall between two breakpoints, legal speed
-    sc = scen(Robot("a", (0, 0), (0, 200)), walls=[Wall("thin", ((0, 100), (20, 100)))],
-              speed=200)
+    sc = scen(Robot("a", (0, 0), (0, 200)), walls=[Wall("thin", ((0, 100), (20, 100)))], speed=200)
     vs = verify(sc, traj(track("a", (0, 0, 0), (1, 0, 200))))
     v = only(vs, "robot-wall")
     assert v.subjects == ("a", "thin")
@@ -165,8 +185,13 @@ def test_outside_workspace_at_entry() -> None:
 
 def test_too_fast_and_jump() -> None:
     sc = scen(Robot("a", (0, 0), (100, 0)), Robot("b", (0, 100), (0, 200), speed=50))
-    vs = verify(sc, traj(track("a", (0, 0, 0), (1, 10, 0), (2, 40, 0)),
-                         track("b", (0, 0, 100), (2, 0, 200), (2, 0, 210))))
+    vs = verify(
+        sc,
+        traj(
+            track("a", (0, 0, 0), (1, 10, 0), (2, 40, 0)),
+            track("b", (0, 0, 100), (2, 0, 200), (2, 0, 210)),
+        ),
+    )
     va = [v for v in vs if v.subjects == ("a",)]
     vb = [v for v in vs if v.subjects == ("b",)]
     assert kinds(va) == [("too-fast", ("a",))] and va[0].time == 1.0
@@ -180,29 +205,38 @@ def test_speed_is_per_axis() -> None:
 
 
 def test_wrong_start_position_and_early_entry() -> None:
-    sc = scen(Robot("a", (0, 0), (40, 0)),
-              events=[Event(5.0, AddRobot(Robot("b", (0, 100), (40, 100))))])
+    sc = scen(
+        Robot("a", (0, 0), (40, 0)), events=[Event(5.0, AddRobot(Robot("b", (0, 100), (40, 100))))]
+    )
     vs = verify(sc, traj(track("a", (0, 1, 0), (2, 40, 0)), track("b", (4, 0, 100))))
     assert kinds(vs) == [("wrong-start", ("a",)), ("wrong-start", ("b",))]
     assert [v.time for v in vs] == [0.0, 4.0]
 
 
 def test_late_entry_and_never_entering_are_fine() -> None:
-    sc = scen(Robot("a", (0, 0), (40, 0)),
-              events=[Event(5.0, AddRobot(Robot("b", (0, 100), (40, 100))))])
+    sc = scen(
+        Robot("a", (0, 0), (40, 0)), events=[Event(5.0, AddRobot(Robot("b", (0, 100), (40, 100))))]
+    )
     assert verify(sc, traj(track("a", (0, 0, 0), (2, 40, 0)), track("b", (7, 0, 100)))) == []
     assert verify(sc, traj(track("a", (0, 0, 0), (2, 40, 0)))) == []
 
 
 def test_presence_robot_removal() -> None:
-    sc = scen(Robot("a", (0, 0), (100, 0)), Robot("b", (0, 100), (100, 100)),
-              Robot("c", (0, 200), (100, 200)),
-              events=[Event(3.0, RemoveRobot("a")), Event(3.0, RemoveRobot("c"))])
-    vs = verify(sc, traj(
-        track("a", (0, 0, 0), (5, 100, 0), left=3.0),   # cut at 3 but its breakpoints go on
-        track("b", (0, 0, 100), (5, 100, 100), left=4.0),  # removed with no event
-        track("c", (0, 0, 200), (5, 100, 200)),   # never removed
-        end=5))
+    sc = scen(
+        Robot("a", (0, 0), (100, 0)),
+        Robot("b", (0, 100), (100, 100)),
+        Robot("c", (0, 200), (100, 200)),
+        events=[Event(3.0, RemoveRobot("a")), Event(3.0, RemoveRobot("c"))],
+    )
+    vs = verify(
+        sc,
+        traj(
+            track("a", (0, 0, 0), (5, 100, 0), left=3.0),  # cut at 3 but its breakpoints go on
+            track("b", (0, 0, 100), (5, 100, 100), left=4.0),  # removed with no event
+            track("c", (0, 0, 200), (5, 100, 200)),  # never removed
+            end=5,
+        ),
+    )
     got = {v.subjects: v for v in vs}
     assert kinds(vs) == [("presence", ("a",)), ("presence", ("c",)), ("presence", ("b",))]
     assert got[("a",)].time == 3.0
@@ -211,10 +245,14 @@ def test_presence_robot_removal() -> None:
 
 
 def test_removed_robot_that_stops_is_clean_and_does_not_collide_afterwards() -> None:
-    sc = scen(Robot("a", (0, 0), (100, 0)), Robot("b", (100, 0), (0, 0)),
-              events=[Event(1.0, RemoveRobot("a"))])
-    vs = verify(sc, traj(track("a", (0, 0, 0), (1, 20, 0), left=1.0),
-                         track("b", (0, 100, 0), (5, 0, 0))))
+    sc = scen(
+        Robot("a", (0, 0), (100, 0)),
+        Robot("b", (100, 0), (0, 0)),
+        events=[Event(1.0, RemoveRobot("a"))],
+    )
+    vs = verify(
+        sc, traj(track("a", (0, 0, 0), (1, 20, 0), left=1.0), track("b", (0, 100, 0), (5, 0, 0)))
+    )
     assert vs == []
 
 
@@ -222,14 +260,26 @@ def test_presence_walls() -> None:
     w_early = Wall("early", ((300, 0), (300, 50)))
     w_stuck = Wall("stuck", ((350, 0), (350, 50)))
     w_over = Wall("over", ((50, 90), (50, 130)))
-    sc = scen(Robot("a", (40, 100), (40, 100)), walls=[w_stuck],
-              events=[Event(5.0, AddWall(w_early)), Event(2.0, AddWall(w_over)),
-                      Event(4.0, RemoveObstacle("stuck"))])
-    vs = verify(sc, traj(track("a", (0, 40, 100)),
-                         obstacles={"early": [(3.0, None)], "over": [(2.0, None)]}, end=10))
+    sc = scen(
+        Robot("a", (40, 100), (40, 100)),
+        walls=[w_stuck],
+        events=[
+            Event(5.0, AddWall(w_early)),
+            Event(2.0, AddWall(w_over)),
+            Event(4.0, RemoveObstacle("stuck")),
+        ],
+    )
+    vs = verify(
+        sc,
+        traj(
+            track("a", (0, 40, 100)),
+            obstacles={"early": [(3.0, None)], "over": [(2.0, None)]},
+            end=10,
+        ),
+    )
     got = {v.subjects: v for v in vs if v.kind == "presence"}
-    assert got[("early",)].time == 3.0    # raised before its event
-    assert got[("stuck",)].time == 4.0    # not listed: stands all run, after its removal
+    assert got[("early",)].time == 3.0  # raised before its event
+    assert got[("stuck",)].time == 4.0  # not listed: stands all run, after its removal
     assert got[("over", "a")].time == 2.0  # raised while a overlaps it
     assert only(vs, "robot-wall").subjects == ("a", "over")
 
@@ -237,12 +287,21 @@ def test_presence_walls() -> None:
 def test_presence_wall_lowered_early_or_unknown() -> None:
     w = Wall("w", ((300, 0), (300, 50)))
     plain = Wall("plain", ((350, 0), (350, 50)))
-    sc = scen(Robot("a", (0, 100), (0, 100)), walls=[w, plain],
-              events=[Event(6.0, RemoveObstacle("w"))])
-    vs = verify(sc, traj(track("a", (0, 0, 100)), end=10, obstacles={
-        "w": [(0.0, 4.0)],             # lowered at 4 s, its removal is at 6 s
-        "plain": [(0.0, 2.0), (3.0, None)],  # no events, yet missing from 2 s to 3 s
-        "ghost": [(1.0, None)]}))      # not in the scenario
+    sc = scen(
+        Robot("a", (0, 100), (0, 100)), walls=[w, plain], events=[Event(6.0, RemoveObstacle("w"))]
+    )
+    vs = verify(
+        sc,
+        traj(
+            track("a", (0, 0, 100)),
+            end=10,
+            obstacles={
+                "w": [(0.0, 4.0)],  # lowered at 4 s, its removal is at 6 s
+                "plain": [(0.0, 2.0), (3.0, None)],  # no events, yet missing from 2 s to 3 s
+                "ghost": [(1.0, None)],
+            },
+        ),
+    )  # not in the scenario
     got = {v.subjects: v.time for v in vs}
     assert got == {("w",): 4.0, ("plain",): 2.0, ("ghost",): 1.0}
     assert {v.kind for v in vs} == {"presence"}
@@ -263,15 +322,21 @@ def test_event_wall_presence_respected() -> None:
 
 def test_removed_block_and_unnamed_event_block() -> None:
     b = Block("b1", (50, 0), (20, 20))
-    sc = scen(Robot("a", (0, 0), (100, 0)), blocks=[b],
-              events=[Event(1.0, RemoveObstacle("b1", "block")),
-                      Event(0.0, AddBlock(Block(None, (200, 200), (10, 10))))])
+    sc = scen(
+        Robot("a", (0, 0), (100, 0)),
+        blocks=[b],
+        events=[
+            Event(1.0, RemoveObstacle("b1", "block")),
+            Event(0.0, AddBlock(Block(None, (200, 200), (10, 10)))),
+        ],
+    )
     # removed at 1 s, the robot reaches it at 1.5 s: clean
     tr = traj(track("a", (0, 0, 0), (5, 100, 0)), obstacles={"b1": [(0.0, 1.0)]})
     assert verify(sc, tr) == []
     # the unnamed event block is keyed "@<event index>" like robomove.simulate does
-    sc2 = scen(Robot("a", (0, 0), (100, 0)),
-               events=[Event(0.0, AddBlock(Block(None, (50, 0), (20, 20))))])
+    sc2 = scen(
+        Robot("a", (0, 0), (100, 0)), events=[Event(0.0, AddBlock(Block(None, (50, 0), (20, 20))))]
+    )
     vs = verify(sc2, traj(track("a", (0, 0, 0), (5, 100, 0)), obstacles={"@0": [(0.0, None)]}))
     assert kinds(vs) == [("robot-block", ("a", "@0"))]
 
@@ -293,35 +358,53 @@ def test_each_kind_reported_once_at_first_time() -> None:
 
 
 def test_touching_cases_are_clean() -> None:
-    sc = scen(Robot("a", (0, 0), (100, 0)), Robot("b", (0, 20), (100, 20)),
-              Robot("c", (20, 60), (0, 80)), Robot("d", (0, 60), (20, 80)),
-              walls=[Wall("along", ((0, 40), (200, 40)))],
-              blocks=[Block("blk", (0, 100), (100, 20))])
-    vs = verify(sc, traj(
-        track("a", (0, 0, 0), (5, 100, 0)),      # edge to edge with b, moving side by side
-        track("b", (0, 0, 20), (5, 100, 20)),    # bottom edge slides along wall "along"
-        # c and d swap corners diagonally: at the midpoint they touch corner to corner? no,
-        # they pass each other's corners: c (20,60)->(0,80), d (0,60)->(20,80) would cross, so
-        # instead c moves down the right column and d stays: they only share an edge
-        track("c", (0, 20, 60), (1, 20, 80)),
-        track("d", (0, 0, 60), (1, 0, 80)),
-        end=5))
+    sc = scen(
+        Robot("a", (0, 0), (100, 0)),
+        Robot("b", (0, 20), (100, 20)),
+        Robot("c", (20, 60), (0, 80)),
+        Robot("d", (0, 60), (20, 80)),
+        walls=[Wall("along", ((0, 40), (200, 40)))],
+        blocks=[Block("blk", (0, 100), (100, 20))],
+    )
+    vs = verify(
+        sc,
+        traj(
+            track("a", (0, 0, 0), (5, 100, 0)),  # edge to edge with b, moving side by side
+            track("b", (0, 0, 20), (5, 100, 20)),  # bottom edge slides along wall "along"
+            # c and d swap corners diagonally: at the midpoint they touch corner to corner? no,
+            # they pass each other's corners: c (20,60)->(0,80), d (0,60)->(20,80) would cross, so
+            # instead c moves down the right column and d stays: they only share an edge
+            track("c", (0, 20, 60), (1, 20, 80)),
+            track("d", (0, 0, 60), (1, 0, 80)),
+            end=5,
+        ),
+    )
     assert vs == []
 
 
 def test_corner_to_corner_is_clean() -> None:
-    sc = scen(Robot("a", (0, 0), (0, 0)), Robot("b", (20, 20), (40, 40)),
-              Robot("c", (40, 0), (20, 20)))
+    sc = scen(
+        Robot("a", (0, 0), (0, 0)), Robot("b", (20, 20), (40, 40)), Robot("c", (40, 0), (20, 20))
+    )
     # b starts touching a's corner; c slides diagonally into the corner gap beside a and b
-    vs = verify(sc, traj(track("a", (0, 0, 0)), track("b", (0, 20, 20), (1, 40, 40)),
-                         track("c", (0, 40, 0), (1, 40, 0)), end=1))
+    vs = verify(
+        sc,
+        traj(
+            track("a", (0, 0, 0)),
+            track("b", (0, 20, 20), (1, 40, 40)),
+            track("c", (0, 40, 0), (1, 40, 0)),
+            end=1,
+        ),
+    )
     assert vs == []
 
 
 def test_edge_along_walls_and_workspace_is_clean() -> None:
-    sc = scen(Robot("a", (0, 0), (380, 0)), walls=[Wall("top", ((0, 20), (380, 20))),
-                                                   Wall("end", ((400, 0), (400, 20)))],
-              speed=400)
+    sc = scen(
+        Robot("a", (0, 0), (380, 0)),
+        walls=[Wall("top", ((0, 20), (380, 20))), Wall("end", ((400, 0), (400, 20)))],
+        speed=400,
+    )
     # runs the whole top edge of the workspace, its bottom edge along wall "top"
     assert verify(sc, traj(track("a", (0, 0, 0), (1, 380, 0)))) == []
 
@@ -354,7 +437,8 @@ def _positions(
     return np.stack([x, y], axis=1), present
 
 
-@settings(max_examples=150, deadline=None)
+@pytest.mark.slow
+@settings(max_examples=150)
 @given(motions(), motions())
 def test_pair_verdict_matches_dense_sampling(ma, mb) -> None:
     sc = scen(Robot("a", ma[0][1:], ma[-1][1:]), Robot("b", mb[0][1:], mb[-1][1:]), speed=1e6)
@@ -392,8 +476,9 @@ def _geometry_pair_verdict(ma, mb, end: float) -> float | None:
         if t1 <= start:
             continue
         t0 = max(t0, start)
-        (p0, q0), (p1, q1) = ([tuple(_positions(m, np.array([t]))[0][0]) for m in (ma, mb)]
-                              for t in (t0, t1))
+        (p0, q0), (p1, q1) = (
+            [tuple(_positions(m, np.array([t]))[0][0]) for m in (ma, mb)] for t in (t0, t1)
+        )
         span = geometry.moving_squares_overlap(p0, p1, q0, q1, 20.0)
         if span is not None:
             return float(t0 + span[0] * (t1 - t0))
@@ -403,37 +488,48 @@ def _geometry_pair_verdict(ma, mb, end: float) -> float | None:
 point = st.tuples(st.integers(-20, 100), st.integers(-20, 100))
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200)
 @given(point, point, point, point)
 def test_checker_agrees_with_geometry_on_walls(p0, p1, a, b) -> None:
     if a == b:
         b = (b[0] + 1, b[1])
-    sc = scen(Robot("r", p0, p1), walls=[Wall("w", (a, b))], workspace=(
-        (-100.0, -100.0), (300.0, -100.0), (300.0, 300.0), (-100.0, 300.0)), speed=1e6)
-    vs = verify(sc, traj(track("r", (0, *p0), (1, *p1))))
+    sc = scen(
+        Robot("r", p0, p1),
+        walls=[Wall("w", (a, b))],
+        workspace=((-100.0, -100.0), (300.0, -100.0), (300.0, 300.0), (-100.0, 300.0)),
+        speed=1e6,
+    )
+    vs = verify(sc, traj(track("r", (0, p0[0], p0[1]), (1, p1[0], p1[1]))))
     assert (("robot-wall", ("r", "w")) in kinds(vs)) == geometry.swept_square_meets_segment(
-        p0, p1, 20.0, a, b)
+        p0, p1, 20.0, a, b
+    )
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200)
 @given(point, point, point, st.integers(1, 40), st.integers(1, 40))
 def test_checker_agrees_with_geometry_on_blocks(p0, p1, c, w, h) -> None:
-    sc = scen(Robot("r", p0, p1), blocks=[Block("k", c, (w, h))], workspace=(
-        (-100.0, -100.0), (300.0, -100.0), (300.0, 300.0), (-100.0, 300.0)), speed=1e6)
-    vs = verify(sc, traj(track("r", (0, *p0), (1, *p1))))
+    sc = scen(
+        Robot("r", p0, p1),
+        blocks=[Block("k", c, (w, h))],
+        workspace=((-100.0, -100.0), (300.0, -100.0), (300.0, 300.0), (-100.0, 300.0)),
+        speed=1e6,
+    )
+    vs = verify(sc, traj(track("r", (0, p0[0], p0[1]), (1, p1[0], p1[1]))))
     rect = (c[0], c[1], c[0] + w, c[1] + h)
     assert (("robot-block", ("r", "k")) in kinds(vs)) == geometry.swept_square_meets_rect(
-        p0, p1, 20.0, rect)
+        p0, p1, 20.0, rect
+    )
 
 
 lpoint = st.tuples(st.integers(-10, 190), st.integers(-10, 190))
 
 
-@settings(max_examples=200, deadline=None)
+@pytest.mark.slow
+@settings(max_examples=200)
 @given(lpoint, lpoint)
 def test_checker_agrees_with_geometry_on_workspace(p0, p1) -> None:
     sc = scen(Robot("r", p0, p1), workspace=L_SHAPE, speed=1e6)
-    vs = verify(sc, traj(track("r", (0, *p0), (1, *p1))))
+    vs = verify(sc, traj(track("r", (0, p0[0], p0[1]), (1, p1[0], p1[1]))))
     outside = ("outside-workspace", ("r",)) in kinds(vs)
     assert outside == (not geometry.swept_square_in_polygon(p0, p1, 20.0, L_SHAPE))
 
@@ -458,8 +554,9 @@ robot b (0,200) -> (100,200)
 def _files(tmp_path, points_a):
     sc = tmp_path / "s.rmv"
     sc.write_text(SCENARIO_TEXT)
-    tr = Trajectory({"a": track("a", *points_a), "b": track("b", (0, 0, 200), (5, 100, 200))},
-                    {}, 5.0)
+    tr = Trajectory(
+        {"a": track("a", *points_a), "b": track("b", (0, 0, 200), (5, 100, 200))}, {}, 5.0
+    )
     path = tmp_path / "t.json"
     tr.save(path)
     return str(sc), str(path)
@@ -527,7 +624,7 @@ def _all_pairs_reference(ms, end: float) -> dict[tuple[str, str], float]:
 
 
 @pytest.mark.parametrize("max_entries", [None, 5])
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60)
 @given(ms=crowds())
 def test_grid_hash_finds_every_colliding_pair(max_entries, ms) -> None:
     import robomove.verify as rv
@@ -537,8 +634,11 @@ def test_grid_hash_finds_every_colliding_pair(max_entries, ms) -> None:
         rv._MAX_ENTRIES = max_entries  # force the coarsening path
     try:
         robots = [Robot(str(i), m[0][1:], m[-1][1:]) for i, m in enumerate(ms)]
-        sc = scen(*robots, speed=1e6, workspace=((-100.0, -100.0), (300.0, -100.0),
-                                                 (300.0, 300.0), (-100.0, 300.0)))
+        sc = scen(
+            *robots,
+            speed=1e6,
+            workspace=((-100.0, -100.0), (300.0, -100.0), (300.0, 300.0), (-100.0, 300.0)),
+        )
         end = max(m[-1][0] for m in ms) + 1
         vs = verify(sc, traj(*(track(str(i), *m) for i, m in enumerate(ms)), end=end))
     finally:

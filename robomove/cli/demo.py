@@ -28,9 +28,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             play_interactive(record, console)
         else:
             print_summary(record, console)
-        print(
-            f"report written: {files.markdown} (animation {files.gif}, picture {files.png})"
-        )
+        print(f"report written: {files.markdown} (animation {files.gif}, picture {files.png})")
         return exit_code(record)
 
     return guarded(body)

@@ -28,8 +28,11 @@ def register(subparsers: Any) -> None:
         "Exit 0 if it is valid, 1 if it has violations, 2 for bad input.",
     )
     p.add_argument("scenario", metavar="SCENARIO", help="the .rmv scenario file")
-    p.add_argument("trajectory", metavar="TRAJECTORY.json",
-                   help="the trajectory (robomove-trajectory/1), or - for standard input")
+    p.add_argument(
+        "trajectory",
+        metavar="TRAJECTORY.json",
+        help="the trajectory (robomove-trajectory/1), or - for standard input",
+    )
     p.add_argument("--json", action="store_true", help="print the violations as JSON")
     p.set_defaults(handler=run_verify)
 
@@ -64,6 +67,7 @@ def _run(args: argparse.Namespace) -> int:
             console.print(f"{len(violations)} violation(s)")
         else:
             robots = sum(1 for t in trajectory.tracks.values() if len(t.times))
-            console.print(f"{name}: verified, no violations ({robots} robots, "
-                          f"{trajectory.end_time:g} s)")
+            console.print(
+                f"{name}: verified, no violations ({robots} robots, {trajectory.end_time:g} s)"
+            )
     return EXIT_PROBLEMS if violations else EXIT_OK

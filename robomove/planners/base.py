@@ -68,5 +68,6 @@ class Planner(Protocol):
 
     name: str
 
-    def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
-        ...
+    def plan(
+        self, problem: Problem, *, deadline: float, rng: np.random.Generator
+    ) -> PlanResult: ...

@@ -329,8 +329,10 @@ class Rasterizer:
             bw = chars * ADVANCE * ts - ts + 2 * pad
             bh = (len(self.arrivals) + 1) * (GLYPH_H + 2) * ts + 2 * pad - 2 * ts
             bx, by = margin + ww - bw, header + margin + wh - bh
-            if bx < margin or by < header + margin or self._box_covers_floor(
-                scale, x0, y0, margin, header, (bx, by, bw, bh)
+            if (
+                bx < margin
+                or by < header + margin
+                or self._box_covers_floor(scale, x0, y0, margin, header, (bx, by, bw, bh))
             ):
                 # The corner is part of the workspace: give the box a strip of its own.
                 width += bw + margin
@@ -400,7 +402,13 @@ class Rasterizer:
         return flat, sample[ok]
 
     def _draw_square(
-        self, canvas: Frame, x: float, y: float, fill: int, edge: int | None, label: str,
+        self,
+        canvas: Frame,
+        x: float,
+        y: float,
+        fill: int,
+        edge: int | None,
+        label: str,
         label_ink: int,
     ) -> None:
         c0, r0, c1, r1 = self._square_px(x, y, self.scenario.robot_size)
@@ -431,9 +439,10 @@ class Rasterizer:
         if lay.header:
             canvas[: lay.header, :] = HEADER
         cols = lay.x0 + (np.arange(lay.width, dtype=np.float64) + 0.5 - lay.margin) / lay.scale
-        rows = lay.y0 + (
-            np.arange(lay.height, dtype=np.float64) + 0.5 - lay.margin - lay.header
-        ) / lay.scale
+        rows = (
+            lay.y0
+            + (np.arange(lay.height, dtype=np.float64) + 0.5 - lay.margin - lay.header) / lay.scale
+        )
         self._floor = _polygon_mask(sc.workspace, cols, rows)
         if lay.header:
             self._floor[: lay.header, :] = False
@@ -452,7 +461,11 @@ class Rasterizer:
         scratch = np.full_like(canvas, 255)
         for i, robot in enumerate(self.robots):
             self._draw_square(
-                scratch, *robot.start, robot_ink(i, TINT), robot_ink(i, GOAL), robot.name,
+                scratch,
+                *robot.start,
+                robot_ink(i, TINT),
+                robot_ink(i, GOAL),
+                robot.name,
                 robot_ink(i, GOAL),
             )
         for i, robot in enumerate(self.robots):

@@ -55,9 +55,7 @@ class HalfBlockCanvas:
     # first colour system it is rendered with, so one style must not serve two systems.
     _styles: dict[tuple[int, int, str | None], Style] = {}  # noqa: RUF012 - shared cache
 
-    def __init__(
-        self, pixels: Frame, palette: Sequence[tuple[int, int, int]] = PALETTE
-    ) -> None:
+    def __init__(self, pixels: Frame, palette: Sequence[tuple[int, int, int]] = PALETTE) -> None:
         if pixels.shape[0] % 2:
             pixels = np.vstack([pixels, pixels[-1:]])
         self.pixels = pixels
