@@ -490,9 +490,26 @@ def _squares(s: Scenario) -> tuple[list[_Square], list[_Square]]:
     goals: list[_Square] = []
     for rb, t in entries:
         end = min((x for x in removed_at.get(rb.name, ()) if x >= t), default=INF)
-        starts.append(_Square(rb, "start", rb.start, t, end))
+        # A robot may leave its start at once: its start square is held beyond the moment of
+        # entry only by a robot whose goal is its start (it never moves away).
+        starts.append(_Square(rb, "start", rb.start, t, end if rb.start == rb.goal else t))
         goals.append(_Square(rb, "goal", rb.goal, t, end))
     return starts, goals
+
+
+def _together(a: _Square, b: _Square) -> bool:
+    """Whether both squares are held at one moment: both robots enter at the same moment, or
+    the intervals [entered, left) meet.
+
+    >>> robot = Robot("r", (0.0, 0.0), (0.0, 0.0))
+    >>> _together(_Square(robot, "start", (0, 0), 0, 0), _Square(robot, "start", (0, 0), 0, 0))
+    True
+    >>> _together(_Square(robot, "start", (0, 0), 0, 0), _Square(robot, "start", (0, 0), 2, 2))
+    False
+    >>> _together(_Square(robot, "goal", (0, 0), 0, 5), _Square(robot, "goal", (0, 0), 5, 9))
+    False
+    """
+    return a.entered == b.entered or (a.entered < b.left and b.entered < a.left)
 
 
 def _cells(lo: float, hi: float, cell: float) -> range:
@@ -599,7 +616,7 @@ def _check_placements(
 
 def _first_overlaps(squares: list[_Square], size: float) -> dict[int, int]:
     """For each square, the first earlier square (lower index) that overlaps it with positive
-    area while both robots are present; squares with no such partner are left out.
+    area while both are held (`_together`); squares with no such partner are left out.
 
     Buckets of side `size`: overlapping squares sit in the same or neighbouring buckets, so
     each square looks at nine buckets of earlier squares and stops at its first partner (a
@@ -614,7 +631,7 @@ def _first_overlaps(squares: list[_Square], size: float) -> dict[int, int]:
             earlier = by_position.setdefault(b.p, [])
             for i in earlier:
                 a = squares[i]
-                if a.entered < b.left and b.entered < a.left:
+                if _together(a, b):
                     found[j] = i
                     break
             earlier.append(j)
@@ -632,12 +649,7 @@ def _first_overlaps(squares: list[_Square], size: float) -> dict[int, int]:
                         break
                     a = squares[i]
                     ax, ay = a.p
-                    if (
-                        abs(ax - bx) < size
-                        and abs(ay - by) < size
-                        and a.entered < b.left
-                        and b.entered < a.left
-                    ):
+                    if abs(ax - bx) < size and abs(ay - by) < size and _together(a, b):
                         best = i
                         break
         if best is not None:
@@ -657,6 +669,8 @@ def _check_robot_overlaps(
                 f"the {b.which} square of robot '{b.robot.name}' at {pt(b.p)} overlaps the "
                 f"{a.which} of robot '{a.robot.name}' at {pt(a.p)}{r.line_of(a.robot.span)}",
                 r.where(b.robot.span, b.which),
-                f"robots are {num(size)} x {num(size)} squares; two robots present at the "
-                "same time need start squares (and goal squares) that do not overlap",
+                f"robots are {num(size)} x {num(size)} squares; robots that enter at the same "
+                "moment need start squares that do not overlap, and robots present together "
+                "need goal squares that do not overlap (a robot added later whose start is "
+                "taken waits until it is clear)",
             )

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from robomove import dsl, geometry, resources
-from robomove.model import Point, Scenario
+from robomove.model import AddRobot, Point, Scenario
 from robomove.planners import get_planner
 from robomove.planners.paper import dc_collision
 from robomove.results import compute_results
@@ -146,3 +146,17 @@ def test_guaranteeing_planners_solve_both_files(name: str, planner: str) -> None
     out, found = _run(name, planner)
     assert out.status == "solved", out.messages
     assert found == ()
+
+
+def test_depot_robots_enter_one_by_one_through_the_same_door() -> None:
+    """Every robot of the depot starts on one square: each enters once the one before has
+    left it, all arrive, and the checker finds nothing."""
+    scenario = _scenario("depot.rmv")
+    out = simulate(scenario, get_planner("hybrid", refine=0), time_limit=30)
+    assert out.status == "solved"
+    assert verify(scenario, out.trajectory) == []
+    times = {e.action.robot.name: e.time for e in scenario.events if isinstance(e.action, AddRobot)}
+    assert all(out.entered[name] >= t for name, t in times.items())
+    assert any(out.entered[name] > t for name, t in times.items())
+    order = sorted(out.entered.values())
+    assert len(set(order)) == len(order)  # one at a time through the door

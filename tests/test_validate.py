@@ -299,7 +299,22 @@ def test_goal_may_be_another_robots_start() -> None:
 def test_robots_present_at_different_times_may_share_squares() -> None:
     text = WS + "robot a (0,0) -> (100,0)\nat 4 remove robot a\nat 4 add robot b (0,0) -> (100,0)\n"
     assert dsl.parse(text)
-    d = one_error(WS + "robot a (0,0) -> (100,0)\nat 4 add robot b (0,0) -> (300,0)\n")
+
+
+def test_an_added_robot_may_start_where_an_earlier_robot_started() -> None:
+    """The earlier robot may have left its start by then; the simulator defers the entry."""
+    assert dsl.parse(WS + "robot a (0,0) -> (100,0)\nat 4 add robot b (0,0) -> (300,0)\n")
+
+
+def test_a_start_held_by_a_robot_that_never_moves_is_refused() -> None:
+    d = one_error(WS + "robot a (0,0) -> (0,0)\nat 4 add robot b (0,0) -> (300,0)\n")
+    assert "overlaps the start of robot 'a'" in d.message and d.line == 3
+
+
+def test_robots_entering_at_the_same_moment_need_clear_starts() -> None:
+    d = one_error(WS + "robot a (0,0) -> (100,0)\nrobot b (10,10) -> (300,0)\n")
+    assert "overlaps the start of robot 'a'" in d.message and d.line == 3
+    d = one_error(WS + "at 4 add robot a (0,0) -> (100,0)\nat 4 add robot b (0,0) -> (300,0)\n")
     assert "overlaps the start of robot 'a'" in d.message and d.line == 3
 
 
