@@ -1,136 +1,25 @@
 """A report of one run: the animation, a summary picture and a markdown page.
 
-``write_report(record, folder)`` writes ``run.gif`` (robomove.render.gif), ``summary.png``
+``write_report(run, folder)`` writes ``run.gif`` (robomove.render.gif), ``summary.png``
 (the final frame: every trail, start, goal and the result box) and ``report.md`` (title,
-results table, quality figures, planner figures, the checker's verdict, links to both
-pictures). Each file is written atomically. A `RunRecord` carries what a run produced; the
-command line fills it from the simulator, the checker and the results.
+results table, quality figures, why the run is not solved, the last plan's figures, the
+checker's verdict, links to both pictures). Each file is written atomically. The run is a
+`robomove.run.Run`; every figure and the robot order come from its results.
 """
 
 from __future__ import annotations
 
-import math
 import os
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from PIL import Image
 
 from robomove.errors import RobomoveError
 from robomove.fileio import atomic_path, atomic_write_text
-from robomove.model import Scenario
 from robomove.render.gif import GifInfo, write_gif
-from robomove.render.raster import Arrival, Rasterizer, ViolationLike, arrivals, to_rgb
-from robomove.trajectory import Trajectory
-
-
-@dataclass
-class RunRecord:
-    """One run as the views need it.
-
-    `results` is a robomove.results object (or None: arrivals are then read off the
-    trajectory); `violations` the checker's findings; `checked` False when no checker ran.
-    """
-
-    scenario: Scenario
-    trajectory: Trajectory
-    planner: str = ""
-    status: str = ""
-    plan_seconds: float | None = None
-    stats: Mapping[str, float | int | str] = field(default_factory=dict)
-    results: Any = None
-    violations: Sequence[ViolationLike] = ()
-    checked: bool = True
-    messages: Sequence[str] = ()
-
-    @property
-    def title(self) -> str:
-        return self.scenario.title or Path(self.scenario.source).stem or "robomove run"
-
-    @property
-    def verified(self) -> bool:
-        return self.checked and not self.violations
-
-    def verdict(self) -> str:
-        """The checker's verdict in a few words."""
-        if not self.checked:
-            return "not checked"
-        if not self.violations:
-            return "verified: no violations"
-        return f"{len(self.violations)} violation(s)"
-
-    def arrivals(self) -> list[Arrival]:
-        return arrivals(self.scenario, self.trajectory, self.results)
-
-
-@dataclass(frozen=True)
-class RobotRow:
-    """One line of the results table, whatever produced the results."""
-
-    name: str
-    priority: int
-    entered: float | None
-    arrived: float | None
-    distance: float | None
-    waiting: float | None
-    status: str
-
-
-def _num(value: Any) -> float | None:
-    return None if value is None else float(value)
-
-
-def robot_rows(record: RunRecord) -> list[RobotRow]:
-    """The results table's rows: from `record.results` when given, else from the trajectory."""
-    if record.results is not None:
-        rows = getattr(record.results, "robots", record.results)
-        return [
-            RobotRow(
-                str(r.name),
-                int(getattr(r, "priority", 0)),
-                _num(getattr(r, "entered", None)),
-                _num(getattr(r, "arrived", None)),
-                _num(getattr(r, "distance", None)),
-                _num(getattr(r, "waiting", None)),
-                str(getattr(r, "status", "")),
-            )
-            for r in rows
-        ]
-    out = []
-    for a in record.arrivals():
-        track = record.trajectory.tracks.get(a.name)
-        entered = track.entered if track is not None else None
-        distance = None
-        if track is not None and len(track.times) > 1:
-            steps = track.xy[1:] - track.xy[:-1]
-            distance = float(math.fsum(math.hypot(float(dx), float(dy)) for dx, dy in steps))
-        if a.arrived is not None:
-            status = "arrived"
-        elif track is None or entered is None:
-            status = "never_entered"
-        elif track.left is not None:
-            status = "removed"
-        else:
-            status = "not_arrived"
-        out.append(RobotRow(a.name, a.priority, entered, a.arrived, distance, None, status))
-    return out
-
-
-def quality(record: RunRecord) -> dict[str, float | None]:
-    """Makespan and sum of arrival times (None when no robot arrived)."""
-    res = record.results
-    if res is not None and hasattr(res, "makespan"):
-        return {
-            "makespan": _num(getattr(res, "makespan", None)),
-            "sum_of_arrival_times": _num(getattr(res, "sum_of_arrival_times", None)),
-        }
-    times = [a.arrived for a in record.arrivals() if a.arrived is not None]
-    return {
-        "makespan": max(times) if times else None,
-        "sum_of_arrival_times": math.fsum(times) if times else None,
-    }
+from robomove.render.raster import Rasterizer, to_rgb
+from robomove.run import Run
 
 
 def _cell(value: float | None, unit: str = "") -> str:
@@ -141,48 +30,59 @@ def _md_escape(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
-def markdown(record: RunRecord, *, gif_name: str = "run.gif", png_name: str = "summary.png") -> str:
+def verdict(run: Run) -> str:
+    """The checker's verdict in a few words."""
+    if not run.violations:
+        return "verified: no violations"
+    return f"{len(run.violations)} violation(s)"
+
+
+def markdown(run: Run, *, gif_name: str = "run.gif", png_name: str = "summary.png") -> str:
     """The report page as markdown text."""
-    lines = [f"# {_md_escape(record.title)}", ""]
-    facts = [f"scenario: `{record.scenario.source}`"]
-    if record.planner:
-        facts.append(f"planner: `{record.planner}`")
-    if record.status:
-        facts.append(f"status: **{record.status}**")
+    res = run.results
+    lines = [f"# {_md_escape(run.title)}", ""]
+    facts = [
+        f"scenario: `{res.scenario}`",
+        f"planner: `{res.planner}`",
+        f"status: **{res.status}**",
+        f"seed: {res.seed}",
+    ]
     lines += ["; ".join(facts), "", f"![animation of the run]({gif_name})", ""]
     lines += ["## Results", ""]
     lines += [
         "| robot | priority | entered (s) | arrived (s) | distance (px) | waiting (s) | status |",
         "| --- | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
-    for r in robot_rows(record):
+    for r in res.robots:
         lines.append(
             f"| {_md_escape(r.name)} | {r.priority} | {_cell(r.entered)} | {_cell(r.arrived)} "
             f"| {_cell(r.distance)} | {_cell(r.waiting)} | {r.status.replace('_', ' ')} |"
         )
-    q = quality(record)
     lines += ["", "## Quality", ""]
-    lines.append(f"- makespan: {_cell(q['makespan'], ' s') or 'no robot arrived'}")
-    lines.append(f"- sum of arrival times: {_cell(q['sum_of_arrival_times'], ' s') or '-'}")
-    if record.plan_seconds is not None:
-        lines.append(f"- planning time: {record.plan_seconds:.3f} s")
-    lines.append(f"- simulated time: {record.trajectory.end_time:.1f} s")
-    if record.stats:
-        lines += ["", "## Planner figures", ""]
-        lines += [f"- {_md_escape(str(k))}: {v}" for k, v in sorted(record.stats.items())]
-    lines += ["", "## Checker", "", f"**{record.verdict()}**", ""]
-    if record.violations:
+    lines.append(f"- makespan: {_cell(res.makespan, ' s') or 'no robot arrived'}")
+    lines.append(f"- sum of arrival times: {_cell(res.sum_of_arrival_times, ' s') or '-'}")
+    if res.plan_seconds is not None:
+        lines.append(f"- planning time: {res.plan_seconds:.3f} s over {res.replans} plan(s)")
+    lines.append(f"- simulated time: {res.end_time:.1f} s")
+    if res.failures:
+        lines += ["", "## Why it is not solved", ""]
+        lines += [f"- {f.rule}: {_md_escape(f.message)}" for f in res.failures]
+    if res.stats:
+        at = "" if res.last_plan_at is None else f", made at {res.last_plan_at:g} s"
+        lines += ["", f"## Figures of the planner's last plan{at}", ""]
+        lines += [f"- {_md_escape(str(k))}: {v}" for k, v in sorted(res.stats.items())]
+    lines += ["", "## Checker", "", f"**{verdict(run)}**", ""]
+    if run.violations:
         lines += [
             "| kind | robots / walls | first time (s) | where |",
             "| --- | --- | ---: | --- |",
         ]
-        for v in record.violations:
-            where = getattr(v, "where", None)
-            at = "" if where is None else f"({float(where[0]):.1f}, {float(where[1]):.1f})"
+        for v in run.violations:
+            at = f"({float(v.where[0]):.1f}, {float(v.where[1]):.1f})"
             lines.append(f"| {v.kind} | {', '.join(v.subjects)} | {v.time:.2f} | {at} |")
         lines.append("")
-    if record.messages:
-        lines += ["## Notes", ""] + [f"- {_md_escape(m)}" for m in record.messages] + [""]
+    if res.messages:
+        lines += ["## Notes", ""] + [f"- {_md_escape(m)}" for m in res.messages] + [""]
     lines += ["## Final picture", "", f"![every trail, start, goal and the result box]({png_name})"]
     return "\n".join(lines) + "\n"
 
@@ -197,16 +97,14 @@ class ReportFiles:
     gif_info: GifInfo
 
 
-def write_summary_png(
-    record: RunRecord, path: str | os.PathLike[str], *, scale: float = 1.0
-) -> None:
+def write_summary_png(run: Run, path: str | os.PathLike[str], *, scale: float = 1.0) -> None:
     """The final frame (every trail, start, goal and the result box) as a PNG, atomically."""
     raster = Rasterizer(
-        record.scenario,
-        record.trajectory,
+        run.scenario,
+        run.trajectory,
         scale=scale,
-        results=record.results,
-        violations=record.violations,
+        results=run.results,
+        violations=run.violations,
     )
     image = Image.fromarray(to_rgb(raster.summary()), "RGB")
     with atomic_path(path, suffix=".png") as tmp:
@@ -214,7 +112,7 @@ def write_summary_png(
 
 
 def write_report(
-    record: RunRecord,
+    run: Run,
     folder: str | os.PathLike[str],
     *,
     fps: float = 10.0,
@@ -232,17 +130,17 @@ def write_report(
     gif, png, md = out / "run.gif", out / "summary.png", out / "report.md"
     try:
         info = write_gif(
-            record.scenario,
-            record.trajectory,
+            run.scenario,
+            run.trajectory,
             gif,
             fps=fps,
             scale=scale,
             speed=speed,
-            results=record.results,
-            violations=record.violations,
+            results=run.results,
+            violations=run.violations,
         )
-        write_summary_png(record, png, scale=scale)
-        atomic_write_text(md, markdown(record, gif_name=gif.name, png_name=png.name))
+        write_summary_png(run, png, scale=scale)
+        atomic_write_text(md, markdown(run, gif_name=gif.name, png_name=png.name))
     except OSError as exc:
         raise RobomoveError(f"{out}: cannot write the report: {exc.strerror or exc}") from None
     return ReportFiles(gif, png, md, info)

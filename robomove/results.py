@@ -1,21 +1,26 @@
-"""Results of a run, read off its Trajectory: arrivals, distances, waiting, makespan.
+"""Results of a run, read off its Trajectory: arrivals, distances, waiting, makespan, status.
 
 `compute_results` works from the scenario and trajectory alone (plus what only the caller
-knows: the planner's name, status, computing time and figures, and the checker's verdict),
-so a trajectory from any planner, or from another tool, gets the same figures. `to_json`
-gives the stable layout of docs/results-json (``robomove-results/1``); `results_table` and
-`violations_table` are the rich tables the run command and the reports share.
+knows: the planner's name and options, the seed and limits, the simulator's status, computing
+time and figures, and the checker's verdict), so a trajectory from any planner, or from
+another tool, gets the same figures. `Results.to_json` is the ``robomove-results/1`` object of
+docs/results.md (its JSON Schema: docs/results.schema.json). This module is data only: the
+tables that show it live in robomove/cli/tables.py.
 
 Definitions (all times in seconds from the start of the scenario):
 
 - entered: the robot's first breakpoint time; None if it never entered;
-- arrived: the moment it reached its goal and then stayed there until the end of the run or
-  its removal; None otherwise;
+- arrived: `robomove.trajectory.Track.arrival`, the one definition: the moment it reached its
+  goal and then stayed there until the end of the run; None otherwise (a removed robot never
+  arrived);
 - distance: Euclidean length of its path while present;
 - waiting: time present and not moving, before it arrived (until it left or the run ended if
   it never arrived);
-- status: ``arrived``, else ``removed`` (it left), else ``not_arrived``; ``never_entered``
-  when it has no breakpoints.
+- status: ``arrived``, else ``removed`` (it left, or was removed before it could enter), else
+  ``not_arrived``; ``never_entered`` when it has no breakpoints and was not removed.
+
+Robots are listed in one order everywhere: declaration order, then robots added by events in
+event order (`Scenario.all_robots`).
 """
 
 from __future__ import annotations
@@ -26,18 +31,42 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
-from rich.table import Table
 
-from robomove.model import Robot, Scenario
-from robomove.trajectory import Track, Trajectory
+from robomove.model import RemoveRobot, Robot, Scenario
+from robomove.trajectory import GOAL_TOL, Track, Trajectory
 from robomove.verify import Violation, verify
 
 FORMAT = "robomove-results/1"
-GOAL_TOL = 1e-6
-"""A robot within this many pixels of its goal (on both axes) is on it."""
 
 RobotStatus = Literal["arrived", "removed", "not_arrived", "never_entered"]
 ROBOT_STATUSES: tuple[str, ...] = ("arrived", "removed", "not_arrived", "never_entered")
+
+RunStatus = Literal[
+    "solved", "collided", "invalid", "timeout", "deadlock", "infeasible", "incomplete"
+]
+RUN_STATUSES: tuple[str, ...] = (
+    "solved",
+    "collided",
+    "invalid",
+    "timeout",
+    "deadlock",
+    "infeasible",
+    "incomplete",
+)
+"""A run's status, the first that applies: ``collided`` (the checker found robots touching
+each other, a wall, a block or the workspace's edge), ``invalid`` (the checker found another
+broken rule: too fast, wrong start, presence), ``timeout`` (the computing time ran out before
+every robot arrived), ``deadlock`` (the planner stopped because no robot could move),
+``infeasible`` (the planner proved some goal unreachable), ``incomplete`` (some robot did not
+arrive or never entered), else ``solved``: every robot arrived (or was removed by an event)
+and the checker found nothing."""
+
+COLLISION_KINDS: frozenset[str] = frozenset(
+    {"robot-robot", "robot-wall", "robot-block", "outside-workspace"}
+)
+"""Checker findings that make a run ``collided``; any other finding makes it ``invalid``."""
+
+Option = float | int | str | bool | None
 
 
 @dataclass(frozen=True)
@@ -64,19 +93,78 @@ class RobotResult:
         }
 
 
-@dataclass
+@dataclass(frozen=True)
+class Failure:
+    """Why a run is not solved, in one sentence about the run as it ended.
+
+    `rule` names what failed: for the paper's method the rule of the paper (``dc-check``,
+    ``virtual-path``, ``deadlock``), otherwise the checker's kind or ``time-limit``,
+    ``horizon``, ``infeasible``, ``not-arrived``, ``never-entered``. `robots` are the robots
+    concerned (in the results' order), `time` when it first happened (None: at no one time).
+    """
+
+    rule: str
+    robots: tuple[str, ...]
+    time: float | None
+    message: str
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "rule": self.rule,
+            "robots": list(self.robots),
+            "time": self.time,
+            "message": self.message,
+        }
+
+
+@dataclass(frozen=True)
+class Timings:
+    """Wall-clock seconds of each stage of a run (`plan` is the part of `simulate` spent
+    inside the planner)."""
+
+    load: float | None = None
+    simulate: float | None = None
+    plan: float | None = None
+    verify: float | None = None
+    results: float | None = None
+
+    def to_json(self) -> dict[str, float | None]:
+        return {
+            "load": self.load,
+            "simulate": self.simulate,
+            "plan": self.plan,
+            "verify": self.verify,
+            "results": self.results,
+        }
+
+
+@dataclass(frozen=True)
 class Results:
-    """A run's results. `violations` is the checker's list (empty: verified)."""
+    """A run's results. `violations` is the checker's list (empty: verified).
+
+    `seed`, `time_limit`, `horizon` and `planner_options` are the settings of the run (None
+    when the trajectory did not come from a run of robomove); `stats` are the figures of the
+    planner's last plan, made at `last_plan_at`.
+    """
 
     scenario: str
     title: str | None
     planner: str
-    status: str
-    plan_seconds: float | None
-    robots: list[RobotResult]
-    violations: list[Violation]
-    stats: dict[str, Any] = field(default_factory=dict)
-    messages: list[str] = field(default_factory=list)
+    status: RunStatus
+    robots: tuple[RobotResult, ...]
+    violations: tuple[Violation, ...]
+    end_time: float
+    failures: tuple[Failure, ...] = ()
+    messages: tuple[str, ...] = ()
+    planner_options: Mapping[str, Option] = field(default_factory=dict)
+    seed: int | None = None
+    time_limit: float | None = None
+    horizon: float | None = None
+    plan_seconds: float | None = None
+    replans: int | None = None
+    last_plan_at: float | None = None
+    stats: Mapping[str, float | int | str] = field(default_factory=dict)
+    timings: Timings = field(default_factory=Timings)
 
     @property
     def makespan(self) -> float | None:
@@ -94,25 +182,41 @@ class Results:
     def verified(self) -> bool:
         return not self.violations
 
+    @property
+    def solved(self) -> bool:
+        return self.status == "solved"
+
+    @property
+    def robot_order(self) -> tuple[str, ...]:
+        """The robots' names in the one order every view uses."""
+        return tuple(r.name for r in self.robots)
+
     def to_json(self) -> dict[str, Any]:
-        """The ``robomove-results/1`` object (keys as in docs; `stats`/`messages` are extras)."""
-        out: dict[str, Any] = {
+        """The ``robomove-results/1`` object: every key always present (null where empty)."""
+        return {
             "format": FORMAT,
             "scenario": self.scenario,
             "title": self.title,
             "planner": self.planner,
+            "planner_options": dict(self.planner_options),
+            "seed": self.seed,
+            "time_limit": self.time_limit,
+            "horizon": self.horizon,
             "status": self.status,
+            "end_time": self.end_time,
             "plan_seconds": self.plan_seconds,
+            "replans": self.replans,
             "makespan": self.makespan,
             "sum_of_arrival_times": self.sum_of_arrival_times,
             "robots": [r.to_json() for r in self.robots],
             "violations": [v.to_json() for v in self.violations],
             "verified": self.verified,
+            "failures": [f.to_json() for f in self.failures],
+            "messages": list(self.messages),
+            "last_plan_at": self.last_plan_at,
             "stats": dict(self.stats),
+            "timings": self.timings.to_json(),
         }
-        if self.messages:
-            out["messages"] = list(self.messages)
-        return out
 
 
 def _effective(track: Track, end: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -138,25 +242,23 @@ def _effective(track: Track, end: float) -> tuple[np.ndarray, np.ndarray, float]
     return t, p, stop
 
 
-def robot_result(robot: Robot, track: Track | None, end: float) -> RobotResult:
-    """The figures of one robot (`end`: when the run stopped)."""
+def robot_result(
+    robot: Robot, track: Track | None, end: float, *, removed: bool = False
+) -> RobotResult:
+    """The figures of one robot (`end`: when the run stopped; `removed`: an event removes it)."""
     if track is None or not len(track.times):
-        return RobotResult(robot.name, robot.priority, None, None, 0.0, 0.0, "never_entered")
+        status: RobotStatus = "removed" if removed else "never_entered"
+        return RobotResult(robot.name, robot.priority, None, None, 0.0, 0.0, status)
     t, p, _ = _effective(track, end)
     steps = np.diff(p, axis=0)
     lengths = np.hypot(steps[:, 0], steps[:, 1])
     distance = float(math.fsum(lengths.tolist()))
-    at_goal = np.all(np.abs(p - np.asarray(robot.goal, dtype=np.float64)) <= GOAL_TOL, axis=1)
-    arrived: float | None = None
-    if at_goal[-1]:
-        away = np.flatnonzero(~at_goal)
-        arrived = float(t[int(away[-1]) + 1]) if len(away) else float(t[0])
+    arrived = track.arrival(robot.goal)
     durations = np.diff(t)
     still = lengths <= GOAL_TOL
     until = arrived if arrived is not None else float(t[-1])
     before = t[1:] <= until + 1e-12
     waiting = float(math.fsum(durations[still & before].tolist()))
-    status: RobotStatus
     if arrived is not None:
         status = "arrived"
     elif track.left is not None:
@@ -166,14 +268,75 @@ def robot_result(robot: Robot, track: Track | None, end: float) -> RobotResult:
     return RobotResult(robot.name, robot.priority, float(t[0]), arrived, distance, waiting, status)
 
 
-def run_status(robots: Iterable[RobotResult]) -> str:
-    """``solved`` when every robot that entered arrived or was removed, else ``incomplete``.
+def run_status(
+    robots: Iterable[RobotResult],
+    violations: Sequence[Violation] = (),
+    *,
+    simulated: str | None = None,
+    deadlock: bool = False,
+) -> RunStatus:
+    """The run's status from its robots, the checker's findings and what the simulator said
+    (`simulated`: its status; `deadlock`: the planner stopped because nobody could move).
 
-    The simulator decides the final status (it alone knows about time-outs and infeasible
-    problems); this is the verdict the robots' figures alone support.
+    The first of RUN_STATUSES that applies; ``solved`` needs every robot arrived or removed,
+    no finding, and a simulator that did not stop early.
     """
-    ok = all(r.status in ("arrived", "removed", "never_entered") for r in robots)
-    return "solved" if ok else "incomplete"
+    if any(v.kind in COLLISION_KINDS for v in violations):
+        return "collided"
+    if violations:
+        return "invalid"
+    if simulated == "timeout":
+        return "timeout"
+    if deadlock:
+        return "deadlock"
+    if simulated == "infeasible":
+        return "infeasible"
+    done = all(r.status in ("arrived", "removed") for r in robots)
+    return "solved" if done and simulated in (None, "solved") else "incomplete"
+
+
+def basic_failures(
+    robots: Sequence[RobotResult], violations: Sequence[Violation], end: float
+) -> list[Failure]:
+    """The failures every run can name: each checker finding, then the robots that did not
+    arrive by the end and those that never entered."""
+    out = [
+        Failure(v.kind, tuple(v.subjects), v.time, v.detail or f"{v.kind}: {', '.join(v.subjects)}")
+        for v in violations
+    ]
+    missing = tuple(r.name for r in robots if r.status == "not_arrived")
+    if missing:
+        out.append(
+            Failure(
+                "not-arrived",
+                missing,
+                None,
+                f"not on the goal when the run ended at {end:g} s: {', '.join(missing)}",
+            )
+        )
+    never = tuple(r.name for r in robots if r.status == "never_entered")
+    if never:
+        out.append(Failure("never-entered", never, None, f"never entered: {', '.join(never)}"))
+    return out
+
+
+def run_end(trajectory: Trajectory) -> float:
+    """When the run stopped: the trajectory's end time, or its last breakpoint if later."""
+    end = trajectory.end_time
+    for tr in trajectory.tracks.values():
+        if len(tr.times):
+            end = max(end, float(tr.times[-1]))
+    return end
+
+
+def robot_results(scenario: Scenario, trajectory: Trajectory) -> tuple[RobotResult, ...]:
+    """Every robot's figures, in the one order (`Scenario.all_robots`)."""
+    end = run_end(trajectory)
+    removed = {e.action.name for e in scenario.events if isinstance(e.action, RemoveRobot)}
+    return tuple(
+        robot_result(r, trajectory.tracks.get(r.name), end, removed=r.name in removed)
+        for r in scenario.all_robots()
+    )
 
 
 def compute_results(
@@ -181,92 +344,57 @@ def compute_results(
     trajectory: Trajectory,
     *,
     violations: Sequence[Violation] | None = None,
-    status: str | None = None,
+    status: RunStatus | None = None,
+    simulated: str | None = None,
+    failures: Sequence[Failure] | None = None,
     planner: str | None = None,
+    source: str | None = None,
     plan_seconds: float | None = None,
     stats: Mapping[str, Any] | None = None,
     messages: Sequence[str] = (),
+    **settings: Any,
 ) -> Results:
     """The results of `trajectory` in `scenario`.
 
     `violations` are the checker's findings; when not given the checker runs here.
-    `status` is the run's status as the simulator decided it (default: `run_status`).
-    `planner` defaults to the scenario's planner setting.
+    `status` is the run's status when the caller decided it; otherwise `run_status` of the
+    figures, the findings and `simulated` (the simulator's status). `failures` default to
+    `basic_failures`. `planner` defaults to the scenario's planner setting, `source` to the
+    scenario's file. `settings` are the other fields of `Results` (seed, time_limit, ...).
     """
-    end = trajectory.end_time
-    for tr in trajectory.tracks.values():
-        if len(tr.times):
-            end = max(end, float(tr.times[-1]))
-    rows = [robot_result(r, trajectory.tracks.get(r.name), end) for r in scenario.all_robots()]
-    found = list(verify(scenario, trajectory) if violations is None else violations)
+    rows = robot_results(scenario, trajectory)
+    found = tuple(verify(scenario, trajectory) if violations is None else violations)
+    end = run_end(trajectory)
     return Results(
-        scenario=scenario.source,
+        scenario=scenario.source if source is None else source,
         title=scenario.title,
         planner=planner if planner is not None else scenario.planner,
-        status=status if status is not None else run_status(rows),
-        plan_seconds=plan_seconds,
+        status=status if status is not None else run_status(rows, found, simulated=simulated),
         robots=rows,
         violations=found,
+        end_time=end,
+        failures=tuple(basic_failures(rows, found, end) if failures is None else failures),
+        messages=tuple(messages),
+        plan_seconds=plan_seconds,
         stats=dict(stats or {}),
-        messages=list(messages),
+        **settings,
     )
-
-
-# --------------------------------------------------------------------------- tables
-
-
-def _num(value: float | None, fmt: str = "{:.1f}") -> str:
-    return "-" if value is None else fmt.format(value)
-
-
-def results_table(results: Results, *, title: str | None = None) -> Table:
-    """The per-robot results as a rich table, with the run's figures as its caption."""
-    table = Table(title=title if title is not None else results.title)
-    for col in ("robot", "priority", "entered", "arrived", "distance", "waiting", "status"):
-        table.add_column(col, justify="left" if col in ("robot", "status") else "right")
-    styles = {"arrived": "green", "removed": "yellow", "not_arrived": "red", "never_entered": "dim"}
-    for r in results.robots:
-        table.add_row(
-            r.name,
-            str(r.priority),
-            _num(r.entered),
-            _num(r.arrived),
-            _num(r.distance, "{:.0f}"),
-            _num(r.waiting),
-            f"[{styles[r.status]}]{r.status.replace('_', ' ')}[/]",
-        )
-    verdict = "verified" if results.verified else f"{len(results.violations)} violation(s)"
-    table.caption = (
-        f"{results.planner}: {results.status}; makespan {_num(results.makespan)} s; "
-        f"sum of arrival times {_num(results.sum_of_arrival_times)} s; {verdict}"
-    )
-    return table
-
-
-def violations_table(violations: Sequence[Violation], *, title: str = "violations") -> Table:
-    """The checker's findings as a rich table (kind, subjects, first time, where, detail)."""
-    table = Table(title=title)
-    for col in ("kind", "subjects", "time", "where", "detail"):
-        table.add_column(col, justify="right" if col == "time" else "left")
-    for v in violations:
-        table.add_row(
-            v.kind,
-            ", ".join(v.subjects),
-            f"{v.time:.3f}",
-            f"({v.where[0]:.1f}, {v.where[1]:.1f})",
-            v.detail,
-        )
-    return table
 
 
 __all__ = [
+    "COLLISION_KINDS",
     "FORMAT",
     "ROBOT_STATUSES",
+    "RUN_STATUSES",
+    "Failure",
     "Results",
     "RobotResult",
+    "RunStatus",
+    "Timings",
+    "basic_failures",
     "compute_results",
-    "results_table",
     "robot_result",
+    "robot_results",
+    "run_end",
     "run_status",
-    "violations_table",
 ]

@@ -56,7 +56,10 @@ class RunOutcome:
     `status` is the honest outcome (see `simulate`); `plan_seconds` the wall-clock time spent
     inside the planner over all (re)plans; `entered` maps each robot that entered to its
     entry time; `raised` maps each event wall or block that was raised to its raise time
-    (keyed like ``trajectory.obstacles``); `messages` explain delays and failures in words;
+    (keyed like ``trajectory.obstacles``); `messages` state facts of the run in words (late
+    entries and raises, robots that never entered or did not arrive); `planner_messages` are
+    what each plan said, with the time of that plan (a later plan replaces what an earlier one
+    foresaw); `stats` are the figures of the last plan, made at `last_plan_at`;
     `priority` lists every robot name, higher priority first, then declaration order.
     """
 
@@ -74,6 +77,8 @@ class RunOutcome:
     priority: tuple[str, ...] = ()
     not_arrived: tuple[str, ...] = ()
     replans: int = 0
+    planner_messages: list[tuple[float, str]] = field(default_factory=list)
+    last_plan_at: float | None = None
 
 
 def obstacle_key(scenario: Scenario, event_index: int) -> str:
@@ -310,6 +315,8 @@ class _Run:
         self.obstacles: dict[str, list[Interval]] = {}
         self.pending: list[_Pending] = []
         self.messages: list[str] = []
+        self.planner_messages: list[tuple[float, str]] = []
+        self.last_plan_at: float | None = None
         self.entered: dict[str, float] = {}
         self.raised: dict[str, float] = {}
         self.plan_seconds = 0.0
@@ -452,8 +459,9 @@ class _Run:
         self.replans += 1
         self.last_status = result.status
         self.stats = dict(result.stats)
+        self.last_plan_at = t
         if result.message:
-            self.messages.append(f"planner at {t:g}: {result.message}")
+            self.planner_messages.append((t, result.message))
         if result.status == "timeout":
             self.timed_out = True
             self.finish_moves(t)
@@ -571,14 +579,11 @@ def simulate(
                 f"{p.key} was never raised: a robot overlapped it from {p.due:g} to the end"
             )
     goals = {r.name: r.goal for r in scenario.all_robots()}
-    not_arrived = []
-    for name, tr in trajectory.tracks.items():
-        if tr.left is not None:
-            continue
-        goal = goals[name]
-        last = tr.xy[-1]
-        if abs(last[0] - goal[0]) > 1e-6 or abs(last[1] - goal[1]) > 1e-6:
-            not_arrived.append(name)
+    not_arrived = [
+        name
+        for name, tr in trajectory.tracks.items()
+        if tr.left is None and tr.arrival(goals[name]) is None
+    ]
     not_arrived.sort(key=run.rank.__getitem__)
     status: Status
     if run.timed_out and not_arrived:
@@ -606,4 +611,6 @@ def simulate(
         priority=run.priority,
         not_arrived=tuple(not_arrived),
         replans=run.replans,
+        planner_messages=run.planner_messages,
+        last_plan_at=run.last_plan_at,
     )

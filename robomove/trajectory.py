@@ -25,6 +25,9 @@ from robomove.errors import Diagnostic, InputFormatError, RobomoveError
 FloatArray = npt.NDArray[np.float64]
 FORMAT = "robomove-trajectory/1"
 Interval = tuple[float, float | None]
+GOAL_TOL = 1e-6
+"""A robot within this many pixels of its goal on both axes is on it: the one tolerance of
+"arrived" (`Track.arrival`), used by the simulator, the results and every view."""
 
 
 class Track:
@@ -68,18 +71,36 @@ class Track:
         y = float(np.interp(t, self.times, self.xy[:, 1]))
         return (x, y)
 
-    def arrival(self, goal: tuple[float, float], tol: float = 1e-6) -> float | None:
-        """When the robot reached `goal` to stay there until the end (`tol` on both axes).
+    def arrival(self, goal: tuple[float, float]) -> float | None:
+        """When the robot reached `goal` to stay there until the end (`GOAL_TOL` on both axes).
 
-        None when it was removed, has no breakpoints, or does not end on `goal`.
+        The one definition of "arrived": from that breakpoint on, every breakpoint of the track
+        is on the goal. None when it was removed (a removed robot never counts as arrived),
+        has no breakpoints, or does not end on `goal`.
+
+        >>> Track("a", [0, 2, 5], [(0, 0), (40, 0), (40, 0)]).arrival((40.0, 0.0))
+        2.0
+        >>> Track("a", [0, 2], [(0, 0), (40, 0.0000005)]).arrival((40.0, 0.0))  # within it
+        2.0
+        >>> Track("a", [0, 2], [(0, 0), (40, 0.00001)]).arrival((40.0, 0.0)) is None
+        True
+        >>> Track("a", [0, 2], [(40, 0), (40, 0)], left=3.0).arrival((40.0, 0.0)) is None
+        True
         """
         if not len(self.times) or self.left is not None:
             return None
-        at_goal = np.all(np.abs(self.xy - np.asarray(goal, dtype=np.float64)) <= tol, axis=1)
+        at_goal = on_goal(self.xy, goal)
         if not at_goal[-1]:
             return None
         away = np.flatnonzero(~at_goal)
         return float(self.times[int(away[-1]) + 1]) if len(away) else float(self.times[0])
+
+
+def on_goal(xy: npt.ArrayLike, goal: tuple[float, float]) -> npt.NDArray[np.bool_]:
+    """For each point of `xy` (shape (k, 2)), whether it is on `goal` within `GOAL_TOL`."""
+    pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    near: npt.NDArray[np.bool_] = np.abs(pts - np.asarray(goal, dtype=np.float64)) <= GOAL_TOL
+    return np.logical_and(near[:, 0], near[:, 1])
 
 
 @dataclass(eq=False)

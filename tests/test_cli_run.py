@@ -59,8 +59,8 @@ def test_lanes_are_solved_and_verified(tmp_path: Path, capsys: pytest.CaptureFix
         assert word in out
     assert "verified" in out
     assert "planner paper" in out
-    # b has the higher priority: it is listed first
-    assert out.index("│ b") < out.index("│ a")
+    # declaration order, whatever the priorities (b has the highest)
+    assert out.index("│ a") < out.index("│ b") < out.index("│ c")
 
 
 def test_json_has_the_documented_layout(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -74,7 +74,7 @@ def test_json_has_the_documented_layout(tmp_path: Path, capsys: pytest.CaptureFi
     assert data["scenario"] == path and data["title"] == "three lanes"
     assert data["planner"] == "paper" and data["status"] == "solved"
     assert data["verified"] is True and data["violations"] == []
-    assert [r["name"] for r in data["robots"]] == ["b", "a", "c"]
+    assert [r["name"] for r in data["robots"]] == ["a", "b", "c"]
     for r in data["robots"]:
         assert set(r) >= ROBOT_KEYS
         assert r["status"] == "arrived"
@@ -90,8 +90,11 @@ def test_deadlock_exits_1_and_reports_who_did_not_arrive(
     captured = capsys.readouterr()
     data = json.loads(captured.out)
     assert code == 1
-    assert data["status"] == "incomplete"
+    assert data["status"] == "deadlock"
     assert {r["status"] for r in data["robots"]} == {"not_arrived"}
+    [failure] = data["failures"]
+    assert failure["rule"] == "deadlock" and failure["robots"] == ["A", "B"]
+    assert failure["time"] <= data["end_time"]
     assert "deadlock" in captured.err  # diagnostics on standard error
 
 
@@ -101,7 +104,9 @@ def test_checker_violations_are_listed(tmp_path: Path, capsys: pytest.CaptureFix
     code = main(["run", write(tmp_path, text), "--planner", "paper", "--json"])
     data = json.loads(capsys.readouterr().out)
     assert code == 1
+    assert data["status"] == "collided"  # the overlap outranks the deadlock that follows
     assert data["verified"] is False
+    assert [f["rule"] for f in data["failures"]] == ["dc-check", "deadlock"]
     [v] = data["violations"]
     assert v["kind"] == "robot-robot" and sorted(v["subjects"]) == ["A", "B"]
     assert v["time"] == pytest.approx(1.5)
@@ -174,7 +179,9 @@ def test_horizon_option_stops_the_run(tmp_path: Path, capsys: pytest.CaptureFixt
     data = json.loads(capsys.readouterr().out)
     assert code == 1
     assert data["status"] == "incomplete"
+    assert data["horizon"] == 5.0
     assert {r["status"] for r in data["robots"]} == {"not_arrived"}
+    assert [f["rule"] for f in data["failures"]] == ["horizon"]
 
 
 def test_gif_option_writes_an_animation(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -15,7 +15,7 @@ from rich.console import Console
 from robomove.cli import main
 from robomove.cli import view as V
 from robomove.model import Robot, Scenario
-from robomove.report import RunRecord
+from robomove.run import Run, judge
 from robomove.trajectory import Track, Trajectory
 
 SCENARIO = """\
@@ -39,7 +39,7 @@ def scenario_file(tmp_path: Path) -> Path:
     return path
 
 
-def tiny_record() -> RunRecord:
+def tiny_record() -> Run:
     sc = Scenario(
         workspace=((0.0, 0.0), (100.0, 0.0), (100.0, 60.0), (0.0, 60.0)),
         robots=(Robot("0", (0.0, 0.0), (40.0, 0.0)),),
@@ -47,7 +47,7 @@ def tiny_record() -> RunRecord:
     )
     tr = Trajectory(end_time=0.5)
     tr.tracks["0"] = Track("0", [0.0, 0.5], [[0.0, 0.0], [40.0, 0.0]])
-    return RunRecord(sc, tr, planner="paper", status="solved")
+    return judge(sc, tr, planner="paper")
 
 
 def test_play_without_a_terminal_prints_the_results(

@@ -401,7 +401,7 @@ def test_head_on_deadlock_ends_and_reports_who_did_not_arrive() -> None:
     assert moves(out, "A")[-1] == (80, 0) and moves(out, "B")[-1] == (120, 0)
     assert out.trajectory.end_time == 5.0  # stopped as soon as nobody could ever move
     assert out.stats["deadlock_at"] == 5.0
-    assert any("deadlock" in m for m in out.messages)
+    assert any("deadlock" in m for _t, m in out.planner_messages)
 
 
 def test_horizon_ends_a_long_run() -> None:

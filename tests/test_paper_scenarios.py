@@ -80,7 +80,7 @@ def test_paper_method_brings_every_robot_home_checker_clean() -> None:
     out, found = _run(PAPER, "paper")
     assert out.status == "solved"
     assert out.not_arrived == ()
-    assert not any("deadlock" in m for m in out.messages)
+    assert not any("deadlock" in m for _t, m in out.planner_messages)
     assert found == ()
     assert out.entered["5"] == pytest.approx(6.0)
     assert _arrivals(PAPER, "paper") == {
@@ -120,7 +120,7 @@ def test_paper_method_deadlocks_in_the_corridor() -> None:
     out, _ = _run(DEADLOCK, "paper")
     assert out.status == "incomplete"
     assert out.not_arrived == ("2", "3")
-    assert any("deadlock at 8" in m for m in out.messages)
+    assert any("deadlock at 8" in m for _t, m in out.planner_messages)
     assert _arrivals(DEADLOCK, "paper") == {"0": 5.0, "1": 5.0, "2": None, "3": None}
     # DC stops each one in front of the other, a robot's width apart on their common line
     ends = {n: tuple(float(c) for c in out.trajectory.tracks[n].xy[-1]) for n in ("2", "3")}

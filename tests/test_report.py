@@ -9,12 +9,11 @@ import pytest
 from PIL import Image
 
 from robomove.errors import RobomoveError
-from robomove.model import Robot, Scenario
+from robomove.model import Event, RemoveRobot, Robot, Scenario
 from robomove.render import raster as R
-from robomove.report import RunRecord, markdown, quality, robot_rows, write_report
-from robomove.results import Results, RobotResult
+from robomove.report import markdown, verdict, write_report
+from robomove.run import Run, judge
 from robomove.trajectory import Track, Trajectory
-from robomove.verify import Violation
 
 L_SHAPE = ((0.0, 0.0), (300.0, 0.0), (300.0, 100.0), (200.0, 100.0), (200.0, 200.0), (0.0, 200.0))
 
@@ -25,7 +24,7 @@ def _frames(im: object) -> int:
     return n
 
 
-def make_record(**kw: object) -> RunRecord:
+def make_record(*, clash: bool = False, **kw: object) -> Run:
     sc = Scenario(
         workspace=L_SHAPE,
         robots=(
@@ -33,6 +32,7 @@ def make_record(**kw: object) -> RunRecord:
             Robot("1", (20.0, 160.0), (20.0, 60.0)),
             Robot("2", (100.0, 160.0), (160.0, 160.0)),
         ),
+        events=(Event(4.0, RemoveRobot("2")),),
         title="Report test",
         source="scenarios/report-test.rmv",
     )
@@ -40,46 +40,47 @@ def make_record(**kw: object) -> RunRecord:
     tr.tracks["0"] = Track("0", [0.0, 12.0], [[20.0, 20.0], [260.0, 20.0]])
     tr.tracks["1"] = Track("1", [0.0, 2.0, 7.0], [[20.0, 160.0], [20.0, 160.0], [20.0, 60.0]])
     tr.tracks["2"] = Track("2", [0.0, 3.0], [[100.0, 160.0], [130.0, 160.0]], left=4.0)
-    args: dict[str, object] = {"planner": "hybrid", "status": "incomplete", "plan_seconds": 0.125}
+    if clash:  # 2 drives into 1, which waits until 4 s: they overlap from 3 s
+        tr.tracks["1"] = Track("1", [0, 4, 9], [[20.0, 160.0], [20.0, 160.0], [20.0, 60.0]])
+        tr.tracks["2"] = Track("2", [0.0, 3.5], [[100.0, 160.0], [30.0, 160.0]], left=4.0)
+    args: dict[str, object] = {"planner": "hybrid", "plan_seconds": 0.125, "replans": 1}
     args.update(kw)
-    return RunRecord(sc, tr, **args)  # type: ignore[arg-type]
+    return judge(sc, tr, **args)  # type: ignore[arg-type]
 
 
-def test_rows_and_quality_from_the_trajectory() -> None:
+def test_rows_and_quality_come_from_the_runs_results() -> None:
     rec = make_record()
-    rows = {r.name: r for r in robot_rows(rec)}
+    rows = {r.name: r for r in rec.results.robots}
+    assert [r.name for r in rec.results.robots] == ["0", "1", "2"]  # declaration order
     assert rows["0"].arrived == 12.0 and rows["0"].status == "arrived"
     assert rows["0"].distance == pytest.approx(240.0)
     assert rows["1"].arrived == 7.0 and rows["1"].distance == pytest.approx(100.0)
+    assert rows["1"].waiting == 2.0
     assert rows["2"].arrived is None and rows["2"].status == "removed"
-    assert quality(rec) == {"makespan": 12.0, "sum_of_arrival_times": 19.0}
-
-
-def test_rows_and_quality_from_results_when_given() -> None:
-    row = RobotResult("0", 1, 0.0, 11.0, 240.0, 1.0, "arrived")
-    res = Results("scenarios/report-test.rmv", "Report test", "hybrid", "solved", 0.1, [row], [])
-    rec = make_record(results=res)
-    assert [r.arrived for r in robot_rows(rec)] == [11.0]
-    assert quality(rec)["makespan"] == 11.0
-    assert "| 0 | 1 | 0.0 | 11.0 | 240.0 | 1.0 | arrived |" in markdown(rec)
+    assert (rec.results.makespan, rec.results.sum_of_arrival_times) == (12.0, 19.0)
+    assert "| 1 | 0 | 0.0 | 7.0 | 100.0 | 2.0 | arrived |" in markdown(rec)
 
 
 def test_markdown_content() -> None:
-    v = Violation("robot-robot", ("0", "1"), 1.5, (30.0, 40.0))
-    rec = make_record(violations=[v], stats={"sum_of_costs": 41})
+    rec = make_record(clash=True, stats={"sum_of_costs": 41}, last_plan_at=0.0)
     md = markdown(rec)
     assert md.startswith("# Report test\n")
-    assert "planner: `hybrid`" in md and "status: **incomplete**" in md
+    assert "planner: `hybrid`" in md and "status: **collided**" in md
     assert "| robot | priority | entered (s) | arrived (s) |" in md
-    assert "| 2 | 0 | 0.0 |  | 30.0 |  | removed |" in md
-    assert "- makespan: 12.0 s" in md and "- sum of arrival times: 19.0 s" in md
-    assert "- planning time: 0.125 s" in md
+    assert "| 2 | 0 | 0.0 |  | 70.0 | 0.5 | removed |" in md
+    assert "- makespan: 12.0 s" in md
+    assert "- planning time: 0.125 s over 1 plan(s)" in md
+    # the planner's figures are said to be the last plan's, not the run's
+    assert "## Figures of the planner's last plan, made at 0 s" in md
     assert "- sum_of_costs: 41" in md
+    assert "## Why it is not solved\n\n- robot-robot: robots 1 and 2 overlap\n" in md
     assert "**1 violation(s)**" in md
-    assert "| robot-robot | 0, 1 | 1.50 | (30.0, 40.0) |" in md
+    assert "| robot-robot | 1, 2 | 3.00 |" in md
     assert "![animation of the run](run.gif)" in md
     assert "(summary.png)" in md
     assert "**verified: no violations**" in markdown(make_record())
+    assert "status: **solved**" in markdown(make_record())
+    assert "Why it is not solved" not in markdown(make_record())
 
 
 def test_write_report_writes_three_files(tmp_path: Path) -> None:
@@ -106,6 +107,5 @@ def test_report_folder_that_is_a_file(tmp_path: Path) -> None:
 
 
 def test_verdict_words() -> None:
-    assert make_record().verdict() == "verified: no violations"
-    assert make_record(checked=False).verdict() == "not checked"
-    assert not make_record(checked=False).verified
+    assert verdict(make_record()) == "verified: no violations"
+    assert verdict(make_record(clash=True)) == "1 violation(s)"

@@ -12,15 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from rich.console import Console
 
+from robomove.cli.tables import results_table, violations_table
 from robomove.model import AddRobot, Event, RemoveRobot, Robot, Scenario
-from robomove.results import (
-    FORMAT,
-    Results,
-    compute_results,
-    results_table,
-    run_status,
-    violations_table,
-)
+from robomove.results import FORMAT, Results, compute_results, run_status
 from robomove.trajectory import Track, Trajectory
 from robomove.verify import Violation
 
@@ -144,15 +138,34 @@ def test_violations_make_it_unverified_and_run_checker_by_default() -> None:
     res = compute_results(sc, tr)  # the checker runs here
     assert not res.verified
     assert res.to_json()["violations"][0]["kind"] == "robot-robot"
-    assert res.status == "solved"  # both arrived; the caller decides what a violation means
+    assert res.status == "collided"  # both arrived, through each other: not solved
     assert res.planner == sc.planner
 
 
 def test_run_status_helper() -> None:
     res = run()
     assert run_status(res.robots) == "incomplete"
-    assert run_status([r for r in res.robots if r.name != "d"]) == "solved"
+    # e never entered: not every robot arrived
+    assert run_status([r for r in res.robots if r.name != "d"]) == "incomplete"
+    assert run_status([r for r in res.robots if r.name not in "de"]) == "solved"
     assert run_status([]) == "solved"
+    assert run_status([], simulated="timeout") == "timeout"
+    assert run_status([], deadlock=True) == "deadlock"
+    clash = Violation("robot-wall", ("a", "w"), 1.0, (0.0, 0.0))
+    fast = Violation("too-fast", ("a",), 1.0, (0.0, 0.0))
+    assert run_status(res.robots, [fast]) == "invalid"
+    assert run_status(res.robots, [fast, clash], deadlock=True) == "collided"
+
+
+def test_a_robot_removed_before_it_entered_counts_as_removed() -> None:
+    sc = Scenario(
+        workspace=BOX,
+        robots=(Robot("a", (0, 0), (0, 0)),),
+        events=(Event(1.0, AddRobot(Robot("b", (0, 0), (40, 0)))), Event(2.0, RemoveRobot("b"))),
+    )
+    res = compute_results(sc, Trajectory({"a": track("a", (0, 0, 0))}, {}, 3.0), violations=[])
+    assert [(r.name, r.status) for r in res.robots] == [("a", "arrived"), ("b", "removed")]
+    assert res.status == "solved"
 
 
 def test_tables_render() -> None:

@@ -11,25 +11,27 @@ import argparse
 import sys
 from typing import Any
 
-from rich.console import Console
-
 from robomove.cli._common import guarded
-from robomove.cli.view import exit_code, play_interactive, print_summary, run_scenario
 from robomove.model import PLANNERS
-from robomove.report import write_report
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     def body() -> int:
+        from rich.console import Console
+
+        from robomove.cli.run import exit_code, run_file
+        from robomove.cli.view import play_interactive, print_summary
+        from robomove.report import write_report
+
         console = Console()
-        record = run_scenario(None, planner=args.planner)
-        files = write_report(record, args.output)
+        run = run_file(None, planner=args.planner)
+        files = write_report(run, args.output)
         if sys.stdout.isatty() and not args.no_play:
-            play_interactive(record, console)
+            play_interactive(run, console)
         else:
-            print_summary(record, console)
+            print_summary(run, console)
         print(f"report written: {files.markdown} (animation {files.gif}, picture {files.png})")
-        return exit_code(record)
+        return exit_code(run)
 
     return guarded(body)
 

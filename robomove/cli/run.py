@@ -2,11 +2,12 @@
 [--trajectory OUT.json] [--gif OUT.gif [--fps N] [--scale K]] [--seed N]``:
 simulate a scenario headless and judge the result.
 
-Prints the results table (robot, priority, entered, arrived, distance, waiting, status) and
-the independent checker's verdict with every violation; with ``--json`` prints exactly the
-layout of results-json.md on standard output (diagnostics go to standard error). Exit codes:
-0 when the run is solved and the checker finds nothing, 1 when the run completed otherwise,
-2 for a bad scenario file or bad usage.
+Prints the results table (robot, priority, entered, arrived, distance, waiting, status), the
+run's status and why it is not solved, and the independent checker's verdict with every
+violation; with ``--json`` prints the ``robomove-results/1`` object of docs/results.md on
+standard output (failures and messages also go to standard error). Exit codes: 0 when the run
+is solved (every robot arrived and the checker found nothing), 1 for any other status, 2 for
+a bad scenario file or bad usage.
 """
 
 from __future__ import annotations
@@ -14,11 +15,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from dataclasses import dataclass
-from typing import Any
-
-import numpy as np
-from rich.console import Console
+import time
+from typing import TYPE_CHECKING, Any
 
 from robomove.cli._common import (
     EXIT_OK,
@@ -29,9 +27,12 @@ from robomove.cli._common import (
     read_input,
 )
 from robomove.errors import RobomoveError
-from robomove.model import PLANNERS, Scenario
-from robomove.results import Results, compute_results, results_table, violations_table
-from robomove.simulate import RunOutcome
+from robomove.model import PLANNERS
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from robomove.run import Run
 
 
 def _positive(text: str) -> float:
@@ -44,14 +45,18 @@ def _positive_num(text: str) -> float:
     return positive_number(text)
 
 
-def add_run_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``robomove run`` (other commands that run a scenario may reuse them)."""
-    p.add_argument(
-        "file",
-        nargs="?",
-        metavar="FILE",
-        help="a .rmv scenario, or - for standard input (default: the bundled paper scenario)",
-    )
+def add_run_arguments(p: argparse.ArgumentParser, *, file_required: bool = False) -> None:
+    """The options of a command that runs a scenario (run, play, report): the file, planner,
+    time limit, horizon, seed and refinement."""
+    if file_required:
+        p.add_argument("file", metavar="FILE", help="a .rmv scenario, or - for standard input")
+    else:
+        p.add_argument(
+            "file",
+            nargs="?",
+            metavar="FILE",
+            help="a .rmv scenario, or - for standard input (default: the bundled paper scenario)",
+        )
     p.add_argument(
         "--planner",
         choices=PLANNERS,
@@ -83,11 +88,12 @@ def register(subparsers: Any) -> None:
         "run",
         help="simulate a scenario and check the result",
         description="Plan and simulate a scenario headless, print the results table and the "
-        "checker's verdict. Exit 0 if solved and verified, 1 if not, 2 for bad input.",
+        "checker's verdict. Exit 0 if solved (every robot arrived, the checker found nothing), "
+        "1 if not, 2 for bad input.",
     )
     add_run_arguments(p)
     p.add_argument(
-        "--json", action="store_true", help="print the results as JSON (results-json.md)"
+        "--json", action="store_true", help="print the results as JSON (docs/results.md)"
     )
     p.add_argument(
         "--trajectory",
@@ -115,38 +121,9 @@ def register(subparsers: Any) -> None:
 # --------------------------------------------------------------------------- one run
 
 
-@dataclass
-class RunReport:
-    """Everything ``robomove run`` shows: the simulated outcome and its results (the
-    checker's violations included)."""
-
-    outcome: RunOutcome
-    results: Results
-    scenario: Scenario
-
-    @property
-    def verified(self) -> bool:
-        return self.results.verified
-
-    @property
-    def exit_code(self) -> int:
-        return EXIT_OK if self.outcome.status == "solved" and self.verified else EXIT_PROBLEMS
-
-
-def load_scenario(file: str | None) -> tuple[str, Scenario]:
-    """Read and parse `file` (None: the bundled paper scenario); errors are RobomoveErrors.
-
-    Returns the name to show for it and the scenario.
-    """
-    from robomove import dsl
-    from robomove.fileio import read_text
-    from robomove.resources import scenario_path
-
-    if file is None:
-        path = scenario_path()
-        return "scenarios/paper.rmv", dsl.parse(read_text(path), file=str(path))
-    name, text = read_input(file)
-    return name, dsl.parse(text, file=name)
+def exit_code(run: Run) -> int:
+    """0 when the run is solved (every robot arrived, the checker found nothing), else 1."""
+    return EXIT_OK if run.solved else EXIT_PROBLEMS
 
 
 def run_file(
@@ -157,68 +134,63 @@ def run_file(
     horizon: float | None = None,
     seed: int = 0,
     refine: float | None = None,
-) -> RunReport:
-    """Load, simulate and check one scenario; `refine` as in robomove.planners.get_planner."""
-    from robomove.planners import get_planner
-    from robomove.simulate import simulate
-    from robomove.verify import verify
+) -> Run:
+    """Load (``-``: standard input; None: the bundled paper scenario), simulate and judge one
+    scenario through robomove.run."""
+    from robomove import run as one_run
 
-    source, scenario = load_scenario(file)
-    outcome = simulate(
-        scenario,
-        get_planner(planner or scenario.planner, refine=refine),
-        horizon=horizon,
+    if file != "-":
+        return one_run.run_file(
+            file, planner=planner, refine=refine, seed=seed, time_limit=time_limit, horizon=horizon
+        )
+    t0 = time.perf_counter()
+    name, text = read_input(file)
+    return one_run.execute(
+        one_run.parse_text(text, name),
+        source=name,
+        planner=planner,
+        refine=refine,
+        seed=seed,
         time_limit=time_limit,
-        rng=np.random.default_rng(seed),
+        horizon=horizon,
+        load_seconds=time.perf_counter() - t0,
     )
-    results = compute_results(
-        scenario,
-        outcome.trajectory,
-        violations=verify(scenario, outcome.trajectory),
-        status=outcome.status,
-        planner=outcome.planner,
-        plan_seconds=outcome.plan_seconds,
-        stats=outcome.stats,
-        messages=outcome.messages,
-    )
-    results.scenario = source
-    rank = {name: i for i, name in enumerate(outcome.priority)}
-    results.robots.sort(key=lambda r: rank.get(r.name, len(rank)))
-    return RunReport(outcome, results, scenario)
 
 
 # --------------------------------------------------------------------------- output
 
 
-def print_report(report: RunReport, console: Console) -> None:
-    """The results table, the run's figures, the messages and the checker's verdict."""
-    out = report.outcome
-    title = f"{report.results.title or report.results.scenario} — planner {out.planner}"
-    console.print(results_table(report.results, title=title))
+def print_report(run: Run, console: Console) -> None:
+    """The results table, the run's figures, why it is not solved, the messages and the
+    checker's verdict."""
+    from robomove.cli.tables import failures_table, results_table, violations_table
+
+    res = run.results
+    title = f"{run.title} — planner {res.planner}"
+    console.print(results_table(res, title=title))
+    plan = "-" if res.plan_seconds is None else f"{res.plan_seconds:.3f}"
     console.print(
-        f"status [bold]{out.status}[/]; planning {out.plan_seconds:.3f} s over "
-        f"{out.replans} plan(s); the run ended at {out.trajectory.end_time:.2f} s"
+        f"status [bold]{res.status}[/]; planning {plan} s over {res.replans} plan(s); "
+        f"the run ended at {res.end_time:.2f} s"
     )
-    for m in out.messages:
+    if res.failures:
+        console.print(failures_table(res.failures))
+    for m in res.messages:
         console.print(f"  {m}", markup=False, highlight=False)
-    if report.verified:
+    if run.verified:
         console.print("checker: [green]verified[/], no violations")
     else:
-        console.print(f"checker: [red]{len(report.results.violations)} violation(s)[/]")
-        console.print(violations_table(report.results.violations))
+        console.print(f"checker: [red]{len(res.violations)} violation(s)[/]")
+        console.print(violations_table(res.violations))
 
 
-def export_outputs(args: argparse.Namespace, report: RunReport) -> None:
-    """Write the files the options ask for. The trajectory is written atomically.
-
-    This is the one place that receives the finished run to write files from it; further
-    outputs (an animated GIF: ``--gif OUT.gif --fps --scale``) belong here.
-    """
+def export_outputs(args: argparse.Namespace, run: Run) -> None:
+    """Write the files the options ask for (trajectory, GIF), each atomically."""
     from robomove.fileio import atomic_write_text
 
     if getattr(args, "trajectory", None):
         try:
-            atomic_write_text(args.trajectory, report.outcome.trajectory.dumps() + "\n")
+            atomic_write_text(args.trajectory, run.trajectory.dumps() + "\n")
         except OSError as exc:
             raise RobomoveError(f"{args.trajectory}: cannot write: {exc.strerror}") from None
     if getattr(args, "gif", None):
@@ -226,13 +198,13 @@ def export_outputs(args: argparse.Namespace, report: RunReport) -> None:
 
         try:
             write_gif(
-                report.scenario,
-                report.outcome.trajectory,
+                run.scenario,
+                run.trajectory,
                 args.gif,
                 fps=args.fps,
                 scale=args.scale,
-                results=report.results,
-                violations=report.results.violations,
+                results=run.results,
+                violations=run.violations,
             )
         except OSError as exc:
             raise RobomoveError(f"{args.gif}: cannot write: {exc.strerror}") from None
@@ -242,7 +214,7 @@ def handle_run(args: argparse.Namespace) -> int:
     """The ``run`` handler: returns the exit code."""
 
     def go() -> int:
-        report = run_file(
+        run = run_file(
             args.file,
             planner=args.planner,
             time_limit=args.time_limit,
@@ -250,13 +222,17 @@ def handle_run(args: argparse.Namespace) -> int:
             seed=args.seed,
             refine=args.refine,
         )
-        export_outputs(args, report)
+        export_outputs(args, run)
         if args.json:
-            print(json.dumps(report.results.to_json(), indent=1))
-            for m in report.outcome.messages:
+            print(json.dumps(run.results.to_json(), indent=1))
+            for f in run.results.failures:
+                print(f"{f.rule}: {f.message}", file=sys.stderr)
+            for m in run.results.messages:
                 print(m, file=sys.stderr)
         else:
-            print_report(report, Console(highlight=False))
-        return report.exit_code
+            from rich.console import Console
+
+            print_report(run, Console(highlight=False))
+        return exit_code(run)
 
     return guarded(go)

@@ -42,8 +42,8 @@ def run_verify(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from robomove.cli.tables import violations_table
     from robomove.dsl import load
-    from robomove.results import violations_table
     from robomove.trajectory import Trajectory
     from robomove.verify import verify
 

@@ -16,25 +16,15 @@ import select
 import sys
 import time
 from collections.abc import Iterator
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from rich.console import Console
-from rich.live import Live
-from rich.table import Table
+from robomove.cli._common import guarded, positive_number
+from robomove.cli.run import add_run_arguments, exit_code, run_file
 
-from robomove import resources
-from robomove.cli._common import (
-    EXIT_OK,
-    EXIT_PROBLEMS,
-    add_refine_option,
-    guarded,
-    positive_number,
-)
-from robomove.errors import RobomoveError
-from robomove.model import PLANNERS
-from robomove.render.terminal import Playback, RunInfo, TerminalView
-from robomove.report import RunRecord, quality, robot_rows, write_report
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from robomove.run import Run
 
 DEFAULT_VIEW_FPS = 30.0
 
@@ -42,89 +32,27 @@ DEFAULT_VIEW_FPS = 30.0
 # --------------------------------------------------------------------------- the run itself
 
 
-def run_scenario(
-    path: str | None,
-    *,
-    planner: str | None = None,
-    time_limit: float = 60.0,
-    refine: float | None = None,
-) -> RunRecord:
-    """Load, plan, simulate and check one scenario file (None: the bundled paper scenario)."""
-    from robomove.dsl import load
-    from robomove.planners import get_planner
-    from robomove.results import compute_results
-    from robomove.simulate import simulate
-    from robomove.verify import verify
-
-    source = str(resources.scenario_path()) if path is None else path
-    if not Path(source).is_file():
-        raise RobomoveError(f"{source}: no such file")
-    scenario = load(source)
-    name = planner or scenario.planner
-    outcome = simulate(scenario, get_planner(name, refine=refine), time_limit=time_limit)
-    violations = verify(scenario, outcome.trajectory)
-    results = compute_results(
-        scenario,
-        outcome.trajectory,
-        violations=violations,
-        status=str(outcome.status),
-        planner=name,
-        plan_seconds=float(outcome.plan_seconds),
-        stats=outcome.stats,
-        messages=outcome.messages,
-    )
-    return RunRecord(
-        scenario=scenario,
-        trajectory=outcome.trajectory,
-        planner=name,
-        status=str(outcome.status),
-        plan_seconds=float(outcome.plan_seconds),
-        stats=dict(outcome.stats),
-        results=results,
-        violations=violations,
-        checked=True,
-        messages=list(outcome.messages),
+def start_run(args: argparse.Namespace) -> Run:
+    """The run the options ask for, through robomove.run (as ``robomove run`` makes it)."""
+    return run_file(
+        args.file,
+        planner=args.planner,
+        time_limit=args.time_limit,
+        horizon=args.horizon,
+        seed=args.seed,
+        refine=args.refine,
     )
 
 
-def exit_code(record: RunRecord) -> int:
-    """0 when every robot arrived and the checker found nothing, else 1."""
-    return EXIT_OK if record.status == "solved" and record.verified else EXIT_PROBLEMS
+def print_summary(run: Run, console: Console) -> None:
+    """The non-terminal output: the results table (its caption: figures and verdict), why the
+    run is not solved, and the checker's findings."""
+    from robomove.cli.tables import results_table
 
-
-def results_table(record: RunRecord) -> Table:
-    """The results as a rich table (robomove.results' own for a real run)."""
-    from robomove.results import Results
-    from robomove.results import results_table as make_table
-
-    if isinstance(record.results, Results):
-        return make_table(record.results)
-    table = Table(title=record.title)
-    for col in ("robot", "priority", "entered", "arrived", "distance", "status"):
-        table.add_column(col, justify="left" if col in ("robot", "status") else "right")
-    for r in robot_rows(record):
-        table.add_row(
-            r.name,
-            str(r.priority),
-            "" if r.entered is None else f"{r.entered:.1f}",
-            "" if r.arrived is None else f"{r.arrived:.1f}",
-            "" if r.distance is None else f"{r.distance:.0f}",
-            r.status.replace("_", " "),
-        )
-    q = quality(record)
-    makespan = "-" if q["makespan"] is None else f"{q['makespan']:.1f}"
-    total = "-" if q["sum_of_arrival_times"] is None else f"{q['sum_of_arrival_times']:.1f}"
-    table.caption = (
-        f"{record.planner or '-'}: {record.status or '-'}; makespan {makespan} s; "
-        f"sum of arrival times {total} s; {record.verdict()}"
-    )
-    return table
-
-
-def print_summary(record: RunRecord, console: Console) -> None:
-    """The non-terminal output: the results table (its caption: figures and verdict)."""
-    console.print(results_table(record))
-    for v in record.violations:
+    console.print(results_table(run.results, title=run.title))
+    for f in run.results.failures:
+        console.print(f"  {f.rule}: {f.message}", markup=False, highlight=False)
+    for v in run.violations:
         console.print(f"  {v.kind}: {', '.join(v.subjects)} at {v.time:.2f} s", highlight=False)
 
 
@@ -165,7 +93,7 @@ def _read_keys(fd: int | None, timeout: float) -> str:
 
 
 def play_interactive(
-    record: RunRecord,
+    run: Run,
     console: Console,
     *,
     speed: float = 1.0,
@@ -178,15 +106,20 @@ def play_interactive(
     Without a keyboard (standard input not a terminal) it ends by itself `hold_at_end`
     seconds after the end of the run.
     """
+    from rich.live import Live
+
+    from robomove.render.terminal import Playback, RunInfo, TerminalView
+
+    res = run.results
     view = TerminalView(
-        record.scenario,
-        record.trajectory,
-        results=record.results,
-        violations=record.violations,
-        info=RunInfo(record.planner, record.plan_seconds, record.status, record.title),
+        run.scenario,
+        run.trajectory,
+        results=res,
+        violations=run.violations,
+        info=RunInfo(res.planner, res.plan_seconds, res.status, run.title),
         trails=trails,
     )
-    playback = Playback(end_time=record.trajectory.end_time, speed=speed)
+    playback = Playback(end_time=run.trajectory.end_time, speed=speed)
     period = 1.0 / fps
     with (
         cbreak_keys() as fd,
@@ -216,48 +149,38 @@ def play_interactive(
 
 def _cmd_play(args: argparse.Namespace) -> int:
     def body() -> int:
+        from rich.console import Console
+
         out = Console()
-        record = run_scenario(
-            args.file, planner=args.planner, time_limit=args.time_limit, refine=args.refine
-        )
+        run = start_run(args)
         if not sys.stdout.isatty():
-            print_summary(record, out)
+            print_summary(run, out)
             print(
                 "standard output is not a terminal, so there is no animation here; "
                 "`robomove run FILE --gif OUT.gif` makes one "
                 "(or `robomove report FILE -o DIR`)",
                 file=sys.stderr,
             )
-            return exit_code(record)
-        play_interactive(record, out, speed=args.speed, fps=args.fps, trails=not args.no_trails)
-        return exit_code(record)
+            return exit_code(run)
+        play_interactive(run, out, speed=args.speed, fps=args.fps, trails=not args.no_trails)
+        return exit_code(run)
 
     return guarded(body)
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
     def body() -> int:
-        record = run_scenario(
-            args.file, planner=args.planner, time_limit=args.time_limit, refine=args.refine
-        )
-        files = write_report(record, args.output, fps=args.fps, scale=args.scale, speed=args.speed)
+        from robomove.report import write_report
+
+        run = start_run(args)
+        files = write_report(run, args.output, fps=args.fps, scale=args.scale, speed=args.speed)
         print(f"wrote {files.gif} ({files.gif_info.frames} frames), {files.png}, {files.markdown}")
-        return exit_code(record)
+        return exit_code(run)
 
     return guarded(body)
 
 
-def _add_run_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--planner", choices=PLANNERS, help="planner to use (default: the file's)")
-    p.add_argument(
-        "-t",
-        "--time-limit",
-        type=positive_number,
-        default=60.0,
-        metavar="S",
-        help="computing-time limit for planning, seconds (default 60)",
-    )
-    add_refine_option(p)
+def _add_speed_option(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--speed",
         type=positive_number,
@@ -276,8 +199,8 @@ def register(subparsers: Any) -> None:
         "pause/resume, . one step while paused, +/- speed, r restart, q quit. Without a "
         "terminal, prints the results table.",
     )
-    play.add_argument("file", nargs="?", help="a .rmv scenario (default: the bundled paper one)")
-    _add_run_options(play)
+    add_run_arguments(play)
+    _add_speed_option(play)
     play.add_argument(
         "--fps", type=positive_number, default=DEFAULT_VIEW_FPS, help="screen refreshes per second"
     )
@@ -290,9 +213,9 @@ def register(subparsers: Any) -> None:
         description="Plan and simulate a scenario and write DIR/run.gif, DIR/summary.png and "
         "DIR/report.md.",
     )
-    report.add_argument("file", help="a .rmv scenario")
+    add_run_arguments(report, file_required=True)
     report.add_argument("-o", "--output", required=True, metavar="DIR", help="folder to write")
-    _add_run_options(report)
+    _add_speed_option(report)
     report.add_argument("--fps", type=positive_number, default=10.0, help="GIF frames per second")
     report.add_argument(
         "--scale", type=positive_number, default=1.0, help="pixels per scenario pixel"
