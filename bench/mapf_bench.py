@@ -1,6 +1,6 @@
 """Benchmark of `solve_lacam` on the MovingAI instances of issue 5 (scenario 1, first N agents).
 
-Prints, per instance (robomove.bench.SPEED_CARD): success, planning seconds (distance tables
+Prints, per instance (SPEED_CARD): success, planning seconds (distance tables
 included), sum of costs, the lower bound (sum of single-agent shortest paths), their ratio,
 makespan, and the ratio of the C++ LaCAM3 first solution for reference. Every plan is checked
 with `robomove.graph.fast_plan_violations` before it is counted as solved.
@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 from benchdata import ENVIRONMENT, SHIPPED, movingai_dir
 
-from robomove import movingai
-from robomove.bench import SPEED_CARD
+from robomove.benchmark import movingai
+from robomove.benchmark.figures import SPEED_CARD
 from robomove.graph import fast_plan_violations
 from robomove.planners.lacam import LacamOptions, solve_lacam, sum_of_costs
 

@@ -1,6 +1,6 @@
 """Benchmark of `solve_prioritized` as hybrid calls it, on the MovingAI instances of issue 5.
 
-Prints, per instance (robomove.bench.SPEED_CARD, scenario 1, first N agents): status, seconds
+Prints, per instance (SPEED_CARD, scenario 1, first N agents): status, seconds
 (distance tables excluded, as hybrid computes them before), sum of costs, the lower bound,
 their ratio, the attempts, and (with --polish) the same before polishing. Every solved
 plan is checked with `robomove.graph.fast_plan_violations`.
@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 from benchdata import ENVIRONMENT, SHIPPED, movingai_dir
 
-from robomove import movingai
-from robomove.bench import SPEED_CARD
+from robomove.benchmark import movingai
+from robomove.benchmark.figures import SPEED_CARD
 from robomove.distances import distance_table
 from robomove.graph import fast_plan_violations
 from robomove.planners import lattice

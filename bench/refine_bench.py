@@ -1,6 +1,6 @@
 """Benchmark of `refine_plan` (LNS) on the MovingAI instances of issue 5 (scenario 1, first N).
 
-For each instance (robomove.bench.SPEED_CARD): the first plan (solve_prioritized when it
+For each instance (SPEED_CARD): the first plan (solve_prioritized when it
 solves, else solve_lacam), its ratio of sum of costs to the lower bound, then the ratio after
 each checkpoint of refinement (cumulative seconds, default 1, 2, 5, 10), the iterations and the
 counted effort (the deterministic measure of the adaptive rewards) per second, how often an
@@ -30,8 +30,8 @@ from pathlib import Path
 import numpy as np
 from benchdata import ENVIRONMENT, SHIPPED, movingai_dir
 
-from robomove import movingai
-from robomove.bench import SPEED_CARD
+from robomove.benchmark import movingai
+from robomove.benchmark.figures import SPEED_CARD
 from robomove.distances import distance_table
 from robomove.graph import GridGraph, fast_plan_violations
 from robomove.planners import prioritized as prioritized_module

@@ -15,11 +15,23 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from robomove import bench
+from robomove.benchmark.figures import arrival_times, kei18_solution, lower_bounds
+from robomove.benchmark.isolated import run_isolated, run_spec
+from robomove.benchmark.mapimport import grid_to_scenario
+from robomove.benchmark.planning import Attempt, grid_trajectory, plan_on_grid
+from robomove.benchmark.plot import PLOT_COLORS, summarize, write_plot
+from robomove.benchmark.records import (
+    CSV_FIELDS,
+    Measurement,
+    RunSpec,
+    read_csv,
+    read_records,
+    write_csv,
+)
+from robomove.benchmark.sweep import dask_executor, make_specs, run_sweep
 from robomove.cli import main
 from robomove.errors import RobomoveError
 from robomove.graph import GridGraph
-from robomove.mapimport import grid_to_scenario
 from robomove.model import Scenario
 from robomove.trajectory import Track, Trajectory
 
@@ -46,19 +58,19 @@ def write_instance(folder: Path, agents: int = 6, seed: int = 3) -> tuple[Path, 
     return m, sc
 
 
-def stay_put(scenario: Scenario, time_limit: float, rng: np.random.Generator) -> bench.Attempt:
+def stay_put(scenario: Scenario, time_limit: float, rng: np.random.Generator) -> Attempt:
     """Claims success but nobody moves: the bench must not count it as solved."""
     tracks = {r.name: Track(r.name, [0.0], [r.start]) for r in scenario.robots}
-    return bench.Attempt("solved", Trajectory(tracks, {}, 0.0), 0.0)
+    return Attempt("solved", Trajectory(tracks, {}, 0.0), 0.0)
 
 
-def teleport(scenario: Scenario, time_limit: float, rng: np.random.Generator) -> bench.Attempt:
+def teleport(scenario: Scenario, time_limit: float, rng: np.random.Generator) -> Attempt:
     """Claims success and jumps every robot to its goal in a millisecond (far too fast)."""
     tracks = {r.name: Track(r.name, [0.0, 0.001], [r.start, r.goal]) for r in scenario.robots}
-    return bench.Attempt("solved", Trajectory(tracks, {}, 0.001), 0.0)
+    return Attempt("solved", Trajectory(tracks, {}, 0.001), 0.0)
 
 
-def crash(scenario: Scenario, time_limit: float, rng: np.random.Generator) -> bench.Attempt:
+def crash(scenario: Scenario, time_limit: float, rng: np.random.Generator) -> Attempt:
     raise ZeroDivisionError("planner bug")
 
 
@@ -117,7 +129,7 @@ def test_lower_bounds_equal_plain_bfs(
     case: tuple[np.ndarray, list[tuple[tuple[int, int], tuple[int, int]]]],
 ) -> None:
     free, pairs = case
-    got = bench.lower_bounds(free, pairs).tolist()
+    got = lower_bounds(free, pairs).tolist()
     assert got == [bfs(free, s, g) for s, g in pairs]
 
 
@@ -127,13 +139,13 @@ def test_grid_trajectory_and_figures() -> None:
     graph = GridGraph.from_free(free)
     # robot 0 waits one step, then walks two cells; robot 1 stays on its goal
     paths = np.array([[0, 3], [0, 3], [1, 3], [2, 3], [2, 3]])
-    traj = bench.grid_trajectory(s, graph, paths)
+    traj = grid_trajectory(s, graph, paths)
     assert traj.tracks["0"].times.tolist() == [0.0, 1.0, 2.0, 3.0]  # trailing wait dropped
     assert traj.tracks["0"].xy[:, 0].tolist() == [0.0, 0.0, 20.0, 40.0]
     assert traj.tracks["1"].times.tolist() == [0.0]
-    assert bench.arrival_times(s, traj) == {"0": 3.0, "1": 0.0}
+    assert arrival_times(s, traj) == {"0": 3.0, "1": 0.0}
     assert (
-        bench.kei18_solution(s, traj)
+        kei18_solution(s, traj)
         == "0:(0,0),(3,0),\n1:(0,0),(3,0),\n2:(1,0),(3,0),\n3:(2,0),(3,0),\n"
     )
     # leaving the goal and coming back: the arrival is the final one
@@ -141,11 +153,11 @@ def test_grid_trajectory_and_figures() -> None:
         {"0": Track("0", [0, 1, 2, 3], [(40, 0), (40, 0), (20, 0), (40, 0)]), "1": traj.tracks["1"]}
     )
     s2 = grid_to_scenario(free, [((2, 0), (2, 0)), ((3, 0), (3, 0))])
-    assert bench.arrival_times(s2, back)["0"] == 3.0
+    assert arrival_times(s2, back)["0"] == 3.0
     # not ending on the goal: no arrival; off the cell corners: no Kei18 text
     off = Trajectory({"0": Track("0", [0, 1.5], [(0, 0), (30, 0)]), "1": traj.tracks["1"]})
-    assert bench.arrival_times(s, off)["0"] is None
-    assert bench.kei18_solution(s, off) is None
+    assert arrival_times(s, off)["0"] is None
+    assert kei18_solution(s, off) is None
 
 
 # ---------------------------------------------------------------------------------------------
@@ -154,39 +166,39 @@ def test_grid_trajectory_and_figures() -> None:
 
 def test_make_specs(tmp_path: Path) -> None:
     m, sc = write_instance(tmp_path)
-    specs = bench.make_specs([m], agents=[2, 4], planners=["lacam", "prioritized"], time_limit=3)
+    specs = make_specs([m], agents=[2, 4], planners=["lacam", "prioritized"], time_limit=3)
     assert [(s.scen_name, s.agents, s.planner) for s in specs] == [
         ("empty-8-8-random-1", 2, "lacam"),
         ("empty-8-8-random-1", 2, "prioritized"),
         ("empty-8-8-random-1", 4, "lacam"),
         ("empty-8-8-random-1", 4, "prioritized"),
     ]
-    assert bench.make_specs([m], scens=[sc], agents=[1], planners=["hybrid"], time_limit=1)[
+    assert make_specs([m], scens=[sc], agents=[1], planners=["hybrid"], time_limit=1)[
         0
     ].scen_path == str(sc)
     with pytest.raises(RobomoveError, match="unknown planner 'astar'"):
-        bench.make_specs([m], agents=[1], planners=["astar"], time_limit=1)
+        make_specs([m], agents=[1], planners=["astar"], time_limit=1)
     with pytest.raises(RobomoveError, match="no such scenario file"):
-        bench.make_specs([m], scen_ids=[2], agents=[1], planners=["lacam"], time_limit=1)
+        make_specs([m], scen_ids=[2], agents=[1], planners=["lacam"], time_limit=1)
     with pytest.raises(RobomoveError, match="no such map file"):
-        bench.make_specs([tmp_path / "nope.map"], agents=[1], planners=["lacam"], time_limit=1)
+        make_specs([tmp_path / "nope.map"], agents=[1], planners=["lacam"], time_limit=1)
 
 
-def fake_runner(spec: bench.RunSpec) -> bench.RunRecord:
+def fake_runner(spec: RunSpec) -> Measurement:
     """An in-process runner for the plumbing: solved for even agent counts, crashes on 3."""
     if spec.agents == 3:
         raise RuntimeError("worker lost")
-    record = bench.RunRecord.for_spec(spec, "solved" if spec.agents % 2 == 0 else "timeout")
+    record = Measurement.for_spec(spec, "solved" if spec.agents % 2 == 0 else "timeout")
     record.seconds = spec.agents / 10
     return record
 
 
 def test_run_sweep_keeps_spec_order_and_reports_failures(tmp_path: Path) -> None:
     m, _ = write_instance(tmp_path)
-    specs = bench.make_specs([m], agents=[1, 2, 3, 4], planners=["lacam"], time_limit=1)
+    specs = make_specs([m], agents=[1, 2, 3, 4], planners=["lacam"], time_limit=1)
     seen: list[int] = []
     with ThreadPoolExecutor(max_workers=3) as ex:
-        records = bench.run_sweep(
+        records = run_sweep(
             specs, ex, runner=fake_runner, on_result=lambda r: seen.append(r.agents)
         )
     assert sorted(seen) == [1, 2, 3, 4]
@@ -201,15 +213,15 @@ def test_run_sweep_keeps_spec_order_and_reports_failures(tmp_path: Path) -> None
 
 def test_csv_and_plot(tmp_path: Path) -> None:
     m, _ = write_instance(tmp_path)
-    specs = bench.make_specs([m], agents=[2, 4, 6], planners=["lacam", "hybrid"], time_limit=1)
+    specs = make_specs([m], agents=[2, 4, 6], planners=["lacam", "hybrid"], time_limit=1)
     with ThreadPoolExecutor(max_workers=2) as ex:
-        records = bench.run_sweep(specs, ex, runner=fake_runner)
+        records = run_sweep(specs, ex, runner=fake_runner)
     records[0].sum_of_costs, records[0].lower_bound, records[0].soc_over_lb = 12.0, 10, 1.2
     records[0].message = 'a "quoted", message'
     out = tmp_path / "runs.csv"
-    bench.write_csv(out, records)
-    rows = bench.read_csv(out)
-    assert list(rows[0]) == list(bench.CSV_FIELDS)
+    write_csv(out, records)
+    rows = read_csv(out)
+    assert list(rows[0]) == list(CSV_FIELDS)
     assert [(r["agents"], r["planner"], r["status"]) for r in rows] == [
         ("2", "lacam", "solved"),
         ("2", "hybrid", "solved"),
@@ -220,22 +232,22 @@ def test_csv_and_plot(tmp_path: Path) -> None:
     ]
     assert rows[0]["sum_of_costs"] == "12" and rows[0]["soc_over_lb"] == "1.2"
     assert rows[0]["message"] == 'a "quoted", message' and rows[1]["sum_of_costs"] == ""
-    again = bench.read_records(out)
+    again = read_records(out)
     assert [r.csv_row() for r in again] == [r.csv_row() for r in records]
     bad = tmp_path / "bad.csv"
     bad.write_text("map,status\nx,maybe\n", encoding="utf-8")
     with pytest.raises(RobomoveError, match="row 2 is not a robomove bench row"):
-        bench.read_records(bad)
-    summary = bench.summarize(records)
+        read_records(bad)
+    summary = summarize(records)
     assert [p.success_rate for p in summary["empty-8-8"]["lacam"]] == [1.0, 1.0, 1.0]
     png = tmp_path / "plot.png"
-    bench.write_plot(png, records)
+    write_plot(png, records)
     from PIL import Image
 
     with Image.open(png) as img:
         assert img.format == "PNG" and img.size[0] == 880
         colors = {c for _, c in img.convert("RGB").getcolors(1 << 20) or []}
-    assert bench.PLOT_COLORS[0] in colors and bench.PLOT_COLORS[1] in colors
+    assert PLOT_COLORS[0] in colors and PLOT_COLORS[1] in colors
 
 
 # ---------------------------------------------------------------------------------------------
@@ -245,14 +257,14 @@ def test_csv_and_plot(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_claimed_solutions_are_checked(tmp_path: Path, importable_tests: None) -> None:
     m, _sc = write_instance(tmp_path, agents=4)
-    specs = bench.make_specs(
+    specs = make_specs(
         [m],
         agents=[4],
         planners=["test_bench:stay_put", "test_bench:teleport", "test_bench:crash"],
         time_limit=5,
     )
     with ThreadPoolExecutor(max_workers=3) as ex:
-        stay, tele, boom = bench.run_sweep(specs, ex)
+        stay, tele, boom = run_sweep(specs, ex)
     assert stay.status == "invalid" and "do not end on their goals" in stay.message
     assert tele.status == "invalid" and tele.violations and "violations" in tele.message
     assert boom.status == "error" and "ZeroDivisionError: planner bug" in boom.message
@@ -316,7 +328,7 @@ def test_bench_cli_process_pool(tmp_path: Path, capsys: pytest.CaptureFixture[st
     # the runs read back: the same table, merged CSV
     merged = tmp_path / "merged.csv"
     assert main(["bench", "--from-csv", str(out), str(out), "--csv", str(merged)]) == 0
-    assert len(bench.read_records(merged)) == 8
+    assert len(read_records(merged)) == 8
     assert "summary over scenario files" in capsys.readouterr().out
     assert main(["bench", str(m), "--from-csv", str(out)]) == 2
     assert main(["bench", str(m), "--csv", str(tmp_path / "no" / "such.csv")]) == 2
@@ -329,14 +341,14 @@ def test_bench_on_dask_local_cluster(tmp_path: Path) -> None:
     from dask.distributed import Client, LocalCluster
 
     m, _ = write_instance(tmp_path, agents=4)
-    specs = bench.make_specs([m], agents=[2, 4], planners=["grid-lacam"], time_limit=5)
+    specs = make_specs([m], agents=[2, 4], planners=["grid-lacam"], time_limit=5)
     out = tmp_path / "dask.csv"
     with LocalCluster(
         n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
     ) as cluster:
         with Client(cluster) as client:
-            records = bench.run_sweep(specs, client.get_executor(pure=False))
-        bench.write_csv(out, records)
+            records = run_sweep(specs, client.get_executor(pure=False))
+        write_csv(out, records)
         check_csv(out, ["grid-lacam"], [2, 4])
         cli_out = tmp_path / "dask-cli.csv"
         args = ["bench", str(m), "-p", "lacam", "-a", "2,4", "-t", "5", "--csv", str(cli_out)]
@@ -344,22 +356,22 @@ def test_bench_on_dask_local_cluster(tmp_path: Path) -> None:
     check_csv(cli_out, ["lacam"], [2, 4])
     with (
         pytest.raises(RobomoveError, match="cannot reach the Dask scheduler"),
-        bench.dask_executor("tcp://127.0.0.1:9", connect_timeout=0.5),
+        dask_executor("tcp://127.0.0.1:9", connect_timeout=0.5),
     ):
         pass
 
 
 def test_process_pool_executor_directly(tmp_path: Path) -> None:
     m, _ = write_instance(tmp_path, agents=2)
-    specs = bench.make_specs([m], agents=[2], planners=["grid-lacam"], time_limit=5)
+    specs = make_specs([m], agents=[2], planners=["grid-lacam"], time_limit=5)
     with ProcessPoolExecutor(max_workers=1) as ex:
-        (record,) = bench.run_sweep(specs, ex)
+        (record,) = run_sweep(specs, ex)
     assert record.status == "solved", record.message
 
 
 def test_import_cli_round_trip(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from robomove.benchmark.mapimport import import_movingai
     from robomove.dsl import parse
-    from robomove.mapimport import import_movingai
 
     m, sc = write_instance(tmp_path, agents=5)
     assert main(["import", str(m), "--scen", str(sc), "--agents", "3"]) == 0
@@ -376,54 +388,52 @@ def test_import_cli_round_trip(tmp_path: Path, capsys: pytest.CaptureFixture[str
 
 def test_memory_limit_is_reported(tmp_path: Path) -> None:
     m, _ = write_instance(tmp_path, agents=2)
-    (spec,) = bench.make_specs(
-        [m], agents=[2], planners=["lacam"], time_limit=5, memory_limit_mb=120
-    )
-    record = bench.run_isolated(spec)
+    (spec,) = make_specs([m], agents=[2], planners=["lacam"], time_limit=5, memory_limit_mb=120)
+    record = run_isolated(spec)
     assert record.status == "error" and "out of memory" in record.message
 
 
 def test_interrupted_sweep_starts_no_more_runs(tmp_path: Path) -> None:
     m, _ = write_instance(tmp_path)
-    specs = bench.make_specs([m], agents=[2, 4, 6, 8, 10, 12], planners=["lacam"], time_limit=1)
+    specs = make_specs([m], agents=[2, 4, 6, 8, 10, 12], planners=["lacam"], time_limit=1)
     started: list[int] = []
 
-    def runner(spec: bench.RunSpec) -> bench.RunRecord:
+    def runner(spec: RunSpec) -> Measurement:
         started.append(spec.agents)
         time.sleep(0.05)  # long enough for the main thread to see the first result
-        return bench.RunRecord.for_spec(spec, "solved")
+        return Measurement.for_spec(spec, "solved")
 
-    def stop(record: bench.RunRecord) -> None:
+    def stop(record: Measurement) -> None:
         raise KeyboardInterrupt
 
     with ThreadPoolExecutor(max_workers=1) as ex, pytest.raises(KeyboardInterrupt):
-        bench.run_sweep(specs, ex, runner=runner, on_result=stop)
+        run_sweep(specs, ex, runner=runner, on_result=stop)
     assert len(started) < len(specs)
 
 
 def test_hybrid_runs_report_their_first_plan_and_old_csv_files_still_read(tmp_path: Path) -> None:
     m, sc = write_instance(tmp_path, agents=6)
-    (spec,) = bench.make_specs([m], scens=[sc], agents=[6], planners=["hybrid"], time_limit=5)
-    record = bench.run_spec(spec)
+    (spec,) = make_specs([m], scens=[sc], agents=[6], planners=["hybrid"], time_limit=5)
+    record = run_spec(spec)
     assert record.status == "solved", record.message
     assert record.first_seconds is not None and record.seconds is not None
     assert 0.0 < record.first_seconds <= record.seconds
     assert record.first_soc_over_lb is not None and record.soc_over_lb is not None
     assert record.first_soc_over_lb >= record.soc_over_lb >= 1.0
     out = tmp_path / "runs.csv"
-    bench.write_csv(out, [record])
-    (again,) = bench.read_records(out)
+    write_csv(out, [record])
+    (again,) = read_records(out)
     assert again.first_seconds == pytest.approx(record.first_seconds, rel=1e-5)
     # a file written before the first_* columns existed
     old = tmp_path / "old.csv"
     with out.open(encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
-    fields = [f for f in bench.CSV_FIELDS if not f.startswith("first_")]
+    fields = [f for f in CSV_FIELDS if not f.startswith("first_")]
     with old.open("w", encoding="utf-8", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)
-    (legacy,) = bench.read_records(old)
+    (legacy,) = read_records(old)
     assert legacy.first_seconds is None and legacy.status == "solved"
 
 
@@ -432,31 +442,29 @@ def test_half_cell_robots_play_by_the_standard_rules(tmp_path: Path) -> None:
     """With --robot-fill 0.5 (cells twice the robot's side) the grid solver may let robots follow
     each other around corners, and the checker agrees that this is safe for robots of that
     size, while the same motion by robots that fill their cells collides."""
-    from robomove.mapimport import import_movingai, scenario_cells, scenario_free
+    from robomove.benchmark.mapimport import import_movingai, scenario_cells, scenario_free
     from robomove.verify import verify
 
     m, sc = write_instance(tmp_path, agents=40)
     half = import_movingai(m, sc, agents=40, robot_size=20.0, cell=40.0)
-    attempt = bench.plan_on_grid("grid-lacam")(half, 10.0, np.random.default_rng(0))
+    attempt = plan_on_grid("grid-lacam")(half, 10.0, np.random.default_rng(0))
     assert attempt.status == "solved" and attempt.trajectory is not None
     assert verify(half, attempt.trajectory) == []
     full = grid_to_scenario(scenario_free(half), scenario_cells(half), robot_size=40.0)
     assert verify(full, attempt.trajectory) != []
 
-    specs = bench.make_specs(
+    specs = make_specs(
         [m], scens=[sc], agents=[40], planners=["hybrid"], time_limit=10, robot_fill=0.5
     )
-    (record,) = [bench.run_spec(spec) for spec in specs]
+    (record,) = [run_spec(spec) for spec in specs]
     assert record.status == "solved", record.message
     assert record.robot_fill == 0.5 and record.soc_over_lb is not None
     out = tmp_path / "runs.csv"
-    bench.write_csv(out, [record])
-    (again,) = bench.read_records(out)
+    write_csv(out, [record])
+    (again,) = read_records(out)
     assert again.robot_fill == 0.5 and again.sum_of_costs == record.sum_of_costs
     with pytest.raises(RobomoveError, match="fill"):
-        bench.make_specs(
-            [m], scens=[sc], agents=[4], planners=["hybrid"], time_limit=1, robot_fill=0
-        )
+        make_specs([m], scens=[sc], agents=[4], planners=["hybrid"], time_limit=1, robot_fill=0)
 
 
 def test_import_names_a_bad_fill(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from shipped_data import MOVINGAI
 from strategies_mapf import small_grid_graphs
 
-from robomove import movingai
+from robomove.benchmark import movingai
 from robomove.errors import PlanningError
 from robomove.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
 from robomove.planners.lacam import LacamOptions, _Search, solve_lacam, sum_of_costs

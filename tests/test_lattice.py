@@ -251,7 +251,7 @@ def test_a_block_raised_over_a_goal_makes_that_robot_infeasible_not_the_run_an_e
 
 @pytest.mark.slow
 def test_hybrid_refines_its_first_plan_and_reports_both() -> None:
-    from robomove.mapimport import import_movingai
+    from robomove.benchmark.mapimport import import_movingai
     from robomove.planners.lattice import HybridPlanner
 
     sc = import_movingai(

@@ -10,8 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shipped_data import MOVINGAI
 
-from robomove.errors import InputFormatError, RobomoveError
-from robomove.mapimport import (
+from robomove.benchmark.mapimport import (
     grid_to_scenario,
     import_movingai,
     merge_rectangles,
@@ -19,6 +18,7 @@ from robomove.mapimport import (
     scenario_cells,
     scenario_free,
 )
+from robomove.errors import InputFormatError, RobomoveError
 
 
 def write_map(path: Path, rows: list[str]) -> Path:
@@ -166,7 +166,7 @@ def test_import_files(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("name", ["random-32-32-10", "den520d", "warehouse-10-20-10-2-1"])
 def test_import_shipped_maps(name: str) -> None:
-    from robomove import movingai
+    from robomove.benchmark import movingai
 
     grid = movingai.read_map(MOVINGAI / f"{name}.map")
     s = import_movingai(MOVINGAI / f"{name}.map", MOVINGAI / f"{name}-random-1.scen", agents=50)
@@ -229,8 +229,8 @@ def test_round_trip_parse_plan_check(tmp_path: Path) -> None:
 
 
 def test_agent_errors_name_the_scenario_file() -> None:
-    from robomove import movingai
-    from robomove.mapimport import movingai_to_scenario
+    from robomove.benchmark import movingai
+    from robomove.benchmark.mapimport import movingai_to_scenario
 
     grid = movingai.parse_map("type octile\nheight 1\nwidth 3\nmap\n..@\n", name="tiny.map")
     scen = movingai.parse_scen(

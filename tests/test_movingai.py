@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from shipped_data import MOVINGAI
 
-from robomove import movingai
+from robomove.benchmark import movingai
 from robomove.errors import InputFormatError, RobomoveError
 
 SHIPPED = {

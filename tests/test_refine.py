@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from shipped_data import MOVINGAI
 from strategies_mapf import small_grid_graphs
 
-from robomove import movingai
+from robomove.benchmark import movingai
 from robomove.distances import distance_table
 from robomove.errors import PlanningError
 from robomove.graph import GridGraph, fast_plan_violations, plan_violations, step_violations

@@ -36,11 +36,11 @@ from hypothesis import strategies as st
 from shipped_data import MOVINGAI
 from strategies_mapf import Generated, random_walk_plan, solvable_scenarios
 
+from robomove.benchmark.mapimport import movingai_to_scenario
+from robomove.benchmark.movingai import read_map, read_scen
 from robomove.dsl import load
 from robomove.graph import GridGraph, IntArray, plan_violations, step_violations
-from robomove.mapimport import movingai_to_scenario
 from robomove.model import Robot, Scenario
-from robomove.movingai import read_map, read_scen
 from robomove.planners import get_planner
 from robomove.planners.base import PlanResult, Problem
 from robomove.planners.lacam import solve_lacam

@@ -10,13 +10,21 @@ from collections.abc import Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from contextlib import AbstractContextManager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from rich.console import Console
-
-from robomove import bench
+from robomove.benchmark.records import (
+    KNOWN_PLANNERS,
+    Measurement,
+    read_records,
+    write_csv,
+    write_solutions,
+)
 from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded, positive_number
 from robomove.errors import RobomoveError
 from robomove.fileio import atomic_write_text
+
+if TYPE_CHECKING:
+    from rich.console import Console
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -66,7 +74,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "-p",
         "--planners",
         default="hybrid",
-        help=f"comma-separated, from {', '.join(bench.KNOWN_PLANNERS)} or module:function "
+        help=f"comma-separated, from {', '.join(KNOWN_PLANNERS)} or module:function "
         "(default hybrid)",
     )
     b.add_argument(
@@ -123,8 +131,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 def _import_handler(args: argparse.Namespace) -> int:
     def go() -> int:
+        from robomove.benchmark.mapimport import import_movingai
         from robomove.fmt import format_scenario
-        from robomove.mapimport import import_movingai
 
         if not 0 < args.robot_fill <= 1:
             raise RobomoveError(f"--robot-fill must be in (0, 1], got {args.robot_fill:g}")
@@ -185,11 +193,15 @@ def _bench_handler(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from robomove.benchmark.plot import write_plot
+
     console = Console(stderr=True)
     if args.from_csv:
         if args.maps:
             raise RobomoveError("give either maps to run or --from-csv, not both")
-        records = [r for path in args.from_csv for r in bench.read_records(path)]
+        records = [r for path in args.from_csv for r in read_records(path)]
     else:
         if not args.maps:
             raise RobomoveError("give at least one MovingAI .map file (or --from-csv)")
@@ -205,15 +217,15 @@ def _bench(args: argparse.Namespace) -> int:
             console.print(f"{r.scen} x{r.agents} {r.planner}: {r.status}: {r.message}")
     if args.csv:
         with _writing(args.csv):
-            bench.write_csv(args.csv, records)
+            write_csv(args.csv, records)
         console.print(f"wrote {args.csv}")
     if args.solutions:
         with _writing(args.solutions):
-            files = bench.write_solutions(args.solutions, records)
+            files = write_solutions(args.solutions, records)
         console.print(f"wrote {len(files)} solutions to {args.solutions}")
     if args.plot:
         with _writing(args.plot):
-            bench.write_plot(args.plot, records)
+            write_plot(args.plot, records)
         console.print(f"wrote {args.plot}")
     solved = sum(r.status == "solved" for r in records)
     bad = [r for r in records if r.status in ("invalid", "error")]
@@ -221,8 +233,10 @@ def _bench(args: argparse.Namespace) -> int:
     return EXIT_PROBLEMS if bad else EXIT_OK
 
 
-def _run(args: argparse.Namespace, console: Console) -> list[bench.RunRecord]:
+def _run(args: argparse.Namespace, console: Console) -> list[Measurement]:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    from robomove.benchmark.sweep import dask_executor, make_specs, run_sweep
 
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
     if not planners:
@@ -231,7 +245,7 @@ def _run(args: argparse.Namespace, console: Console) -> list[bench.RunRecord]:
         raise RobomoveError("--workers must be at least 1")
     if not args.time_limit > 0:
         raise RobomoveError("--time-limit must be positive")
-    specs = bench.make_specs(
+    specs = make_specs(
         args.maps,
         scens=args.scen,
         scen_ids=parse_int_list(args.scen_ids, what="--scen-ids"),
@@ -248,7 +262,7 @@ def _run(args: argparse.Namespace, console: Console) -> list[bench.RunRecord]:
             raise RobomoveError(f"{target}: cannot write: its folder does not exist")
     executor_cm: AbstractContextManager[Executor]
     if args.scheduler:
-        executor_cm = bench.dask_executor(args.scheduler, workers=args.workers)
+        executor_cm = dask_executor(args.scheduler, workers=args.workers)
     else:
         executor_cm = _local_pool(args.workers)
     with (
@@ -263,20 +277,20 @@ def _run(args: argparse.Namespace, console: Console) -> list[bench.RunRecord]:
         ) as progress,
     ):
         task = progress.add_task("bench", total=len(specs))
-        finished: list[bench.RunRecord] = []
+        finished: list[Measurement] = []
 
-        def done(record: bench.RunRecord) -> None:
+        def done(record: Measurement) -> None:
             finished.append(record)
             if args.csv:  # keep what is done so far, should the sweep be interrupted
                 with _writing(args.csv):
-                    bench.write_csv(args.csv, finished)
+                    write_csv(args.csv, finished)
             progress.update(
                 task,
                 advance=1,
                 description=f"{record.scen} x{record.agents} {record.planner}: {record.status}",
             )
 
-        return bench.run_sweep(specs, executor, on_result=done)
+        return run_sweep(specs, executor, on_result=done)
 
 
 def _local_pool(workers: int) -> ProcessPoolExecutor:
@@ -291,7 +305,7 @@ def _fmt(value: float | None, digits: int = 2) -> str:
     return "" if value is None else f"{value:.{digits}f}"
 
 
-def results_table(records: Sequence[bench.RunRecord]) -> object:
+def results_table(records: Sequence[Measurement]) -> object:
     """The rich table of a sweep: one row per run (a scen column when several were used)."""
     from rich.table import Table
 
@@ -341,9 +355,11 @@ def results_table(records: Sequence[bench.RunRecord]) -> object:
     return table
 
 
-def summary_table(records: Sequence[bench.RunRecord]) -> object:
+def summary_table(records: Sequence[Measurement]) -> object:
     """Per map, planner and agent count over all scenario files: solved share and medians."""
     from rich.table import Table
+
+    from robomove.benchmark.plot import summarize
 
     table = Table(title="summary over scenario files (medians of solved runs)")
     table.add_column("map")
@@ -352,7 +368,7 @@ def summary_table(records: Sequence[bench.RunRecord]) -> object:
     table.add_column("solved", justify="right")
     table.add_column("s to 1st plan", justify="right")
     table.add_column("soc/lb", justify="right")
-    for m, by_planner in bench.summarize(records).items():
+    for m, by_planner in summarize(records).items():
         for p, points in by_planner.items():
             for pt in points:
                 table.add_row(

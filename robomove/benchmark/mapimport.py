@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from robomove import movingai
+from robomove.benchmark import movingai
 from robomove.errors import RobomoveError
 from robomove.model import DEFAULT_ROBOT_SIZE, Block, Robot, Scenario
 
@@ -226,7 +226,7 @@ def movingai_to_scenario(
     robot_size: float = DEFAULT_ROBOT_SIZE,
     cell: float | None = None,
 ) -> Scenario:
-    """The scenario of a map read by robomove.movingai and, optionally, its scen's first agents."""
+    """The scenario of a map read by movingai and, optionally, its scen's first agents."""
     title = grid.name
     pairs: list[tuple[Cell, Cell]] = []
     if scen is not None:
