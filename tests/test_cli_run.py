@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import io
-import json
 import sys
 from pathlib import Path
 
 import pytest
+from schema_check import results_json
 
 from robomove import dsl
 from robomove.cli import main
@@ -67,7 +67,7 @@ def test_json_has_the_documented_layout(tmp_path: Path, capsys: pytest.CaptureFi
     path = write(tmp_path, LANES)
     code = main(["run", path, "--json"])
     captured = capsys.readouterr()
-    data = json.loads(captured.out)
+    data = results_json(captured.out)
     assert code == 0
     assert set(data) >= RESULT_KEYS
     assert data["format"] == "robomove-results/1"
@@ -88,7 +88,7 @@ def test_deadlock_exits_1_and_reports_who_did_not_arrive(
 ) -> None:
     code = main(["run", write(tmp_path, HEAD_ON), "--planner", "paper", "--json"])
     captured = capsys.readouterr()
-    data = json.loads(captured.out)
+    data = results_json(captured.out)
     assert code == 1
     assert data["status"] == "deadlock"
     assert {r["status"] for r in data["robots"]} == {"not_arrived"}
@@ -102,7 +102,7 @@ def test_checker_violations_are_listed(tmp_path: Path, capsys: pytest.CaptureFix
     # the two-corner DC check lets A step into B (tests/test_paper.py works it out)
     text = "workspace 640 x 480\nrobot A (0,20) -> (100,20)\nrobot B (50,10) -> (50,10)\n"
     code = main(["run", write(tmp_path, text), "--planner", "paper", "--json"])
-    data = json.loads(capsys.readouterr().out)
+    data = results_json(capsys.readouterr().out)
     assert code == 1
     assert data["status"] == "collided"  # the overlap outranks the deadlock that follows
     assert data["verified"] is False
@@ -132,7 +132,7 @@ def test_trajectory_file_is_written_and_checks_clean(
 
 def test_default_file_is_the_bundled_paper_scenario(capsys: pytest.CaptureFixture[str]) -> None:
     code = main(["run", "--planner", "paper", "--json"])
-    data = json.loads(capsys.readouterr().out)
+    data = results_json(capsys.readouterr().out)
     assert data["scenario"] == "scenarios/paper.rmv"
     assert data["planner"] == "paper"
     assert code in (0, 1)
@@ -146,7 +146,7 @@ def test_standard_input(
     monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(LANES.encode())))
     code = main(["run", "-", "--json", "--seed", "3"])
     assert code == 0
-    assert json.loads(capsys.readouterr().out)["scenario"] == "<stdin>"
+    assert results_json(capsys.readouterr().out)["scenario"] == "<stdin>"
 
 
 def test_bad_scenario_exits_2_without_traceback(
@@ -176,7 +176,7 @@ def test_bad_usage_exits_2(args: list[str], capsys: pytest.CaptureFixture[str]) 
 
 def test_horizon_option_stops_the_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code = main(["run", write(tmp_path, LANES), "--horizon", "5", "--json"])
-    data = json.loads(capsys.readouterr().out)
+    data = results_json(capsys.readouterr().out)
     assert code == 1
     assert data["status"] == "incomplete"
     assert data["horizon"] == 5.0

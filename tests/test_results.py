@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rich.console import Console
+from schema_check import schema, validate_results
 
 from robomove.cli.tables import results_table, violations_table
 from robomove.model import AddRobot, Event, RemoveRobot, Robot, Scenario
@@ -99,7 +100,8 @@ def test_per_robot_figures() -> None:
 
 def test_json_layout_matches_the_contract() -> None:
     res = run()
-    data = json.loads(json.dumps(res.to_json()))
+    data = validate_results(json.loads(json.dumps(res.to_json())))
+    assert set(data) == set(schema()["required"])  # every key, always
     for key in (
         "format",
         "scenario",
@@ -210,6 +212,7 @@ def test_figures_are_consistent(steps) -> None:
     goal = (x, y)
     sc = Scenario(workspace=BOX, robots=(Robot("r", (100, 100), goal),))
     res = compute_results(sc, Trajectory({"r": track("r", *pts)}, {}, t + 5), violations=[])
+    validate_results(json.loads(json.dumps(res.to_json())))
     r = res.robots[0]
     lengths = [np.hypot(b[1] - a[1], b[2] - a[2]) for a, b in itertools.pairwise(pts)]
     assert r.distance == pytest.approx(sum(lengths))
