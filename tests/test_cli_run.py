@@ -215,3 +215,36 @@ def test_an_unknown_option_gets_the_subcommands_usage(capsys: pytest.CaptureFixt
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith("usage: robomove run") and "--no-such-option" in err
+
+
+def test_the_command_table_matches_what_the_modules_register() -> None:
+    import argparse
+
+    from robomove.cli import COMMANDS, build_parser
+
+    parser = build_parser()
+    [sub] = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    registered = [(c.dest, c.help) for c in sub._choices_actions]
+    assert registered == [(name, help_line) for name, _module, help_line in COMMANDS]
+
+
+@pytest.mark.parametrize("argv", [["--version"], ["--help"], ["run", "--help"]])
+def test_version_and_help_import_no_planner_numpy_or_rich(argv: list[str]) -> None:
+    """What makes ``robomove --version`` and ``--help`` answer at once: they import none of
+    the heavy modules (the figures are in docs/benchmarks.md)."""
+    import subprocess
+
+    probe = (
+        "import sys\n"
+        "from robomove.cli import main\n"
+        "try:\n"
+        f"    main({argv!r})\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "heavy = ('numpy', 'rich', 'lark', 'PIL', 'robomove.planners', 'robomove.simulate')\n"
+        "print(sorted(m for m in sys.modules if m.startswith(heavy)))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=60
+    )
+    assert done.stdout.strip().splitlines()[-1] == "[]"
