@@ -9,6 +9,7 @@ checker's verdict, links to both pictures). Each file is written atomically. The
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,6 +62,7 @@ def markdown(run: Run, *, gif_name: str = "run.gif", png_name: str = "summary.pn
     lines += ["", "## Quality", ""]
     lines.append(f"- makespan: {_cell(res.makespan, ' s') or 'no robot arrived'}")
     lines.append(f"- sum of arrival times: {_cell(res.sum_of_arrival_times, ' s') or '-'}")
+    lines.append(f"- waiting, all robots: {math.fsum(r.waiting for r in res.robots):.1f} s")
     if res.plan_seconds is not None:
         lines.append(f"- planning time: {res.plan_seconds:.3f} s over {res.replans} plan(s)")
     lines.append(f"- simulated time: {res.end_time:.1f} s")

@@ -69,6 +69,7 @@ def test_markdown_content() -> None:
     assert "| robot | priority | entered (s) | arrived (s) |" in md
     assert "| 2 | 0 | 0.0 |  | 70.0 | 0.5 | removed |" in md
     assert "- makespan: 12.0 s" in md
+    assert "- waiting, all robots: 4.5 s" in md  # 1 waits 4 s, 2 half a second
     assert "- planning time: 0.125 s over 1 plan(s)" in md
     # the planner's figures are said to be the last plan's, not the run's
     assert "## Figures of the planner's last plan, made at 0 s" in md
