@@ -53,16 +53,17 @@ class Run:
 
     `source` is the name the scenario is shown by (a path, ``<stdin>``); `planner_options`
     the options given to the planner (None: its default); `horizon` the one given (None: the
-    simulator's default bound). `results` carries the figures, status, failures and messages
-    every view shows, in the one robot order.
+    simulator's default bound); `seed` and `time_limit` are None for a trajectory judged
+    without being simulated here (`judge`). `results` carries the figures, status, failures
+    and messages every view shows, in the one robot order.
     """
 
     scenario: Scenario
     source: str
     planner: str
     planner_options: Mapping[str, Option]
-    seed: int
-    time_limit: float
+    seed: int | None
+    time_limit: float | None
     horizon: float | None
     trajectory: Trajectory
     violations: tuple[Violation, ...]
@@ -271,8 +272,8 @@ def judge(
     source: str | None = None,
     planner: str | None = None,
     planner_options: Mapping[str, Option] | None = None,
-    seed: int = 0,
-    time_limit: float = 60.0,
+    seed: int | None = None,
+    time_limit: float | None = None,
     horizon: float | None = None,
     simulated: str = "solved",
     used_horizon: float = math.inf,

@@ -572,7 +572,9 @@ def test_cli_clean_and_dirty(tmp_path, capsys) -> None:
     assert main(["verify", sc, tr]) == 1
     assert "robot-wall" in capsys.readouterr().out
     assert main(["verify", sc, tr, "--json"]) == 1
-    data = json.loads(capsys.readouterr().out)
+    from schema_check import validate_verification
+
+    data = validate_verification(json.loads(capsys.readouterr().out))
     assert data["verified"] is False
     assert data["violations"][0]["kind"] == "robot-wall"
     assert data["violations"][0]["subjects"] == ["a", "w"]
