@@ -63,6 +63,7 @@ def test_rectangles_partition_the_blocked_cells(cells: list[list[bool]]) -> None
     assert len(rects) <= runs
 
 
+@pytest.mark.slow
 @given(grids, st.sampled_from([10.0, 20.0, 32.0]), st.sampled_from([1.0, 0.75, 0.5, 0.4]))
 @settings(max_examples=60)
 def test_imported_lattice_is_the_grid(cells: list[list[bool]], size: float, fill: float) -> None:

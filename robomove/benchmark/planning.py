@@ -49,9 +49,11 @@ def plan_with_simulator(name: str) -> PlanFunction:
         from robomove.simulate import simulate
 
         outcome = simulate(scenario, get_planner(name), time_limit=time_limit, rng=rng)
-        notes = list(outcome.messages[-2:])
-        if "path" in outcome.stats:
-            notes.insert(0, f"path {outcome.stats['path']}")
+        notes = [f"path {outcome.stats['path']}"] if "path" in outcome.stats else []
+        if outcome.planner_messages:  # the last plan's word, then the run's last fact
+            at, said = outcome.planner_messages[-1]
+            notes.append(f"planner at {at:g}: {said}")
+        notes += outcome.messages[-1:]
         return Attempt(
             outcome.status,
             outcome.trajectory,
