@@ -232,12 +232,10 @@ def test_every_document_the_docs_and_code_name_exists() -> None:
         for target in links:
             if not (path.parent / target).exists():
                 missing.append((path.name, target))
-        for target in re.findall(r"\bdocs/[\w.-]+\.(?:md|json)", text):
-            if not (root / target).exists():
-                missing.append((path.name, target))
-        for name in re.findall(r"(?<![\w/.-])([\w-]+\.md)\b", text):
-            # a page named alone is one of docs/ or the README; report.md is an output
-            pages = (root / "docs" / name, root / name)
-            if name != "report.md" and not any(p.exists() for p in pages):
+        pages = re.findall(r"(?<![\w.:/-])((?:[\w.-]+/)*[\w-]+\.md)\b", text)
+        for name in [*pages, *re.findall(r"\bdocs/[\w.-]+\.json", text)]:
+            # a page named alone is one of docs/; report.md (and DIR/report.md) is an output
+            where = (root / name, root / "docs" / name)
+            if not name.endswith("report.md") and not any(p.exists() for p in where):
                 missing.append((path.name, name))
     assert missing == []
