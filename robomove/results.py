@@ -280,6 +280,15 @@ def run_status(
 
     The first of RUN_STATUSES that applies; ``solved`` needs every robot arrived or removed,
     no finding, and a simulator that did not stop early.
+
+    >>> home = RobotResult("a", 0, 0.0, 5.0, 100.0, 0.0, "arrived")
+    >>> run_status([home]), run_status([home], simulated="solved")
+    ('solved', 'solved')
+    >>> clash = Violation("robot-wall", ("a", "w"), 2.0, (10.0, 10.0))
+    >>> run_status([home], [clash], simulated="solved")  # arrived, through a wall
+    'collided'
+    >>> run_status([home, RobotResult("b", 0, None, None, 0.0, 0.0, "never_entered")])
+    'incomplete'
     """
     if any(v.kind in COLLISION_KINDS for v in violations):
         return "collided"

@@ -131,51 +131,66 @@ def paper_failures(
     stats: Mapping[str, float | int | str],
     end: float,
 ) -> list[Failure]:
-    """The failures of a run of the paper's method, named after the paper's rules."""
-    out: list[Failure] = []
-    for v in violations:
-        if v.kind == "robot-robot":
-            out.append(
-                Failure(
-                    "dc-check",
-                    tuple(v.subjects),
-                    v.time,
-                    f"the DC check let robots {_names(v.subjects)} overlap, first at "
-                    f"{v.time:.2f} s (it tests two corners of the other robot only)",
-                )
-            )
-        elif v.kind in ("robot-wall", "robot-block", "outside-workspace"):
-            robot, *what = v.subjects
-            where = f"{v.kind.removeprefix('robot-')} {_names(what)}".strip()
-            if v.kind == "outside-workspace":
-                where = "the workspace's edge"
-            out.append(
-                Failure(
-                    "virtual-path",
-                    (robot,),
-                    v.time,
-                    f"robot {robot} ran into {where} at {v.time:.2f} s: its virtual path "
-                    "did not lead it around the line",
-                )
-            )
-        else:
-            out.extend(basic_failures((), (v,), end))
-    missing = tuple(r.name for r in robots if r.status == "not_arrived")
-    stuck_at = stats.get("deadlock_at")
-    # the last plan's deadlock counts only when the run lasted until it
-    if missing and isinstance(stuck_at, int | float) and stuck_at <= end + EPS:
-        out.append(
-            Failure(
-                "deadlock",
-                missing,
-                float(stuck_at),
-                f"deadlock at {float(stuck_at):g} s: the DC check stops every step of "
-                f"{_names(missing)}",
-            )
-        )
+    """The failures of a run of the paper's method, named after the paper's rules: each
+    checker finding as the rule that let it happen, then the deadlock, then the rest."""
+    out = [_paper_finding(v, end) for v in violations]
+    deadlock = _paper_deadlock(robots, stats, end)
+    if deadlock is not None:
+        out.append(deadlock)
         robots = [r for r in robots if r.status != "not_arrived"]  # explained by the deadlock
     out.extend(basic_failures(robots, (), end))
     return out
+
+
+def _paper_finding(v: Violation, end: float) -> Failure:
+    """A checker finding in a run of the paper's method, as the rule that let it happen: the
+    DC check (robots overlap) or the virtual path (a robot meets a line)."""
+    if v.kind == "robot-robot":
+        return Failure(
+            "dc-check",
+            tuple(v.subjects),
+            v.time,
+            f"the DC check let robots {_names(v.subjects)} overlap, first at {v.time:.2f} s "
+            "(it tests two corners of the other robot only)",
+        )
+    if v.kind in ("robot-wall", "robot-block", "outside-workspace"):
+        robot, *what = v.subjects
+        where = f"{v.kind.removeprefix('robot-')} {_names(what)}"
+        if v.kind == "outside-workspace":
+            where = "the workspace's edge"
+        return Failure(
+            "virtual-path",
+            (robot,),
+            v.time,
+            f"robot {robot} ran into {where} at {v.time:.2f} s: its virtual path did not lead "
+            "it around the line",
+        )
+    [failure] = basic_failures((), (v,), end)
+    return failure
+
+
+def _paper_deadlock(
+    robots: Sequence[RobotResult], stats: Mapping[str, float | int | str], end: float
+) -> Failure | None:
+    """The last plan's deadlock, when the run lasted until it; it names the robots that did
+    not arrive (every robot that had not arrived was stopped by the DC check).
+
+    >>> stuck = [RobotResult("a", 0, 0.0, None, 80.0, 1.0, "not_arrived")]
+    >>> _paper_deadlock(stuck, {"deadlock_at": 5.0}, 5.0).robots
+    ('a',)
+    >>> _paper_deadlock(stuck, {"deadlock_at": 5.0}, 3.0) is None  # foreseen after the end
+    True
+    """
+    missing = tuple(r.name for r in robots if r.status == "not_arrived")
+    stuck_at = stats.get("deadlock_at")
+    if not missing or not isinstance(stuck_at, int | float) or stuck_at > end + EPS:
+        return None
+    return Failure(
+        "deadlock",
+        missing,
+        float(stuck_at),
+        f"deadlock at {float(stuck_at):g} s: the DC check stops every step of {_names(missing)}",
+    )
 
 
 FailureNamer = Callable[
