@@ -118,6 +118,13 @@ def test_exit_code_is_0_only_when_solved(
     assert code == (0 if status == "solved" else 1)
 
 
+def test_a_run_out_of_computing_time_is_timeout_and_names_the_limit() -> None:
+    run = execute(dsl.parse(HEAD_ON), planner="lacam", time_limit=1e-9)
+    assert run.status == "timeout"
+    [failure] = run.results.failures
+    assert failure.rule == "time-limit" and failure.robots == ("A", "B")
+
+
 # --------------------------------------------------------------------------- messages
 
 
