@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import io
-import json
 import sys
 from pathlib import Path
 
 import pytest
+from schema_check import results_json
 
 from robomove import dsl
 from robomove.cli import main
@@ -59,22 +59,22 @@ def test_lanes_are_solved_and_verified(tmp_path: Path, capsys: pytest.CaptureFix
         assert word in out
     assert "verified" in out
     assert "planner paper" in out
-    # b has the higher priority: it is listed first
-    assert out.index("│ b") < out.index("│ a")
+    # declaration order, whatever the priorities (b has the highest)
+    assert out.index("│ a") < out.index("│ b") < out.index("│ c")
 
 
 def test_json_has_the_documented_layout(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = write(tmp_path, LANES)
     code = main(["run", path, "--json"])
     captured = capsys.readouterr()
-    data = json.loads(captured.out)
+    data = results_json(captured.out)
     assert code == 0
     assert set(data) >= RESULT_KEYS
     assert data["format"] == "robomove-results/1"
     assert data["scenario"] == path and data["title"] == "three lanes"
     assert data["planner"] == "paper" and data["status"] == "solved"
     assert data["verified"] is True and data["violations"] == []
-    assert [r["name"] for r in data["robots"]] == ["b", "a", "c"]
+    assert [r["name"] for r in data["robots"]] == ["a", "b", "c"]
     for r in data["robots"]:
         assert set(r) >= ROBOT_KEYS
         assert r["status"] == "arrived"
@@ -88,10 +88,13 @@ def test_deadlock_exits_1_and_reports_who_did_not_arrive(
 ) -> None:
     code = main(["run", write(tmp_path, HEAD_ON), "--planner", "paper", "--json"])
     captured = capsys.readouterr()
-    data = json.loads(captured.out)
+    data = results_json(captured.out)
     assert code == 1
-    assert data["status"] == "incomplete"
+    assert data["status"] == "deadlock"
     assert {r["status"] for r in data["robots"]} == {"not_arrived"}
+    [failure] = data["failures"]
+    assert failure["rule"] == "deadlock" and failure["robots"] == ["A", "B"]
+    assert failure["time"] <= data["end_time"]
     assert "deadlock" in captured.err  # diagnostics on standard error
 
 
@@ -99,9 +102,11 @@ def test_checker_violations_are_listed(tmp_path: Path, capsys: pytest.CaptureFix
     # the two-corner DC check lets A step into B (tests/test_paper.py works it out)
     text = "workspace 640 x 480\nrobot A (0,20) -> (100,20)\nrobot B (50,10) -> (50,10)\n"
     code = main(["run", write(tmp_path, text), "--planner", "paper", "--json"])
-    data = json.loads(capsys.readouterr().out)
+    data = results_json(capsys.readouterr().out)
     assert code == 1
+    assert data["status"] == "collided"  # the overlap outranks the deadlock that follows
     assert data["verified"] is False
+    assert [f["rule"] for f in data["failures"]] == ["dc-check", "deadlock"]
     [v] = data["violations"]
     assert v["kind"] == "robot-robot" and sorted(v["subjects"]) == ["A", "B"]
     assert v["time"] == pytest.approx(1.5)
@@ -127,7 +132,7 @@ def test_trajectory_file_is_written_and_checks_clean(
 
 def test_default_file_is_the_bundled_paper_scenario(capsys: pytest.CaptureFixture[str]) -> None:
     code = main(["run", "--planner", "paper", "--json"])
-    data = json.loads(capsys.readouterr().out)
+    data = results_json(capsys.readouterr().out)
     assert data["scenario"] == "scenarios/paper.rmv"
     assert data["planner"] == "paper"
     assert code in (0, 1)
@@ -141,7 +146,7 @@ def test_standard_input(
     monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(LANES.encode())))
     code = main(["run", "-", "--json", "--seed", "3"])
     assert code == 0
-    assert json.loads(capsys.readouterr().out)["scenario"] == "<stdin>"
+    assert results_json(capsys.readouterr().out)["scenario"] == "<stdin>"
 
 
 def test_bad_scenario_exits_2_without_traceback(
@@ -171,10 +176,12 @@ def test_bad_usage_exits_2(args: list[str], capsys: pytest.CaptureFixture[str]) 
 
 def test_horizon_option_stops_the_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code = main(["run", write(tmp_path, LANES), "--horizon", "5", "--json"])
-    data = json.loads(capsys.readouterr().out)
+    data = results_json(capsys.readouterr().out)
     assert code == 1
     assert data["status"] == "incomplete"
+    assert data["horizon"] == 5.0
     assert {r["status"] for r in data["robots"]} == {"not_arrived"}
+    assert [f["rule"] for f in data["failures"]] == ["horizon"]
 
 
 def test_gif_option_writes_an_animation(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -208,3 +215,36 @@ def test_an_unknown_option_gets_the_subcommands_usage(capsys: pytest.CaptureFixt
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith("usage: robomove run") and "--no-such-option" in err
+
+
+def test_the_command_table_matches_what_the_modules_register() -> None:
+    import argparse
+
+    from robomove.cli import COMMANDS, build_parser
+
+    parser = build_parser()
+    [sub] = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    registered = [(c.dest, c.help) for c in sub._choices_actions]
+    assert registered == [(name, help_line) for name, _module, help_line in COMMANDS]
+
+
+@pytest.mark.parametrize("argv", [["--version"], ["--help"], ["run", "--help"]])
+def test_version_and_help_import_no_planner_numpy_or_rich(argv: list[str]) -> None:
+    """What makes ``robomove --version`` and ``--help`` answer at once: they import none of
+    the heavy modules (the figures are in docs/benchmarks.md)."""
+    import subprocess
+
+    probe = (
+        "import sys\n"
+        "from robomove.cli import main\n"
+        "try:\n"
+        f"    main({argv!r})\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "heavy = ('numpy', 'rich', 'lark', 'PIL', 'robomove.planners', 'robomove.simulate')\n"
+        "print(sorted(m for m in sys.modules if m.startswith(heavy)))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=60
+    )
+    assert done.stdout.strip().splitlines()[-1] == "[]"

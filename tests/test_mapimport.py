@@ -10,8 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shipped_data import MOVINGAI
 
-from robomove.errors import InputFormatError, RobomoveError
-from robomove.mapimport import (
+from robomove.benchmark.mapimport import (
     grid_to_scenario,
     import_movingai,
     merge_rectangles,
@@ -19,6 +18,7 @@ from robomove.mapimport import (
     scenario_cells,
     scenario_free,
 )
+from robomove.errors import InputFormatError, RobomoveError
 
 
 def write_map(path: Path, rows: list[str]) -> Path:
@@ -63,6 +63,7 @@ def test_rectangles_partition_the_blocked_cells(cells: list[list[bool]]) -> None
     assert len(rects) <= runs
 
 
+@pytest.mark.slow
 @given(grids, st.sampled_from([10.0, 20.0, 32.0]), st.sampled_from([1.0, 0.75, 0.5, 0.4]))
 @settings(max_examples=60)
 def test_imported_lattice_is_the_grid(cells: list[list[bool]], size: float, fill: float) -> None:
@@ -166,7 +167,7 @@ def test_import_files(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("name", ["random-32-32-10", "den520d", "warehouse-10-20-10-2-1"])
 def test_import_shipped_maps(name: str) -> None:
-    from robomove import movingai
+    from robomove.benchmark import movingai
 
     grid = movingai.read_map(MOVINGAI / f"{name}.map")
     s = import_movingai(MOVINGAI / f"{name}.map", MOVINGAI / f"{name}-random-1.scen", agents=50)
@@ -229,8 +230,8 @@ def test_round_trip_parse_plan_check(tmp_path: Path) -> None:
 
 
 def test_agent_errors_name_the_scenario_file() -> None:
-    from robomove import movingai
-    from robomove.mapimport import movingai_to_scenario
+    from robomove.benchmark import movingai
+    from robomove.benchmark.mapimport import movingai_to_scenario
 
     grid = movingai.parse_map("type octile\nheight 1\nwidth 3\nmap\n..@\n", name="tiny.map")
     scen = movingai.parse_scen(
