@@ -23,6 +23,7 @@ from robomove.model import Robot, Scenario
 from robomove.render.gif import encode_gif, frame_schedule, write_gif
 from robomove.render.raster import Rasterizer
 from robomove.render.terminal import Playback, RunInfo, TerminalView
+from robomove.results import compute_results
 from robomove.trajectory import Track, Trajectory
 
 STEP = 20.0
@@ -58,7 +59,8 @@ def bench_run(
 
 def bench_gif(frames: int, robots: int, rng: np.random.Generator) -> None:
     scenario, trajectory = bench_run(robots, rng)
-    raster = Rasterizer(scenario, trajectory, scale=1.0)
+    results = compute_results(scenario, trajectory, violations=[])
+    raster = Rasterizer(scenario, trajectory, results, scale=1.0)
     h, w = raster.static.shape
     times = np.linspace(0.0, trajectory.end_time, frames)
     t0 = time.perf_counter()
@@ -71,7 +73,7 @@ def bench_gif(frames: int, robots: int, rng: np.random.Generator) -> None:
         size = path.stat().st_size
         schedule, _ = frame_schedule(trajectory, fps=10)
         t3 = time.perf_counter()
-        write_gif(scenario, trajectory, Path(tmp) / "whole.gif", fps=10)
+        write_gif(scenario, trajectory, Path(tmp) / "whole.gif", results=results, fps=10)
         t4 = time.perf_counter()
     print(f"GIF: {frames} frames of {w} x {h} px, {robots} robots")
     print(f"  drawing frames   {t1 - t0:6.3f} s  ({frames / (t1 - t0):7.0f} frames/s)")
@@ -85,7 +87,8 @@ def bench_gif(frames: int, robots: int, rng: np.random.Generator) -> None:
 
 def bench_terminal(frames: int, robots: int, rng: np.random.Generator) -> None:
     scenario, trajectory = bench_run(robots, rng)
-    view = TerminalView(scenario, trajectory, info=RunInfo("hybrid", 0.05, "solved"))
+    results = compute_results(scenario, trajectory, violations=[])
+    view = TerminalView(scenario, trajectory, results, info=RunInfo("hybrid", 0.05, "solved"))
     playback = Playback(end_time=trajectory.end_time)
     sink = io.StringIO()
     console = Console(

@@ -21,16 +21,19 @@ from PIL import Image
 from robomove.errors import RobomoveError
 from robomove.fileio import atomic_path, atomic_write_text
 from robomove.model import Scenario
-from robomove.render.gif import GifInfo, write_gif
-from robomove.render.raster import Arrival, Rasterizer, ViolationLike, arrivals, to_rgb
+from robomove.render.gif import SUFFIXES, GifInfo, Progress, write_animation
+from robomove.render.raster import Rasterizer, to_rgb
+from robomove.render.summary import Arrival, RunSummary
+from robomove.results import Results, compute_results
 from robomove.trajectory import Trajectory
+from robomove.verify import Violation
 
 
 @dataclass
 class RunRecord:
     """One run as the views need it.
 
-    `results` is a robomove.results object (or None: arrivals are then read off the
+    `results` is a robomove.results object (or None: `run_results` computes them from the
     trajectory); `violations` the checker's findings; `checked` False when no checker ran.
     """
 
@@ -41,7 +44,7 @@ class RunRecord:
     plan_seconds: float | None = None
     stats: Mapping[str, float | int | str] = field(default_factory=dict)
     results: Any = None
-    violations: Sequence[ViolationLike] = ()
+    violations: Sequence[Violation] = ()
     checked: bool = True
     messages: Sequence[str] = ()
 
@@ -62,7 +65,21 @@ class RunRecord:
         return f"{len(self.violations)} violation(s)"
 
     def arrivals(self) -> list[Arrival]:
-        return arrivals(self.scenario, self.trajectory, self.results)
+        return list(RunSummary(self.scenario, self.trajectory, run_results(self)).arrivals)
+
+
+def run_results(record: RunRecord) -> Results:
+    """The record's results; computed from its trajectory and violations when it has none."""
+    if isinstance(record.results, Results):
+        return record.results
+    return compute_results(
+        record.scenario,
+        record.trajectory,
+        violations=list(record.violations),
+        status=record.status or None,
+        planner=record.planner or None,
+        plan_seconds=record.plan_seconds,
+    )
 
 
 @dataclass(frozen=True)
@@ -198,16 +215,10 @@ class ReportFiles:
 
 
 def write_summary_png(
-    record: RunRecord, path: str | os.PathLike[str], *, scale: float = 1.0
+    record: RunRecord, path: str | os.PathLike[str], *, scale: float | None = None
 ) -> None:
     """The final frame (every trail, start, goal and the result box) as a PNG, atomically."""
-    raster = Rasterizer(
-        record.scenario,
-        record.trajectory,
-        scale=scale,
-        results=record.results,
-        violations=record.violations,
-    )
+    raster = Rasterizer(record.scenario, record.trajectory, run_results(record), scale=scale)
     image = Image.fromarray(to_rgb(raster.summary()), "RGB")
     with atomic_path(path, suffix=".png") as tmp:
         image.save(tmp, format="PNG")
@@ -218,10 +229,14 @@ def write_report(
     folder: str | os.PathLike[str],
     *,
     fps: float = 10.0,
-    scale: float = 1.0,
+    scale: float | None = None,
     speed: float = 1.0,
+    format: str = "gif",
+    follow: str | None = None,
+    progress: Progress | None = None,
 ) -> ReportFiles:
-    """Write run.gif, summary.png and report.md into `folder` (created if missing)."""
+    """Write run.gif (run.apng, run.webp: `format`), summary.png and report.md into
+    `folder` (created if missing); `progress(done, total)` is called after each frame."""
     out = Path(folder)
     if out.exists() and not out.is_dir():
         raise RobomoveError(f"{out}: exists and is not a folder")
@@ -229,17 +244,20 @@ def write_report(
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise RobomoveError(f"{out}: cannot create the folder: {exc.strerror}") from None
-    gif, png, md = out / "run.gif", out / "summary.png", out / "report.md"
+    gif = out / f"run{SUFFIXES.get(format, '.gif')}"
+    png, md = out / "summary.png", out / "report.md"
     try:
-        info = write_gif(
+        info = write_animation(
             record.scenario,
             record.trajectory,
+            run_results(record),
             gif,
+            format=format,
             fps=fps,
             scale=scale,
             speed=speed,
-            results=record.results,
-            violations=record.violations,
+            follow=follow,
+            progress=progress,
         )
         write_summary_png(record, png, scale=scale)
         atomic_write_text(md, markdown(record, gif_name=gif.name, png_name=png.name))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,10 @@ from robomove.errors import RobomoveError
 from robomove.model import Robot, Scenario
 from robomove.render import gif as G
 from robomove.render import raster as R
+from robomove.render.gifwriter import GifWriter
+from robomove.results import Results, compute_results
 from robomove.trajectory import Track, Trajectory
+from robomove.verify import Violation
 
 RECT = ((0.0, 0.0), (200.0, 0.0), (200.0, 100.0), (0.0, 100.0))
 
@@ -31,6 +35,11 @@ def run(moves_until: float = 10.0, end: float = 10.0) -> tuple[Scenario, Traject
     tr = Trajectory(end_time=end)
     tr.tracks["0"] = Track("0", [0.0, moves_until], [[0.0, 0.0], [100.0, 0.0]])
     return sc, tr
+
+
+def res(sc: Scenario, tr: Trajectory, violations: tuple[Violation, ...] = ()) -> Results:
+    """The run's results with the given checker findings (the checker does not run)."""
+    return compute_results(sc, tr, violations=list(violations))
 
 
 def gif_blocks(data: bytes) -> tuple[bool, list[bool]]:
@@ -124,7 +133,7 @@ def test_schedule_is_monotone_and_whole_hundredths(
 def test_write_gif_frames_durations_loop_and_one_palette(tmp_path: Path) -> None:
     sc, tr = run(moves_until=3.0, end=3.0)
     out = tmp_path / "run.gif"
-    info = G.write_gif(sc, tr, out, fps=20, scale=1.0, hold=2.0)
+    info = G.write_gif(sc, tr, results=res(sc, tr), path=out, fps=20, scale=1.0, hold=2.0)
     assert info.frames == 61 and info.path == out
     with Image.open(out) as im:
         assert im.format == "GIF" and _frames(im) == 61
@@ -135,7 +144,7 @@ def test_write_gif_frames_durations_loop_and_one_palette(tmp_path: Path) -> None
     has_global, local = gif_blocks(out.read_bytes())
     assert has_global and len(local) == 61 and not any(local)
     # The colours are robomove's palette: the first frame decodes to the rasterizer's picture.
-    raster = R.Rasterizer(sc, tr, scale=1.0)
+    raster = R.Rasterizer(sc, tr, res(sc, tr), scale=1.0)
     with Image.open(out) as im:
         assert np.array_equal(np.asarray(im.convert("RGB")), R.to_rgb(raster.frame(0.0)))
 
@@ -143,8 +152,8 @@ def test_write_gif_frames_durations_loop_and_one_palette(tmp_path: Path) -> None
 def test_scale_and_min_delay(tmp_path: Path) -> None:
     sc, tr = run(moves_until=0.5, end=0.5)
     out = tmp_path / "fast.gif"
-    info = G.write_gif(sc, tr, out, fps=200, scale=2.0, hold=0.0)
-    one = R.Rasterizer(sc, tr, scale=1.0).layout
+    info = G.write_gif(sc, tr, results=res(sc, tr), path=out, fps=200, scale=2.0, hold=0.0)
+    one = R.Rasterizer(sc, tr, res(sc, tr), scale=1.0).layout
     assert info.width > 1.8 * one.width
     assert min(durations(out)) == 20
 
@@ -156,13 +165,16 @@ def test_exception_mid_write_keeps_the_old_file(
     out = tmp_path / "run.gif"
     out.write_bytes(b"old animation")
 
-    def broken_save(self: Image.Image, fp: object, *args: object, **kwargs: object) -> None:
-        Path(str(fp)).write_bytes(b"GIF89a half written")
-        raise OSError("disk full")
+    real_add = GifWriter.add
 
-    monkeypatch.setattr(Image.Image, "save", broken_save)
+    def broken_add(self: GifWriter, patch: object, delay_cs: int) -> None:
+        if self.frames == 3:
+            raise OSError("disk full")
+        real_add(self, patch, delay_cs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(GifWriter, "add", broken_add)
     with pytest.raises(OSError, match="disk full"):
-        G.write_gif(sc, tr, out)
+        G.write_gif(sc, tr, results=res(sc, tr), path=out)
     assert out.read_bytes() == b"old animation"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.gif"]
 
@@ -172,20 +184,22 @@ def test_exception_while_drawing_keeps_the_old_file(
 ) -> None:
     sc, tr = run()
     out = tmp_path / "run.gif"
-    G.write_gif(sc, tr, out, fps=5)
+    G.write_gif(sc, tr, results=res(sc, tr), path=out, fps=5)
     before = out.read_bytes()
     calls = {"n": 0}
     real = R.Rasterizer.frame
 
-    def failing(self: R.Rasterizer, t: float, out: R.Frame | None = None) -> R.Frame:
+    def failing(
+        self: R.Rasterizer, t: float, out: R.Frame | None = None, selected: str | None = None
+    ) -> R.Frame:
         calls["n"] += 1
         if calls["n"] > 5:
             raise KeyboardInterrupt
-        return real(self, t, out)
+        return real(self, t, out, selected=selected)
 
     monkeypatch.setattr(R.Rasterizer, "frame", failing)
     with pytest.raises(KeyboardInterrupt):
-        G.write_gif(sc, tr, out, fps=10)
+        G.write_gif(sc, tr, results=res(sc, tr), path=out, fps=10)
     assert out.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.gif"]
 
@@ -193,26 +207,18 @@ def test_exception_while_drawing_keeps_the_old_file(
 def test_bad_arguments_are_robomove_errors(tmp_path: Path) -> None:
     sc, tr = run()
     with pytest.raises(RobomoveError):
-        G.write_gif(sc, tr, tmp_path / "x.gif", scale=-1)
+        G.write_gif(sc, tr, results=res(sc, tr), path=tmp_path / "x.gif", scale=-1)
     with pytest.raises(RobomoveError):
-        G.write_gif(sc, tr, tmp_path / "x.gif", fps=0)
+        G.write_gif(sc, tr, results=res(sc, tr), path=tmp_path / "x.gif", fps=0)
     with pytest.raises(RobomoveError):
         G.encode_gif([], [], tmp_path / "x.gif")
 
 
 def test_flagged_robot_is_red_in_some_frame_even_when_fast(tmp_path: Path) -> None:
-    from dataclasses import dataclass
-
-    @dataclass(frozen=True)
-    class V:
-        kind: str
-        subjects: tuple[str, ...]
-        time: float
-        where: tuple[float, float]
-
     sc, tr = run(moves_until=40.0, end=40.0)
     out = tmp_path / "flag.gif"
-    G.write_gif(sc, tr, out, fps=2, speed=8.0, violations=[V("too-fast", ("0",), 13.0, (0, 0))])
+    v = Violation("too-fast", ("0",), 13.0, (0.0, 0.0))
+    G.write_gif(sc, tr, out, fps=2, speed=8.0, results=res(sc, tr, (v,)))
     red = R.PALETTE[R.FLAGGED]
     robot_red = 0
     with Image.open(out) as im:
@@ -221,3 +227,91 @@ def test_flagged_robot_is_red_in_some_frame_even_when_fast(tmp_path: Path) -> No
             rgb = np.asarray(im.convert("RGB"))
             robot_red += int(np.all(rgb == red, axis=2).sum() > 200)  # a square, not a cross
     assert robot_red >= 1
+
+
+def composited(path: Path, index: int) -> np.ndarray:
+    """Frame `index` of an animation as a viewer shows it (patches laid over), in RGB."""
+    with Image.open(path) as im:
+        im.seek(index)
+        return np.asarray(im.convert("RGB"))
+
+
+@pytest.mark.parametrize("kind", ["gif", "apng"])
+def test_patched_frames_decode_to_the_rasterizer_frames(tmp_path: Path, kind: str) -> None:
+    sc, tr = run(moves_until=3.0, end=3.0)
+    out = tmp_path / f"run.{kind}"
+    info = G.write_animation(sc, tr, res(sc, tr), out, format=kind, fps=10, scale=1.0)
+    schedule, _ = G.frame_schedule(tr, fps=10)
+    raster = R.Rasterizer(sc, tr, res(sc, tr), scale=1.0)
+    assert info.frames == len(schedule)
+    for k in (0, 1, len(schedule) // 2, len(schedule) - 1):
+        expected = R.to_rgb(raster.frame(schedule[k].time))
+        assert np.array_equal(composited(out, k), expected), k
+
+
+def test_webp_animation_has_every_frame(tmp_path: Path) -> None:
+    sc, tr = run(moves_until=1.0, end=1.0)
+    out = tmp_path / "run.webp"
+    info = G.write_animation(sc, tr, res(sc, tr), out, format="webp", fps=10, scale=1.0)
+    raster = R.Rasterizer(sc, tr, res(sc, tr), scale=1.0)
+    with Image.open(out) as im:
+        assert im.format == "WEBP" and _frames(im) == info.frames
+        im.seek(info.frames - 1)
+        last = np.asarray(im.convert("RGB"))
+    assert np.array_equal(last, R.to_rgb(raster.frame(tr.end_time)))  # lossless
+
+
+@pytest.mark.slow
+def test_a_thousand_frame_gif_holds_only_a_frame_or_two(tmp_path: Path) -> None:
+    import tracemalloc
+    import weakref
+
+    live = {"now": 0, "most": 0}
+
+    def gone() -> None:
+        live["now"] -= 1
+
+    def frames() -> Iterator[R.Frame]:
+        rng = np.random.default_rng(3)
+        for k in range(1000):
+            frame = np.full((48, 64), R.FLOOR, dtype=np.uint8)
+            frame[rng.integers(48), : k % 64] = R.WALL
+            live["now"] += 1
+            live["most"] = max(live["most"], live["now"])
+            weakref.finalize(frame, gone)
+            yield frame
+
+    tracemalloc.start()
+    try:
+        count = G.encode_gif(frames(), [20] * 1000, tmp_path / "long.gif")
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert count == 1000
+    assert live["most"] <= 2  # the frame being encoded and the one the generator is making
+    assert peak < 50 * 48 * 64  # a few frames' worth, not a thousand
+    with Image.open(tmp_path / "long.gif") as im:
+        assert _frames(im) == 1000
+
+
+def test_identical_frames_still_get_their_own_delay(tmp_path: Path) -> None:
+    frame = np.full((10, 12), R.FLOOR, dtype=np.uint8)
+    out = tmp_path / "still.gif"
+    G.encode_gif([frame, frame, frame], [100, 200, 300], out)
+    assert durations(out) == [100, 200, 300]
+    assert np.array_equal(composited(out, 2), R.to_rgb(frame))
+
+
+def test_progress_is_reported_after_every_frame(tmp_path: Path) -> None:
+    sc, tr = run(moves_until=1.0, end=1.0)
+    seen: list[tuple[int, int]] = []
+    info = G.write_animation(
+        sc, tr, res(sc, tr), tmp_path / "p.gif", fps=10, progress=lambda d, n: seen.append((d, n))
+    )
+    assert seen == [(k, info.frames) for k in range(1, info.frames + 1)]
+
+
+def test_following_an_unknown_robot_is_an_error(tmp_path: Path) -> None:
+    sc, tr = run()
+    with pytest.raises(RobomoveError, match="no robot 'x'"):
+        G.write_animation(sc, tr, res(sc, tr), tmp_path / "f.gif", follow="x")

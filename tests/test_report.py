@@ -11,7 +11,7 @@ from PIL import Image
 from robomove.errors import RobomoveError
 from robomove.model import Robot, Scenario
 from robomove.render import raster as R
-from robomove.report import RunRecord, markdown, quality, robot_rows, write_report
+from robomove.report import RunRecord, markdown, quality, robot_rows, run_results, write_report
 from robomove.results import Results, RobotResult
 from robomove.trajectory import Track, Trajectory
 from robomove.verify import Violation
@@ -88,7 +88,7 @@ def test_write_report_writes_three_files(tmp_path: Path) -> None:
     assert files.gif.is_file() and files.png.is_file() and files.markdown.is_file()
     with Image.open(files.gif) as im:
         assert _frames(im) == files.gif_info.frames > 10
-    raster = R.Rasterizer(rec.scenario, rec.trajectory, scale=1.0)
+    raster = R.Rasterizer(rec.scenario, rec.trajectory, run_results(rec), scale=1.0)
     with Image.open(files.png) as im:
         assert im.format == "PNG"
         picture = np.asarray(im.convert("RGB"))

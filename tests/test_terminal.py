@@ -21,6 +21,7 @@ from robomove.render.terminal import (
     RunInfo,
     TerminalView,
 )
+from robomove.results import Results, compute_results
 from robomove.trajectory import Track, Trajectory
 from robomove.verify import Violation
 
@@ -41,6 +42,11 @@ def make_run() -> tuple[Scenario, Trajectory]:
     tr.tracks["0"] = Track("0", [0.0, 14.0], [[20.0, 20.0], [300.0, 20.0]])
     tr.tracks["7"] = Track("7", [0.0, 4.0], [[20.0, 150.0], [100.0, 150.0]])
     return sc, tr
+
+
+def res(sc: Scenario, tr: Trajectory, violations: tuple[Violation, ...] = ()) -> Results:
+    """The run's results with the given checker findings (the checker does not run)."""
+    return compute_results(sc, tr, violations=list(violations))
 
 
 def render(
@@ -85,7 +91,7 @@ def test_canvas_pads_an_odd_height_and_measures_its_width() -> None:
 
 def test_standard_colours_have_no_truecolor_codes() -> None:
     sc, tr = make_run()
-    view = TerminalView(sc, tr)
+    view = TerminalView(sc, tr, res(sc, tr))
     text = render(view.screen(Playback(16.0), 80, 20), 80, 20, "standard")
     assert "38;2;" not in text and "48;2;" not in text
     assert UPPER_HALF in text
@@ -93,7 +99,7 @@ def test_standard_colours_have_no_truecolor_codes() -> None:
 
 def test_screen_fits_the_console_and_fills_the_results_in() -> None:
     sc, tr = make_run()
-    view = TerminalView(sc, tr, info=RunInfo("hybrid", 0.25, "solved"))
+    view = TerminalView(sc, tr, res(sc, tr), info=RunInfo("hybrid", 0.25, "solved"))
     early = plain(render(view.screen(Playback(16.0, time=2.0), 100, 24), 100, 24))
     assert 0 < len(early) <= 24
     assert all(len(line) <= 100 for line in early)
@@ -113,7 +119,7 @@ def test_screen_fits_the_console_and_fills_the_results_in() -> None:
 
 def test_canvas_shows_the_robot_colour_where_it_is() -> None:
     sc, tr = make_run()
-    view = TerminalView(sc, tr)
+    view = TerminalView(sc, tr, res(sc, tr))
     raster = view.raster_for(60, 15)
     frame = raster.frame(0.0)
     c, r = raster.layout.to_px(30.0, 30.0)  # inside robot 0's square at t = 0
@@ -126,7 +132,7 @@ def test_canvas_shows_the_robot_colour_where_it_is() -> None:
 def test_violations_in_the_panel() -> None:
     sc, tr = make_run()
     v = Violation("robot-robot", ("0", "7"), 3.0, (0.0, 0.0))
-    view = TerminalView(sc, tr, violations=[v])
+    view = TerminalView(sc, tr, res(sc, tr, (v,)))
     text = "\n".join(plain(render(view.screen(Playback(16.0, time=3.2), 100, 30), 100, 30)))
     assert "checker: 1 violation(s)" in text
     assert "robot-robot 0, 7 at 3.0 s" in text
@@ -134,7 +140,7 @@ def test_violations_in_the_panel() -> None:
 
 def test_rasterizer_rebuilt_only_on_resize() -> None:
     sc, tr = make_run()
-    view = TerminalView(sc, tr)
+    view = TerminalView(sc, tr, res(sc, tr))
     a = view.raster_for(80, 20)
     assert view.raster_for(80, 20) is a
     b = view.raster_for(120, 40)
@@ -180,3 +186,95 @@ def test_speed_stays_on_the_ladder_and_time_in_range(keys: list[str]) -> None:
         pb.advance(0.4)
         assert pb.speed in SPEEDS
         assert 0.0 <= pb.time <= 3.0
+
+
+def crowd(n: int) -> tuple[Scenario, Trajectory]:
+    """`n` robots on a 1200 x 800 floor, robot i arriving at time i / 10 + 1."""
+    robots, tracks = [], {}
+    for i in range(n):
+        x, y = 20.0 * (i % 50), 40.0 * (i // 50)
+        robots.append(Robot(str(i), (x, y), (x + 20.0, y)))
+        tracks[str(i)] = Track(str(i), [0.0, 1.0 + i / 10], [[x, y], [x + 20.0, y]])
+    ws = ((0.0, 0.0), (1200.0, 0.0), (1200.0, 800.0), (0.0, 800.0))
+    return Scenario(workspace=ws, robots=tuple(robots)), Trajectory(tracks, {}, 2.0 + n / 10)
+
+
+def test_panel_height_does_not_depend_on_the_robot_count() -> None:
+    heights = []
+    for n in (60, 600):
+        sc, tr = crowd(n)
+        view = TerminalView(sc, tr, res(sc, tr))
+        pb = view.playback()
+        pb.time = 3.0
+        lines = plain(render(view.panel(pb, height=40), 36, 200))
+        heights.append(len(lines))
+        joined = "\n".join(lines)
+        assert f"arrived 21 of {n}" in joined and "latest" in joined and "slowest" in joined
+    assert heights[0] == heights[1] <= 40
+
+
+def test_screen_of_many_robots_fits_the_console() -> None:
+    sc, tr = crowd(300)
+    view = TerminalView(sc, tr, res(sc, tr))
+    lines = plain(render(view.screen(view.playback(), 160, 50), 160, 50))
+    assert len(lines) <= 50 and all(len(line) <= 160 for line in lines)
+
+
+def test_follow_keys_cycle_and_type_an_id() -> None:
+    sc, tr = crowd(12)
+    view = TerminalView(sc, tr, res(sc, tr))
+    pb = view.playback()
+    pb.handle_key("n")
+    assert pb.selected == "0"
+    pb.handle_key("p")
+    assert pb.selected == "11"
+    pb.handle_key("n")
+    assert pb.selected == "0"
+    for key in "f7\r":
+        assert pb.handle_key(key)
+    assert pb.selected == "7" and pb.entering is None
+    for key in "f99\r":
+        pb.handle_key(key)
+    assert pb.selected == "7" and pb.message == "no robot 99"
+    for key in "f1\x7f3\r":
+        pb.handle_key(key)
+    assert pb.selected == "3"
+    pb.handle_key("f")
+    assert pb.handle_key("q") and pb.entering == "q"  # typing: q is part of the id
+    pb.handle_key("\x1b")
+    assert pb.entering is None and pb.selected == "3"
+    pb.handle_key("c")
+    assert pb.selected is None
+
+
+def test_followed_robot_is_highlighted_in_canvas_and_panel() -> None:
+    sc, tr = crowd(40)
+    view = TerminalView(sc, tr, res(sc, tr))
+    pb = view.playback()
+    pb.selected, pb.time = "5", 0.5
+    text = render(view.screen(pb, 120, 40), 120, 40)
+    assert "following 5 moving" in "\n".join(plain(text))
+    r, g, b = R.PALETTE[R.SELECTED]
+    assert f"{r};{g};{b}" in text
+
+
+def test_key_help_toggles() -> None:
+    sc, tr = make_run()
+    view = TerminalView(sc, tr, res(sc, tr))
+    pb = view.playback()
+    short = "\n".join(plain(render(view.panel(pb), 40, 60)))
+    pb.handle_key("?")
+    long = "\n".join(plain(render(view.panel(pb), 40, 60)))
+    assert "type a robot id" not in short and "type a robot id" in long
+
+
+def test_titles_and_names_are_shown_as_written() -> None:
+    sc = Scenario(
+        workspace=RECT,
+        robots=(Robot("[red]x", (20.0, 20.0), (60.0, 20.0)),),
+        title="[bold]not markup[/bold]",
+    )
+    tr = Trajectory({"[red]x": Track("[red]x", [0.0, 2.0], [[20.0, 20.0], [60.0, 20.0]])}, {}, 3.0)
+    view = TerminalView(sc, tr, res(sc, tr))
+    joined = "\n".join(plain(render(view.screen(view.playback(), 100, 20), 100, 20)))
+    assert "[bold]not markup[/bold]" in joined and "[red]x" in joined

@@ -105,9 +105,9 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--scale",
         type=_positive_num,
-        default=1.0,
+        default=None,
         metavar="K",
-        help="GIF pixels per px (default 1)",
+        help="GIF pixels per px (default: at most 1, the longer side at most about 1000 px)",
     )
     p.set_defaults(handler=handle_run)
 
@@ -222,18 +222,20 @@ def export_outputs(args: argparse.Namespace, report: RunReport) -> None:
         except OSError as exc:
             raise RobomoveError(f"{args.trajectory}: cannot write: {exc.strerror}") from None
     if getattr(args, "gif", None):
+        from robomove.cli.progress import frame_progress
         from robomove.render.gif import write_gif
 
         try:
-            write_gif(
-                report.scenario,
-                report.outcome.trajectory,
-                args.gif,
-                fps=args.fps,
-                scale=args.scale,
-                results=report.results,
-                violations=report.results.violations,
-            )
+            with frame_progress("GIF") as progress:
+                write_gif(
+                    report.scenario,
+                    report.outcome.trajectory,
+                    args.gif,
+                    fps=args.fps,
+                    scale=args.scale,
+                    results=report.results,
+                    progress=progress,
+                )
         except OSError as exc:
             raise RobomoveError(f"{args.gif}: cannot write: {exc.strerror}") from None
 

@@ -2,9 +2,10 @@
 
 `play` plans and simulates the scenario (the bundled paper scenario when no file is given)
 and plays it in the terminal with rich Live: space pause/resume, "." one step while paused,
-"+"/"-" speed, "r" restart, "q" quit. The terminal is put in cbreak mode only here, and
-restored on quit, Ctrl-C or an error. When standard output is not a terminal it prints the
-results table instead. `report` writes run.gif, summary.png and report.md into a folder.
+"+"/"-" speed, "r" restart, "n"/"p"/"f" follow a robot, "?" keys, "q" quit (docs/views.md).
+The terminal is put in cbreak mode only here, and restored on quit, Ctrl-C or an error.
+When standard output is not a terminal it prints the results table instead. `report`
+writes run.gif (or run.apng, run.webp: --format), summary.png and report.md into a folder.
 """
 
 from __future__ import annotations
@@ -33,8 +34,9 @@ from robomove.cli._common import (
 )
 from robomove.errors import RobomoveError
 from robomove.model import PLANNERS
-from robomove.render.terminal import Playback, RunInfo, TerminalView
-from robomove.report import RunRecord, quality, robot_rows, write_report
+from robomove.render.gif import FORMATS
+from robomove.render.terminal import RunInfo, TerminalView
+from robomove.report import RunRecord, quality, robot_rows, run_results, write_report
 
 DEFAULT_VIEW_FPS = 30.0
 
@@ -172,6 +174,7 @@ def play_interactive(
     fps: float = DEFAULT_VIEW_FPS,
     trails: bool = True,
     hold_at_end: float = 3.0,
+    follow: str | None = None,
 ) -> None:
     """Play the run in the terminal until "q".
 
@@ -181,12 +184,12 @@ def play_interactive(
     view = TerminalView(
         record.scenario,
         record.trajectory,
-        results=record.results,
-        violations=record.violations,
+        run_results(record),
         info=RunInfo(record.planner, record.plan_seconds, record.status, record.title),
         trails=trails,
     )
-    playback = Playback(end_time=record.trajectory.end_time, speed=speed)
+    playback = view.playback(speed=speed)
+    playback.selected = follow
     period = 1.0 / fps
     with (
         cbreak_keys() as fd,
@@ -229,7 +232,18 @@ def _cmd_play(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return exit_code(record)
-        play_interactive(record, out, speed=args.speed, fps=args.fps, trails=not args.no_trails)
+        if args.follow is not None and args.follow not in {
+            r.name for r in record.scenario.all_robots()
+        }:
+            raise RobomoveError(f"there is no robot {args.follow!r} to follow")
+        play_interactive(
+            record,
+            out,
+            speed=args.speed,
+            fps=args.fps,
+            trails=not args.no_trails,
+            follow=args.follow,
+        )
         return exit_code(record)
 
     return guarded(body)
@@ -240,7 +254,19 @@ def _cmd_report(args: argparse.Namespace) -> int:
         record = run_scenario(
             args.file, planner=args.planner, time_limit=args.time_limit, refine=args.refine
         )
-        files = write_report(record, args.output, fps=args.fps, scale=args.scale, speed=args.speed)
+        from robomove.cli.progress import frame_progress
+
+        with frame_progress(args.format.upper()) as progress:
+            files = write_report(
+                record,
+                args.output,
+                fps=args.fps,
+                scale=args.scale,
+                speed=args.speed,
+                format=args.format,
+                follow=args.follow,
+                progress=progress,
+            )
         print(f"wrote {files.gif} ({files.gif_info.frames} frames), {files.png}, {files.markdown}")
         return exit_code(record)
 
@@ -273,7 +299,8 @@ def register(subparsers: Any) -> None:
         "play",
         help="plan a scenario and watch it in the terminal",
         description="Plan and simulate a scenario, then play it in the terminal. Keys: space "
-        "pause/resume, . one step while paused, +/- speed, r restart, q quit. Without a "
+        "pause/resume, . one step while paused, +/- speed, r restart, n/p follow the next/"
+        "previous robot, f type a robot id to follow, c stop following, ? keys, q quit. Without a "
         "terminal, prints the results table.",
     )
     play.add_argument("file", nargs="?", help="a .rmv scenario (default: the bundled paper one)")
@@ -282,6 +309,7 @@ def register(subparsers: Any) -> None:
         "--fps", type=positive_number, default=DEFAULT_VIEW_FPS, help="screen refreshes per second"
     )
     play.add_argument("--no-trails", action="store_true", help="do not draw the paths taken")
+    play.add_argument("--follow", metavar="ID", help="follow this robot from the start")
     play.set_defaults(handler=_cmd_play)
 
     report = subparsers.add_parser(
@@ -295,6 +323,16 @@ def register(subparsers: Any) -> None:
     _add_run_options(report)
     report.add_argument("--fps", type=positive_number, default=10.0, help="GIF frames per second")
     report.add_argument(
-        "--scale", type=positive_number, default=1.0, help="pixels per scenario pixel"
+        "--scale",
+        type=positive_number,
+        default=None,
+        help="pixels per scenario pixel (default: at most 1, the longer side at most ~1000 px)",
     )
+    report.add_argument(
+        "--format",
+        choices=FORMATS,
+        default="gif",
+        help="animation format: gif (run.gif), apng (run.apng) or webp (run.webp; smallest)",
+    )
+    report.add_argument("--follow", metavar="ID", help="highlight this robot and its path")
     report.set_defaults(handler=_cmd_report)

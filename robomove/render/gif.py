@@ -1,31 +1,47 @@
-"""Animated GIFs of a run: one shared palette, honest timing, atomic write.
+"""Animations of a run (GIF, APNG, WebP): one shared palette, honest timing, streamed, atomic.
 
-Frames come from robomove.render.raster as palette-index arrays and become Pillow "P" images
-directly (no RGB round trip, no quantising), all with the same palette, so colours never
-flicker and encoding stays fast. GIF stores frame delays in hundredths of a second and most
-viewers clamp delays below 20 ms, so a frame lasts a whole number of hundredths, at least two.
-The schedule shortens long idle stretches (nothing moves, nothing changes) and holds the last
-frame long enough to read the result box. The file is written beside the target and renamed
-into place, so an interrupted run leaves any older file intact.
+Frames come from robomove.render.raster as palette-index arrays and are encoded as they are
+drawn: each frame is stored as the rectangle that changed since the previous one, with the
+unchanged pixels inside it transparent (robomove.render.delta), so memory holds a frame or
+two whatever the length of the run, and files stay small. GIF and APNG are written by
+robomove's own streaming writers (robomove.render.gifwriter, robomove.render.apng) with one
+global palette, so colours never flicker; WebP goes through Pillow (robomove.render.webp).
+
+GIF stores frame delays in hundredths of a second and most viewers clamp delays below
+20 ms, so a frame lasts a whole number of hundredths, at least two (the other formats use
+the same schedule). The schedule shortens long idle stretches (nothing moves, nothing
+changes) and holds the last frame long enough to read the result box. The file is written
+beside the target and renamed into place, so an interrupted run leaves any older file
+intact. The library never prints: `progress` callbacks report frames done.
 """
 
 from __future__ import annotations
 
 import math
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Literal
 
 import numpy as np
-from PIL import Image
 
 from robomove.errors import RobomoveError
 from robomove.fileio import atomic_path
 from robomove.model import Scenario
-from robomove.render.raster import Frame, Rasterizer, ViolationLike, palette_bytes
+from robomove.render.apng import ApngWriter
+from robomove.render.delta import FrameDelta
+from robomove.render.gifwriter import GifWriter
+from robomove.render.raster import TRANSPARENT, Frame, Rasterizer, palette_bytes
+from robomove.results import Results
 from robomove.trajectory import Trajectory
+
+Format = Literal["gif", "apng", "webp"]
+FORMATS: tuple[str, ...] = ("gif", "apng", "webp")
+#: File name endings of the formats.
+SUFFIXES: dict[str, str] = {"gif": ".gif", "apng": ".apng", "webp": ".webp"}
+Progress = Callable[[int, int], None]
+"""A progress callback: called with (frames done, frames in all) after each frame."""
 
 MIN_DELAY_CS = 2  # 20 ms: the shortest delay viewers honour
 
@@ -40,7 +56,7 @@ class ScheduledFrame:
 
 @dataclass(frozen=True)
 class GifInfo:
-    """What `write_gif` wrote."""
+    """What `write_animation` (or `write_gif`) wrote."""
 
     path: Path
     frames: int
@@ -48,6 +64,9 @@ class GifInfo:
     height: int
     seconds: float  # playback length of one loop
     speed: float  # simulated seconds per second of playback (after any speed-up)
+    format: str = "gif"
+    bytes: int = 0  # size of the file written
+    scale: float = 1.0
 
 
 def frame_delay_cs(fps: float) -> int:
@@ -178,79 +197,141 @@ def encode_gif(
     path: str | os.PathLike[str],
     *,
     palette: bytes | None = None,
+    progress: Progress | None = None,
 ) -> int:
     """Write palette-index frames as a looping GIF at `path`, atomically; returns the count.
 
-    Every frame gets the same palette (robomove's, unless `palette` is given), so the file
-    has one global colour table and no local ones. An exception while frames are produced
-    or written leaves whatever was at `path` before.
+    Frames are encoded one by one as `frames` yields them (each as its changed rectangle
+    over the previous one), so only the previous frame is held. Every frame uses the same
+    palette (robomove's, unless `palette` is given): one global colour table, no local ones.
+    Frames must never draw index `TRANSPARENT`. An exception while frames are produced or
+    written leaves whatever was at `path` before.
     """
-    pal = palette if palette is not None else palette_bytes()
-    images: list[Image.Image] = []
-    for arr in frames:
-        h, w = arr.shape
-        im = Image.frombuffer("P", (w, h), np.ascontiguousarray(arr), "raw", "P", 0, 1)
-        im.putpalette(pal)
-        images.append(im)
-    if not images:
-        raise RobomoveError("a GIF needs at least one frame")
-    if len(durations_ms) != len(images):
-        raise ValueError(f"{len(images)} frames but {len(durations_ms)} durations")
-    with atomic_path(path, suffix=".gif") as tmp:
-        images[0].save(
-            tmp,
-            format="GIF",
-            save_all=True,
-            append_images=images[1:],
-            duration=list(durations_ms),
-            loop=0,
-            optimize=False,
-            palette=pal,  # one global colour table, no local ones
-            disposal=1,
-        )
-    return len(images)
+    return _encode("gif", iter(frames), durations_ms, path, palette=palette, progress=progress)
 
 
-def write_gif(
-    scenario: Scenario,
-    trajectory: Trajectory,
+def encode_animation(
+    kind: str,
+    frames: Iterable[Frame],
+    durations_ms: Sequence[int],
     path: str | os.PathLike[str],
     *,
+    progress: Progress | None = None,
+) -> int:
+    """Like `encode_gif` in any of `FORMATS`; returns the number of frames written."""
+    if kind not in FORMATS:
+        raise RobomoveError(
+            f"unknown animation format {kind!r}; choose one of {', '.join(FORMATS)}"
+        )
+    return _encode(kind, iter(frames), durations_ms, path, palette=None, progress=progress)
+
+
+def _encode(
+    kind: str,
+    frames: Iterator[Frame],
+    durations_ms: Sequence[int],
+    path: str | os.PathLike[str],
+    *,
+    palette: bytes | None,
+    progress: Progress | None,
+) -> int:
+    total = len(durations_ms)
+    if total == 0:
+        raise RobomoveError("an animation needs at least one frame")
+    pal = palette if palette is not None else palette_bytes()
+    with atomic_path(path, suffix=SUFFIXES[kind]) as tmp:
+        if kind == "webp":
+            from robomove.render.webp import write_webp
+
+            def seen(done: int) -> None:
+                if progress is not None:
+                    progress(done, total)
+
+            write_webp(_exactly(frames, total), durations_ms, tmp, on_frame=seen)
+            return total
+        delta = FrameDelta(TRANSPARENT)
+        with open(tmp, "wb") as fp:
+            writer: GifWriter | ApngWriter | None = None
+            count = 0
+            for frame in _exactly(frames, total):
+                patch = delta.patch(frame)
+                if writer is None:
+                    h, w = frame.shape
+                    if kind == "gif":
+                        writer = GifWriter(fp, w, h, pal, transparent=TRANSPARENT)
+                    else:
+                        writer = ApngWriter(fp, w, h, pal, transparent=TRANSPARENT, frames=total)
+                ms = int(durations_ms[count])
+                writer.add(patch, ms // 10 if kind == "gif" else ms)
+                count += 1
+                if progress is not None:
+                    progress(count, total)
+            assert writer is not None
+            writer.close()
+    return count
+
+
+def _exactly(frames: Iterator[Frame], n: int) -> Iterator[Frame]:
+    """The first `n` frames; fewer is an error (each frame needs its duration and back)."""
+    count = 0
+    for frame in frames:
+        if count == n:
+            raise ValueError(f"more frames than the {n} durations")
+        count += 1
+        yield frame
+    if count != n:
+        if count == 0:
+            raise RobomoveError("an animation needs at least one frame")
+        raise ValueError(f"{count} frames but {n} durations")
+
+
+def write_animation(
+    scenario: Scenario,
+    trajectory: Trajectory,
+    results: Results,
+    path: str | os.PathLike[str],
+    *,
+    format: str = "gif",
     fps: float = 10.0,
-    scale: float = 1.0,
+    scale: float | None = None,
     speed: float = 1.0,
-    results: Any = None,
-    violations: Iterable[ViolationLike] = (),
     hold: float = 3.0,
     idle_cap: float = 1.0,
     max_frames: int = 1000,
     trails: bool = True,
+    follow: str | None = None,
+    progress: Progress | None = None,
 ) -> GifInfo:
-    """Animate a run into a looping GIF at `path` (written atomically).
+    """Animate a run into a looping animation at `path` (written atomically).
 
-    `fps` frames per second (delays are whole hundredths, at least 20 ms), `scale` output
-    pixels per scenario pixel, `speed` simulated seconds per second of playback. `results`
-    (robomove.results) and `violations` (robomove.verify) feed the result box and the red
-    flags; without results the arrivals are read off the trajectory.
+    `format` is one of `FORMATS`; `fps` frames per second (delays are whole hundredths, at
+    least 20 ms); `scale` output pixels per scenario pixel (None: the longer side of a frame
+    is at most about 1000 px, robomove.render.raster.default_scale); `speed` simulated
+    seconds per second of playback. `results` (robomove.results) feed the result box and
+    the red flags. `follow` names a robot drawn highlighted with its whole path.
+    `progress(done, total)` is called after each frame.
     """
-    if not (scale > 0 and math.isfinite(scale)):
+    if scale is not None and not (scale > 0 and math.isfinite(scale)):
         raise RobomoveError(f"scale must be a positive number, not {scale}")
+    if format not in FORMATS:
+        raise RobomoveError(
+            f"unknown animation format {format!r}; choose one of {', '.join(FORMATS)}"
+        )
     schedule, used_speed = frame_schedule(
         trajectory, fps=fps, speed=speed, hold=hold, idle_cap=idle_cap, max_frames=max_frames
     )
     # A flagged robot stays red for at least two frames, however fast the playback.
     flag = max(1.5, 2.0 * used_speed * frame_delay_cs(fps) / 100.0)
     raster = Rasterizer(
-        scenario,
-        trajectory,
-        scale=scale,
-        results=results,
-        violations=violations,
-        trails=trails,
-        flag_seconds=flag,
+        scenario, trajectory, results, scale=scale, trails=trails, flag_seconds=flag
     )
-    frames = (raster.frame(f.time) for f in schedule)
-    count = encode_gif(frames, [f.duration_ms for f in schedule], path)
+    if follow is not None and follow not in {r.name for r in raster.robots}:
+        raise RobomoveError(f"there is no robot {follow!r} to follow")
+    buffer = np.empty_like(raster.static)
+    frames = (raster.frame(f.time, buffer, selected=follow) for f in schedule)
+    count = _encode(
+        format, frames, [f.duration_ms for f in schedule], path, palette=None, progress=progress
+    )
     return GifInfo(
         Path(path),
         count,
@@ -258,4 +339,42 @@ def write_gif(
         raster.layout.height,
         sum(f.duration_ms for f in schedule) / 1000.0,
         used_speed,
+        format,
+        Path(path).stat().st_size,
+        raster.layout.scale,
+    )
+
+
+def write_gif(
+    scenario: Scenario,
+    trajectory: Trajectory,
+    path: str | os.PathLike[str],
+    *,
+    results: Results,
+    fps: float = 10.0,
+    scale: float | None = None,
+    speed: float = 1.0,
+    hold: float = 3.0,
+    idle_cap: float = 1.0,
+    max_frames: int = 1000,
+    trails: bool = True,
+    follow: str | None = None,
+    progress: Progress | None = None,
+) -> GifInfo:
+    """`write_animation` in GIF (the argument order the command line has always used)."""
+    return write_animation(
+        scenario,
+        trajectory,
+        results,
+        path,
+        format="gif",
+        fps=fps,
+        scale=scale,
+        speed=speed,
+        hold=hold,
+        idle_cap=idle_cap,
+        max_frames=max_frames,
+        trails=trails,
+        follow=follow,
+        progress=progress,
     )

@@ -5,15 +5,18 @@ rich renderables and never reads the keyboard or writes to the terminal (robomov
 does that). `HalfBlockCanvas` shows a palette-index frame with two pixels per character
 cell: the upper-half block "▀" with the upper pixel as foreground colour and the lower one
 as background. `TerminalView.screen(...)` lays the canvas and the panel (clock, planner,
-checker verdict, results table filling in as robots arrive, keys) side by side.
+checker verdict, the robots' standing, keys) side by side. The panel lists every robot when
+they fit; otherwise it summarises them the way the result box of the pictures does
+(robomove.render.summary): counts, the latest arrivals, the slowest robots. One robot can be
+followed: its path and square are highlighted in the canvas and its line in the panel.
+Titles and names are rich `Text` objects, never markup, so scenario text shows as written.
 """
 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from rich.console import Console, ConsoleOptions, RenderResult
@@ -29,10 +32,11 @@ from robomove.render.raster import (
     SOLID,
     Frame,
     Rasterizer,
-    ViolationLike,
     fit_scale,
     robot_ink,
 )
+from robomove.render.summary import Arrival, RunSummary, moving_at
+from robomove.results import Results
 from robomove.trajectory import Trajectory
 
 UPPER_HALF = "▀"
@@ -110,20 +114,47 @@ class HalfBlockCanvas:
         return Measurement(self.width, self.width)
 
 
+KEYS: tuple[tuple[str, str], ...] = (
+    ("space", "pause / resume"),
+    (".", "one step while paused"),
+    ("+ / -", "faster / slower"),
+    ("r", "restart"),
+    ("n / p", "follow the next / previous robot"),
+    ("f", "type a robot id, Enter to follow"),
+    ("c", "stop following"),
+    ("?", "show / hide these keys"),
+    ("q", "quit"),
+)
+ENTER = ("\r", "\n")
+ESCAPE = "\x1b"
+BACKSPACE = ("\x7f", "\b")
+MAX_ID_CHARS = 40
+
+
 @dataclass
 class Playback:
-    """Where a playback stands: the simulated time, the speed, paused or not.
+    """Where a playback stands: the simulated time, the speed, paused or not, who is followed.
 
-    `advance(real_seconds)` moves the clock; `handle_key(key)` applies one key press and
-    returns False for quit. A step (".") moves a quarter second of simulated time times the
-    speed, and only while paused.
+    `advance(real_seconds)` moves the clock; `handle_key(key)` applies one key press (see
+    `KEYS`) and returns False for quit. A step (".") moves a quarter second of simulated time
+    times the speed, and only while paused. `robots` are the names "n" and "p" cycle
+    through; after "f" the keys typed form a robot id until Enter (follow it, when there is
+    such a robot) or Escape (cancel). Nothing here grows with the length of a playback.
     """
 
     end_time: float
     time: float = 0.0
     speed: float = 1.0
     paused: bool = False
-    history: list[str] = field(default_factory=list)
+    robots: tuple[str, ...] = ()
+    selected: str | None = None
+    entering: str | None = None  # the id typed so far after "f"; None when not typing
+    message: str = ""
+    show_keys: bool = False
+    _names: frozenset[str] = field(default=frozenset(), repr=False)
+
+    def __post_init__(self) -> None:
+        self._names = frozenset(self.robots)
 
     @property
     def finished(self) -> bool:
@@ -148,9 +179,37 @@ class Playback:
     def restart(self) -> None:
         self.time = 0.0
 
+    def cycle(self, step: int) -> None:
+        """Follow the robot `step` places after (before, when negative) the one followed."""
+        if not self.robots:
+            return
+        if self.selected in self._names:
+            k = (self.robots.index(self.selected) + step) % len(self.robots)
+        else:
+            k = 0 if step > 0 else len(self.robots) - 1
+        self.selected = self.robots[k]
+
+    def _type(self, key: str) -> None:
+        typed = self.entering or ""
+        if key in ENTER:
+            self.entering = None
+            if typed in self._names:
+                self.selected, self.message = typed, ""
+            elif typed:
+                self.message = f"no robot {typed}"
+        elif key == ESCAPE:
+            self.entering = None
+        elif key in BACKSPACE:
+            self.entering = typed[:-1]
+        elif key.isprintable() and len(typed) < MAX_ID_CHARS:
+            self.entering = typed + key
+
     def handle_key(self, key: str) -> bool:
-        """Apply one key: space, ".", "+", "-", "r"; False when the key means quit ("q")."""
-        self.history.append(key)
+        """Apply one key (see `KEYS`); False when the key means quit ("q")."""
+        if self.entering is not None:
+            self._type(key)
+            return True
+        self.message = ""
         if key in ("q", "Q"):
             return False
         if key == " ":
@@ -163,6 +222,16 @@ class Playback:
             self.slower()
         elif key in ("r", "R"):
             self.restart()
+        elif key == "n":
+            self.cycle(1)
+        elif key == "p":
+            self.cycle(-1)
+        elif key == "f":
+            self.entering = ""
+        elif key in ("c", ESCAPE):
+            self.selected = None
+        elif key == "?":
+            self.show_keys = not self.show_keys
         return True
 
 
@@ -180,30 +249,41 @@ class RunInfo:
     title: str = ""
 
 
+#: Lines of latest arrivals and of slowest robots in the summarised panel (at most).
+PANEL_ROWS = 5
+
+
 class TerminalView:
     """Builds the screen of a playback at any terminal size.
 
-    The rasterizer is rebuilt only when the canvas size changes (a resized terminal).
+    The rasterizer is rebuilt only when the canvas size changes (a resized terminal); frames
+    are drawn into one reused buffer.
     """
 
     def __init__(
         self,
         scenario: Scenario,
         trajectory: Trajectory,
+        results: Results,
         *,
-        results: Any = None,
-        violations: Iterable[ViolationLike] = (),
         info: RunInfo | None = None,
         trails: bool = True,
     ) -> None:
         self.scenario = scenario
         self.trajectory = trajectory
         self.results = results
-        self.violations = tuple(violations)
+        self.violations = tuple(results.violations)
+        self.summary = RunSummary(scenario, trajectory, results)
         self.info = info or RunInfo()
         self.trails = trails
         self._raster: Rasterizer | None = None
         self._raster_size: tuple[int, int] = (0, 0)
+        self._buffer: Frame | None = None
+
+    def playback(self, *, speed: float = 1.0) -> Playback:
+        """A playback of this run from the start (its robots in declaration order)."""
+        names = tuple(a.name for a in self.summary.arrivals)
+        return Playback(end_time=self.trajectory.end_time, speed=speed, robots=names)
 
     def raster_for(self, columns: int, lines: int) -> Rasterizer:
         """The rasterizer whose frames fit `columns` x `lines` text cells."""
@@ -213,21 +293,65 @@ class TerminalView:
             self._raster = Rasterizer(
                 self.scenario,
                 self.trajectory,
+                self.results,
                 scale=scale,
-                results=self.results,
-                violations=self.violations,
                 show_clock=False,
                 show_box=False,
                 trails=self.trails,
             )
             self._raster_size = size
+            self._buffer = np.empty_like(self._raster.static)
         return self._raster
 
-    def canvas(self, t: float, columns: int, lines: int) -> HalfBlockCanvas:
-        return HalfBlockCanvas(self.raster_for(columns, lines).frame(t))
+    def frame(self, t: float, columns: int, lines: int, *, selected: str | None = None) -> Frame:
+        """The canvas's pixels at time `t` (a reused buffer: copy it to keep it)."""
+        raster = self.raster_for(columns, lines)
+        assert self._buffer is not None
+        return raster.frame(t, self._buffer, selected=selected)
 
-    def panel(self, playback: Playback, raster: Rasterizer) -> Table:
-        """The side panel: title, clock, planner, verdict, results so far, keys."""
+    def canvas(self, t: float, columns: int, lines: int) -> HalfBlockCanvas:
+        return HalfBlockCanvas(self.frame(t, columns, lines))
+
+    def _robot_text(self, a: Arrival, *, bold: bool = True) -> Text:
+        colour = _hex(PALETTE[robot_ink(a.index, SOLID)])
+        return Text(a.name, style=f"bold {colour}" if bold else colour)
+
+    def _robot_table(
+        self, rows: Sequence[Arrival], t: float, selected: str | None, *, title: str = ""
+    ) -> Table:
+        table = Table(box=None, pad_edge=False, header_style="bold", expand=False)
+        table.add_column(Text(title or "robot"))
+        table.add_column(Text("pri"))
+        table.add_column(Text("arrived"))
+        for a in rows:
+            done = a.arrived is not None and a.arrived <= t
+            when = Text(_fmt_time(a.arrived)) if done else Text("-", style="dim")
+            if a.flagged and t >= self.trajectory.end_time:
+                when = Text("not arrived", style="bold red")
+            style = "reverse" if a.name == selected else ""
+            table.add_row(self._robot_text(a), Text(str(a.priority)), when, style=style)
+        return table
+
+    def _followed(self, playback: Playback) -> Text | None:
+        a = self.summary.find(playback.selected) if playback.selected is not None else None
+        if a is None:
+            return None
+        t = playback.time
+        if a.arrived is not None and a.arrived <= t:
+            state = Text(f"arrived at {a.arrived:.1f} s", style="green")
+        else:
+            track = self.trajectory.tracks.get(a.name)
+            moving = None if track is None else moving_at(track, t)
+            word = "absent" if moving is None else ("moving" if moving else "waiting")
+            state = Text(word, style="red" if a.flagged and playback.finished else "")
+        return Text.assemble(("following ", "bold"), self._robot_text(a), (" ", ""), state)
+
+    def panel(self, playback: Playback, raster: Rasterizer | None = None, height: int = 0) -> Table:
+        """The side panel: title, clock, planner, verdict, standing, followed robot, keys.
+
+        `height` (0: unbounded) is the number of lines available: every robot is listed when
+        the list fits in it, otherwise the counts, latest arrivals and slowest robots.
+        """
         t = playback.time
         grid = Table.grid(padding=(0, 1))
         grid.add_column(no_wrap=True)
@@ -259,32 +383,50 @@ class TerminalView:
                 )
         else:
             grid.add_row(Text("checker: verified", style="green"))
-        table = Table(
-            "robot", "pri", "arrived", box=None, pad_edge=False, header_style="bold", expand=False
-        )
-        arrived_now = 0
-        for i, a in enumerate(raster.arrivals):
-            done = a.arrived is not None and a.arrived <= t
-            arrived_now += done
-            colour = _hex(PALETTE[robot_ink(i, SOLID)])
-            table.add_row(
-                Text(a.name, style=f"bold {colour}"),
-                str(a.priority),
-                _fmt_time(a.arrived) if done else Text("-", style="dim"),
-            )
-        grid.add_row(Text(f"arrived {arrived_now} of {len(raster.arrivals)}", style="dim"))
-        grid.add_row(table)
-        grid.add_row(Text("space pause  . step  +/- speed", style="dim"))
-        grid.add_row(Text("r restart  q quit", style="dim"))
+        st = self.summary.standing(t)
+        grid.add_row(Text(f"arrived {st.arrived} of {st.total}", style="bold"))
+        grid.add_row(Text(f"moving {st.moving}  waiting {st.waiting}", style="dim"))
+        if playback.finished and st.not_arrived:
+            grid.add_row(Text(f"not arrived {st.not_arrived}", style="bold red"))
+        followed = self._followed(playback)
+        if followed is not None:
+            grid.add_row(followed)
+        if playback.entering is not None:
+            grid.add_row(Text.assemble(("follow robot: ", "bold"), (playback.entering + "_", "")))
+        elif playback.message:
+            grid.add_row(Text(playback.message, style="yellow"))
+        keys = self._keys(playback)
+        used = len(grid.rows) + len(keys)
+        room = (height - used) if height > 0 else self.summary.total + 1
+        if self.summary.total + 1 <= room:
+            rows = list(self.summary.arrivals)
+            grid.add_row(self._robot_table(rows, t, playback.selected))
+        else:
+            k = max(0, min(PANEL_ROWS, (room - 2) // 2))
+            if k:
+                latest = self.summary.latest(t, k)
+                grid.add_row(self._robot_table(latest, t, playback.selected, title="latest"))
+                slow = self.summary.slowest(k)
+                grid.add_row(self._robot_table(slow, t, playback.selected, title="slowest"))
+        for line in keys:
+            grid.add_row(line)
         return grid
+
+    def _keys(self, playback: Playback) -> list[Text]:
+        if playback.show_keys:
+            return [Text.assemble((f"{k:>5} ", "bold"), (what, "dim")) for k, what in KEYS]
+        return [
+            Text("space pause  . step  +/- speed", style="dim"),
+            Text("n/p/f follow  ? keys  q quit", style="dim"),
+        ]
 
     def screen(self, playback: Playback, width: int, height: int) -> Screen:
         """The whole screen for a terminal of `width` x `height` cells."""
         panel_w = min(PANEL_WIDTH, max(0, width // 3))
         columns = max(8, width - panel_w - 1)
-        raster = self.raster_for(columns, max(4, height))
-        canvas = HalfBlockCanvas(raster.frame(playback.time))
-        return Screen(canvas, self.panel(playback, raster), panel_w, height)
+        pixels = self.frame(playback.time, columns, max(4, height), selected=playback.selected)
+        canvas = HalfBlockCanvas(pixels)
+        return Screen(canvas, self.panel(playback, height=height), panel_w, height)
 
 
 class Screen:
