@@ -19,15 +19,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from rich.console import Console, ConsoleOptions, RenderResult
+from rich.console import Console, ConsoleOptions, Group, RenderResult
 from rich.measure import Measurement
 from rich.segment import Segment
 from rich.style import Style
-from rich.table import Table
 from rich.text import Text
 
 from robomove.model import Scenario
 from robomove.render.raster import (
+    DENSE_ROBOTS,
     PALETTE,
     SOLID,
     Frame,
@@ -112,6 +112,22 @@ class HalfBlockCanvas:
 
     def __rich_measure__(self, console: Console, options: ConsoleOptions) -> Measurement:
         return Measurement(self.width, self.width)
+
+
+class _Lines:
+    """The panel's lines as they are added (each a `Text`, cut at the panel's width)."""
+
+    def __init__(self) -> None:
+        self.rows: list[Text] = []
+
+    def add_row(self, line: Text) -> None:
+        line.no_wrap = True
+        line.overflow = "ellipsis"
+        self.rows.append(line)
+
+    def extend(self, lines: Sequence[Text]) -> None:
+        for line in lines:
+            self.add_row(line)
 
 
 KEYS: tuple[tuple[str, str], ...] = (
@@ -290,6 +306,9 @@ class TerminalView:
         size = (max(columns, 8), max(lines, 4))
         if self._raster is None or size != self._raster_size:
             scale = fit_scale(self.scenario, size[0], 2 * size[1])
+            # A cell is too coarse for many trails (they turn into colour noise): with many
+            # robots only the followed robot's path is drawn.
+            few = self.summary.total <= DENSE_ROBOTS
             self._raster = Rasterizer(
                 self.scenario,
                 self.trajectory,
@@ -297,7 +316,7 @@ class TerminalView:
                 scale=scale,
                 show_clock=False,
                 show_box=False,
-                trails=self.trails,
+                trails=self.trails and few,
             )
             self._raster_size = size
             self._buffer = np.empty_like(self._raster.static)
@@ -312,25 +331,34 @@ class TerminalView:
     def canvas(self, t: float, columns: int, lines: int) -> HalfBlockCanvas:
         return HalfBlockCanvas(self.frame(t, columns, lines))
 
-    def _robot_text(self, a: Arrival, *, bold: bool = True) -> Text:
+    def _robot_text(self, a: Arrival, *, width: int = 0) -> Text:
+        """The robot's name in its colour, cut or padded to `width` characters (0: as is)."""
         colour = _hex(PALETTE[robot_ink(a.index, SOLID)])
-        return Text(a.name, style=f"bold {colour}" if bold else colour)
+        name = a.name if not width else f"{a.name[:width]:<{width}}"
+        return Text(name, style=f"bold {colour}")
 
-    def _robot_table(
+    def _robot_lines(
         self, rows: Sequence[Arrival], t: float, selected: str | None, *, title: str = ""
-    ) -> Table:
-        table = Table(box=None, pad_edge=False, header_style="bold", expand=False)
-        table.add_column(Text(title or "robot"))
-        table.add_column(Text("pri"))
-        table.add_column(Text("arrived"))
+    ) -> list[Text]:
+        """A header and one line per robot: name, priority, arrival (so far), in columns."""
+        nw = max([len(title or "robot"), *(len(a.name) for a in rows)])
+        nw = min(nw, PANEL_WIDTH - 16)
+        pw = max([3, *(len(str(a.priority)) for a in rows)])
+        out = [Text(f"{title or 'robot':<{nw}} {'pri':>{pw}} arrived", style="bold")]
+        finished = t >= self.trajectory.end_time
         for a in rows:
             done = a.arrived is not None and a.arrived <= t
-            when = Text(_fmt_time(a.arrived)) if done else Text("-", style="dim")
-            if a.flagged and t >= self.trajectory.end_time:
+            if a.flagged and finished:
                 when = Text("not arrived", style="bold red")
-            style = "reverse" if a.name == selected else ""
-            table.add_row(self._robot_text(a), Text(str(a.priority)), when, style=style)
-        return table
+            elif done:
+                when = Text(_fmt_time(a.arrived))
+            else:
+                when = Text("-", style="dim")
+            line = Text.assemble(self._robot_text(a, width=nw), (f" {a.priority:>{pw}} ", ""), when)
+            if a.name == selected:
+                line.stylize("reverse")
+            out.append(line)
+        return out
 
     def _followed(self, playback: Playback) -> Text | None:
         a = self.summary.find(playback.selected) if playback.selected is not None else None
@@ -346,15 +374,14 @@ class TerminalView:
             state = Text(word, style="red" if a.flagged and playback.finished else "")
         return Text.assemble(("following ", "bold"), self._robot_text(a), (" ", ""), state)
 
-    def panel(self, playback: Playback, raster: Rasterizer | None = None, height: int = 0) -> Table:
+    def panel(self, playback: Playback, raster: Rasterizer | None = None, height: int = 0) -> Group:
         """The side panel: title, clock, planner, verdict, standing, followed robot, keys.
 
         `height` (0: unbounded) is the number of lines available: every robot is listed when
         the list fits in it, otherwise the counts, latest arrivals and slowest robots.
         """
         t = playback.time
-        grid = Table.grid(padding=(0, 1))
-        grid.add_column(no_wrap=True)
+        grid = _Lines()
         title = self.info.title or self.scenario.title or self.scenario.source
         grid.add_row(Text(title, style="bold"))
         state = "finished" if playback.finished else ("paused" if playback.paused else "playing")
@@ -400,17 +427,16 @@ class TerminalView:
         room = (height - used) if height > 0 else self.summary.total + 1
         if self.summary.total + 1 <= room:
             rows = list(self.summary.arrivals)
-            grid.add_row(self._robot_table(rows, t, playback.selected))
+            grid.extend(self._robot_lines(rows, t, playback.selected))
         else:
             k = max(0, min(PANEL_ROWS, (room - 2) // 2))
             if k:
                 latest = self.summary.latest(t, k)
-                grid.add_row(self._robot_table(latest, t, playback.selected, title="latest"))
+                grid.extend(self._robot_lines(latest, t, playback.selected, title="latest"))
                 slow = self.summary.slowest(k)
-                grid.add_row(self._robot_table(slow, t, playback.selected, title="slowest"))
-        for line in keys:
-            grid.add_row(line)
-        return grid
+                grid.extend(self._robot_lines(slow, t, playback.selected, title="slowest"))
+        grid.extend(keys)
+        return Group(*grid.rows)
 
     def _keys(self, playback: Playback) -> list[Text]:
         if playback.show_keys:
@@ -432,7 +458,7 @@ class TerminalView:
 class Screen:
     """Canvas on the left, panel on the right, cut to `height` lines."""
 
-    def __init__(self, canvas: HalfBlockCanvas, panel: Table, panel_width: int, height: int):
+    def __init__(self, canvas: HalfBlockCanvas, panel: Group, panel_width: int, height: int):
         self.canvas = canvas
         self.panel = panel
         self.panel_width = panel_width

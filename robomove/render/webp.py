@@ -4,8 +4,9 @@ Pillow's WebP writer hands each frame to libwebp's animation encoder as it reads
 multi-frame image (``n_frames``, ``seek``), so `FrameFeed` is such an image whose frames
 are drawn on demand: only the frame being encoded is in memory, plus what libwebp keeps
 to compute its own sub-frame differences. Frames are encoded losslessly (flat colours and
-a pixel font: lossless WebP is both sharper and smaller than lossy here) with libwebp's
-fastest method.
+a pixel font: lossless WebP is sharper than lossy and, with some compression effort, smaller
+than GIF). libwebp's lossless "quality" is effort, not fidelity: at 0 the files come out ten
+times larger than the GIF, at 25 with method 1 about half its size (docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -71,8 +72,8 @@ def write_webp(
         duration=list(durations_ms),
         loop=0,
         lossless=True,
-        quality=0,
-        method=0,
+        quality=25,
+        method=1,
         kmin=0,
-        kmax=0,  # only the first frame is a key frame: a third of the size of the default
+        kmax=0,  # no key frames inserted after the first: they would be stored whole
     )
