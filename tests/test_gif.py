@@ -315,3 +315,37 @@ def test_following_an_unknown_robot_is_an_error(tmp_path: Path) -> None:
     sc, tr = run()
     with pytest.raises(RobomoveError, match="no robot 'x'"):
         G.write_animation(sc, tr, res(sc, tr), tmp_path / "f.gif", follow="x")
+
+
+TWO_ROBOTS = """\
+title "format test"
+workspace 200 x 100
+robot a (0,0) -> (60,0)
+robot b (0,40) -> (60,40)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["apng", "webp"])
+def test_report_command_writes_the_chosen_format(tmp_path: Path, kind: str) -> None:
+    from robomove.cli import main
+
+    rmv = tmp_path / "two.rmv"
+    rmv.write_text(TWO_ROBOTS)
+    code = main(["report", str(rmv), "-o", str(tmp_path / "out"), "--format", kind])
+    assert code == 0
+    with Image.open(tmp_path / "out" / f"run.{kind}") as im:
+        assert _frames(im) > 10
+    assert not (tmp_path / "out" / "run.gif").exists()
+
+
+def test_following_an_unknown_robot_on_the_command_line_is_a_clean_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from robomove.cli import main
+
+    rmv = tmp_path / "two.rmv"
+    rmv.write_text(TWO_ROBOTS)
+    code = main(["report", str(rmv), "-o", str(tmp_path / "out"), "--follow", "zz"])
+    _, err = capsys.readouterr()
+    assert code == 2 and "no robot 'zz'" in err and "Traceback" not in err

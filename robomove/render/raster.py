@@ -718,7 +718,12 @@ class Rasterizer:
         flat, sample = self._brush(
             np.floor(cs).astype(np.intp), np.floor(rs).astype(np.intp), thickness
         )
-        return ts[sample], flat
+        times = ts[sample]
+        # Samples are half a pixel apart: drop each that repeats the pixel just before it
+        # (it would only redraw that pixel later), which halves the arrays.
+        keep = np.ones(len(flat), dtype=np.bool_)
+        keep[1:] = flat[1:] != flat[:-1]
+        return times[keep], flat[keep]
 
     def path_index(self, name: str) -> IndexArray:
         """Flat pixel indices of the whole path robot `name` takes (empty when it has none)."""

@@ -290,6 +290,12 @@ class TerminalView:
         self.results = results
         self.violations = tuple(results.violations)
         self.summary = RunSummary(scenario, trajectory, results)
+        # one name and priority width for every list, so their columns line up
+        names = [len(a.name) for a in self.summary.arrivals]
+        self._widths = (
+            min(max([len("slowest"), *names]), PANEL_WIDTH - 16),
+            max([3, *(len(str(a.priority)) for a in self.summary.arrivals)]),
+        )
         self.info = info or RunInfo()
         self.trails = trails
         self._raster: Rasterizer | None = None
@@ -341,9 +347,7 @@ class TerminalView:
         self, rows: Sequence[Arrival], t: float, selected: str | None, *, title: str = ""
     ) -> list[Text]:
         """A header and one line per robot: name, priority, arrival (so far), in columns."""
-        nw = max([len(title or "robot"), *(len(a.name) for a in rows)])
-        nw = min(nw, PANEL_WIDTH - 16)
-        pw = max([3, *(len(str(a.priority)) for a in rows)])
+        nw, pw = self._widths
         out = [Text(f"{title or 'robot':<{nw}} {'pri':>{pw}} arrived", style="bold")]
         finished = t >= self.trajectory.end_time
         for a in rows:
@@ -374,7 +378,7 @@ class TerminalView:
             state = Text(word, style="red" if a.flagged and playback.finished else "")
         return Text.assemble(("following ", "bold"), self._robot_text(a), (" ", ""), state)
 
-    def panel(self, playback: Playback, raster: Rasterizer | None = None, height: int = 0) -> Group:
+    def panel(self, playback: Playback, *, height: int = 0) -> Group:
         """The side panel: title, clock, planner, verdict, standing, followed robot, keys.
 
         `height` (0: unbounded) is the number of lines available: every robot is listed when

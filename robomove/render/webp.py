@@ -6,7 +6,7 @@ are drawn on demand: only the frame being encoded is in memory, plus what libweb
 to compute its own sub-frame differences. Frames are encoded losslessly (flat colours and
 a pixel font: lossless WebP is sharper than lossy and, with some compression effort, smaller
 than GIF). libwebp's lossless "quality" is effort, not fidelity: at 0 the files come out ten
-times larger than the GIF, at 25 with method 1 about half its size (docs/benchmarks.md).
+times larger than the GIF, at 25 with method 1 a half to a third of it (docs/benchmarks.md).
 """
 
 from __future__ import annotations
