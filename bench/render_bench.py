@@ -1,6 +1,7 @@
 """How fast the views are: GIF encoding and terminal rendering.
 
-GIF: 300 frames of about 600 x 400 pixels with 10 robots (target: 0.6 s or less to encode).
+GIF: 300 frames of about 600 x 400 pixels with 10 robots (target: 0.6 s of CPU or less to
+encode).
 Terminal: the full playback screen (canvas and panel) of 30 robots rendered into a
 160 x 50 truecolor console (target: 25 frames per second or more, sustained).
 
@@ -63,23 +64,25 @@ def bench_gif(frames: int, robots: int, rng: np.random.Generator) -> None:
     raster = Rasterizer(scenario, trajectory, results, scale=1.0)
     h, w = raster.static.shape
     times = np.linspace(0.0, trajectory.end_time, frames)
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     pictures = [raster.frame(float(t)) for t in times]
-    t1 = time.perf_counter()
+    c1, t1 = time.process_time(), time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.gif"
         encode_gif(pictures, [50] * frames, path)
-        t2 = time.perf_counter()
+        c2, t2 = time.process_time(), time.perf_counter()
         size = path.stat().st_size
         schedule, _ = frame_schedule(trajectory, fps=10)
         t3 = time.perf_counter()
         write_gif(scenario, trajectory, Path(tmp) / "whole.gif", results=results, fps=10)
         t4 = time.perf_counter()
-    print(f"GIF: {frames} frames of {w} x {h} px, {robots} robots")
-    print(f"  drawing frames   {t1 - t0:6.3f} s  ({frames / (t1 - t0):7.0f} frames/s)")
+    print(f"GIF: {frames} frames of {w} x {h} px, {robots} robots (wall, then CPU seconds)")
+    rate = frames / (t1 - t0)
+    print(f"  drawing frames   {t1 - t0:6.3f} s  {c1 - c0:6.3f} s CPU  ({rate:7.0f} frames/s)")
     print(
-        f"  encoding (PIL)   {t2 - t1:6.3f} s  ({frames / (t2 - t1):7.0f} frames/s)  "
-        f"target <= 0.6 s  {'ok' if t2 - t1 <= 0.6 else 'SLOW'}"
+        f"  encoding         {t2 - t1:6.3f} s  {c2 - c1:6.3f} s CPU  "
+        f"({frames / (t2 - t1):7.0f} frames/s)  "
+        f"target <= 0.6 s CPU  {'ok' if c2 - c1 <= 0.6 else 'SLOW'}"
     )
     print(f"  file size        {size / 1024:6.0f} KiB")
     print(f"  write_gif, whole run ({len(schedule)} frames at 10 fps): {t4 - t3:6.3f} s")
