@@ -201,7 +201,7 @@ def in_child(*args: str) -> dict[str, Any]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("--sizes", type=int, nargs="+", default=[30, 100, 300, 1000])
-    parser.add_argument("--formats", nargs="+", default=["gif", "apng", "webp"])
+    parser.add_argument("--formats", nargs="*", default=["gif", "apng", "webp"])
     parser.add_argument("--play-frames", type=int, default=200)
     parser.add_argument("--time-limit", type=float, default=120.0)
     parser.add_argument("--floor-only", type=int, metavar="N", help="print the floor's .rmv")

@@ -319,3 +319,16 @@ def test_default_scale_keeps_the_longer_side_near_1000_px() -> None:
     assert max(r.layout.width, r.layout.height) >= 0.9 * R.DEFAULT_LONGEST
     small_sc, small_tr = make_run()
     assert R.Rasterizer(small_sc, small_tr, res(small_sc, small_tr), scale=None).layout.scale == 1.0
+
+
+def test_tiny_squares_drawn_all_at_once_match_their_sprites(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    sc, tr = crowd(60, stuck=3)
+    fast = R.Rasterizer(sc, tr, res(sc, tr), scale=0.2)
+    assert fast._side_px < R.PLAIN_SIDE
+    frames = [fast.frame(t, selected="7").copy() for t in (0.0, 1.3, 5.0)]
+    monkeypatch.setattr(R, "PLAIN_SIDE", 0)  # every square through its sprite
+    slow = R.Rasterizer(sc, tr, res(sc, tr), scale=0.2)
+    for t, frame in zip((0.0, 1.3, 5.0), frames, strict=True):
+        assert np.array_equal(frame, slow.frame(t, selected="7"))

@@ -36,6 +36,7 @@ from robomove.errors import RobomoveError
 from robomove.model import AddBlock, AddWall, Block, Point, RemoveObstacle, Scenario, Wall
 from robomove.render.font import ADVANCE, GLYPH_H, draw_text, text_size
 from robomove.render.summary import Arrival, RunSummary
+from robomove.render.tracks import Positions
 from robomove.results import Results
 from robomove.trajectory import Interval, Track, Trajectory
 from robomove.verify import Violation
@@ -110,6 +111,8 @@ FULL_LIST_MAX = 20
 COMPACT_ROWS = 5
 #: Robot names are cut to this many characters in the compact result box.
 NAME_CHARS = 8
+#: Robot squares smaller than this many pixels have neither border nor label (`_sprite`).
+PLAIN_SIDE = 7
 #: The default frame's longer side, in pixels (`default_scale`).
 DEFAULT_LONGEST = 1000
 
@@ -466,6 +469,9 @@ class Rasterizer:
         self._side_px = max(1, round(scenario.robot_size * scale))
         self._sprites: dict[tuple[int, int | None, str, int], Frame] = {}
         self._tracks = self.run_summary.tracks
+        self._solid_inks = np.array(
+            [robot_ink(i, SOLID) for i in range(len(self.robots))], dtype=np.uint8
+        )
         self.static = self._static_layer()
         self.static.setflags(write=False)
         self._trail_t, self._trail_flat, self._trail_ink = self._all_trails()
@@ -809,18 +815,46 @@ class Rasterizer:
         self._draw_crosses(canvas, t)
         flagged = self.flagged(t) if self.violations or self._failed else set()
         pos = self._tracks.at(t)
-        for i in np.flatnonzero(pos.present).tolist():
-            name = self.robots[i].name
-            fill = FLAGGED if name in flagged else robot_ink(i, SOLID)
-            if name == selected:
-                fill = SELECTED
-            sprite = self._sprite(fill, TEXT, name, LABEL)
-            self._blit(canvas, float(pos.x[i]), float(pos.y[i]), sprite)
+        if self._side_px < PLAIN_SIDE:
+            self._draw_plain_squares(canvas, pos, flagged, selected)
+        else:
+            for i in np.flatnonzero(pos.present).tolist():
+                name = self.robots[i].name
+                fill = FLAGGED if name in flagged else robot_ink(i, SOLID)
+                if name == selected:
+                    fill = SELECTED
+                sprite = self._sprite(fill, TEXT, name, LABEL)
+                self._blit(canvas, float(pos.x[i]), float(pos.y[i]), sprite)
         if self.layout.header:
             self._draw_clock(canvas, t)
         if self.layout.box is not None:
             self._draw_box(canvas, t)
         return canvas
+
+    def _draw_plain_squares(
+        self, canvas: Frame, pos: Positions, flagged: set[str], selected: str | None
+    ) -> None:
+        """Every present robot as a plain filled square, all at once (squares too small for
+        a border or a label: the same pixels `_blit` of their sprites would give)."""
+        idx = np.flatnonzero(pos.present)
+        if not len(idx):
+            return
+        fills = self._solid_inks[idx].copy()
+        for k, i in enumerate(idx.tolist()):
+            name = self.robots[i].name
+            if name == selected:
+                fills[k] = SELECTED
+            elif name in flagged:
+                fills[k] = FLAGGED
+        lay = self.layout
+        c0 = np.rint(lay.margin + (pos.x[idx] - lay.x0) * lay.scale).astype(np.intp)
+        r0 = np.rint(lay.header + lay.margin + (pos.y[idx] - lay.y0) * lay.scale).astype(np.intp)
+        h, w = canvas.shape
+        for dr in range(self._side_px):
+            for dc in range(self._side_px):
+                rr, cc = r0 + dr, c0 + dc
+                ok = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
+                canvas[rr[ok], cc[ok]] = fills[ok]
 
     def _draw_crosses(self, canvas: Frame, t: float) -> None:
         arm = max(2, round(self.scenario.robot_size * self.layout.scale / 3))
