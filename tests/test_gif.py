@@ -271,9 +271,9 @@ def test_a_thousand_frame_gif_holds_only_a_frame_or_two(tmp_path: Path) -> None:
     def gone() -> None:
         live["now"] -= 1
 
-    def frames() -> Iterator[R.Frame]:
+    def frames(n: int) -> Iterator[R.Frame]:
         rng = np.random.default_rng(3)
-        for k in range(1000):
+        for k in range(n):
             frame = np.full((48, 64), R.FLOOR, dtype=np.uint8)
             frame[rng.integers(48), : k % 64] = R.WALL
             live["now"] += 1
@@ -281,15 +281,18 @@ def test_a_thousand_frame_gif_holds_only_a_frame_or_two(tmp_path: Path) -> None:
             weakref.finalize(frame, gone)
             yield frame
 
+    # a short GIF first loads every module and cache used, outside the measurement
+    G.encode_gif(frames(5), [20] * 5, tmp_path / "warm.gif")
+    live["most"] = 0
     tracemalloc.start()
     try:
-        count = G.encode_gif(frames(), [20] * 1000, tmp_path / "long.gif")
+        count = G.encode_gif(frames(1000), [20] * 1000, tmp_path / "long.gif")
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
     assert count == 1000
     assert live["most"] <= 2  # the frame being encoded and the one the generator is making
-    assert peak < 50 * 48 * 64  # a few frames' worth, not a thousand
+    assert peak < 50 * 48 * 64  # a few dozen frames' worth at most, not a thousand
     with Image.open(tmp_path / "long.gif") as im:
         assert _frames(im) == 1000
 
