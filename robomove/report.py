@@ -18,7 +18,7 @@ from PIL import Image
 
 from robomove.errors import RobomoveError
 from robomove.fileio import atomic_path, atomic_write_text
-from robomove.render.gif import GifInfo, write_gif
+from robomove.render.gif import SUFFIXES, GifInfo, Progress, write_animation
 from robomove.render.raster import Rasterizer, to_rgb
 from robomove.run import Run
 
@@ -99,15 +99,11 @@ class ReportFiles:
     gif_info: GifInfo
 
 
-def write_summary_png(run: Run, path: str | os.PathLike[str], *, scale: float = 1.0) -> None:
+def write_summary_png(
+    run: Run, path: str | os.PathLike[str], *, scale: float | None = None
+) -> None:
     """The final frame (every trail, start, goal and the result box) as a PNG, atomically."""
-    raster = Rasterizer(
-        run.scenario,
-        run.trajectory,
-        scale=scale,
-        results=run.results,
-        violations=run.violations,
-    )
+    raster = Rasterizer(run.scenario, run.trajectory, run.results, scale=scale)
     image = Image.fromarray(to_rgb(raster.summary()), "RGB")
     with atomic_path(path, suffix=".png") as tmp:
         image.save(tmp, format="PNG")
@@ -118,10 +114,14 @@ def write_report(
     folder: str | os.PathLike[str],
     *,
     fps: float = 10.0,
-    scale: float = 1.0,
+    scale: float | None = None,
     speed: float = 1.0,
+    format: str = "gif",
+    follow: str | None = None,
+    progress: Progress | None = None,
 ) -> ReportFiles:
-    """Write run.gif, summary.png and report.md into `folder` (created if missing)."""
+    """Write run.gif (run.apng, run.webp: `format`), summary.png and report.md into
+    `folder` (created if missing); `progress(done, total)` is called after each frame."""
     out = Path(folder)
     if out.exists() and not out.is_dir():
         raise RobomoveError(f"{out}: exists and is not a folder")
@@ -129,17 +129,20 @@ def write_report(
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise RobomoveError(f"{out}: cannot create the folder: {exc.strerror}") from None
-    gif, png, md = out / "run.gif", out / "summary.png", out / "report.md"
+    gif = out / f"run{SUFFIXES.get(format, '.gif')}"
+    png, md = out / "summary.png", out / "report.md"
     try:
-        info = write_gif(
+        info = write_animation(
             run.scenario,
             run.trajectory,
+            run.results,
             gif,
+            format=format,
             fps=fps,
             scale=scale,
             speed=speed,
-            results=run.results,
-            violations=run.violations,
+            follow=follow,
+            progress=progress,
         )
         write_summary_png(run, png, scale=scale)
         atomic_write_text(md, markdown(run, gif_name=gif.name, png_name=png.name))

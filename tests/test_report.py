@@ -90,7 +90,7 @@ def test_write_report_writes_three_files(tmp_path: Path) -> None:
     assert files.gif.is_file() and files.png.is_file() and files.markdown.is_file()
     with Image.open(files.gif) as im:
         assert _frames(im) == files.gif_info.frames > 10
-    raster = R.Rasterizer(rec.scenario, rec.trajectory, scale=1.0)
+    raster = R.Rasterizer(rec.scenario, rec.trajectory, rec.results, scale=1.0)
     with Image.open(files.png) as im:
         assert im.format == "PNG"
         picture = np.asarray(im.convert("RGB"))
