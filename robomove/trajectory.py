@@ -13,14 +13,15 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from robomove.errors import Diagnostic, InputFormatError, RobomoveError
+from robomove import limits
+from robomove.errors import Diagnostic, InputFormatError
 
 FloatArray = npt.NDArray[np.float64]
 FORMAT = "robomove-trajectory/1"
@@ -121,56 +122,14 @@ class Trajectory:
 
     @classmethod
     def from_json(cls, data: Any, *, file: str = "<trajectory>") -> Trajectory:
-        """Build from the JSON form; malformed input raises InputFormatError."""
+        """Build from the JSON form; malformed input raises InputFormatError.
 
-        def fail(msg: str) -> InputFormatError:
-            return InputFormatError([Diagnostic(msg, file, 1, 1)])
-
-        if not isinstance(data, dict) or data.get("format") != FORMAT:
-            raise fail(f'not a robomove trajectory: expected "format": "{FORMAT}"')
-        tracks: dict[str, Track] = {}
-        for key in ("robots", "obstacles"):
-            if not isinstance(data.get(key, []), list):
-                raise fail(f'"{key}" must be a list')
-        try:
-            for entry in data.get("robots", []):
-                name = str(entry["name"])
-                raw_points = entry["points"]
-                if not isinstance(raw_points, list) or any(
-                    not isinstance(p, list) or len(p) != 3 for p in raw_points
-                ):
-                    raise fail(f"robot {name}: points must be a list of [t, x, y] triples")
-                pts = np.asarray(raw_points, dtype=np.float64).reshape(-1, 3)
-                if len(pts) and np.any(np.diff(pts[:, 0]) < 0):
-                    raise fail(f"robot {name}: breakpoint times must not decrease")
-                if not np.all(np.isfinite(pts)):
-                    raise fail(f"robot {name}: breakpoints must be finite numbers")
-                if name in tracks:
-                    raise fail(f"robot {name} appears twice")
-                left = entry.get("left")
-                if left is not None and not math.isfinite(float(left)):
-                    raise fail(f"robot {name}: left must be a finite number or null")
-                left_at = None if left is None else float(left)
-                tracks[name] = Track(name, pts[:, 0], pts[:, 1:], left_at)
-            obstacles: dict[str, list[Interval]] = {}
-            for entry in data.get("obstacles", []):
-                obstacles[str(entry["name"])] = [
-                    (float(a), None if b is None else float(b)) for a, b in entry["present"]
-                ]
-            end_time = float(data.get("end_time", 0.0))
-            if not math.isfinite(end_time):
-                raise fail("end_time must be a finite number")
-            for name, spans in obstacles.items():
-                if any(not math.isfinite(a) or (b is not None and not b >= a) for a, b in spans):
-                    raise fail(
-                        f"obstacle {name}: each interval is [start, end or null], "
-                        "finite, with end >= start"
-                    )
-        except InputFormatError:
-            raise
-        except (KeyError, TypeError, ValueError) as exc:
-            raise fail(f"malformed trajectory: {exc}") from None
-        return cls(tracks, obstacles, end_time)
+        Names follow the language (a name, a number, or an obstacle key such as ``@3`` or
+        ``wall#0``); every time and coordinate is a finite number within the limits of
+        :mod:`robomove.limits` (coordinates within a billion pixels, times within the time
+        limit), so nothing downstream meets an overflow.
+        """
+        return _Reader(file).trajectory(data)
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the JSON form to `path` atomically."""
@@ -181,18 +140,31 @@ class Trajectory:
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Trajectory:
         """Read a trajectory file; unreadable or malformed files raise RobomoveError."""
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise RobomoveError(f"{path}: cannot read trajectory: {exc}") from None
-        return cls.loads(text, file=str(path))
+        from robomove.fileio import read_text
+
+        return cls.loads(read_text(path), file=str(path))
 
     @classmethod
     def loads(cls, text: str, *, file: str = "<trajectory>") -> Trajectory:
+        """Parse the JSON text of a trajectory file; malformed input raises InputFormatError."""
         if not text.strip():
             raise InputFormatError([Diagnostic("the trajectory file is empty", file, 1, 1)])
+        limit = limits.max_input_bytes()
+        if len(text) > limit:
+            raise InputFormatError(
+                [
+                    Diagnostic(
+                        f"the trajectory is longer than the input limit of {limit:,} characters",
+                        file,
+                        1,
+                        1,
+                        hint="set ROBOMOVE_MAX_INPUT_BYTES to raise it",
+                    )
+                ]
+            )
+        _check_depth(text, file)
         try:
-            data = json.loads(text)
+            data = json.loads(text, parse_int=_json_int, parse_constant=_json_constant)
         except json.JSONDecodeError as exc:
             lines = text.splitlines()
             source = lines[exc.lineno - 1] if 0 < exc.lineno <= len(lines) else ""
@@ -203,8 +175,187 @@ class Trajectory:
                         file,
                         exc.lineno,
                         exc.colno,
-                        source_line=source,
+                        source_line=source[:200],
                     )
                 ]
             ) from None
+        except _BadNumber as exc:
+            at = max(0, text.find(exc.text[:50]))
+            raise InputFormatError([_located(text, at, file, exc.message)]) from None
+        except RecursionError:
+            raise InputFormatError(
+                [Diagnostic("the JSON is nested too deeply", file, 1, 1)]
+            ) from None
         return cls.from_json(data, file=file)
+
+
+# ------------------------------------------------------------------------------ reading
+
+
+# A robot's or obstacle's name: ASCII letters, digits and ``_ - . @ #``, at most 200 of them.
+# That holds the language's names and the keys of unnamed obstacles (``@3``, ``wall#0``), and
+# keeps markup and terminal escapes out of every message that quotes a name.
+_NAME_RE = re.compile(r"[A-Za-z0-9_.@#-]{1,200}")
+
+
+class _BadNumber(ValueError):
+    """A JSON number the trajectory cannot hold (too many digits, NaN or infinity)."""
+
+    def __init__(self, text: str, message: str) -> None:
+        super().__init__(message)
+        self.text = text
+        self.message = message
+
+
+def _json_int(text: str) -> int | float:
+    """A JSON integer: exact when short, refused when longer than MAX_DIGITS digits."""
+    if len(text.lstrip("-")) > limits.MAX_DIGITS:
+        raise _BadNumber(text, f"a number of {len(text)} digits is too long")
+    return int(text)
+
+
+def _json_constant(text: str) -> float:
+    raise _BadNumber(text, f"{text} is not a finite number")
+
+
+def _check_depth(text: str, file: str) -> None:
+    """Refuse JSON nested deeper than the limit (brackets outside strings, one pass)."""
+    limit = limits.max_json_depth()
+    if text.count("[") + text.count("{") <= limit:
+        return
+    # the format's own structure is shallow; scan only when brackets could nest deeply
+    depth = 0
+    in_string = escaped = False
+    for i, ch in enumerate(text):
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            if depth > limit:
+                message = f"the JSON is nested deeper than {limit} levels"
+                raise InputFormatError([_located(text, i, file, message)])
+        elif ch in "]}":
+            depth -= 1
+
+
+def _located(text: str, at: int, file: str, message: str) -> Diagnostic:
+    """A Diagnostic at character offset `at` of `text`."""
+    line = text.count("\n", 0, at) + 1
+    start = text.rfind("\n", 0, at) + 1
+    end = text.find("\n", at)
+    source = text[start : end if end >= 0 else len(text)]
+    column = at - start + 1
+    if column > 200:  # keep the quoted line short; the column still says where
+        return Diagnostic(message, file, line, column)
+    return Diagnostic(message, file, line, column, source_line=source[:200])
+
+
+class _Reader:
+    """Turns decoded JSON into a Trajectory, refusing anything outside the format."""
+
+    def __init__(self, file: str) -> None:
+        self.file = file
+        self.max_xy = limits.MAX_NUMBER
+        self.max_t = limits.max_time()
+
+    def fail(self, message: str) -> InputFormatError:
+        return InputFormatError([Diagnostic(message, self.file, 1, 1)])
+
+    def number(self, value: Any, what: str, bound: float) -> float:
+        """`value` as a float within [-bound, bound]; bools and strings are not numbers."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(f"{what} must be a number, not {_shown(value)}")
+        x = float(value)
+        if not math.isfinite(x):
+            raise self.fail(f"{what} must be a finite number")
+        if not -bound <= x <= bound:
+            raise self.fail(f"{what} is {x:g}: numbers here must lie within ±{bound:g}")
+        return x
+
+    def name(self, value: Any, what: str) -> str:
+        if isinstance(value, bool) or not isinstance(value, (str, int)):
+            raise self.fail(f"{what}: a name must be a string, not {_shown(value)}")
+        text = str(value)
+        if not _NAME_RE.fullmatch(text):
+            raise self.fail(
+                f"{what}: {_shown(text)} is not a name (ASCII letters, digits, _ - . @ #)"
+            )
+        return text
+
+    def trajectory(self, data: Any) -> Trajectory:
+        if not isinstance(data, dict) or data.get("format") != FORMAT:
+            raise self.fail(f'not a robomove trajectory: expected "format": "{FORMAT}"')
+        for key in ("robots", "obstacles"):
+            if not isinstance(data.get(key, []), list):
+                raise self.fail(f'"{key}" must be a list')
+        tracks: dict[str, Track] = {}
+        for i, entry in enumerate(data.get("robots", [])):
+            track = self.track(entry, i)
+            if track.name in tracks:
+                raise self.fail(f"robot {track.name} appears twice")
+            tracks[track.name] = track
+        obstacles: dict[str, list[Interval]] = {}
+        for i, entry in enumerate(data.get("obstacles", [])):
+            name, spans = self.obstacle(entry, i)
+            obstacles[name] = spans
+        end_time = self.number(data.get("end_time", 0.0), "end_time", self.max_t)
+        return Trajectory(tracks, obstacles, end_time)
+
+    def track(self, entry: Any, i: int) -> Track:
+        if not isinstance(entry, dict) or "name" not in entry or "points" not in entry:
+            raise self.fail(f'robots[{i}] must be an object with "name" and "points"')
+        name = self.name(entry["name"], f"robots[{i}]")
+        raw = entry["points"]
+        if not isinstance(raw, list) or any(not isinstance(p, list) or len(p) != 3 for p in raw):
+            raise self.fail(f"robot {name}: points must be a list of [t, x, y] triples")
+        flat = [v for p in raw for v in p]
+        if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in flat):
+            raise self.fail(f"robot {name}: points must be numbers")
+        try:
+            pts = np.asarray(flat, dtype=np.float64).reshape(-1, 3)
+        except OverflowError:
+            raise self.fail(f"robot {name}: breakpoints must be finite numbers") from None
+        if not np.all(np.isfinite(pts)):
+            raise self.fail(f"robot {name}: breakpoints must be finite numbers")
+        if len(pts) and float(np.max(np.abs(pts[:, 1:]))) > self.max_xy:
+            raise self.fail(f"robot {name}: a coordinate lies beyond ±{self.max_xy:g} pixels")
+        if len(pts) and float(np.max(np.abs(pts[:, 0]))) > self.max_t:
+            raise self.fail(f"robot {name}: a time lies beyond ±{self.max_t:g} s")
+        if len(pts) and np.any(np.diff(pts[:, 0]) < 0):
+            raise self.fail(f"robot {name}: breakpoint times must not decrease")
+        left = entry.get("left")
+        left_at = None if left is None else self.number(left, f"robot {name}: left", self.max_t)
+        return Track(name, pts[:, 0], pts[:, 1:], left_at)
+
+    def obstacle(self, entry: Any, i: int) -> tuple[str, list[Interval]]:
+        if not isinstance(entry, dict) or "name" not in entry or "present" not in entry:
+            raise self.fail(f'obstacles[{i}] must be an object with "name" and "present"')
+        name = self.name(entry["name"], f"obstacles[{i}]")
+        raw = entry["present"]
+        if not isinstance(raw, list) or any(not isinstance(p, list) or len(p) != 2 for p in raw):
+            raise self.fail(f"obstacle {name}: each interval is [start, end or null]")
+        spans: list[Interval] = []
+        for a, b in raw:
+            start = self.number(a, f"obstacle {name}: start", self.max_t)
+            end = None if b is None else self.number(b, f"obstacle {name}: end", self.max_t)
+            if end is not None and not end >= start:
+                raise self.fail(
+                    f"obstacle {name}: each interval is [start, end or null], "
+                    "finite, with end >= start"
+                )
+            spans.append((start, end))
+        return name, spans
+
+
+def _shown(value: Any) -> str:
+    """A short, printable rendering of a JSON value for a message."""
+    text = json.dumps(value, ensure_ascii=True) if not isinstance(value, str) else repr(value)
+    text = text.encode("ascii", "backslashreplace").decode("ascii")
+    return text if len(text) <= 40 else text[:37] + "..."

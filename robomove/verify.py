@@ -15,6 +15,12 @@ pass both. It never uses ``assert``. Semantics in docs/checker.md; in short:
   than ``1e-9`` times the robot size count as touching, to absorb floating-point rounding;
 - speed is bounded per axis (L-infinity): ``max(|dx|, |dy|) <= speed * dt`` with ``1e-9``
   relative slack;
+- with ``goals=True`` (``robomove verify``), a robot present at the end (not removed by an
+  event) must end on its goal, and an event robot due before the end must have entered:
+  "not-at-goal" otherwise;
+- the final instant counts: each robot present at the end is also tested, as it stands at the
+  end, against the other robots and the walls and blocks then standing; a jump (two
+  breakpoints at one time) is tested as the square swept along it at that instant;
 - each (kind, subjects) is reported once, at the first moment it happens.
 
 Scale: pieces are bucketed in space and time (a grid hash over (t, x, y) cells) and only
@@ -31,6 +37,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from robomove.errors import RobomoveError
 from robomove.model import (
     AddBlock,
     AddWall,
@@ -54,12 +61,33 @@ KINDS: tuple[str, ...] = (
     "too-fast",
     "wrong-start",
     "presence",
+    "not-at-goal",
 )
 REL_TOL = 1e-9
 """Relative slack: of the robot size for overlaps and positions, of the run for times, of the
 allowed step for speed."""
 
 _MAX_ENTRIES = 6_000_000  # cap on grid-hash entries before the cells are coarsened
+# Cap on candidate pairs of one join. A valid plan has a few per piece (squares that do not
+# overlap cannot crowd a cell); only a trajectory with thousands of robots stacked on one
+# spot reaches it, and that one is refused rather than checked for hours.
+_MAX_PAIRS = 50_000_000
+
+
+def overlap_tolerance(size: float) -> float:
+    """Depth below which an overlap counts as touching: ``1e-9`` of the robot size (of 1 px
+    for robots smaller than a pixel). Validation (robomove.validate) uses the same rule.
+
+    >>> overlap_tolerance(20.0)
+    2e-08
+    >>> overlap_tolerance(0.1)
+    1e-09
+    """
+    return REL_TOL * max(size, 1.0)
+
+
+class CheckTooLarge(RobomoveError):
+    """The trajectory needs more work than the checker's limits allow (docs/checker.md)."""
 
 
 @dataclass(frozen=True)
@@ -128,6 +156,7 @@ class _Pieces:
     y0: FloatArray
     x1: FloatArray
     y1: FloatArray
+    gone: BoolArray  # the robot leaves at this piece's end (it is absent at t1)
 
     def __len__(self) -> int:
         return len(self.robot)
@@ -231,6 +260,7 @@ def _self_join(los: list[IntArray], his: list[IntArray]) -> tuple[IntArray, IntA
     lengths = np.diff(np.concatenate(([0], ends)))
     end_of = np.repeat(ends, lengths)
     count = end_of - np.arange(n) - 1
+    _check_pairs(int(count.sum()))
     first = np.repeat(np.arange(n, dtype=np.int64), count)
     second = (
         first
@@ -266,6 +296,7 @@ def _cross_join(
     start = np.searchsorted(a_sorted, b_keys, side="left")
     stop = np.searchsorted(a_sorted, b_keys, side="right")
     count = stop - start
+    _check_pairs(int(count.sum()))
     jb = np.repeat(np.arange(len(b_keys), dtype=np.int64), count)
     pos = np.repeat(start, count) + (
         np.arange(len(jb), dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
@@ -274,6 +305,14 @@ def _cross_join(
     cell = [c[jb] for c in b_comps]
     keep = _first_common_cell(cell, [x[ia] for x in a_los], [y[ib] for y in b_los])
     return ia[keep], ib[keep]
+
+
+def _check_pairs(n: int) -> None:
+    if n > _MAX_PAIRS:
+        raise CheckTooLarge(
+            f"the trajectory has {n:,} candidate pairs of pieces in one place and time, more "
+            f"than the checker's limit of {_MAX_PAIRS:,}: thousands of robots stacked together"
+        )
 
 
 def _first_per_key(keys: IntArray, times: FloatArray) -> IntArray:
@@ -388,15 +427,21 @@ def _point_in_polygon(
 
 
 class _Checker:
-    def __init__(self, scenario: Scenario, trajectory: Trajectory) -> None:
+    def __init__(self, scenario: Scenario, trajectory: Trajectory, *, goals: bool) -> None:
+        self.goals = goals
         self.sc = scenario
         self.tr = trajectory
         self.out = _Collector()
         self.s = float(scenario.robot_size)
-        self.eps = REL_TOL * max(self.s, 1.0)
+        self.eps = overlap_tolerance(self.s)
         self.robots = scenario.all_robots()
         self.index = {r.name: i for i, r in enumerate(self.robots)}
         self.declared = {r.name for r in scenario.robots}
+        self.entry: dict[str, float] = {}
+        for e in scenario.events:
+            if isinstance(e.action, AddBlock | AddWall | RemoveObstacle | RemoveRobot):
+                continue
+            self.entry.setdefault(e.action.robot.name, e.time)
         ends = [trajectory.end_time]
         for track in trajectory.tracks.values():
             if len(track.times):
@@ -406,6 +451,21 @@ class _Checker:
         self.t_end = max(ends)
         self.t_tol = REL_TOL * max(1.0, self.t_end)
         self.pos_tol = REL_TOL * max(1.0, *(abs(v) for p in scenario.workspace for v in p))
+        # Space the grid hash covers: the workspace's box with a margin of one robot. Cell
+        # ranges are clipped to it (a monotone map, so boxes that meet still share a cell), and
+        # a robot far outside costs no more cells than one at the boundary.
+        if scenario.workspace:
+            x0, y0, x1, y1 = scenario.bounds()
+        else:
+            x0 = y0 = x1 = y1 = 0.0
+        margin = 2 * max(self.s, 1.0)
+        self.box = (x0 - margin, y0 - margin, x1 + margin, y1 + margin)
+
+    def clip_x(self, v: FloatArray) -> FloatArray:
+        return np.clip(v, self.box[0], self.box[2])
+
+    def clip_y(self, v: FloatArray) -> FloatArray:
+        return np.clip(v, self.box[1], self.box[3])
 
     # ---------------------------------------------------------------- helpers
 
@@ -422,6 +482,7 @@ class _Checker:
                 removals.setdefault(e.action.name, e.time)
         cols: list[list[FloatArray]] = [[] for _ in range(6)]
         owners: list[IntArray] = []
+        gones: list[BoolArray] = []
         for name, track in self.tr.tracks.items():
             times, xy = track.times, track.xy
             if name not in self.index:
@@ -447,7 +508,7 @@ class _Checker:
                 continue
             robot = self.robots[self.index[name]]
             enter = float(times[0])
-            due = self.sc.entry_time(name)
+            due = self.entry.get(name, 0.0)
             sx, sy = robot.start
             if abs(xy[0, 0] - sx) > self.pos_tol or abs(xy[0, 1] - sy) > self.pos_tol:
                 self.out.add(
@@ -479,11 +540,14 @@ class _Checker:
             self.check_removal(name, track.left, enter, removals.get(name), times, xy)
             if stop < enter:
                 continue
+            gone = track.left is not None
             if track.left is None:
-                bt, bxy = times, xy
-                if stop > bt[-1]:
-                    bt = np.append(bt, stop)
-                    bxy = np.vstack([bxy, bxy[-1:]])
+                if self.goals and name not in removals:
+                    self.check_goal(robot.name, robot.goal, xy[-1])
+                # held after the last breakpoint until the end, then the end itself as an
+                # instant (a zero-length piece), so that what holds only then is judged too
+                bt = np.append(times, [stop, stop]) if stop > times[-1] else np.append(times, stop)
+                bxy = np.vstack([xy, np.repeat(xy[-1:], len(bt) - len(times), axis=0)])
             else:
                 k = int(np.searchsorted(times, stop, side="left"))
                 stop_xy = _interp(times, xy, stop)
@@ -501,6 +565,9 @@ class _Checker:
             cols[4].append(bxy[1:, 0])
             cols[5].append(bxy[1:, 1])
             owners.append(np.full(len(bt) - 1, self.index[name], dtype=np.int64))
+            flags = np.zeros(len(bt) - 1, dtype=np.bool_)
+            flags[-1] = gone
+            gones.append(flags)
         # a declared robot is in the workspace from 0 (unless removed at 0): a plan that leaves
         # it out is not a plan for this scenario; absent event robots never entered, which is
         # a result, not a violation
@@ -515,12 +582,47 @@ class _Checker:
                     self.centre(*robot.start),
                     f"robot {robot.name} is declared but absent from the trajectory",
                 )
+        if self.goals:
+            self.check_never_entered(removals)
         # robots removed by an event but never present before it are fine
         if not owners:
             empty = np.empty(0)
-            return _Pieces(np.empty(0, np.int64), empty, empty, empty, empty, empty, empty)
+            return _Pieces(
+                np.empty(0, np.int64), empty, empty, empty, empty, empty, empty, np.empty(0, bool)
+            )
         c = [np.concatenate(col).astype(np.float64) for col in cols]
-        return _Pieces(np.concatenate(owners), c[0], c[1], c[2], c[3], c[4], c[5])
+        return _Pieces(
+            np.concatenate(owners), c[0], c[1], c[2], c[3], c[4], c[5], np.concatenate(gones)
+        )
+
+    def check_goal(self, name: str, goal: tuple[float, float], last: FloatArray) -> None:
+        """A robot present at the end must stand on its goal then."""
+        x, y = float(last[0]), float(last[1])
+        if abs(x - goal[0]) > self.pos_tol or abs(y - goal[1]) > self.pos_tol:
+            self.out.add(
+                "not-at-goal",
+                (name,),
+                self.t_end,
+                self.centre(x, y),
+                f"robot {name} ends at ({x:g}, {y:g}), not on its goal ({goal[0]:g}, {goal[1]:g})",
+            )
+
+    def check_never_entered(self, removals: dict[str, float]) -> None:
+        """An event robot due by the end, and not removed, that never entered is not at its
+        goal (a declared one absent is a presence violation instead)."""
+        for robot in self.robots:
+            if robot.name in self.declared or robot.name in removals:
+                continue
+            due = self.entry.get(robot.name, 0.0)
+            track = self.tr.tracks.get(robot.name)
+            if due <= self.t_end and (track is None or not len(track.times)):
+                self.out.add(
+                    "not-at-goal",
+                    (robot.name,),
+                    self.t_end,
+                    self.centre(*robot.start),
+                    f"robot {robot.name} is due at {due:g} s but never enters",
+                )
 
     def motion_after_left(
         self,
@@ -630,19 +732,40 @@ class _Checker:
 
     # ---------------------------------------------------------------- robot vs robot
 
-    def grid(self, pc: _Pieces) -> tuple[float, float]:
-        """Cell size (pixels) and base time bucket (seconds) for the grid hash."""
+    def piece_box(self, pc: _Pieces) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """(x lo, x hi, y lo, y hi) of each piece's swept square, clipped to the hashed space."""
+        s = self.s
+        return (
+            self.clip_x(np.minimum(pc.x0, pc.x1)),
+            self.clip_x(np.maximum(pc.x0, pc.x1) + s),
+            self.clip_y(np.minimum(pc.y0, pc.y1)),
+            self.clip_y(np.maximum(pc.y0, pc.y1) + s),
+        )
+
+    def grid(
+        self,
+        pc: _Pieces,
+        extra: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None,
+    ) -> tuple[float, float]:
+        """Cell size (pixels) and base time bucket (seconds) for the grid hash.
+
+        The cell starts at the robot size and doubles until the pieces' boxes (and the
+        `extra` boxes: walls, blocks) replicate into a bounded number of cells. The time
+        bucket is the median piece duration, at least 2^-40 of the horizon, so that cell
+        indices stay far inside int64.
+        """
         c = max(self.s, 1e-9)
         dt = pc.t1 - pc.t0
         pos = dt[dt > 0]
         b = float(np.median(pos)) if len(pos) else 1.0
-        for _ in range(40):  # coarsen until the replicated entries fit (a bounded number)
-            nx = np.ceil((np.maximum(pc.x0, pc.x1) + self.s) / c) - np.floor(
-                np.minimum(pc.x0, pc.x1) / c
-            )
-            ny = np.ceil((np.maximum(pc.y0, pc.y1) + self.s) / c) - np.floor(
-                np.minimum(pc.y0, pc.y1) / c
-            )
+        b = max(b, self.t_end * 2.0**-40, 1e-12)
+        xlo, xhi, ylo, yhi = self.piece_box(pc)
+        if extra is not None:
+            xlo, xhi = np.concatenate((xlo, extra[0])), np.concatenate((xhi, extra[1]))
+            ylo, yhi = np.concatenate((ylo, extra[2])), np.concatenate((yhi, extra[3]))
+        for _ in range(200):  # coarsen until the replicated entries fit (a bounded number)
+            nx = np.ceil(xhi / c) - np.floor(xlo / c) + 1
+            ny = np.ceil(yhi / c) - np.floor(ylo / c) + 1
             if 2.0 * float(np.sum(nx * ny)) <= _MAX_ENTRIES:
                 break
             c *= 2
@@ -658,11 +781,12 @@ class _Checker:
         everything.
         """
         c, b = self.grid(pc)
-        s = self.s
         t0, t1 = pc.t0[idx], pc.t1[idx]
-        x0, x1, y0, y1 = pc.x0[idx], pc.x1[idx], pc.y0[idx], pc.y1[idx]
-        cx = _cells(np.minimum(x0, x1), np.maximum(x0, x1) + s, c, closed=False)
-        cy = _cells(np.minimum(y0, y1), np.maximum(y0, y1) + s, c, closed=False)
+        # an instant at t also lands in the bucket before t, where a piece ending at t is
+        t0 = np.where(t1 > t0, t0, t0 - b / 2)
+        xlo, xhi, ylo, yhi = (v[idx] for v in self.piece_box(pc))
+        cx = _cells(xlo, xhi, c, closed=False)
+        cy = _cells(ylo, yhi, c, closed=False)
         ratio = np.maximum((t1 - t0) / b, 1.0)
         level = np.ceil(np.log(ratio) / math.log(4.0) - 1e-9).astype(np.int64)
         level = np.maximum(level, 0)
@@ -695,13 +819,54 @@ class _Checker:
         return idx[a], idx[bb]
 
     def robot_robot(self, pc: _Pieces) -> None:
-        moving = np.flatnonzero(pc.t1 > pc.t0)
-        if len(moving) < 2:
+        """Pairs of robots whose squares overlap, on common moving intervals and at instants
+        (jumps and the end), each pair reported at its first overlap."""
+        moving = pc.t1 > pc.t0
+        shift = np.maximum(np.abs(pc.x1 - pc.x0), np.abs(pc.y1 - pc.y0))
+        instant = ~moving & ((shift > self.pos_tol) | (pc.t0 >= self.t_end - self.t_tol))
+        chosen = np.flatnonzero(moving | instant)
+        if len(chosen) < 2:
             return
-        s = self.s
-        i, j = self.candidate_pairs(pc, moving)
+        i, j = self.candidate_pairs(pc, chosen)
         keep = pc.robot[i] != pc.robot[j]
         i, j = i[keep], j[keep]
+        both_moving = moving[i] & moving[j]
+        self.moving_pairs(pc, i[both_moving], j[both_moving])
+        # each instant against the other piece; two instants both ways
+        ii, jj = i[~both_moving], j[~both_moving]
+        first = instant[ii]
+        second = instant[jj]
+        a = np.concatenate((ii[first], jj[second]))
+        o = np.concatenate((jj[first], ii[second]))
+        self.instant_pairs(pc, a, o)
+
+    def report_pairs(
+        self,
+        pc: _Pieces,
+        i: IntArray,
+        j: IntArray,
+        t_hit: FloatArray,
+        mid_x: FloatArray,
+        mid_y: FloatArray,
+    ) -> None:
+        """Report the first overlap of each robot pair among the hits (i, j) at t_hit, with the
+        midpoint of the two top-left corners (mid_x, mid_y)."""
+        s = self.s
+        ri, rj = pc.robot[i], pc.robot[j]
+        a, bb = np.minimum(ri, rj), np.maximum(ri, rj)
+        keys = a * len(self.robots) + bb
+        for k in _first_per_key(keys, t_hit):
+            na, nb = self.robots[int(a[k])].name, self.robots[int(bb[k])].name
+            self.out.add(
+                "robot-robot",
+                (na, nb),
+                float(t_hit[k]),
+                (float(mid_x[k]) + s / 2, float(mid_y[k]) + s / 2),
+                f"robots {na} and {nb} overlap",
+            )
+
+    def moving_pairs(self, pc: _Pieces, i: IntArray, j: IntArray) -> None:
+        """Overlaps of two moving pieces on their common open interval (relative slabs)."""
         lo = np.maximum(pc.t0[i], pc.t0[j])
         hi = np.minimum(pc.t1[i], pc.t1[j])
         keep = hi > lo
@@ -713,31 +878,42 @@ class _Checker:
         vxj, vyj = (pc.x1[j] - pc.x0[j]) / dtj, (pc.y1[j] - pc.y0[j]) / dtj
         xi, yi = pc.x0[i] + (lo - pc.t0[i]) * vxi, pc.y0[i] + (lo - pc.t0[i]) * vyi
         xj, yj = pc.x0[j] + (lo - pc.t0[j]) * vxj, pc.y0[j] + (lo - pc.t0[j]) * vyj
-        bound = s - self.eps
+        bound = self.s - self.eps
         ulx, uhx = _slab(xj - xi, vxj - vxi, -bound, bound)
         uly, uhy = _slab(yj - yi, vyj - vyi, -bound, bound)
         enter = np.maximum(np.maximum(ulx, uly), 0.0)
         leave = np.minimum(np.minimum(uhx, uhy), hi - lo)
-        hit = np.flatnonzero(enter < leave)
-        if not len(hit):
+        h = np.flatnonzero(enter < leave)
+        if not len(h):
             return
-        ri, rj = pc.robot[i[hit]], pc.robot[j[hit]]
-        a, bb = np.minimum(ri, rj), np.maximum(ri, rj)
-        t_hit = lo[hit] + enter[hit]
-        keys = a * len(self.robots) + bb
-        for k in _first_per_key(keys, t_hit):
-            h = hit[k]
-            tt = float(t_hit[k])
-            xa, ya = xi[h] + enter[h] * vxi[h], yi[h] + enter[h] * vyi[h]
-            xb, yb = xj[h] + enter[h] * vxj[h], yj[h] + enter[h] * vyj[h]
-            na, nb = self.robots[int(a[k])].name, self.robots[int(bb[k])].name
-            self.out.add(
-                "robot-robot",
-                (na, nb),
-                tt,
-                ((xa + xb) / 2 + s / 2, (ya + yb) / 2 + s / 2),
-                f"robots {na} and {nb} overlap",
-            )
+        e = enter[h]
+        mx = (xi[h] + e * vxi[h] + xj[h] + e * vxj[h]) / 2
+        my = (yi[h] + e * vyi[h] + yj[h] + e * vyj[h]) / 2
+        self.report_pairs(pc, i[h], j[h], lo[h] + e, mx, my)
+
+    def instant_pairs(self, pc: _Pieces, a: IntArray, o: IntArray) -> None:
+        """Instants `a` (a jump, swept from its start to its end, or a robot standing at the
+        end) against pieces `o` of other robots present at that moment: `o` stands where it
+        is then (an instant `o` at its start)."""
+        t = pc.t0[a]
+        present = (pc.t0[o] <= t) & ((t < pc.t1[o]) | ((t <= pc.t1[o]) & ~pc.gone[o]))
+        a, o, t = a[present], o[present], t[present]
+        if not len(a):
+            return
+        ox, oy = pc.at(o, t)
+        bound = self.s - self.eps
+        wx, wy = pc.x1[a] - pc.x0[a], pc.y1[a] - pc.y0[a]
+        ulx, uhx = _slab(pc.x0[a] - ox, wx, -bound, bound)
+        uly, uhy = _slab(pc.y0[a] - oy, wy, -bound, bound)
+        enter = np.maximum(np.maximum(ulx, uly), 0.0)
+        leave = np.minimum(np.minimum(uhx, uhy), 1.0)
+        h = np.flatnonzero(enter < leave)
+        if not len(h):
+            return
+        e = enter[h]
+        mx = (pc.x0[a][h] + e * wx[h] + ox[h]) / 2
+        my = (pc.y0[a][h] + e * wy[h] + oy[h]) / 2
+        self.report_pairs(pc, a[h], o[h], t[h], mx, my)
 
     # ---------------------------------------------------------------- obstacles
 
@@ -859,7 +1035,6 @@ class _Checker:
         """Robots against walls, blocks and the workspace boundary, swept along each piece."""
         if not len(pc):
             return
-        s = self.s
         # segments: (ax, ay, bx, by, ws, we, owner, raised) ; owner -1 for the workspace
         seg_rows: list[tuple[float, float, float, float, float, float, int, bool]] = []
         rect_rows: list[tuple[float, float, float, float, float, float, int, bool]] = []
@@ -877,29 +1052,37 @@ class _Checker:
                     x0, y0, x1, y1 = ob.block.bounds
                     if x1 > x0 and y1 > y0:
                         rect_rows.append((x0, y0, x1, y1, a, b, oi, raised))
-        c, _ = self.grid(pc)
-        px_lo, px_hi = np.minimum(pc.x0, pc.x1), np.maximum(pc.x0, pc.x1) + s
-        py_lo, py_hi = np.minimum(pc.y0, pc.y1), np.maximum(pc.y0, pc.y1) + s
+        seg = np.array([r[:6] for r in seg_rows], dtype=np.float64).reshape(-1, 6)
+        rc = np.array([r[:6] for r in rect_rows], dtype=np.float64).reshape(-1, 6)
+        seg_box = (
+            self.clip_x(np.minimum(seg[:, 0], seg[:, 2])),
+            self.clip_x(np.maximum(seg[:, 0], seg[:, 2])),
+            self.clip_y(np.minimum(seg[:, 1], seg[:, 3])),
+            self.clip_y(np.maximum(seg[:, 1], seg[:, 3])),
+        )
+        rect_box = (
+            self.clip_x(rc[:, 0]),
+            self.clip_x(rc[:, 2]),
+            self.clip_y(rc[:, 1]),
+            self.clip_y(rc[:, 3]),
+        )
+        extra = tuple(np.concatenate((a, b)) for a, b in zip(seg_box, rect_box, strict=True))
+        c, _ = self.grid(pc, extra)  # type: ignore[arg-type]
+        px_lo, px_hi, py_lo, py_hi = self.piece_box(pc)
         pcx = _cells(px_lo, px_hi, c, closed=False)
         pcy = _cells(py_lo, py_hi, c, closed=False)
         if seg_rows:
-            seg = np.array([r[:6] for r in seg_rows], dtype=np.float64)
             owner = np.array([r[6] for r in seg_rows], dtype=np.int64)
             seg_raised = np.array([r[7] for r in seg_rows], dtype=np.bool_)
-            sx = _cells(
-                np.minimum(seg[:, 0], seg[:, 2]), np.maximum(seg[:, 0], seg[:, 2]), c, closed=True
-            )
-            sy = _cells(
-                np.minimum(seg[:, 1], seg[:, 3]), np.maximum(seg[:, 1], seg[:, 3]), c, closed=True
-            )
+            sx = _cells(seg_box[0], seg_box[1], c, closed=True)
+            sy = _cells(seg_box[2], seg_box[3], c, closed=True)
             ip, ig = _cross_join([pcx[0], pcy[0]], [pcx[1], pcy[1]], [sx[0], sy[0]], [sx[1], sy[1]])
             self.sweep_hits(pc, ip, ig, seg, owner, seg_raised, obstacles, rect=False)
         if rect_rows:
-            rc = np.array([r[:6] for r in rect_rows], dtype=np.float64)
             owner = np.array([r[6] for r in rect_rows], dtype=np.int64)
             rect_raised = np.array([r[7] for r in rect_rows], dtype=np.bool_)
-            rx = _cells(rc[:, 0], rc[:, 2], c, closed=False)
-            ry = _cells(rc[:, 1], rc[:, 3], c, closed=False)
+            rx = _cells(rect_box[0], rect_box[1], c, closed=False)
+            ry = _cells(rect_box[2], rect_box[3], c, closed=False)
             ip, ig = _cross_join([pcx[0], pcy[0]], [pcx[1], pcy[1]], [rx[0], ry[0]], [rx[1], ry[1]])
             self.sweep_hits(pc, ip, ig, rc, owner, rect_raised, obstacles, rect=True)
 
@@ -920,7 +1103,8 @@ class _Checker:
         ws, we = geo[ig, 4], geo[ig, 5]
         lo, hi = np.maximum(t0, ws), np.minimum(t1, we)
         jump = t1 <= t0
-        keep = np.where(jump, (t0 >= ws) & (t0 <= we), hi > lo)
+        # an instant meets an obstacle standing at that moment: presence is [raised, removed)
+        keep = np.where(jump, (t0 >= ws) & (t0 < we), hi > lo)
         ip, ig, lo, hi, jump = ip[keep], ig[keep], lo[keep], hi[keep], jump[keep]
         if not len(ip):
             return
@@ -1002,12 +1186,17 @@ class _Checker:
         return self.out.result()
 
 
-def verify(scenario: Scenario, trajectory: Trajectory) -> list[Violation]:
+def verify(scenario: Scenario, trajectory: Trajectory, *, goals: bool = False) -> list[Violation]:
     """Every violation of `trajectory` against `scenario`, earliest first.
 
     Each (kind, subjects) appears once, at the first moment it happens. Kinds: robot-robot,
-    robot-wall, robot-block, outside-workspace, too-fast, wrong-start, presence.
-    An empty list means the trajectory is valid.
+    robot-wall, robot-block, outside-workspace, too-fast, wrong-start, presence, not-at-goal.
+    An empty list means the motion is valid. With `goals` the trajectory is judged completely
+    (what ``robomove verify`` does): every robot present at the end must also stand on its
+    goal, and every event robot due by then must have entered ("not-at-goal"); without it the
+    run's results report arrival (robomove.results), and the checker the motion.
+
+    Raises CheckTooLarge (a RobomoveError) for a trajectory beyond the checker's limits.
 
     >>> from robomove.model import Robot, Scenario
     >>> from robomove.trajectory import Track, Trajectory
@@ -1022,7 +1211,7 @@ def verify(scenario: Scenario, trajectory: Trajectory) -> list[Violation]:
     >>> verify(sc, side_by_side)  # b starts off its start (100, 0): only that is wrong
     [Violation(kind='wrong-start', subjects=('b',), time=0.0, where=(110.0, 30.0))]
     """
-    return _Checker(scenario, trajectory).run()
+    return _Checker(scenario, trajectory, goals=goals).run()
 
 
-__all__ = ["KINDS", "REL_TOL", "Violation", "verify"]
+__all__ = ["KINDS", "REL_TOL", "CheckTooLarge", "Violation", "overlap_tolerance", "verify"]

@@ -52,6 +52,11 @@ def traj(*tracks: Track, obstacles=None, end: float = 0.0) -> Trajectory:
     return Trajectory({t.name: t for t in tracks}, dict(obstacles or {}), end)
 
 
+def motion_only(sc: Scenario, tr: Trajectory) -> list[Violation]:
+    """The checker without the goal rule, for tests of one other rule."""
+    return verify(sc, tr, goals=False)
+
+
 def kinds(vs: list[Violation]) -> list[tuple[str, tuple[str, ...]]]:
     return [(v.kind, v.subjects) for v in vs]
 
@@ -185,7 +190,7 @@ def test_outside_workspace_at_entry() -> None:
 
 def test_too_fast_and_jump() -> None:
     sc = scen(Robot("a", (0, 0), (100, 0)), Robot("b", (0, 100), (0, 200), speed=50))
-    vs = verify(
+    vs = motion_only(
         sc,
         traj(
             track("a", (0, 0, 0), (1, 10, 0), (2, 40, 0)),
@@ -208,7 +213,7 @@ def test_wrong_start_position_and_early_entry() -> None:
     sc = scen(
         Robot("a", (0, 0), (40, 0)), events=[Event(5.0, AddRobot(Robot("b", (0, 100), (40, 100))))]
     )
-    vs = verify(sc, traj(track("a", (0, 1, 0), (2, 40, 0)), track("b", (4, 0, 100))))
+    vs = motion_only(sc, traj(track("a", (0, 1, 0), (2, 40, 0)), track("b", (4, 0, 100))))
     assert kinds(vs) == [("wrong-start", ("a",)), ("wrong-start", ("b",))]
     assert [v.time for v in vs] == [0.0, 4.0]
 
@@ -217,8 +222,8 @@ def test_late_entry_and_never_entering_are_fine() -> None:
     sc = scen(
         Robot("a", (0, 0), (40, 0)), events=[Event(5.0, AddRobot(Robot("b", (0, 100), (40, 100))))]
     )
-    assert verify(sc, traj(track("a", (0, 0, 0), (2, 40, 0)), track("b", (7, 0, 100)))) == []
-    assert verify(sc, traj(track("a", (0, 0, 0), (2, 40, 0)))) == []
+    assert motion_only(sc, traj(track("a", (0, 0, 0), (2, 40, 0)), track("b", (7, 0, 100)))) == []
+    assert motion_only(sc, traj(track("a", (0, 0, 0), (2, 40, 0)))) == []
 
 
 def test_presence_robot_removal() -> None:
@@ -349,7 +354,7 @@ def test_unknown_robot_is_presence() -> None:
 
 def test_each_kind_reported_once_at_first_time() -> None:
     sc = scen(Robot("a", (0, 100), (100, 100)), walls=[Wall("w", ((50, 90), (50, 130)))])
-    vs = verify(sc, traj(track("a", (0, 0, 100), (5, 100, 100), (10, 0, 100))))
+    vs = motion_only(sc, traj(track("a", (0, 0, 100), (5, 100, 100), (10, 0, 100))))
     assert kinds(vs) == [("robot-wall", ("a", "w"))]
     assert vs[0].time == pytest.approx(1.5, abs=1e-6)
 
@@ -366,7 +371,7 @@ def test_touching_cases_are_clean() -> None:
         walls=[Wall("along", ((0, 40), (200, 40)))],
         blocks=[Block("blk", (0, 100), (100, 20))],
     )
-    vs = verify(
+    vs = motion_only(
         sc,
         traj(
             track("a", (0, 0, 0), (5, 100, 0)),  # edge to edge with b, moving side by side
@@ -387,7 +392,7 @@ def test_corner_to_corner_is_clean() -> None:
         Robot("a", (0, 0), (0, 0)), Robot("b", (20, 20), (40, 40)), Robot("c", (40, 0), (20, 20))
     )
     # b starts touching a's corner; c slides diagonally into the corner gap beside a and b
-    vs = verify(
+    vs = motion_only(
         sc,
         traj(
             track("a", (0, 0, 0)),
@@ -538,7 +543,7 @@ def test_json_roundtrip_of_violations_and_kinds() -> None:
     v = Violation("too-fast", ("a",), 1.5, (10.0, 20.0), "detail")
     assert json.loads(json.dumps(v.to_json())) == v.to_json()
     assert set(v.to_json()) == {"kind", "subjects", "time", "where"}
-    assert "presence" in KINDS and len(KINDS) == 7
+    assert "presence" in KINDS and "not-at-goal" in KINDS and len(KINDS) == 8
     assert not math.isnan(v.time)
 
 
@@ -565,7 +570,11 @@ def _files(tmp_path, points_a):
 def test_cli_clean_and_dirty(tmp_path, capsys) -> None:
     from robomove.cli import main
 
-    sc, tr = _files(tmp_path, [(0, 0, 100), (5, 0, 200 - 20)])  # along the left edge, clean
+    sc, tr = _files(tmp_path, [(0, 0, 100), (5, 0, 200 - 20)])  # along the left edge
+    assert main(["verify", sc, tr]) == 1  # clean, but a does not end on its goal
+    assert "not-at-goal" in capsys.readouterr().out
+    # along the left edge, under the wall and up to the goal: clean
+    sc, tr = _files(tmp_path, [(0, 0, 100), (2, 0, 140), (7, 100, 140), (9, 100, 100)])
     assert main(["verify", sc, tr]) == 0
     assert "verified" in capsys.readouterr().out
     sc, tr = _files(tmp_path, [(0, 0, 100), (5, 100, 100)])  # through wall w
@@ -667,5 +676,93 @@ def test_a_declared_robot_entering_late_is_a_wrong_start() -> None:
 def test_an_event_robot_may_enter_late_or_never() -> None:
     late = Robot("c", (0, 60), (40, 60))
     sc = scen(Robot("a", (0, 0), (40, 0)), events=[Event(1.0, AddRobot(late))])
-    assert verify(sc, traj(track("a", (0, 0, 0), (2, 40, 0)), track("c", (5, 0, 60)), end=5)) == []
-    assert verify(sc, traj(track("a", (0, 0, 0), (2, 40, 0)), end=5)) == []
+    late_and_stays = traj(track("a", (0, 0, 0), (2, 40, 0)), track("c", (5, 0, 60)), end=5)
+    never = traj(track("a", (0, 0, 0), (2, 40, 0)), end=5)
+    assert motion_only(sc, late_and_stays) == []
+    assert motion_only(sc, never) == []
+    # judged completely, neither reached its goal
+    assert kinds(verify(sc, late_and_stays, goals=True)) == [("not-at-goal", ("c",))]
+    assert kinds(verify(sc, never, goals=True)) == [("not-at-goal", ("c",))]
+    arrives = traj(track("a", (0, 0, 0), (2, 40, 0)), track("c", (5, 0, 60), (7, 40, 60)), end=7)
+    assert verify(sc, arrives, goals=True) == []
+
+
+# ----------------------------------------------------------------- judged completely
+
+
+def test_a_trajectory_in_which_no_robot_moves_is_not_at_goal() -> None:
+    sc = scen(Robot("a", (0, 0), (100, 0)), Robot("b", (0, 40), (0, 40)))
+    still = traj(track("a", (0, 0, 0)), track("b", (0, 0, 40)), end=0)
+    vs = verify(sc, still, goals=True)
+    assert kinds(vs) == [("not-at-goal", ("a",))]  # b's goal is its start: it is there
+    assert vs[0].where == (10.0, 10.0) and vs[0].time == 0.0
+    assert verify(sc, still) == []  # the motion alone is clean
+
+
+def test_a_removed_robot_owes_no_goal() -> None:
+    sc = scen(Robot("a", (0, 0), (100, 0)), events=[Event(1.0, RemoveRobot("a"))])
+    assert verify(sc, traj(track("a", (0, 0, 0), left=1.0), end=2), goals=True) == []
+
+
+def test_a_collision_at_the_final_instant_only_is_found() -> None:
+    sc = scen(Robot("a", (0, 0), (40, 0)), Robot("b", (100, 0), (40, 0)))
+    # b jumps onto a at the very end: a zero-length piece at end_time
+    tr = traj(
+        track("a", (0, 0, 0), (2, 40, 0)),
+        track("b", (0, 100, 0), (3, 100, 0), (3, 40, 0)),
+        end=3,
+    )
+    found = kinds(verify(sc, tr))
+    assert ("robot-robot", ("a", "b")) in found and ("too-fast", ("b",)) in found
+    assert [v.time for v in verify(sc, tr) if v.kind == "robot-robot"] == [3.0]
+
+
+def test_two_robots_ending_on_one_spot_collide_at_the_end() -> None:
+    sc = scen(Robot("a", (0, 0), (40, 0)), Robot("b", (80, 0), (40, 0)))
+    # both reach (40, 0) exactly at end_time: no open interval of overlap, only the instant
+    tr = traj(track("a", (0, 0, 0), (2, 40, 0)), track("b", (0, 80, 0), (2, 40, 0)), end=2)
+    assert ("robot-robot", ("a", "b")) in kinds(verify(sc, tr))
+
+
+def test_a_wall_raised_onto_a_robot_at_the_final_instant_is_found() -> None:
+    w = Wall("w9", ((50, 0), (50, 40)))
+    sc = scen(Robot("a", (40, 0), (40, 0)), events=[Event(5.0, AddWall(w))])
+    tr = traj(track("a", (0, 40, 0)), obstacles={"w9": [(5.0, None)]}, end=5)
+    found = kinds(verify(sc, tr))
+    assert ("robot-wall", ("a", "w9")) in found and ("presence", ("w9", "a")) in found
+
+
+def test_a_wall_removed_at_the_end_is_gone_at_the_end() -> None:
+    w = Wall("w1", ((50, 0), (50, 40)))
+    sc = scen(
+        Robot("a", (0, 0), (40, 0)), walls=[w], events=[Event(2.0, RemoveObstacle("w1", "wall"))]
+    )
+    # a jumps onto the wall's line at the moment it goes: too fast, but no wall there then
+    tr = traj(track("a", (0, 0, 0), (2, 0, 0), (2, 40, 0)), obstacles={"w1": [(0.0, 2.0)]}, end=2)
+    assert kinds(verify(sc, tr, goals=True)) == [("too-fast", ("a",))]
+
+
+def test_a_robot_removed_at_the_end_does_not_collide_with_its_successor() -> None:
+    sc = scen(
+        Robot("a", (0, 0), (0, 0)),
+        events=[Event(2.0, RemoveRobot("a")), Event(2.0, AddRobot(Robot("b", (0, 0), (0, 0))))],
+    )
+    tr = traj(track("a", (0, 0, 0), left=2.0), track("b", (2, 0, 0)), end=2)
+    assert verify(sc, tr, goals=True) == []
+
+
+def test_a_jump_through_a_robot_is_too_fast_and_a_collision() -> None:
+    sc = scen(Robot("a", (0, 0), (200, 0)), Robot("b", (100, 0), (100, 0)))
+    tr = traj(track("a", (0, 0, 0), (1, 0, 0), (1, 200, 0)), track("b", (0, 100, 0)), end=3)
+    found = kinds(verify(sc, tr, goals=True))
+    assert ("too-fast", ("a",)) in found and ("robot-robot", ("a", "b")) in found
+    hit = next(v for v in verify(sc, tr) if v.kind == "robot-robot")
+    assert hit.time == 1.0
+
+
+def test_a_far_away_coordinate_is_checked_in_bounded_memory() -> None:
+    # a single piece a billion pixels out: the grid hash is clipped to the workspace
+    sc = scen(Robot("a", (0, 0), (0, 0)), Robot("b", (40, 0), (40, 0)))
+    tr = traj(track("a", (0, 0, 0), (1, -1e9, 0), (2, 0, 0)), track("b", (0, 40, 0)), end=2)
+    found = kinds(verify(sc, tr))
+    assert ("outside-workspace", ("a",)) in found and ("too-fast", ("a",)) in found

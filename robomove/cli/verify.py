@@ -50,7 +50,7 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load(args.scenario)
     name, text = read_input(args.trajectory)
     trajectory = Trajectory.loads(text, file=name)
-    violations = verify(scenario, trajectory)
+    violations = verify(scenario, trajectory, goals=True)
     if args.json:
         data = {
             "format": "robomove-verify/1",
