@@ -27,7 +27,7 @@ from typing import Any, cast
 import lark
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken, VisitError
 
-from robomove import fileio, resources, validate
+from robomove import fileio, limits, resources, validate
 from robomove.errors import Diagnostic, RobomoveError, ScenarioError, ScenarioSyntaxError
 from robomove.model import (
     Action,
@@ -92,8 +92,8 @@ _TERMINAL_WORDS: dict[str, str] = {
 
 _NUMBER = r"-?[0-9]+(?:\.[0-9]+)?"
 # Coordinates, sizes, speeds and times are limited to this magnitude (a billion pixels or
-# seconds), so that the geometry never meets overflowing or infinite values.
-MAX_NUMBER = 1e9
+# seconds), so that the geometry never meets overflowing or infinite values; priorities too.
+MAX_NUMBER = limits.MAX_NUMBER
 _POINT_RE = re.compile(rf"\(\s*({_NUMBER})\s*,\s*({_NUMBER})\s*\)")
 _SIZE_RE = re.compile(rf"({_NUMBER})\s*x\s*({_NUMBER})")
 # Words as a user sees them (any letters, so that a misspelling with an accent is one word).
@@ -155,18 +155,35 @@ def _span(first: Located, last: Located) -> Span:
 
 
 class _TooLarge(Exception):
-    """Raised inside the transformer for a number beyond MAX_NUMBER."""
+    """Raised inside the transformer for a number or string beyond its limit."""
 
-    def __init__(self, where: Any) -> None:
-        super().__init__(str(where))
+    def __init__(self, where: Any, message: str = "", hint: str = "") -> None:
+        super().__init__(str(where)[:40])
         self.where = where
+        self.message = message or "this number is too large"
+        self.hint = hint or f"numbers must lie between -{MAX_NUMBER:.0f} and {MAX_NUMBER:.0f}"
 
 
 def _float(text: str, tok: Any) -> float:
+    if len(text) > limits.MAX_DIGITS and len(text.lstrip("-0").split(".")[0]) > 10:
+        raise _TooLarge(tok)  # refused before converting thousands of digits
     value = float(text)
     if not -MAX_NUMBER <= value <= MAX_NUMBER:
         raise _TooLarge(tok)
     return value
+
+
+def _priority(tok: Any) -> int:
+    """The value of a priority: an integer within ±MAX_PRIORITY (checked on the digits, so a
+    5,000-digit number is refused without converting it)."""
+    digits = str(tok).lstrip("-").lstrip("0")
+    if len(digits) > len(str(limits.MAX_PRIORITY)) or abs(int(tok)) > limits.MAX_PRIORITY:
+        raise _TooLarge(
+            tok,
+            "this priority is too large",
+            f"priorities are integers between -{limits.MAX_PRIORITY} and {limits.MAX_PRIORITY}",
+        )
+    return int(tok)
 
 
 def _point(tok: Any) -> Point:
@@ -212,6 +229,13 @@ def _name(tok: Any) -> str:
 
 
 def _string(tok: Any) -> str:
+    limit = limits.max_string_chars()
+    if len(tok) - 2 > limit:
+        raise _TooLarge(
+            tok,
+            f"this string is longer than {limit:,} characters",
+            "a title is a short name; set ROBOMOVE_MAX_STRING_CHARS to allow longer ones",
+        )
     return _UNESCAPE_RE.sub(r"\1", str(tok)[1:-1])
 
 
@@ -282,7 +306,7 @@ class _Builder(lark.Transformer[Any, Any]):
             parts[word] = value
             parts[word + "_keyword"] = key
             if key.type == "PRIORITY":
-                priority = int(value)
+                priority = _priority(value)
             else:
                 speed = _float(value, value)
         span = _span(c[0], c[-1])
@@ -377,6 +401,7 @@ def parse_statements(text: str, *, file: str = "<scenario>") -> ParsedFile:
         raise ScenarioSyntaxError(
             [Diagnostic("this looks like a binary file, not a .rmv text", file, 1, 1)]
         )
+    _check_sizes(text, lines, file)
     source = text if text.endswith("\n") else text + "\n"
     try:
         with _gc_paused():
@@ -386,21 +411,49 @@ def parse_statements(text: str, *, file: str = "<scenario>") -> ParsedFile:
             raise exc.orig_exc from None
         raise
     except _TooLarge as exc:
-        where = exc.where
         raise ScenarioSyntaxError(
-            [
-                validate.diagnostic(
-                    "this number is too large",
-                    where,
-                    file,
-                    lines,
-                    f"numbers must lie between -{MAX_NUMBER:.0f} and {MAX_NUMBER:.0f}",
-                )
-            ]
+            [validate.diagnostic(exc.message, exc.where, file, lines, exc.hint)]
         ) from None
     except UnexpectedInput as exc:
         raise _syntax_error(exc, file, lines) from None
     return ParsedFile(file, lines, tuple(statements))
+
+
+def _check_sizes(text: str, lines: tuple[str, ...], file: str) -> None:
+    """Refuse a file or a line beyond the input limits before the lexer sees it (the lexer
+    spends about 200 bytes per character of a line)."""
+    limit = limits.max_input_bytes()
+    if len(text) > limit:
+        raise ScenarioSyntaxError(
+            [
+                Diagnostic(
+                    f"the file is longer than the input limit of {limit:,} characters",
+                    file,
+                    1,
+                    1,
+                    hint="set ROBOMOVE_MAX_INPUT_BYTES to raise it",
+                )
+            ]
+        )
+    longest = limits.max_line_chars()
+    if len(text) <= longest:
+        return
+    for number, line in enumerate(lines, start=1):
+        if len(line) > longest:
+            raise ScenarioSyntaxError(
+                [
+                    Diagnostic(
+                        f"this line has {len(line):,} characters, more than the limit of "
+                        f"{longest:,}",
+                        file,
+                        number,
+                        longest + 1,
+                        source_line=line,
+                        hint="split it into several statements; set ROBOMOVE_MAX_LINE_CHARS "
+                        "to allow longer lines",
+                    )
+                ]
+            )
 
 
 def build(parsed: ParsedFile) -> tuple[Scenario, list[Diagnostic]]:

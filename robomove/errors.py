@@ -5,7 +5,32 @@ The library raises them; only the command line turns them into messages and exit
 
 from __future__ import annotations
 
+import unicodedata
 from dataclasses import dataclass
+
+# A quoted source line shows at most this many characters around the caret.
+_SHOWN = 120
+
+
+def printable(text: str) -> str:
+    r"""`text` with every control or format character (ESC, CR, BEL, bidi overrides, ...)
+    written as a visible escape such as ``\x1b``, so that text from a file can never drive a
+    terminal. Tabs and spaces are kept.
+
+    >>> print(printable("a\x1b[2Jb c"))
+    a\x1b[2Jb c
+    >>> print(printable("café \u202e"))
+    café \u202e
+    """
+    if text.isprintable():
+        return text
+    out = []
+    for ch in text:
+        if ch in "\t " or ch.isprintable() or unicodedata.category(ch)[0] not in "CZ":
+            out.append(ch)
+        else:
+            out.append(ch.encode("unicode_escape").decode("ascii"))
+    return "".join(out)
 
 
 @dataclass(frozen=True)
@@ -21,14 +46,35 @@ class Diagnostic:
     hint: str | None = None
 
     def render(self) -> str:
-        """Format as ``file:line:col: error: message``, the line, a caret and the hint."""
-        out = [f"{self.file}:{self.line}:{self.column}: error: {self.message}"]
+        r"""Format as ``file:line:col: error: message``, the line, a caret and the hint.
+
+        Control characters of the file are shown as escapes (the caret moves with them), and
+        a long line is cut to the part around the caret.
+
+        >>> print(Diagnostic("bad", "f.rmv", 1, 8, 'title "\x1b]0;x"', 3).render())
+        f.rmv:1:8: error: bad
+          title "\x1b]0;x"
+                 ^^^^^^
+        """
+        out = [
+            f"{printable(self.file)}:{self.line}:{self.column}: error: {printable(self.message)}"
+        ]
         if self.source_line:
-            text = self.source_line.rstrip("\n").expandtabs(1)
-            out.append(f"  {text}")
-            out.append("  " + " " * max(0, self.column - 1) + "^" * max(1, self.width))
+            text = self.source_line.rstrip("\n")
+            col0 = max(0, self.column - 1)
+            start = max(0, col0 - _SHOWN // 2) if len(text) > _SHOWN else 0
+            before = printable(text[start:col0].expandtabs(1))
+            part = printable(text[col0 : col0 + max(1, self.width)].expandtabs(1))
+            after = printable(text[col0 + max(1, self.width) :].expandtabs(1))
+            lead = "..." if start > 0 else ""
+            shown = lead + before + part + after
+            if len(shown) > _SHOWN + len(lead):
+                shown = shown[: _SHOWN + len(lead)] + "..."
+            out.append(f"  {shown}")
+            width = max(1, min(len(part), _SHOWN))
+            out.append("  " + " " * (len(lead) + len(before)) + "^" * width)
         if self.hint:
-            out.append(f"  hint: {self.hint}")
+            out.append(f"  hint: {printable(self.hint)}")
         return "\n".join(out)
 
 

@@ -22,7 +22,9 @@ import numpy.typing as npt
 
 from robomove import movingai
 from robomove.errors import RobomoveError
+from robomove.limits import MAX_NUMBER
 from robomove.model import DEFAULT_ROBOT_SIZE, Block, Robot, Scenario
+from robomove.validate import MIN_ROBOT_SIZE
 
 BoolArray = npt.NDArray[np.bool_]
 Cell = tuple[int, int]
@@ -137,6 +139,13 @@ def grid_to_scenario(
         raise RobomoveError(f"a cell ({cell}) must be at least as large as a robot ({robot_size})")
     rows, cols = free.shape
     s = float(robot_size if cell is None else cell)
+    # the scenario language's limits (robomove.validate, robomove.limits)
+    if robot_size < MIN_ROBOT_SIZE or max(rows, cols) * s > MAX_NUMBER:
+        raise RobomoveError(
+            f"a robot size of {robot_size:g} px gives a {cols * s:g} x {rows * s:g} workspace: "
+            f"robots are at least {MIN_ROBOT_SIZE:g} px and the workspace at most "
+            f"{MAX_NUMBER:g} px"
+        )
     blocks = tuple(
         Block(None, (c * s, r * s), (w * s, h * s)) for c, r, w, h in merge_rectangles(~free)
     )

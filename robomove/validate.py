@@ -12,6 +12,15 @@ until removed. A robot's start and goal are checked against the walls and blocks
 the robot enters; two robots whose presence intervals overlap must not have overlapping start
 squares, nor overlapping goal squares.
 
+Touching is allowed, and the comparisons use the checker's rounding rule
+(:func:`robomove.verify.overlap_tolerance`): a square is shrunk by that depth on every side
+before it is tested, so an overlap shallower than ``1e-9`` of the robot size (a robot of
+0.1 at 0.2 in a 0.3-wide workspace: 0.2 + 0.1 rounds to 0.30000000000000004) is touching.
+
+:func:`resource_problems` refuses, before any work starts, a scenario whose lattice, distance
+tables or times would exceed the limits of :mod:`robomove.limits`; the estimates are
+arithmetic on the workspace and settings, nothing is built.
+
 The geometric checks must stay fast on files of 10,000 statements, so squares and obstacles
 meet through a uniform grid of buckets (a few dictionary look-ups per square), obstacles that
 span many buckets are tested with the vectorised functions of :mod:`robomove.geometry`, and the
@@ -29,7 +38,7 @@ from typing import Protocol
 
 import numpy as np
 
-from robomove import geometry
+from robomove import geometry, limits
 from robomove.errors import Diagnostic, ScenarioError
 from robomove.model import (
     PLANNERS,
@@ -45,8 +54,13 @@ from robomove.model import (
     Scenario,
     Wall,
 )
+from robomove.verify import overlap_tolerance
 
 INF = math.inf
+# The smallest robot: the checker's tolerance (1e-9 px at least) must stay far below it.
+MIN_ROBOT_SIZE = 1e-6
+# Planners that lay out a lattice and distance tables (the paper's method works in the plane).
+LATTICE_PLANNERS = ("prioritized", "lacam", "hybrid")
 # An obstacle whose bounding box covers more buckets than this is tested against every square
 # with the vectorised predicates instead of being put in every bucket.
 _MAX_BUCKETS = 64
@@ -161,11 +175,13 @@ def check(scenario: Scenario, source: Source | None = None) -> list[Diagnostic]:
     _check_walls_and_blocks(scenario, r)
     _check_robots(scenario, r)
     _check_events(scenario, r)
-    size_ok = scenario.robot_size > 0
+    size_ok = scenario.robot_size >= MIN_ROBOT_SIZE
     if size_ok:
         starts, goals = _squares(scenario)
         _check_placements(scenario, r, ws_ok, starts + goals)
         _check_robot_overlaps(scenario, r, starts, goals)
+    if size_ok and ws_ok and not r.diagnostics:
+        r.diagnostics.extend(resource_problems(scenario, source))
     return r.diagnostics
 
 
@@ -192,6 +208,13 @@ def _check_settings(s: Scenario, r: _Reporter) -> None:
     ):
         if value is not None and value <= 0:
             r.add(f"'{key}' must be positive, not {num(value)}", at(key), None)
+        elif key == "robot_size" and value is not None and value < MIN_ROBOT_SIZE:
+            r.add(
+                f"'robot_size' {num(value)} is too small",
+                at(key),
+                f"a robot is at least {num(MIN_ROBOT_SIZE)} px (the checker's rounding "
+                "tolerance must stay far below its size)",
+            )
     if (
         s.grid_setting is not None
         and s.grid_setting > 0
@@ -510,9 +533,12 @@ def _check_placements(
         f"a robot at (x,y) covers the square [x, x+{num(size)}] x [y, y+{num(size)}]; a wall "
         "may touch its edges but not cross it"
     )
+    # squares shrunk by the checker's tolerance: shallower overlaps are touching
+    eps = overlap_tolerance(size)
+    inner = size - 2 * eps
     if workspace_ok:
-        pts = np.array([sq.p for sq in squares], dtype=np.float64)
-        inside = geometry.squares_in_polygon(pts, size, s.workspace)
+        pts = np.array([sq.p for sq in squares], dtype=np.float64) + eps
+        inside = geometry.squares_in_polygon(pts, inner, s.workspace)
         for sq, ok in zip(squares, inside.tolist(), strict=True):
             if not ok:
                 r.add(
@@ -570,18 +596,18 @@ def _check_placements(
             if bx0 >= x1 or bx1 <= x or by0 >= y1 or by1 <= y:
                 continue  # the bounding boxes at most touch: no wall crosses the interior
             ob = obstacles[i]
-            if ob.added <= sq.entered < ob.removed and ob.meets(sq.p, size):
+            if ob.added <= sq.entered < ob.removed and ob.meets((x + eps, y + eps), inner):
                 hits[k] = i
                 break
     if big:
-        pts = np.array([sq.p for sq in squares], dtype=np.float64)
+        pts = np.array([sq.p for sq in squares], dtype=np.float64) + eps
         entered = np.array([sq.entered for sq in squares], dtype=np.float64)
         for i in big:
             ob = obstacles[i]
             if ob.segment is not None:
-                meets = geometry.squares_meet_segments(pts, size, np.array([ob.segment]))
+                meets = geometry.squares_meet_segments(pts, inner, np.array([ob.segment]))
             else:
-                meets = geometry.squares_meet_rects(pts, size, np.array([ob.rect]))
+                meets = geometry.squares_meet_rects(pts, inner, np.array([ob.rect]))
             meets &= (ob.added <= entered) & (entered < ob.removed)
             for k in np.flatnonzero(meets).tolist():
                 if k not in hits or hits[k] > i:
@@ -606,6 +632,7 @@ def _first_overlaps(squares: list[_Square], size: float) -> dict[int, int]:
     file with all robots on one spot costs O(n), not O(n^2) reports).
     """
     found: dict[int, int] = {}
+    bound = size - overlap_tolerance(size)  # deeper than the tolerance: an overlap
     pts = np.array([sq.p for sq in squares], dtype=np.float64).reshape(-1, 2)
     if np.all(np.mod(pts, size) == 0):
         # Fast path: on the lattice of pitch `size`, squares overlap only when they coincide.
@@ -633,8 +660,8 @@ def _first_overlaps(squares: list[_Square], size: float) -> dict[int, int]:
                     a = squares[i]
                     ax, ay = a.p
                     if (
-                        abs(ax - bx) < size
-                        and abs(ay - by) < size
+                        abs(ax - bx) < bound
+                        and abs(ay - by) < bound
                         and a.entered < b.left
                         and b.entered < a.left
                     ):
@@ -660,3 +687,95 @@ def _check_robot_overlaps(
                 f"robots are {num(size)} x {num(size)} squares; two robots present at the "
                 "same time need start squares (and goal squares) that do not overlap",
             )
+
+
+# --------------------------------------------------------------------------- resources
+
+
+def lattice_extent(scenario: Scenario) -> tuple[float, float]:
+    """(columns, rows) of the lattice a lattice planner would lay out, from the workspace's
+    bounding box, the pitch and the robot size alone (as floats: nothing is built, and a
+    billion-pixel workspace does not overflow).
+
+    >>> s = Scenario(workspace=((0, 0), (1_000_000, 0), (1_000_000, 1_000_000), (0, 1_000_000)))
+    >>> lattice_extent(s)
+    (50000.0, 50000.0)
+    """
+    x0, y0, x1, y1 = scenario.bounds()
+    pitch, size = scenario.grid, scenario.robot_size
+    cols = max(0.0, math.floor((x1 - size) / pitch) - math.ceil(x0 / pitch) + 1.0)
+    rows = max(0.0, math.floor((y1 - size) / pitch) - math.ceil(y0 / pitch) + 1.0)
+    return float(cols), float(rows)
+
+
+def resource_problems(
+    scenario: Scenario, source: Source | None = None, *, planner: str | None = None
+) -> list[Diagnostic]:
+    """The limits of :mod:`robomove.limits` this scenario would exceed under `planner` (the
+    scenario's own by default): the lattice's size, the distance tables (robots x lattice
+    cells) and the time a robot needs to cross the workspace. Arithmetic only: it answers at
+    once for any size."""
+    r = _Reporter(scenario, source)
+    if not scenario.workspace:
+        return []
+    ws_at = r.source.settings.get("workspace", _NOWHERE)
+    grid_at = r.source.settings.get("grid", ws_at)
+    chosen = planner or scenario.planner
+    if chosen in LATTICE_PLANNERS:
+        cols, rows = lattice_extent(scenario)
+        nodes = cols * rows
+        most = limits.max_lattice_nodes()
+        robots = len(scenario.all_robots())
+        if nodes > most:
+            r.add(
+                f"the lattice would have {nodes:.2g} nodes ({cols:.0f} x {rows:.0f}), more "
+                f"than the limit of {most:.2g}",
+                grid_at,
+                "raise `grid` or shrink the workspace (or set ROBOMOVE_MAX_LATTICE_NODES)",
+            )
+        elif robots * nodes > limits.max_distance_entries():
+            r.add(
+                f"the distance tables would have {robots * nodes:.2g} entries ({robots} robots "
+                f"x {nodes:.2g} lattice nodes), more than the limit of "
+                f"{limits.max_distance_entries():.2g}",
+                grid_at,
+                "use fewer robots, raise `grid` or shrink the workspace (or set "
+                "ROBOMOVE_MAX_DISTANCE_ENTRIES)",
+            )
+    _check_times(scenario, r)
+    return r.diagnostics
+
+
+def _check_times(s: Scenario, r: _Reporter) -> None:
+    """Each robot must cross the workspace's box within the time limit, and events fall in it."""
+    x0, y0, x1, y1 = s.bounds()
+    span = (x1 - x0) + (y1 - y0)
+    most = limits.max_time()
+    slowest: Robot | None = None
+    for robot in s.all_robots():
+        speed = s.speed_of(robot)
+        if speed > 0 and span / speed > most:
+            slowest = robot
+            break
+    if slowest is not None:
+        speed = s.speed_of(slowest)
+        own = slowest.speed is not None
+        where = (
+            r.where(slowest.span, "speed")
+            if own
+            else r.source.settings.get("speed", r.where(slowest.span))
+        )
+        r.add(
+            f"at {num(speed)} px/s robot '{slowest.name}' needs {span / speed:.2g} s to cross the "
+            f"workspace, more than the time limit of {most:.2g} s",
+            where,
+            "raise the speed or shrink the workspace (or set ROBOMOVE_MAX_TIME)",
+        )
+    for e in s.events:
+        if e.time > most:
+            r.add(
+                f"this event at {num(e.time)} s is after the time limit of {most:.2g} s",
+                r.where(e.span, "time"),
+                "set ROBOMOVE_MAX_TIME to allow later events",
+            )
+            break

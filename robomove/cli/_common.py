@@ -8,8 +8,11 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from robomove.errors import DiagnosticError, RobomoveError
-from robomove.fileio import decode_text, read_text
+from rich.markup import escape
+from rich.text import Text
+
+from robomove.errors import DiagnosticError, RobomoveError, printable
+from robomove.fileio import decode_text, read_limited, read_text
 
 EXIT_OK = 0
 EXIT_PROBLEMS = 1
@@ -22,13 +25,26 @@ def read_input(path: str) -> tuple[str, str]:
     Raises RobomoveError with a clear message for a missing, unreadable or binary file.
     """
     if path == "-":
-        return "<stdin>", decode_text(sys.stdin.buffer.read(), "<stdin>")
+        return "<stdin>", decode_text(read_limited(sys.stdin.buffer, "<stdin>"), "<stdin>")
     p = Path(path)
     if not p.exists():
         raise RobomoveError(f"{path}: no such file")
     if p.is_dir():
         raise RobomoveError(f"{path}: is a folder, not a file")
     return path, read_text(p)
+
+
+def safe_text(s: object, style: str = "") -> Text:
+    """Text from a file (a title, a name) ready for rich: never read as markup, with control
+    characters shown as visible escapes (``\\x1b``), so a scenario cannot style, link or
+    drive the terminal."""
+    return Text(printable(str(s)), style=style)
+
+
+def safe_markup(s: object) -> str:
+    """Like :func:`safe_text`, as a markup string for rich APIs that take one (a table title
+    given as ``str``): the brackets escaped, the control characters made visible."""
+    return escape(printable(str(s)))
 
 
 def _parse_number(text: str, what: str) -> float:
@@ -79,7 +95,7 @@ def report_error(exc: RobomoveError) -> None:
         if n > 1:
             print(f"{n} errors", file=sys.stderr)
     else:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {printable(str(exc))}", file=sys.stderr)
 
 
 def guarded(fn: Callable[[], int]) -> int:

@@ -123,6 +123,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 def _import_handler(args: argparse.Namespace) -> int:
     def go() -> int:
+        from robomove import dsl
         from robomove.fmt import format_scenario
         from robomove.mapimport import import_movingai
 
@@ -136,6 +137,7 @@ def _import_handler(args: argparse.Namespace) -> int:
             cell=args.robot_size,
         )
         text = format_scenario(scenario)
+        dsl.parse(text, file=args.output or "<stdout>")  # only what `check` accepts is written
         if args.output:
             with _writing(args.output):
                 atomic_write_text(args.output, text)

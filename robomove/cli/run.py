@@ -27,6 +27,7 @@ from robomove.cli._common import (
     guarded,
     positive_number,
     read_input,
+    safe_markup,
 )
 from robomove.errors import RobomoveError
 from robomove.model import PLANNERS, Scenario
@@ -193,7 +194,9 @@ def run_file(
 def print_report(report: RunReport, console: Console) -> None:
     """The results table, the run's figures, the messages and the checker's verdict."""
     out = report.outcome
-    title = f"{report.results.title or report.results.scenario} — planner {out.planner}"
+    title = safe_markup(
+        f"{report.results.title or report.results.scenario} — planner {out.planner}"
+    )
     console.print(results_table(report.results, title=title))
     console.print(
         f"status [bold]{out.status}[/]; planning {out.plan_seconds:.3f} s over "

@@ -16,7 +16,14 @@ from typing import Any
 
 from rich.console import Console
 
-from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded, read_input
+from robomove.cli._common import (
+    EXIT_OK,
+    EXIT_PROBLEMS,
+    guarded,
+    read_input,
+    safe_markup,
+    safe_text,
+)
 
 
 def register(subparsers: Any) -> None:
@@ -63,11 +70,14 @@ def _run(args: argparse.Namespace) -> int:
     else:
         console = Console(highlight=False)
         if violations:
-            console.print(violations_table(violations, title=f"{name}: violations"))
+            console.print(violations_table(violations, title=safe_markup(f"{name}: violations")))
             console.print(f"{len(violations)} violation(s)")
         else:
             robots = sum(1 for t in trajectory.tracks.values() if len(t.times))
             console.print(
-                f"{name}: verified, no violations ({robots} robots, {trajectory.end_time:g} s)"
+                safe_text(
+                    f"{name}: verified: every robot on its goal, no violations "
+                    f"({robots} robots, {trajectory.end_time:g} s)"
+                )
             )
     return EXIT_PROBLEMS if violations else EXIT_OK

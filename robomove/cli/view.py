@@ -30,6 +30,8 @@ from robomove.cli._common import (
     add_refine_option,
     guarded,
     positive_number,
+    safe_markup,
+    safe_text,
 )
 from robomove.errors import RobomoveError
 from robomove.model import PLANNERS
@@ -98,8 +100,9 @@ def results_table(record: RunRecord) -> Table:
     from robomove.results import results_table as make_table
 
     if isinstance(record.results, Results):
-        return make_table(record.results)
-    table = Table(title=record.title)
+        title = record.results.title
+        return make_table(record.results, title=None if title is None else safe_markup(title))
+    table = Table(title=None if record.title is None else safe_text(record.title))
     for col in ("robot", "priority", "entered", "arrived", "distance", "status"):
         table.add_column(col, justify="left" if col in ("robot", "status") else "right")
     for r in robot_rows(record):
