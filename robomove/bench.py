@@ -708,31 +708,62 @@ def dask_executor(
     """An Executor running on the Dask cluster at `address` (``local`` starts a LocalCluster).
 
     Needs the optional extra ``robomove[cluster]``; every worker needs robomove installed and
-    the map and scenario files at the same paths.
+    the map and scenario files at the same paths. A LocalCluster listens on 127.0.0.1 only,
+    its dashboard too (port 8787, or a free one); ``ROBOMOVE_DASK_DASHBOARD`` chooses another
+    address for the dashboard (``0.0.0.0:8787`` to share it: it has no authentication) or
+    ``off``. An address that does not answer as a Dask scheduler is a RobomoveError.
     """
+    import os
+
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
         raise RobomoveError(
             "the Dask scheduler needs the optional extra: pip install 'robomove[cluster]'"
         ) from None
+    dashboard = os.environ.get("ROBOMOVE_DASK_DASHBOARD", "127.0.0.1:8787").strip()
     with contextlib.ExitStack() as stack:
         if address == "local":
-            cluster = stack.enter_context(
-                LocalCluster(  # type: ignore[no-untyped-call]
-                    n_workers=max(1, workers), threads_per_worker=1, processes=True
+            try:
+                cluster = stack.enter_context(
+                    LocalCluster(  # type: ignore[no-untyped-call]
+                        n_workers=max(1, workers),
+                        threads_per_worker=1,
+                        processes=True,
+                        host="127.0.0.1",
+                        dashboard_address=None if dashboard in ("", "off") else dashboard,
+                    )
                 )
-            )
+            except (OSError, ValueError, TypeError) as exc:
+                raise RobomoveError(f"cannot start a local Dask cluster: {exc}") from None
             client = stack.enter_context(Client(cluster))  # type: ignore[no-untyped-call]
         else:
-            try:
-                client = stack.enter_context(
-                    Client(address, timeout=f"{connect_timeout}s")  # type: ignore[no-untyped-call]
+            import threading
+
+            # the connection runs in a thread bounded by the timeout: a server that accepts
+            # the connection but never answers the handshake (not a scheduler) would hang it
+            found: dict[str, Any] = {}
+
+            def connect() -> None:
+                try:
+                    found["client"] = Client(  # type: ignore[no-untyped-call]
+                        address, timeout=f"{connect_timeout}s"
+                    )
+                except Exception as exc:  # whatever answers, it is not a scheduler
+                    found["error"] = exc
+
+            thread = threading.Thread(target=connect, daemon=True)
+            thread.start()
+            thread.join(connect_timeout + 5.0)
+            if "client" not in found:
+                exc = found.get("error")
+                reason = (
+                    f"no answer within {connect_timeout + 5.0:g} s"
+                    if exc is None
+                    else (str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
                 )
-            except OSError as exc:
-                raise RobomoveError(
-                    f"cannot reach the Dask scheduler at {address}: {exc}"
-                ) from None
+                raise RobomoveError(f"cannot reach a Dask scheduler at {address}: {reason}")
+            client = stack.enter_context(found["client"])
         yield client.get_executor(pure=False)
 
 

@@ -2,20 +2,47 @@
 
 Each sub-command lives in its own module with ``register(subparsers)``; the module's handler
 returns the exit code. Exit codes: 0 success, 1 a run or check that found problems, 2 bad
-input or bad usage.
+input or bad usage, 130 interrupted (Ctrl-C, SIGINT), 143 terminated (SIGTERM).
+
+SIGTERM is handled like Ctrl-C: it raises :class:`Terminated` (a KeyboardInterrupt) in the main
+thread, so every ``finally`` runs (temporary files removed, the terminal restored) and the
+command exits without a traceback. The sub-commands are imported inside :func:`main`, under
+the same handler, so an interrupt during the first second (the imports) is clean too.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import signal
 import sys
 from collections.abc import Sequence
+from types import FrameType
 
 from robomove import __version__
 
 # Modules under robomove.cli that provide sub-commands, in the order `--help` lists them.
 COMMAND_MODULES: tuple[str, ...] = ("lang", "run", "verify", "view", "bench", "demo")
+
+
+EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised in the main thread when the process receives SIGTERM."""
+
+
+def _on_sigterm(signum: int, frame: FrameType | None) -> None:
+    raise Terminated
+
+
+def _install_signal_handlers() -> None:
+    """SIGTERM raises Terminated; SIGINT keeps Python's KeyboardInterrupt (outside the main
+    thread, as in tests that call main from a worker, nothing is installed)."""
+    with contextlib.suppress(ValueError):
+        signal.signal(signal.SIGTERM, _on_sigterm)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -51,6 +78,23 @@ def _subcommand_parser(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``robomove`` console script and ``python -m robomove``."""
+    _install_signal_handlers()
+    try:
+        return _main(argv)
+    except Terminated:
+        _say("terminated")
+        return EXIT_TERMINATED
+    except KeyboardInterrupt:
+        _say("interrupted")
+        return EXIT_INTERRUPTED
+
+
+def _say(text: str) -> None:
+    with contextlib.suppress(OSError, ValueError):
+        print(text, file=sys.stderr)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     if extra:
@@ -63,9 +107,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         code: int = handler(args)
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
     except BrokenPipeError:
         return 1
     return code

@@ -71,6 +71,58 @@ def non_negative_number(text: str, what: str = "number") -> float:
     return value
 
 
+class NumberIn:
+    """An argparse type: a finite number in [low, high] (`what` names it in the messages).
+
+    >>> NumberIn(0.1, 100, "number of frames a second")("25")
+    25.0
+    """
+
+    def __init__(self, low: float, high: float, what: str = "number") -> None:
+        self.low, self.high, self.what = low, high, what
+
+    def __call__(self, text: str) -> float:
+        value = _parse_number(text, self.what)
+        if not self.low <= value <= self.high:
+            raise argparse.ArgumentTypeError(
+                f"expected a {self.what} from {self.low:g} to {self.high:g}, got {text!r}"
+            )
+        return value
+
+
+class IntegerIn:
+    """An argparse type: an integer in [low, high], refused by its digits before conversion."""
+
+    def __init__(self, low: int, high: int, what: str = "integer") -> None:
+        self.low, self.high, self.what = low, high, what
+
+    def __call__(self, text: str) -> int:
+        digits = text.strip().lstrip("+-")
+        if not digits.isdigit() or not digits.isascii() or len(digits) > 20:
+            raise argparse.ArgumentTypeError(f"expected an {self.what}, got {text!r}")
+        value = int(text)
+        if not self.low <= value <= self.high:
+            raise argparse.ArgumentTypeError(
+                f"expected an {self.what} from {self.low} to {self.high}, got {text!r}"
+            )
+        return value
+
+
+# The options' ranges: what the tool can do (docs/language.md, "Limits").
+SEED = IntegerIn(0, 2**64 - 1, "integer seed")
+FPS = NumberIn(0.1, 100.0, "number of frames a second")
+SCALE = NumberIn(0.01, 20.0, "scale")
+SECONDS = NumberIn(1e-3, 1e6, "number of seconds")
+COUNT = IntegerIn(1, 1_000_000, "integer count")
+
+
+def output_path(text: str) -> str:
+    """An argparse type: a file or folder name that is not empty."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a file or folder name, got an empty one")
+    return text
+
+
 def _refine_seconds(text: str) -> float:
     return non_negative_number(text, "number of seconds")
 

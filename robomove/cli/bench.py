@@ -14,7 +14,16 @@ from pathlib import Path
 from rich.console import Console
 
 from robomove import bench
-from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded, positive_number
+from robomove.cli._common import (
+    COUNT,
+    EXIT_OK,
+    EXIT_PROBLEMS,
+    SECONDS,
+    SEED,
+    IntegerIn,
+    guarded,
+    positive_number,
+)
 from robomove.errors import RobomoveError
 from robomove.fileio import atomic_write_text
 
@@ -32,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     imp.add_argument("map", metavar="MAP", help="a MovingAI .map file")
     imp.add_argument("--scen", metavar="SCEN", help="a MovingAI .scen file for the robots")
     imp.add_argument(
-        "--agents", type=int, metavar="N", help="use the first N agents (default: all)"
+        "--agents", type=COUNT, metavar="N", help="use the first N agents (default: all)"
     )
     imp.add_argument(
         "--robot-size",
@@ -85,17 +94,23 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "-a", "--agents", default="10", metavar="N,...", help="agent counts (default 10)"
     )
     b.add_argument(
-        "-t", "--time-limit", type=float, default=10.0, metavar="S", help="seconds per run (10)"
+        "-t", "--time-limit", type=SECONDS, default=10.0, metavar="S", help="seconds per run (10)"
     )
-    b.add_argument("--seed", type=int, default=0, help="seed of every run's generator (0)")
+    b.add_argument("--seed", type=SEED, default=0, help="seed of every run's generator (0)")
     b.add_argument(
-        "-w", "--workers", type=int, default=1, metavar="N", help="parallel runs (default 1)"
+        "-w",
+        "--workers",
+        type=IntegerIn(1, 256, "integer count"),
+        default=1,
+        metavar="N",
+        help="parallel runs (default 1)",
     )
     b.add_argument(
         "--scheduler",
         metavar="ADDRESS",
         help="run on a Dask cluster (tcp://host:8786), or 'local' for a LocalCluster "
-        "of --workers processes; needs robomove[cluster]",
+        "of --workers processes on 127.0.0.1 (its dashboard too; ROBOMOVE_DASK_DASHBOARD="
+        "HOST:PORT or off to change that); needs robomove[cluster]",
     )
     b.add_argument(
         "--robot-fill",
@@ -106,7 +121,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "follow another around a corner; 0.5 or less: the standard MAPF rules of the C++ "
         "reference figures)",
     )
-    b.add_argument("--memory-limit", type=int, metavar="MB", help="address space cap per run")
+    b.add_argument("--memory-limit", type=COUNT, metavar="MB", help="address space cap per run")
     b.add_argument("--csv", metavar="OUT.csv", help="write every run as a CSV row")
     b.add_argument(
         "--solutions", metavar="DIR", help="write solved plans in Kei18's t:(x,y) format"

@@ -23,9 +23,13 @@ from rich.console import Console
 from robomove.cli._common import (
     EXIT_OK,
     EXIT_PROBLEMS,
+    FPS,
+    SCALE,
+    SECONDS,
+    SEED,
     add_refine_option,
     guarded,
-    positive_number,
+    output_path,
     read_input,
     safe_markup,
 )
@@ -37,12 +41,7 @@ from robomove.simulate import RunOutcome
 
 def _positive(text: str) -> float:
     """A positive, finite number of seconds (argparse type of the time options)."""
-    return positive_number(text, "number of seconds")
-
-
-def _positive_num(text: str) -> float:
-    """A positive, finite number (argparse type of --fps and --scale)."""
-    return positive_number(text)
+    return SECONDS(text)
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -74,7 +73,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         "derived from the scenario that stops only planners that never finish; "
         "docs/simulation.md)",
     )
-    p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
+    p.add_argument("--seed", type=SEED, default=0, metavar="N", help="random seed (default 0)")
     add_refine_option(p)
 
 
@@ -93,19 +92,22 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--trajectory",
         metavar="OUT.json",
+        type=output_path,
         help="also write the trajectory (robomove-trajectory/1) to this file",
     )
-    p.add_argument("--gif", metavar="OUT.gif", help="also write an animated GIF of the run")
+    p.add_argument(
+        "--gif", type=output_path, metavar="OUT.gif", help="also write an animated GIF of the run"
+    )
     p.add_argument(
         "--fps",
-        type=_positive_num,
+        type=FPS,
         default=10.0,
         metavar="N",
         help="GIF frames a second (default 10)",
     )
     p.add_argument(
         "--scale",
-        type=_positive_num,
+        type=SCALE,
         default=1.0,
         metavar="K",
         help="GIF pixels per px (default 1)",

@@ -27,9 +27,13 @@ from robomove import resources
 from robomove.cli._common import (
     EXIT_OK,
     EXIT_PROBLEMS,
+    FPS,
+    SCALE,
+    SECONDS,
+    NumberIn,
     add_refine_option,
     guarded,
-    positive_number,
+    output_path,
     safe_markup,
     safe_text,
 )
@@ -255,7 +259,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "-t",
         "--time-limit",
-        type=positive_number,
+        type=SECONDS,
         default=60.0,
         metavar="S",
         help="computing-time limit for planning, seconds (default 60)",
@@ -263,7 +267,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     add_refine_option(p)
     p.add_argument(
         "--speed",
-        type=positive_number,
+        type=NumberIn(1e-3, 1e6, "playback speed"),
         default=1.0,
         metavar="X",
         help="simulated seconds per second of playback (default 1)",
@@ -282,7 +286,7 @@ def register(subparsers: Any) -> None:
     play.add_argument("file", nargs="?", help="a .rmv scenario (default: the bundled paper one)")
     _add_run_options(play)
     play.add_argument(
-        "--fps", type=positive_number, default=DEFAULT_VIEW_FPS, help="screen refreshes per second"
+        "--fps", type=FPS, default=DEFAULT_VIEW_FPS, help="screen refreshes per second"
     )
     play.add_argument("--no-trails", action="store_true", help="do not draw the paths taken")
     play.set_defaults(handler=_cmd_play)
@@ -294,10 +298,10 @@ def register(subparsers: Any) -> None:
         "DIR/report.md.",
     )
     report.add_argument("file", help="a .rmv scenario")
-    report.add_argument("-o", "--output", required=True, metavar="DIR", help="folder to write")
-    _add_run_options(report)
-    report.add_argument("--fps", type=positive_number, default=10.0, help="GIF frames per second")
     report.add_argument(
-        "--scale", type=positive_number, default=1.0, help="pixels per scenario pixel"
+        "-o", "--output", type=output_path, required=True, metavar="DIR", help="folder to write"
     )
+    _add_run_options(report)
+    report.add_argument("--fps", type=FPS, default=10.0, help="GIF frames per second")
+    report.add_argument("--scale", type=SCALE, default=1.0, help="pixels per scenario pixel")
     report.set_defaults(handler=_cmd_report)
