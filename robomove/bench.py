@@ -756,11 +756,11 @@ def dask_executor(
             thread.start()
             thread.join(connect_timeout + 5.0)
             if "client" not in found:
-                exc = found.get("error")
+                error = found.get("error")
                 reason = (
                     f"no answer within {connect_timeout + 5.0:g} s"
-                    if exc is None
-                    else (str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+                    if error is None
+                    else (str(error).splitlines()[0] if str(error) else type(error).__name__)
                 )
                 raise RobomoveError(f"cannot reach a Dask scheduler at {address}: {reason}")
             client = stack.enter_context(found["client"])

@@ -28,7 +28,7 @@ CROWDED = ROOT / "scenarios" / "crowded.rmv"
         (["run", "--seed", "9" * 5000], "--seed: expected an integer seed"),
         (["run", "--gif", "x.gif", "--fps", "1e-9"], "--fps: expected a number of frames"),
         (["run", "--gif", "x.gif", "--scale", "1e9"], "--scale: expected a scale from 0.01"),
-        (["run", "-t", "nan"], "--time-limit: expected a number of seconds"),
+        (["run", "-t", "nan"], "--time-limit: expected a positive number"),
         (["run", "--trajectory", ""], "expected a file or folder name"),
         (["bench", "-t", "inf"], "--time-limit: expected a number of seconds"),
         (["bench", "--workers", "0"], "--workers: expected an integer count from 1"),

@@ -83,6 +83,8 @@ class NumberIn:
 
     def __call__(self, text: str) -> float:
         value = _parse_number(text, self.what)
+        if self.low > 0 and not value > 0:
+            raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
         if not self.low <= value <= self.high:
             raise argparse.ArgumentTypeError(
                 f"expected a {self.what} from {self.low:g} to {self.high:g}, got {text!r}"
