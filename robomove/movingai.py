@@ -93,8 +93,10 @@ def _field_span(raw: str, index: int) -> tuple[int, int]:
 
 def _read_text(path: str | Path) -> tuple[str, list[str]]:
     name = str(path)
+    from robomove.fileio import read_bytes  # refuses a file beyond the input limit unread
+
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        text = read_bytes(path).decode("utf-8")
     except UnicodeDecodeError as exc:
         raise InputFormatError([Diagnostic(f"not a text file ({exc.reason})", name, 1, 1)]) from exc
     except OSError as exc:
