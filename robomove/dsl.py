@@ -402,6 +402,7 @@ def parse_statements(text: str, *, file: str = "<scenario>") -> ParsedFile:
             [Diagnostic("this looks like a binary file, not a .rmv text", file, 1, 1)]
         )
     _check_sizes(text, lines, file)
+    _check_limits_early(text, lines, file)
     source = text if text.endswith("\n") else text + "\n"
     try:
         with _gc_paused():
@@ -454,6 +455,44 @@ def _check_sizes(text: str, lines: tuple[str, ...], file: str) -> None:
                     )
                 ]
             )
+
+
+# Lines the early limit check reads: the settings that size the lattice, and robots.
+_SIZING_RE = re.compile(r"[ \t]*(?:workspace|grid|robot_size|planner)(?![A-Za-z0-9_-])")
+_ROBOT_RE = re.compile(
+    r"^[ \t]*(?:robot|at[ \t]+[0-9.]+[ \t]*s?[ \t]+add[ \t]+robot)(?![A-Za-z0-9_-])", re.M
+)
+# Files shorter than this parse within a second anyway.
+_EARLY_CHECK_CHARS = 200_000
+
+
+def _check_limits_early(text: str, lines: tuple[str, ...], file: str) -> None:
+    """On a big file, refuse a lattice or distance tables beyond the limits before parsing
+    every statement: only the sizing settings are parsed (the other lines blanked, so the
+    positions hold) and the robots are counted. A file whose settings do not parse on their
+    own is left to the full parse, which reports the syntax error."""
+    if len(text) < _EARLY_CHECK_CHARS:
+        return
+    sizing_lines = [i for i, line in enumerate(lines) if _SIZING_RE.match(line)]
+    if not sizing_lines:
+        return
+    # up to the last sizing line (usually near the top), the other lines blank
+    kept = "\n".join(
+        line if _SIZING_RE.match(line) else "" for line in lines[: sizing_lines[-1] + 1]
+    )
+    try:
+        with _gc_paused():
+            statements = cast(list[Statement], _parser().parse(kept + "\n"))
+            sizing = ParsedFile(file, lines, tuple(statements))
+    except (UnexpectedInput, VisitError, _TooLarge):
+        return
+    scenario, problems = build(sizing)
+    if problems or not scenario.workspace:
+        return
+    robots = len(_ROBOT_RE.findall(text))
+    diags = validate.lattice_problems(scenario, sizing.source(), robots=robots)
+    if diags:
+        raise ScenarioError(diags)
 
 
 def build(parsed: ParsedFile) -> tuple[Scenario, list[Diagnostic]]:

@@ -157,6 +157,17 @@ def _parse_map_lines(name: str, lines: list[str]) -> MovingAIMap:
             )
         dims[key] = value
     height, width = dims["height"], dims["width"]
+    from robomove.limits import max_lattice_nodes  # a map is a lattice: the same limit
+
+    if height * width > max_lattice_nodes():
+        at = header_line["height"]
+        _error(
+            name,
+            at,
+            lines[at - 1],
+            f"the map has {height * width:.2g} cells, more than the limit of "
+            f"{max_lattice_nodes():.2g} (set ROBOMOVE_MAX_LATTICE_NODES to raise it)",
+        )
     body = lines[i : i + height]
     if len(body) < height:
         _error(

@@ -718,14 +718,32 @@ def resource_problems(
     r = _Reporter(scenario, source)
     if not scenario.workspace:
         return []
+    _check_lattice(scenario, r, planner=planner, robots=len(scenario.all_robots()))
+    _check_times(scenario, r)
+    return r.diagnostics
+
+
+def lattice_problems(
+    scenario: Scenario, source: Source | None = None, *, robots: int, planner: str | None = None
+) -> list[Diagnostic]:
+    """The lattice and distance-table limits for `robots` robots on the scenario's workspace
+    and settings (the robots themselves need not be parsed yet: the parser asks this first on
+    a big file, so that it is refused at once)."""
+    r = _Reporter(scenario, source)
+    if scenario.workspace:
+        _check_lattice(scenario, r, planner=planner, robots=robots)
+    return r.diagnostics
+
+
+def _check_lattice(s: Scenario, r: _Reporter, *, planner: str | None, robots: int) -> None:
+    scenario = s
     ws_at = r.source.settings.get("workspace", _NOWHERE)
     grid_at = r.source.settings.get("grid", ws_at)
     chosen = planner or scenario.planner
-    if chosen in LATTICE_PLANNERS:
+    if chosen in LATTICE_PLANNERS and scenario.grid > 0 and scenario.robot_size > 0:
         cols, rows = lattice_extent(scenario)
         nodes = cols * rows
         most = limits.max_lattice_nodes()
-        robots = len(scenario.all_robots())
         if nodes > most:
             r.add(
                 f"the lattice would have {nodes:.2g} nodes ({cols:.0f} x {rows:.0f}), more "
@@ -742,8 +760,6 @@ def resource_problems(
                 "use fewer robots, raise `grid` or shrink the workspace (or set "
                 "ROBOMOVE_MAX_DISTANCE_ENTRIES)",
             )
-    _check_times(scenario, r)
-    return r.diagnostics
 
 
 def _check_times(s: Scenario, r: _Reporter) -> None:

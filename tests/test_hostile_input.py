@@ -250,3 +250,29 @@ def test_run_refuses_a_huge_workspace_with_exit_2_at_once(
     path.write_text("workspace 1000000 x 1000000\nrobot a (0,0) -> (40,0)\n")
     code, _, err = _run(capsys, ["run", str(path)])
     assert code == 2 and "big.rmv:1:11: error: the lattice would have 2.5e+09 nodes" in err
+
+
+def test_a_big_file_beyond_the_limits_is_refused_before_its_statements_are_parsed(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setenv("ROBOMOVE_MAX_DISTANCE_ENTRIES", "1e9")
+    robots = "".join(
+        f"robot r{i} ({(i % 320) * 20},{(i // 320) * 20}) -> (0,0)\n" for i in range(20_000)
+    )
+    # a syntax error far down: the full parse would report it; the early check comes first
+    text = "workspace 6400 x 6400\n" + robots + "robot oops (0,0\n"
+    with pytest.raises(ScenarioError) as info:
+        dsl.parse(text, file="many.rmv")
+    d = info.value.diagnostics[0]
+    assert (d.line, d.column) == (1, 11)
+    assert "20001 robots x 1e+05 lattice nodes" in d.message
+
+
+def test_a_huge_movingai_map_header_is_refused_before_the_rows_are_read(tmp_path: Path) -> None:
+    from robomove.errors import InputFormatError
+    from robomove.movingai import read_map
+
+    path = tmp_path / "huge.map"
+    path.write_text("type octile\nheight 100000000\nwidth 100000000\nmap\n....\n")
+    with pytest.raises(InputFormatError, match="the map has 1e\\+16 cells"):
+        read_map(path)
