@@ -764,8 +764,8 @@ class _Checker:
             xlo, xhi = np.concatenate((xlo, extra[0])), np.concatenate((xhi, extra[1]))
             ylo, yhi = np.concatenate((ylo, extra[2])), np.concatenate((yhi, extra[3]))
         for _ in range(200):  # coarsen until the replicated entries fit (a bounded number)
-            nx = np.ceil(xhi / c) - np.floor(xlo / c) + 1
-            ny = np.ceil(yhi / c) - np.floor(ylo / c) + 1
+            nx = np.ceil(xhi / c) - np.floor(xlo / c)
+            ny = np.ceil(yhi / c) - np.floor(ylo / c)
             if 2.0 * float(np.sum(nx * ny)) <= _MAX_ENTRIES:
                 break
             c *= 2

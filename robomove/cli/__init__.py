@@ -26,6 +26,7 @@ from robomove import __version__
 COMMAND_MODULES: tuple[str, ...] = ("lang", "run", "verify", "view", "bench", "demo")
 
 
+EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
 
@@ -87,6 +88,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         _say("interrupted")
         return EXIT_INTERRUPTED
+    except MemoryError:
+        # the limits (robomove.limits) refuse what cannot fit; this is the last line
+        _say("error: out of memory (lower the input's size, or the limits of docs/language.md)")
+        return EXIT_BAD_INPUT
+    except RecursionError:
+        _say("error: the input is nested too deeply")
+        return EXIT_BAD_INPUT
 
 
 def _say(text: str) -> None:
