@@ -3,8 +3,9 @@
 Loads the scenario (.rmv) and the trajectory (``robomove-trajectory/1``, docs/checker.md),
 runs the independent checker on it completely (the goals too: a robot present at the end and
 not on its goal is a ``not-at-goal`` violation) and prints every violation as a table, or
-with ``--json`` a JSON object ``{"format": "robomove-verify/1", "scenario", "trajectory", "verified", "violations"}``
-whose violations have the layout of the results JSON. Exit codes: 0 clean, 1 violations
+with ``--json`` a JSON object
+``{"format": "robomove-verify/1", "scenario", "trajectory", "verified", "violations"}`` whose
+violations have the layout of the results JSON. Exit codes: 0 clean, 1 violations
 found, 2 bad input (a missing or malformed file; the message, never a traceback).
 """
 
