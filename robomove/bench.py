@@ -762,7 +762,7 @@ def dask_executor(
                     if error is None
                     else (str(error).splitlines()[0] if str(error) else type(error).__name__)
                 )
-                raise RobomoveError(f"cannot reach a Dask scheduler at {address}: {reason}")
+                raise RobomoveError(f"cannot reach the Dask scheduler at {address}: {reason}")
             client = stack.enter_context(found["client"])
         yield client.get_executor(pure=False)
 

@@ -19,6 +19,7 @@ import difflib
 import functools
 import gc
 import re
+import unicodedata
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -229,6 +230,7 @@ def _name(tok: Any) -> str:
 
 
 def _string(tok: Any) -> str:
+    """The text of a STRING token (at most max_string_chars long)."""
     limit = limits.max_string_chars()
     if len(tok) - 2 > limit:
         raise _TooLarge(
@@ -752,8 +754,26 @@ def _syntax_error(exc: UnexpectedInput, file: str, lines: tuple[str, ...]) -> Sc
             f"priority must be an integer, not {found}", col0, len(found), "for example: priority 2"
         )
 
-    # 6. Strings: unquoted or not closed.
+    # 6. Strings: a control character inside, unquoted or not closed.
     if "STRING" in expected:
+        if text[col0 : col0 + 1] == '"':
+            inside = text[col0 + 1 :]
+            closing = inside.find('"')
+            ctl = next(
+                (
+                    i
+                    for i, ch in enumerate(inside)
+                    if ch != "\t" and unicodedata.category(ch) == "Cc"
+                ),
+                -1,
+            )
+            if ctl >= 0 and (closing < 0 or ctl < closing):
+                return diag(
+                    f"a string cannot hold the control character {inside[ctl]!r}",
+                    col0 + 1 + ctl,
+                    1,
+                    "remove it; a string is plain text on one line",
+                )
         if found.startswith('"'):
             return diag(
                 "this string is not closed",

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import re
+import unicodedata
 from decimal import Decimal
 
 from robomove.model import (
@@ -75,6 +76,8 @@ def format_string(text: str) -> str:
     """A double-quoted string with ``"`` and ``\\`` escaped."""
     if "\n" in text or "\r" in text:
         raise ValueError("a .rmv string cannot hold a line break")
+    if any(ch != "\t" and unicodedata.category(ch) == "Cc" for ch in text):
+        raise ValueError("a .rmv string cannot hold a control character")
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import unicodedata
 from collections import defaultdict
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -227,6 +228,10 @@ def _check_settings(s: Scenario, r: _Reporter) -> None:
             "the lattice pitch must be at least robot_size, so that robots on neighbouring "
             "lattice points do not overlap",
         )
+    if s.title is not None and any(
+        ch != "\t" and unicodedata.category(ch) == "Cc" for ch in s.title
+    ):
+        r.add("the title holds a control character", at("title"), "a title is plain text")
     if s.planner_setting is not None and s.planner_setting not in PLANNERS:
         close = difflib.get_close_matches(s.planner_setting, PLANNERS, n=1)
         hint = f"did you mean '{close[0]}'? " if close else ""

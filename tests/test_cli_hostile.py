@@ -85,8 +85,10 @@ def _run_and_signal(sig: int, after: float, *extra: str) -> subprocess.Completed
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("after", [0.05, 0.4, 1.0])
+@pytest.mark.parametrize("after", [0.25, 0.5, 1.0])
 def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(after: float) -> None:
+    # from 0.25 s on robomove's code runs (the imports of the sub-commands take the first
+    # second); a signal in Python's own start-up, before any of it, is Python's
     done = _run_and_signal(signal.SIGINT, after)
     assert done.returncode in (130, 0), done.stderr  # 0: the run finished first
     assert b"Traceback" not in done.stderr
@@ -120,5 +122,5 @@ def test_an_address_that_is_not_a_dask_scheduler_is_a_one_line_error() -> None:
             pass
     finally:
         server.close()
-    assert "cannot reach a Dask scheduler" in str(info.value)
+    assert "cannot reach the Dask scheduler" in str(info.value)
     assert "\n" not in str(info.value)

@@ -15,7 +15,7 @@ from robomove.cli._common import safe_markup, safe_text
 from robomove.errors import Diagnostic, ScenarioError, ScenarioSyntaxError, printable
 
 SCENARIO = "workspace 400 x 400\nrobot a (0,0) -> (100,0)\n"
-HOSTILE_TITLE = 'title "[/bold] [link=http://evil]x[/link] \x1b[31mred\x1b]0;pwn\x07"\n'
+HOSTILE_TITLE = 'title "[/bold] [link=http://evil]x[/link] [red]red \u202e"\n'
 
 
 def _trajectory(points: object, **extra: object) -> str:
@@ -115,8 +115,8 @@ def test_a_hostile_title_is_printed_as_plain_text(
     path.write_text("workspace 100 x 100\n" + HOSTILE_TITLE + "robot a (0,0) -> (40,0)\n")
     code, out, err = _run(capsys, [command, str(path), "--planner", "prioritized"])
     assert code == 0, err
-    assert "\x1b" not in out and "\x07" not in out and "\x1b" not in err
-    assert "[/bold]" in out and "\\x1b[31mred" in out
+    assert "\x1b]8" not in out and "\u202e" not in out and "\x1b" not in err
+    assert "[/bold]" in out and "[link=http://evil]x[/link]" in out and "\\u202e" in out
 
 
 def test_an_error_in_a_file_with_escape_codes_prints_no_escape_codes(
@@ -129,6 +129,26 @@ def test_an_error_in_a_file_with_escape_codes_prints_no_escape_codes(
 
 
 # ------------------------------------------------------------------- numbers and sizes
+
+
+def test_a_control_character_in_a_title_is_a_located_error() -> None:
+    with pytest.raises(ScenarioSyntaxError) as info:
+        dsl.parse('workspace 100 x 100\ntitle "red \x1b[31m"\n', file="t.rmv")
+    d = info.value.diagnostics[0]
+    assert (d.line, d.column) == (2, 12) and "control character '\\x1b'" in d.message
+    assert "\x1b" not in info.value.diagnostics[0].render()
+
+
+def test_fmt_on_a_terminal_shows_the_escape_codes_of_comments(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import sys
+
+    path = tmp_path / "c.rmv"
+    path.write_text("workspace 100 x 100  # \x1b[2J\n")
+    monkeypatch.setattr(sys.stdout, "isatty", lambda: True)
+    assert main(["fmt", str(path)]) == 0
+    assert capsys.readouterr().out == "workspace 100 x 100  # \\x1b[2J\n"
 
 
 def test_a_priority_of_5000_digits_is_a_located_error() -> None:
@@ -276,3 +296,13 @@ def test_a_huge_movingai_map_header_is_refused_before_the_rows_are_read(tmp_path
     path.write_text("type octile\nheight 100000000\nwidth 100000000\nmap\n....\n")
     with pytest.raises(InputFormatError, match="the map has 1e\\+16 cells"):
         read_map(path)
+
+
+def test_a_scenario_built_in_code_with_a_control_character_in_its_title_is_invalid() -> None:
+    from robomove import fmt
+    from robomove.model import Scenario
+
+    s = Scenario(workspace=((0.0, 0.0), (9.0, 0.0), (0.0, 9.0)), title="a\x1b[2J")
+    assert [d.message for d in validate.check(s)] == ["the title holds a control character"]
+    with pytest.raises(ValueError, match="control character"):
+        fmt.format_scenario(s)

@@ -14,7 +14,7 @@ from typing import Any
 
 from robomove import dsl, fmt
 from robomove.cli._common import EXIT_BAD_INPUT, EXIT_OK, EXIT_PROBLEMS, read_input, report_error
-from robomove.errors import RobomoveError
+from robomove.errors import RobomoveError, printable
 from robomove.fileio import atomic_write_text
 from robomove.model import AddBlock, AddRobot, AddWall, Scenario
 
@@ -94,7 +94,7 @@ def run_check(args: argparse.Namespace) -> int:
             report_error(exc)
             code = EXIT_PROBLEMS
             continue
-        print(f"{display}: ok: {summary(scenario)}")
+        print(f"{printable(display)}: ok: {summary(scenario)}")
     return code
 
 
@@ -132,6 +132,9 @@ def run_fmt(args: argparse.Namespace) -> int:
                     continue
                 print(f"reformatted {display}", file=sys.stderr)
                 changed += 1
+        elif sys.stdout.isatty():
+            # on a terminal, comments and strings show control characters as escapes
+            sys.stdout.write("\n".join(printable(line) for line in formatted.split("\n")))
         else:
             sys.stdout.write(formatted)
     if args.check and changed:
