@@ -10,6 +10,7 @@ The JSON form (``robomove-trajectory/1``) is documented in docs/checker.md.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -219,30 +220,13 @@ def _json_constant(text: str) -> float:
 
 
 def _check_depth(text: str, file: str) -> None:
-    """Refuse JSON nested deeper than the limit (brackets outside strings, one pass)."""
+    """Refuse a run of opening brackets deeper than the limit ("[[[[...", found by a plain
+    search, with its place); any other deep nesting meets the JSON parser's recursion limit."""
     limit = limits.max_json_depth()
-    if text.count("[") + text.count("{") <= limit:
-        return
-    # the format's own structure is shallow; scan only when brackets could nest deeply
-    depth = 0
-    in_string = escaped = False
-    for i, ch in enumerate(text):
-        if in_string:
-            if escaped:
-                escaped = False
-            elif ch == "\\":
-                escaped = True
-            elif ch == '"':
-                in_string = False
-        elif ch == '"':
-            in_string = True
-        elif ch in "[{":
-            depth += 1
-            if depth > limit:
-                message = f"the JSON is nested deeper than {limit} levels"
-                raise InputFormatError([_located(text, i, file, message)])
-        elif ch in "]}":
-            depth -= 1
+    found = [at for at in (text.find("[" * (limit + 1)), text.find("{" * (limit + 1))) if at >= 0]
+    if found:
+        message = f"the JSON is nested deeper than {limit} levels"
+        raise InputFormatError([_located(text, min(found), file, message)])
 
 
 def _located(text: str, at: int, file: str, message: str) -> Diagnostic:
@@ -313,10 +297,13 @@ class _Reader:
             raise self.fail(f'robots[{i}] must be an object with "name" and "points"')
         name = self.name(entry["name"], f"robots[{i}]")
         raw = entry["points"]
-        if not isinstance(raw, list) or any(not isinstance(p, list) or len(p) != 3 for p in raw):
+        # type checks by whole columns (C loops): a trajectory has millions of numbers
+        if not isinstance(raw, list) or (
+            raw and (set(map(type, raw)) != {list} or set(map(len, raw)) != {3})
+        ):
             raise self.fail(f"robot {name}: points must be a list of [t, x, y] triples")
-        flat = [v for p in raw for v in p]
-        if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in flat):
+        flat = list(itertools.chain.from_iterable(raw))
+        if not set(map(type, flat)) <= {int, float}:  # bool is a type of its own here
             raise self.fail(f"robot {name}: points must be numbers")
         try:
             pts = np.asarray(flat, dtype=np.float64).reshape(-1, 3)

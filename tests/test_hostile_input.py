@@ -47,7 +47,7 @@ def _run(capsys: pytest.CaptureFixture[str], argv: list[str]) -> tuple[int, str,
         (_trajectory([[0, 0, 0], [1, "1" * 5000, 0]]), "points must be numbers"),
         ('{"format": "robomove-trajectory/1", "end_time": ' + "7" * 4400 + "}", "4400 digits"),
         ("[" * 200_000, "nested deeper"),
-        ('{"x":' * 100_000, "nested deeper"),
+        ('{"x":' * 100_000, "nested too deeply"),
         (_trajectory([[0, 0, 0]], end_time=float("inf")), "not a finite number"),
     ],
 )

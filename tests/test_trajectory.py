@@ -107,7 +107,7 @@ def _doc(**over: object) -> str:
         ('{"format": "robomove-trajectory/1", "end_time": -Infinity}', "not a finite"),
         ('{"format": "robomove-trajectory/1", "end_time": 1e999}', "finite number"),
         ("[" * 100_000 + "]" * 100_000, "nested deeper than 32 levels"),
-        ('{"a": ' * 50_000 + "1" + "}" * 50_000, "nested deeper"),
+        ('{"a": ' * 50_000 + "1" + "}" * 50_000, "nested too deeply"),
     ],
 )
 def test_malformed_input_is_a_clear_error(text: str, words: str) -> None:
