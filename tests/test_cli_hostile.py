@@ -90,7 +90,9 @@ def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(after: float) -> Non
     # from 0.25 s on robomove's code runs (the imports of the sub-commands take the first
     # second); a signal in Python's own start-up, before any of it, is Python's
     done = _run_and_signal(signal.SIGINT, after)
-    assert done.returncode in (130, 0), done.stderr  # 0: the run finished first
+    # 0: the run finished first; -2: Python re-raised SIGINT on its way out (an interrupt
+    # inside an import can leave that flag set): the shell sees 130 either way
+    assert done.returncode in (130, -signal.SIGINT, 0), done.stderr
     assert b"Traceback" not in done.stderr
 
 

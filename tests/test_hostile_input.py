@@ -306,3 +306,17 @@ def test_a_scenario_built_in_code_with_a_control_character_in_its_title_is_inval
     assert [d.message for d in validate.check(s)] == ["the title holds a control character"]
     with pytest.raises(ValueError, match="control character"):
         fmt.format_scenario(s)
+
+
+def test_priorities_at_the_limits_plan_without_overflow(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "p.rmv"
+    path.write_text(
+        "workspace 200 x 200\n"
+        "robot a (0,0) -> (100,0) priority 1000000000\n"
+        "robot b (100,0) -> (0,0) priority -1000000000\n"
+        "robot c (0,100) -> (100,100) priority 1000000000\n"
+    )
+    code, out, err = _run(capsys, ["run", str(path), "--planner", "prioritized"])
+    assert code == 0 and "verified" in out and "Traceback" not in err
