@@ -19,6 +19,7 @@ import difflib
 import functools
 import gc
 import re
+import unicodedata
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,7 +28,7 @@ from typing import Any, cast
 import lark
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken, VisitError
 
-from robomove import fileio, resources, validate
+from robomove import fileio, limits, resources, validate
 from robomove.errors import Diagnostic, RobomoveError, ScenarioError, ScenarioSyntaxError
 from robomove.model import (
     Action,
@@ -92,8 +93,8 @@ _TERMINAL_WORDS: dict[str, str] = {
 
 _NUMBER = r"-?[0-9]+(?:\.[0-9]+)?"
 # Coordinates, sizes, speeds and times are limited to this magnitude (a billion pixels or
-# seconds), so that the geometry never meets overflowing or infinite values.
-MAX_NUMBER = 1e9
+# seconds), so that the geometry never meets overflowing or infinite values; priorities too.
+MAX_NUMBER = limits.MAX_NUMBER
 _POINT_RE = re.compile(rf"\(\s*({_NUMBER})\s*,\s*({_NUMBER})\s*\)")
 _SIZE_RE = re.compile(rf"({_NUMBER})\s*x\s*({_NUMBER})")
 # Words as a user sees them (any letters, so that a misspelling with an accent is one word).
@@ -155,18 +156,35 @@ def _span(first: Located, last: Located) -> Span:
 
 
 class _TooLarge(Exception):
-    """Raised inside the transformer for a number beyond MAX_NUMBER."""
+    """Raised inside the transformer for a number or string beyond its limit."""
 
-    def __init__(self, where: Any) -> None:
-        super().__init__(str(where))
+    def __init__(self, where: Any, message: str = "", hint: str = "") -> None:
+        super().__init__(str(where)[:40])
         self.where = where
+        self.message = message or "this number is too large"
+        self.hint = hint or f"numbers must lie between -{MAX_NUMBER:.0f} and {MAX_NUMBER:.0f}"
 
 
 def _float(text: str, tok: Any) -> float:
+    if len(text) > limits.MAX_DIGITS and len(text.lstrip("-0").split(".")[0]) > 10:
+        raise _TooLarge(tok)  # refused before converting thousands of digits
     value = float(text)
     if not -MAX_NUMBER <= value <= MAX_NUMBER:
         raise _TooLarge(tok)
     return value
+
+
+def _priority(tok: Any) -> int:
+    """The value of a priority: an integer within ±MAX_PRIORITY (checked on the digits, so a
+    5,000-digit number is refused without converting it)."""
+    digits = str(tok).lstrip("-").lstrip("0")
+    if len(digits) > len(str(limits.MAX_PRIORITY)) or abs(int(tok)) > limits.MAX_PRIORITY:
+        raise _TooLarge(
+            tok,
+            "this priority is too large",
+            f"priorities are integers between -{limits.MAX_PRIORITY} and {limits.MAX_PRIORITY}",
+        )
+    return int(tok)
 
 
 def _point(tok: Any) -> Point:
@@ -212,6 +230,14 @@ def _name(tok: Any) -> str:
 
 
 def _string(tok: Any) -> str:
+    """The text of a STRING token (at most max_string_chars long)."""
+    limit = limits.max_string_chars()
+    if len(tok) - 2 > limit:
+        raise _TooLarge(
+            tok,
+            f"this string is longer than {limit:,} characters",
+            "a title is a short name; set ROBOMOVE_MAX_STRING_CHARS to allow longer ones",
+        )
     return _UNESCAPE_RE.sub(r"\1", str(tok)[1:-1])
 
 
@@ -282,7 +308,7 @@ class _Builder(lark.Transformer[Any, Any]):
             parts[word] = value
             parts[word + "_keyword"] = key
             if key.type == "PRIORITY":
-                priority = int(value)
+                priority = _priority(value)
             else:
                 speed = _float(value, value)
         span = _span(c[0], c[-1])
@@ -377,6 +403,8 @@ def parse_statements(text: str, *, file: str = "<scenario>") -> ParsedFile:
         raise ScenarioSyntaxError(
             [Diagnostic("this looks like a binary file, not a .rmv text", file, 1, 1)]
         )
+    _check_sizes(text, lines, file)
+    _check_limits_early(text, lines, file)
     source = text if text.endswith("\n") else text + "\n"
     try:
         with _gc_paused():
@@ -386,21 +414,87 @@ def parse_statements(text: str, *, file: str = "<scenario>") -> ParsedFile:
             raise exc.orig_exc from None
         raise
     except _TooLarge as exc:
-        where = exc.where
         raise ScenarioSyntaxError(
-            [
-                validate.diagnostic(
-                    "this number is too large",
-                    where,
-                    file,
-                    lines,
-                    f"numbers must lie between -{MAX_NUMBER:.0f} and {MAX_NUMBER:.0f}",
-                )
-            ]
+            [validate.diagnostic(exc.message, exc.where, file, lines, exc.hint)]
         ) from None
     except UnexpectedInput as exc:
         raise _syntax_error(exc, file, lines) from None
     return ParsedFile(file, lines, tuple(statements))
+
+
+def _check_sizes(text: str, lines: tuple[str, ...], file: str) -> None:
+    """Refuse a file or a line beyond the input limits before the lexer sees it (the lexer
+    spends about 200 bytes per character of a line)."""
+    limit = limits.max_input_bytes()
+    if len(text) > limit:
+        raise ScenarioSyntaxError(
+            [
+                Diagnostic(
+                    f"the file is longer than the input limit of {limit:,} characters",
+                    file,
+                    1,
+                    1,
+                    hint="set ROBOMOVE_MAX_INPUT_BYTES to raise it",
+                )
+            ]
+        )
+    longest = limits.max_line_chars()
+    if len(text) <= longest:
+        return
+    for number, line in enumerate(lines, start=1):
+        if len(line) > longest:
+            raise ScenarioSyntaxError(
+                [
+                    Diagnostic(
+                        f"this line has {len(line):,} characters, more than the limit of "
+                        f"{longest:,}",
+                        file,
+                        number,
+                        longest + 1,
+                        source_line=line,
+                        hint="split it into several statements; set ROBOMOVE_MAX_LINE_CHARS "
+                        "to allow longer lines",
+                    )
+                ]
+            )
+
+
+# Lines the early limit check reads: the settings that size the lattice, and robots.
+_SIZING_RE = re.compile(r"[ \t]*(?:workspace|grid|robot_size|planner)(?![A-Za-z0-9_-])")
+_ROBOT_RE = re.compile(
+    r"^[ \t]*(?:robot|at[ \t]+[0-9.]+[ \t]*s?[ \t]+add[ \t]+robot)(?![A-Za-z0-9_-])", re.M
+)
+# Files shorter than this parse within a second anyway.
+_EARLY_CHECK_CHARS = 200_000
+
+
+def _check_limits_early(text: str, lines: tuple[str, ...], file: str) -> None:
+    """On a big file, refuse a lattice or distance tables beyond the limits before parsing
+    every statement: only the sizing settings are parsed (the other lines blanked, so the
+    positions hold) and the robots are counted. A file whose settings do not parse on their
+    own is left to the full parse, which reports the syntax error."""
+    if len(text) < _EARLY_CHECK_CHARS:
+        return
+    sizing_lines = [i for i, line in enumerate(lines) if _SIZING_RE.match(line)]
+    if not sizing_lines:
+        return
+    # up to the last sizing line (usually near the top), the other lines blank
+    kept = "\n".join(
+        line if _SIZING_RE.match(line) else "" for line in lines[: sizing_lines[-1] + 1]
+    )
+    try:
+        with _gc_paused():
+            statements = cast(list[Statement], _parser().parse(kept + "\n"))
+            sizing = ParsedFile(file, lines, tuple(statements))
+    except (UnexpectedInput, VisitError, _TooLarge):
+        return
+    scenario, problems = build(sizing)
+    if problems or not scenario.workspace:
+        return
+    robots = len(_ROBOT_RE.findall(text))
+    diags = validate.lattice_problems(scenario, sizing.source(), robots=robots)
+    if diags:
+        raise ScenarioError(diags)
 
 
 def build(parsed: ParsedFile) -> tuple[Scenario, list[Diagnostic]]:
@@ -660,8 +754,26 @@ def _syntax_error(exc: UnexpectedInput, file: str, lines: tuple[str, ...]) -> Sc
             f"priority must be an integer, not {found}", col0, len(found), "for example: priority 2"
         )
 
-    # 6. Strings: unquoted or not closed.
+    # 6. Strings: a control character inside, unquoted or not closed.
     if "STRING" in expected:
+        if text[col0 : col0 + 1] == '"':
+            inside = text[col0 + 1 :]
+            closing = inside.find('"')
+            ctl = next(
+                (
+                    i
+                    for i, ch in enumerate(inside)
+                    if ch != "\t" and unicodedata.category(ch) == "Cc"
+                ),
+                -1,
+            )
+            if ctl >= 0 and (closing < 0 or ctl < closing):
+                return diag(
+                    f"a string cannot hold the control character {inside[ctl]!r}",
+                    col0 + 1 + ctl,
+                    1,
+                    "remove it; a string is plain text on one line",
+                )
         if found.startswith('"'):
             return diag(
                 "this string is not closed",

@@ -13,6 +13,23 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+REL_TOL = 1e-9
+"""Relative slack: of the robot size for overlaps and positions, of the run for times, of the
+allowed step for speed. The checker (robomove.verify) and validation share it."""
+
+
+def overlap_tolerance(size: float) -> float:
+    """Depth below which an overlap counts as touching: ``1e-9`` of the robot size (of 1 px
+    for robots smaller than a pixel). The checker and validation use this one rule.
+
+    >>> overlap_tolerance(20.0)
+    2e-08
+    >>> overlap_tolerance(0.1)
+    1e-09
+    """
+    return REL_TOL * max(size, 1.0)
+
+
 Point = tuple[float, float]
 Segment = tuple[Point, Point]
 

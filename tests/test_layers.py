@@ -18,6 +18,7 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
         (
             "robomove",
             "robomove.errors",
+            "robomove.limits",
             "robomove.model",
             "robomove.resources",
             "robomove.fileio",
@@ -48,7 +49,7 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
 execute are planner modules wherever they live."""
 
 ONLY: dict[str, tuple[str, ...]] = {
-    "robomove.verify": ("robomove.model", "robomove.trajectory"),
+    "robomove.verify": ("robomove.model", "robomove.trajectory", "robomove.errors"),
     "robomove.mapf": ("robomove.mapf", "robomove.errors"),
 }
 """Narrower rules: a module under the key imports only these (and itself): the checker stays

@@ -2,15 +2,23 @@
 
 Each sub-command lives in its own module with ``register(subparsers)``; the module's handler
 returns the exit code. Exit codes: 0 success, 1 a run or check that found problems, 2 bad
-input or bad usage.
+input or bad usage, 130 interrupted (Ctrl-C, SIGINT), 143 terminated (SIGTERM).
+
+SIGTERM is handled like Ctrl-C: it raises :class:`Terminated` (a KeyboardInterrupt) in the main
+thread, so every ``finally`` runs (temporary files removed, the terminal restored) and the
+command exits without a traceback. The sub-commands are imported inside :func:`main`, under
+the same handler, so an interrupt during the first second (the imports) is clean too.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import signal
 import sys
 from collections.abc import Sequence
+from types import FrameType
 
 from robomove import __version__
 
@@ -30,6 +38,26 @@ robomove.cli that registers it (``register(subparsers)``) and its one-line help.
 help is built from this table alone, so ``robomove --help`` and ``--version`` import no
 command module (and no planner, numpy or rich); a command's module is imported only when that
 command runs. tests/test_cli_run.py checks that the lines equal what the modules register."""
+
+
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised in the main thread when the process receives SIGTERM."""
+
+
+def _on_sigterm(signum: int, frame: FrameType | None) -> None:
+    raise Terminated
+
+
+def _install_signal_handlers() -> None:
+    """SIGTERM raises Terminated; SIGINT keeps Python's KeyboardInterrupt (outside the main
+    thread, as in tests that call main from a worker, nothing is installed)."""
+    with contextlib.suppress(ValueError):
+        signal.signal(signal.SIGTERM, _on_sigterm)
 
 
 def build_parser(command: str | None = None, *, every: bool = True) -> argparse.ArgumentParser:
@@ -72,6 +100,30 @@ def _subcommand_parser(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``robomove`` console script and ``python -m robomove``."""
+    _install_signal_handlers()
+    try:
+        return _main(argv)
+    except Terminated:
+        _say("terminated")
+        return EXIT_TERMINATED
+    except KeyboardInterrupt:
+        _say("interrupted")
+        return EXIT_INTERRUPTED
+    except MemoryError:
+        # the limits (robomove.limits) refuse what cannot fit; this is the last line
+        _say("error: out of memory (lower the input's size, or the limits of docs/language.md)")
+        return EXIT_BAD_INPUT
+    except RecursionError:
+        _say("error: the input is nested too deeply")
+        return EXIT_BAD_INPUT
+
+
+def _say(text: str) -> None:
+    with contextlib.suppress(OSError, ValueError):
+        print(text, file=sys.stderr)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     words = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(_command_in(words), every=False)
     args, extra = parser.parse_known_args(words)
@@ -85,9 +137,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         code: int = handler(args)
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
     except BrokenPipeError:
         return 1
     return code

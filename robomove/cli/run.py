@@ -21,10 +21,15 @@ from typing import TYPE_CHECKING, Any
 from robomove.cli._common import (
     EXIT_OK,
     EXIT_PROBLEMS,
+    FPS,
+    SCALE,
+    SECONDS,
+    SEED,
     add_refine_option,
     guarded,
-    positive_number,
+    output_path,
     read_input,
+    safe_markup,
 )
 from robomove.errors import RobomoveError
 from robomove.model import PLANNERS
@@ -37,12 +42,7 @@ if TYPE_CHECKING:
 
 def _positive(text: str) -> float:
     """A positive, finite number of seconds (argparse type of the time options)."""
-    return positive_number(text, "number of seconds")
-
-
-def _positive_num(text: str) -> float:
-    """A positive, finite number (argparse type of --fps and --scale)."""
-    return positive_number(text)
+    return SECONDS(text)
 
 
 def add_run_arguments(p: argparse.ArgumentParser, *, file_required: bool = False) -> None:
@@ -78,7 +78,7 @@ def add_run_arguments(p: argparse.ArgumentParser, *, file_required: bool = False
         "derived from the scenario that stops only planners that never finish; "
         "docs/simulation.md)",
     )
-    p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
+    p.add_argument("--seed", type=SEED, default=0, metavar="N", help="random seed (default 0)")
     add_refine_option(p)
 
 
@@ -98,19 +98,22 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--trajectory",
         metavar="OUT.json",
+        type=output_path,
         help="also write the trajectory (robomove-trajectory/1) to this file",
     )
-    p.add_argument("--gif", metavar="OUT.gif", help="also write an animated GIF of the run")
+    p.add_argument(
+        "--gif", type=output_path, metavar="OUT.gif", help="also write an animated GIF of the run"
+    )
     p.add_argument(
         "--fps",
-        type=_positive_num,
+        type=FPS,
         default=10.0,
         metavar="N",
         help="GIF frames a second (default 10)",
     )
     p.add_argument(
         "--scale",
-        type=_positive_num,
+        type=SCALE,
         default=None,
         metavar="K",
         help="GIF pixels per px (default: at most 1, the longer side at most about 1000 px)",
@@ -166,7 +169,7 @@ def print_report(run: Run, console: Console) -> None:
     from robomove.cli.tables import failures_table, results_table, violations_table
 
     res = run.results
-    title = f"{run.title} — planner {res.planner}"
+    title = safe_markup(f"{run.title} — planner {res.planner}")
     console.print(results_table(res, title=title))
     plan = "-" if res.plan_seconds is None else f"{res.plan_seconds:.3f}"
     console.print(

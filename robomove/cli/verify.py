@@ -1,9 +1,11 @@
 """``robomove verify SCENARIO TRAJECTORY.json [--json]``: check a saved trajectory.
 
 Loads the scenario (.rmv) and the trajectory (``robomove-trajectory/1``, docs/checker.md),
-runs the independent checker and prints every violation as a table, or with ``--json`` a JSON
-object ``{"format": "robomove-verify/1", "scenario", "trajectory", "verified", "violations"}``
-whose violations have the layout of the results JSON. Exit codes: 0 clean, 1 violations
+runs the independent checker on it completely (the goals too: a robot present at the end and
+not on its goal is a ``not-at-goal`` violation) and prints every violation as a table, or
+with ``--json`` a JSON object
+``{"format": "robomove-verify/1", "scenario", "trajectory", "verified", "violations"}`` whose
+violations have the layout of the results JSON. Exit codes: 0 clean, 1 violations
 found, 2 bad input (a missing or malformed file; the message, never a traceback).
 """
 
@@ -16,7 +18,14 @@ from typing import Any
 
 from rich.console import Console
 
-from robomove.cli._common import EXIT_OK, EXIT_PROBLEMS, guarded, read_input
+from robomove.cli._common import (
+    EXIT_OK,
+    EXIT_PROBLEMS,
+    guarded,
+    read_input,
+    safe_markup,
+    safe_text,
+)
 
 
 def register(subparsers: Any) -> None:
@@ -50,7 +59,7 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load(args.scenario)
     name, text = read_input(args.trajectory)
     trajectory = Trajectory.loads(text, file=name)
-    violations = verify(scenario, trajectory)
+    violations = verify(scenario, trajectory, goals=True)
     if args.json:
         data = {
             "format": "robomove-verify/1",
@@ -63,11 +72,14 @@ def _run(args: argparse.Namespace) -> int:
     else:
         console = Console(highlight=False)
         if violations:
-            console.print(violations_table(violations, title=f"{name}: violations"))
+            console.print(violations_table(violations, title=safe_markup(f"{name}: violations")))
             console.print(f"{len(violations)} violation(s)")
         else:
             robots = sum(1 for t in trajectory.tracks.values() if len(t.times))
             console.print(
-                f"{name}: verified, no violations ({robots} robots, {trajectory.end_time:g} s)"
+                safe_text(
+                    f"{name}: verified: every robot on its goal, no violations "
+                    f"({robots} robots, {trajectory.end_time:g} s)"
+                )
             )
     return EXIT_PROBLEMS if violations else EXIT_OK

@@ -19,7 +19,7 @@ import time
 from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
-from robomove.cli._common import guarded, positive_number
+from robomove.cli._common import FPS, SCALE, NumberIn, guarded, output_path, safe_markup
 from robomove.cli.run import add_run_arguments, exit_code, run_file
 from robomove.errors import RobomoveError
 
@@ -51,7 +51,7 @@ def print_summary(run: Run, console: Console) -> None:
     run is not solved, and the checker's findings."""
     from robomove.cli.tables import results_table
 
-    console.print(results_table(run.results, title=run.title))
+    console.print(results_table(run.results, title=safe_markup(run.title)))
     for f in run.results.failures:
         console.print(f"  {f.rule}: {f.message}", markup=False, highlight=False)
     for v in run.violations:
@@ -208,7 +208,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def _add_speed_option(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--speed",
-        type=positive_number,
+        type=NumberIn(1e-3, 1e6, "playback speed"),
         default=1.0,
         metavar="X",
         help="simulated seconds per second of playback (default 1)",
@@ -230,7 +230,7 @@ def register(subparsers: Any) -> None:
     add_run_arguments(play)
     _add_speed_option(play)
     play.add_argument(
-        "--fps", type=positive_number, default=DEFAULT_VIEW_FPS, help="screen refreshes per second"
+        "--fps", type=FPS, default=DEFAULT_VIEW_FPS, help="screen refreshes per second"
     )
     play.add_argument("--no-trails", action="store_true", help="do not draw the paths taken")
     play.add_argument("--follow", metavar="ID", help="follow this robot from the start")
@@ -243,12 +243,14 @@ def register(subparsers: Any) -> None:
         "DIR/report.md.",
     )
     add_run_arguments(report, file_required=True)
-    report.add_argument("-o", "--output", required=True, metavar="DIR", help="folder to write")
+    report.add_argument(
+        "-o", "--output", type=output_path, required=True, metavar="DIR", help="folder to write"
+    )
     _add_speed_option(report)
-    report.add_argument("--fps", type=positive_number, default=10.0, help="GIF frames per second")
+    report.add_argument("--fps", type=FPS, default=10.0, help="GIF frames per second")
     report.add_argument(
         "--scale",
-        type=positive_number,
+        type=SCALE,
         default=None,
         help="pixels per scenario pixel (default: at most 1, the longer side at most ~1000 px)",
     )
