@@ -163,6 +163,7 @@ def grid_to_scenario(
         workspace_size=(w_px, h_px),
         robot_size_setting=float(robot_size),
         grid_setting=None if cell is None or cell == robot_size else s,
+        motion_setting="grid",  # like for like with the MovingAI figures: 4-connected moves
     )
 
 

@@ -20,6 +20,8 @@ PLANNERS: tuple[str, ...] = ("paper", "prioritized", "lacam", "hybrid")
 DEFAULT_ROBOT_SIZE = 20.0
 DEFAULT_SPEED = 20.0
 DEFAULT_PLANNER = "hybrid"
+MOTIONS: tuple[str, ...] = ("any-angle", "grid")
+DEFAULT_MOTION = "any-angle"
 
 
 @dataclass(frozen=True)
@@ -133,6 +135,7 @@ class Scenario:
     speed_setting: float | None = None
     grid_setting: float | None = None
     planner_setting: str | None = None
+    motion_setting: str | None = None
     source: str = field(default="<scenario>", compare=False, repr=False)
 
     @property
@@ -151,6 +154,12 @@ class Scenario:
     @property
     def planner(self) -> str:
         return self.planner_setting if self.planner_setting is not None else DEFAULT_PLANNER
+
+    @property
+    def motion(self) -> str:
+        """``any-angle`` (straight moves at any angle where clear) or ``grid`` (the lattice's
+        4-connected moves); robomove.planners.get_planner applies it to lattice planners."""
+        return self.motion_setting if self.motion_setting is not None else DEFAULT_MOTION
 
     def speed_of(self, robot: Robot) -> float:
         """The robot's own speed, or the scenario's default speed."""

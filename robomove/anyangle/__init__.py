@@ -1,0 +1,11 @@
+"""Any-angle motion: lattice plans turned into straight moves at any angle where clear.
+
+Front door: `AnyAnglePlanner` (robomove.anyangle.planner). The parts, one concept each:
+clearance (swept squares against the standing world), motions (a robot's pieces against all
+other robots' pieces), shortcut (one robot's track made straighter and earlier), planner (the
+wrapper, the passes and the split of long moves).
+"""
+
+from robomove.anyangle.planner import AnyAnglePlanner, improve_plan, split_long_pieces
+
+__all__ = ["AnyAnglePlanner", "improve_plan", "split_long_pieces"]

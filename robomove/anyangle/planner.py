@@ -1,0 +1,185 @@
+"""`AnyAnglePlanner`: a lattice planner's plan, then straight moves at any angle where clear.
+
+The inner planner (prioritized, lacam or hybrid) answers the simulator's `Problem` on the
+4-connected lattice. Its tracks are then improved robot by robot, in priority order, with
+every other robot's track fixed (robomove.anyangle.shortcut): straight moves at full speed
+under the per-axis speed rule replace runs of breakpoints, and the rest is taken earlier,
+wherever that is clean against the standing world and every other robot's motion. A change
+is kept only when it is clean and brings no milestone later, so completeness, infeasibility
+proofs and priorities carry over from the inner planner and no arrival gets later. Passes
+repeat while they gain and time remains.
+
+Nothing before T1 (the latest `ready` of the problem) changes: before then a robot may still
+be finishing a move the problem does not describe. Long straight moves are handed back split
+into pieces of at most one lattice step's duration, so a replanning event waits at most that
+long for a robot to finish its piece.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from functools import lru_cache
+
+import numpy as np
+import numpy.typing as npt
+
+from robomove.anyangle.clearance import StaticWorld
+from robomove.anyangle.motions import MotionTable
+from robomove.anyangle.shortcut import Shortcutter
+from robomove.lowerbound import VisibilityGraph
+from robomove.model import Block, Point, Scenario, Wall
+from robomove.planners.base import Planner, PlanResult, Problem
+
+FloatArray = npt.NDArray[np.float64]
+
+__all__ = ["AnyAnglePlanner", "improve_plan", "split_long_pieces"]
+
+# the part of the time left (shared with the replans of events still to come) that the
+# improvement may use, and the most passes over all robots
+_SHARE = 0.25
+_PASSES = 4
+
+
+class AnyAnglePlanner:
+    """Wraps a lattice planner; its name is the inner planner's. Scenarios with
+    ``motion grid`` get the inner planner's answer unchanged."""
+
+    def __init__(self, inner: Planner, *, budget: float | None = None) -> None:
+        """`budget`: the most seconds each plan is improved for (None: a share of the time
+        left, see `_SHARE`; 0: not at all)."""
+        self.inner = inner
+        self.name = inner.name
+        self.budget = budget
+
+    def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
+        """The inner planner's answer with its tracks improved (module docstring)."""
+        result = self.inner.plan(problem, deadline=deadline, rng=rng)
+        if problem.scenario.motion == "grid" or not result.tracks or result.status == "timeout":
+            return result
+        now = time.monotonic()
+        budget = self.budget
+        if budget is None:
+            later = {e.time for e in problem.scenario.events if e.time > problem.time}
+            budget = _SHARE * max(0.0, deadline - now) / (1 + len(later))
+        until = min(deadline, now + budget)
+        tracks, stats = improve_plan(problem, result.tracks, deadline=until)
+        result.tracks = tracks
+        result.stats.update(stats)
+        return result
+
+
+def improve_plan(
+    problem: Problem,
+    tracks: dict[str, tuple[FloatArray, FloatArray]],
+    *,
+    deadline: float,
+    passes: int = _PASSES,
+) -> tuple[dict[str, tuple[FloatArray, FloatArray]], dict[str, float | int | str]]:
+    """`tracks` (a plan for `problem`) with straight moves and earlier times where clean.
+
+    Robots missing from `tracks` stand still at their positions and are obstacles too.
+    Returns the new tracks (long moves split, see `split_long_pieces`) and figures:
+    ``anyangle_seconds``, ``anyangle_passes`` and ``anyangle_gain`` (seconds of arrival
+    time saved, summed over robots).
+    """
+    started = time.monotonic()
+    sc = problem.scenario
+    names = [st.robot.name for st in problem.robots]
+    current: list[tuple[FloatArray, FloatArray]] = []
+    for st in problem.robots:
+        if st.robot.name in tracks:
+            t, xy = tracks[st.robot.name]
+            current.append((np.asarray(t, dtype=np.float64), np.asarray(xy, dtype=np.float64)))
+        else:
+            current.append((np.array([st.ready]), np.array([st.position], dtype=np.float64)))
+    world = StaticWorld(sc.workspace, problem.walls, problem.blocks, sc.robot_size)
+    table = MotionTable(current, sc.robot_size)
+    cutter = Shortcutter(world, table, graph=_graph(sc, problem.walls, problem.blocks))
+    t1 = max([problem.time, *(st.ready for st in problem.robots)])
+    before = _arrival_sum(current)
+    done = 0
+    for _ in range(passes):
+        gained = 0.0
+        for i, st in enumerate(problem.robots):
+            if time.monotonic() >= deadline:
+                break
+            if st.robot.name not in tracks:
+                continue
+            t, xy = current[i]
+            old_end = _arrival(t, xy)
+            nt, nxy = cutter.improve(
+                i, t, xy, speed=st.speed, t_from=t1, deadline=deadline, step_time=sc.grid / st.speed
+            )
+            gained += old_end - _arrival(nt, nxy)
+            current[i] = (nt, nxy)
+            table.replace(i, nt, nxy)
+        done += 1
+        if gained <= 1e-9 or time.monotonic() >= deadline:
+            break
+    step = sc.grid
+    out = {
+        name: split_long_pieces(*current[i], step / problem.robots[i].speed)
+        for i, name in enumerate(names)
+        if name in tracks
+    }
+    stats: dict[str, float | int | str] = {
+        "anyangle_seconds": time.monotonic() - started,
+        "anyangle_passes": done,
+        "anyangle_gain": before - _arrival_sum(current),
+    }
+    return out, stats
+
+
+@lru_cache(maxsize=8)
+def _graph_cached(
+    polygon: tuple[Point, ...], walls: tuple[Wall, ...], blocks: tuple[Block, ...], size: float
+) -> VisibilityGraph | None:
+    graph = VisibilityGraph(polygon, walls, blocks, size)
+    return None if graph.too_big else graph
+
+
+def _graph(
+    scenario: Scenario, walls: Sequence[Wall], blocks: Sequence[Block]
+) -> VisibilityGraph | None:
+    """The visibility graph of the standing world (None when too big), cached per world."""
+    return _graph_cached(tuple(scenario.workspace), tuple(walls), tuple(blocks), scenario.robot_size)
+
+
+def _arrival(times: FloatArray, xy: FloatArray) -> float:
+    """When the track reaches its final point to stay."""
+    away = np.flatnonzero(np.any(xy != xy[-1], axis=1))
+    return float(times[int(away[-1]) + 1]) if len(away) else float(times[0])
+
+
+def _arrival_sum(tracks: list[tuple[FloatArray, FloatArray]]) -> float:
+    return math.fsum(_arrival(t, xy) for t, xy in tracks)
+
+
+def split_long_pieces(
+    times: FloatArray, xy: FloatArray, longest: float
+) -> tuple[FloatArray, FloatArray]:
+    """The same motion with every moving piece longer than `longest` seconds cut into equal
+    pieces of at most that duration (waits stay whole).
+
+    >>> import numpy as np
+    >>> t, p = split_long_pieces(np.array([0.0, 3.0, 5.0]),
+    ...                          np.array([[0.0, 0.0], [60.0, 30.0], [60.0, 30.0]]), 1.0)
+    >>> t.tolist(), p.tolist()
+    ([0.0, 1.0, 2.0, 3.0, 5.0], [[0.0, 0.0], [20.0, 10.0], [40.0, 20.0], [60.0, 30.0], [60.0, 30.0]])
+    """
+    out_t = [float(times[0])]
+    out_p = [xy[0]]
+    for k in range(1, len(times)):
+        t0, t1 = float(times[k - 1]), float(times[k])
+        p0, p1 = xy[k - 1], xy[k]
+        moving = bool(np.any(p0 != p1))
+        parts = math.ceil((t1 - t0) / longest - 1e-9) if moving and longest > 0 else 1
+        for j in range(1, parts):
+            u = j / parts
+            out_t.append(t0 + u * (t1 - t0))
+            out_p.append(p0 + u * (p1 - p0))
+        out_t.append(t1)
+        out_p.append(p1)
+    return np.asarray(out_t), np.asarray(out_p, dtype=np.float64).reshape(-1, 2)
