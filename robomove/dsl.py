@@ -54,6 +54,7 @@ STATEMENT_KEYWORDS: tuple[str, ...] = (
     "speed",
     "grid",
     "planner",
+    "motion",
     "wall",
     "block",
     "robot",
@@ -67,6 +68,7 @@ _KEYWORD_TERMINALS: dict[str, str] = {
     "SPEED": "speed",
     "GRID": "grid",
     "PLANNER": "planner",
+    "MOTION": "motion",
     "WALL": "wall",
     "BLOCK": "block",
     "ROBOT": "robot",
@@ -246,6 +248,8 @@ class _Builder(lark.Transformer[Any, Any]):
 
     def planner(self, c: list[Any]) -> Statement:
         return self._setting(c, str(c[1]))
+
+    motion = planner
 
     def wall(self, c: list[Any]) -> Statement:
         parts: Parts = {"keyword": c[0]}
@@ -481,6 +485,7 @@ def build(parsed: ParsedFile) -> tuple[Scenario, list[Diagnostic]]:
         speed_setting=value("speed"),
         grid_setting=value("grid"),
         planner_setting=value("planner"),
+        motion_setting=value("motion"),
         source=parsed.file,
     )
     return scenario, diags

@@ -122,7 +122,8 @@ def format_workspace(workspace: tuple[Point, ...], size: tuple[float, float] | N
 
 
 def format_setting(keyword: str, value: object, *, rect: bool = False) -> str:
-    """One of the one-value statements (title, workspace, robot_size, speed, grid, planner)."""
+    """One of the one-value statements (title, workspace, robot_size, speed, grid, planner,
+    motion)."""
     if keyword == "title":
         assert isinstance(value, str)
         return f"title {format_string(value)}"
@@ -132,9 +133,9 @@ def format_setting(keyword: str, value: object, *, rect: bool = False) -> str:
             return format_workspace((), value)
         assert isinstance(value, tuple)
         return format_workspace(value, None)
-    if keyword == "planner":
+    if keyword in ("planner", "motion"):
         assert isinstance(value, str)
-        return f"planner {value}"
+        return f"{keyword} {value}"
     assert isinstance(value, float | int)
     return f"{keyword} {format_number(value)}"
 
@@ -155,6 +156,8 @@ def format_scenario(s: Scenario) -> str:
             head.append(f"{key} {format_number(value)}")
     if s.planner_setting is not None:
         head.append(f"planner {s.planner_setting}")
+    if s.motion_setting is not None:
+        head.append(f"motion {s.motion_setting}")
     groups = [
         head,
         [format_wall(w) for w in s.walls] + [format_block(b) for b in s.blocks],

@@ -19,7 +19,7 @@ says so.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +34,7 @@ FloatArray = npt.NDArray[np.float64]
 MAX_VERTICES = 700
 """Above this many candidate vertices the visibility graph is not built."""
 
-__all__ = ["MAX_VERTICES", "LowerBound", "VisibilityGraph", "lower_bound"]
+__all__ = ["MAX_VERTICES", "LowerBound", "VisibilityGraph", "bound_stats", "lower_bound"]
 
 
 @dataclass(frozen=True)
@@ -227,3 +227,21 @@ def lower_bound(scenario: Scenario, *, max_vertices: int = MAX_VERTICES) -> Lowe
         entry = scenario.entry_time(r.name) if r.name in added else 0.0
         per[r.name] = entry + d / scenario.speed_of(r)
     return LowerBound(math.fsum(per.values()), method, per)
+
+
+def bound_stats(scenario: Scenario, arrived: Mapping[str, float | None]) -> dict[str, float | str]:
+    """The results' figures: ``geometric_lower_bound`` (seconds), ``lower_bound_method`` and,
+    when every robot the bound counts arrived (`arrived`: arrival time per robot name),
+    ``quality``: the sum of those robots' arrival times over the bound (1 is perfect).
+
+    >>> from robomove.dsl import parse
+    >>> sc = parse("workspace 100 x 100\\nrobot a (0,0) -> (60,20)")
+    >>> bound_stats(sc, {"a": 4.5})
+    {'geometric_lower_bound': 3.0, 'lower_bound_method': 'visibility', 'quality': 1.5}
+    """
+    lb = lower_bound(scenario)
+    out: dict[str, float | str] = {"geometric_lower_bound": lb.value, "lower_bound_method": lb.method}
+    times = [arrived.get(name) for name in lb.per_robot]
+    if lb.value > 0 and all(t is not None for t in times):
+        out["quality"] = math.fsum(t for t in times if t is not None) / lb.value
+    return out

@@ -28,6 +28,7 @@ from typing import Any, Literal
 import numpy as np
 from rich.table import Table
 
+from robomove.lowerbound import bound_stats
 from robomove.model import Robot, Scenario
 from robomove.trajectory import Track, Trajectory
 from robomove.verify import Violation, verify
@@ -207,9 +208,10 @@ def compute_results(
         plan_seconds=plan_seconds,
         robots=rows,
         violations=found,
-        stats=dict(stats or {}),
+        stats={**dict(stats or {}), **bound_stats(scenario, {r.name: r.arrived for r in rows})},
         messages=list(messages),
     )
+
 
 
 # --------------------------------------------------------------------------- tables

@@ -32,6 +32,7 @@ import numpy as np
 from robomove import geometry
 from robomove.errors import Diagnostic, ScenarioError
 from robomove.model import (
+    MOTIONS,
     PLANNERS,
     AddBlock,
     AddRobot,
@@ -211,6 +212,15 @@ def _check_settings(s: Scenario, r: _Reporter) -> None:
             f"unknown planner '{s.planner_setting}'",
             at("planner"),
             hint + "the planners are: " + ", ".join(PLANNERS),
+        )
+    if s.motion_setting is not None and s.motion_setting not in MOTIONS:
+        near = difflib.get_close_matches(s.motion_setting, MOTIONS, n=1, cutoff=0.3)
+        r.add(
+            f"unknown motion model '{s.motion_setting}'",
+            at("motion"),
+            (f"did you mean '{near[0]}'? " if near else "")
+            + "the motion models are: "
+            + ", ".join(MOTIONS),
         )
 
 

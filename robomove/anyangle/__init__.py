@@ -4,8 +4,7 @@ Front door: `AnyAnglePlanner` (robomove.anyangle.planner). The parts, one concep
 clearance (swept squares against the standing world), motions (a robot's pieces against all
 other robots' pieces), shortcut (one robot's track made straighter and earlier), planner (the
 wrapper, the passes and the split of long moves).
+
+The package itself imports nothing, so that robomove.lowerbound can use its clearance module;
+import the wrapper from robomove.anyangle.planner.
 """
-
-from robomove.anyangle.planner import AnyAnglePlanner, improve_plan, split_long_pieces
-
-__all__ = ["AnyAnglePlanner", "improve_plan", "split_long_pieces"]

@@ -13,7 +13,7 @@ def get_planner(name: str, *, refine: float | None = None) -> Planner:
     `refine` (lattice planners only) is the most seconds each plan is refined for by large
     neighbourhood search; None: hybrid refines for up to half the time left and the others
     not at all (robomove.planners.lattice.solve_on_lattice); 0: never. Lattice planners come
-    wrapped in robomove.anyangle.AnyAnglePlanner, which applies each scenario's `motion`.
+    wrapped in robomove.anyangle.planner.AnyAnglePlanner, which applies each scenario's `motion`.
     """
     if name == "paper":
         from robomove.planners.paper import PaperPlanner
@@ -27,7 +27,7 @@ def get_planner(name: str, *, refine: float | None = None) -> Planner:
             "lacam": lattice.LacamPlanner,
             "hybrid": lattice.HybridPlanner,
         }[name]
-        from robomove.anyangle import AnyAnglePlanner
+        from robomove.anyangle.planner import AnyAnglePlanner
 
         return AnyAnglePlanner(cls(refine=refine))
     raise RobomoveError(f"unknown planner {name!r}; choose one of {', '.join(PLANNERS)}")
