@@ -34,6 +34,8 @@ FloatArray = npt.NDArray[np.float64]
 MAX_VERTICES = 700
 """Above this many candidate vertices the visibility graph is not built."""
 
+_LINKS_KEPT = 4096
+
 __all__ = ["MAX_VERTICES", "LowerBound", "VisibilityGraph", "bound_stats", "lower_bound"]
 
 
@@ -80,6 +82,7 @@ class VisibilityGraph:
             self.too_big = len(cand) > max_vertices
         self.vertices: FloatArray = cand if not self.too_big else np.zeros((0, 2))
         self.next = np.zeros((0, 0), dtype=np.int64)
+        self._link_cache: dict[tuple[float, float], FloatArray] = {}
         self.dist = self._all_pairs() if not self.too_big else np.zeros((0, 0))
 
     def _free(self, pts: FloatArray) -> npt.NDArray[np.bool_]:
@@ -123,12 +126,21 @@ class VisibilityGraph:
         return dist
 
     def _links(self, p: FloatArray) -> FloatArray:
-        """Per-axis length from p to each vertex it sees (inf where blocked)."""
+        """Per-axis length from p to each vertex it sees (inf where blocked), remembered for
+        the last `_LINKS_KEPT` points asked about."""
         v = self.vertices
         if not len(v):
             return np.zeros(0)
+        key = (float(p[0]), float(p[1]))
+        hit = self._link_cache.get(key)
+        if hit is not None:
+            return hit
         ok = self._sees(np.broadcast_to(p, v.shape), v)
-        return np.where(ok, _linf(v, p), np.inf)
+        out = np.where(ok, _linf(v, p), np.inf)
+        if len(self._link_cache) >= _LINKS_KEPT:
+            self._link_cache.clear()
+        self._link_cache[key] = out
+        return out
 
     def length(self, p: Point, q: Point) -> float:
         """The shortest per-axis length of a clean path from p to q (inf: none).

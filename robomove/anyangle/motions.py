@@ -54,12 +54,89 @@ class MotionTable:
     def __init__(self, tracks: list[tuple[FloatArray, FloatArray]], size: float) -> None:
         self.size = float(size)
         self._per_robot = [pieces_of(t, xy) for t, xy in tracks]
+        self._stops = [_stops_of(t, xy) for t, xy in tracks]
         self._joined: tuple[IntArray, FloatArray] | None = None
+        self._joined_stops: tuple[IntArray, FloatArray] | None = None
 
     def replace(self, robot: int, times: FloatArray, xy: FloatArray) -> None:
         """Robot `robot` now follows the track (`times`, `xy`)."""
         self._per_robot[robot] = pieces_of(times, xy)
+        self._stops[robot] = _stops_of(times, xy)
         self._joined = None
+        self._joined_stops = None
+
+    def _all_stops(self) -> tuple[IntArray, FloatArray]:
+        if self._joined_stops is None:
+            rid = np.concatenate(
+                [np.full(len(p), i, dtype=np.int64) for i, p in enumerate(self._stops)]
+            )
+            self._joined_stops = (rid, np.concatenate(self._stops))
+        return self._joined_stops
+
+    def stop_unsafe(self, robot: int, moves: FloatArray, stops: FloatArray) -> bool:
+        """Whether the new motion of `robot` (its moving pieces `moves`, rows as in `meets`,
+        and its breakpoints `stops`, rows t, x, y) could collide when an event stops every
+        robot at the end of the piece it is on.
+
+        At an event each moving robot finishes its piece and every other robot stands where
+        it is until the replan starts. So a robot's square at each of its breakpoints must
+        stay clear of the rest of any other robot's piece that is under way at that moment,
+        both ways round.
+
+        Robot 0 waits at (40, 0) until 1 s, then goes down; robot 1 comes from the left:
+
+        >>> import numpy as np
+        >>> tab = MotionTable([(np.array([0.0, 1.0, 2.0]),
+        ...                     np.array([[40.0, 0.0], [40.0, 0.0], [40.0, 40.0]])),
+        ...                    (np.array([0.0]), np.array([[0.0, 0.0]]))], 20)
+        >>> far = np.array([[0.0, 4.0, 0.0, 0.0, 10.0, 0.0]])    # to (40, 0) by 4 s
+        >>> tab.meets(1, far).tolist()        # clean while robot 0 goes on as planned
+        [False]
+        >>> tab.stop_unsafe(1, far, np.array([[0.0, 0.0, 0.0], [4.0, 40.0, 0.0]]))
+        True
+        >>> near = np.array([[0.0, 2.0, 0.0, 0.0, 10.0, 0.0]])   # only to (20, 0)
+        >>> tab.stop_unsafe(1, near, np.array([[0.0, 0.0, 0.0], [2.0, 20.0, 0.0]]))
+        False
+        """
+        s = self.size * (1.0 - DEPTH)
+        rid_s, st = self._all_stops()
+        if len(moves) and len(st):
+            other = rid_s != robot
+            # the others' stops strictly inside one of the new moving pieces
+            inside = (
+                other[None, :]
+                & (st[None, :, 0] > moves[:, None, 0])
+                & (st[None, :, 0] < moves[:, None, 1])
+            )
+            mi, si = np.nonzero(inside)
+            if len(mi):
+                m, b = moves[mi], st[si]
+                tb = b[:, 0]
+                q = np.column_stack(
+                    [tb, m[:, 1], m[:, 2] + m[:, 4] * (tb - m[:, 0]), m[:, 3] + m[:, 5] * (tb - m[:, 0]), m[:, 4], m[:, 5]]
+                )
+                p = np.column_stack([tb, m[:, 1], b[:, 1], b[:, 2], np.zeros(len(tb)), np.zeros(len(tb))])
+                if bool(_overlap(q, p, s).any()):
+                    return True
+        rid, pc = self._all()
+        if len(stops):
+            moving = (rid != robot) & np.isfinite(pc[:, 1]) & ((pc[:, 4] != 0) | (pc[:, 5] != 0))
+            inside = (
+                moving[None, :]
+                & (stops[:, None, 0] > pc[None, :, 0])
+                & (stops[:, None, 0] < pc[None, :, 1])
+            )
+            bi, pi = np.nonzero(inside)
+            if len(bi):
+                b, m = stops[bi], pc[pi]
+                tb = b[:, 0]
+                q = np.column_stack([tb, m[:, 1], b[:, 1], b[:, 2], np.zeros(len(tb)), np.zeros(len(tb))])
+                p = np.column_stack(
+                    [tb, m[:, 1], m[:, 2] + m[:, 4] * (tb - m[:, 0]), m[:, 3] + m[:, 5] * (tb - m[:, 0]), m[:, 4], m[:, 5]]
+                )
+                if bool(_overlap(q, p, s).any()):
+                    return True
+        return False
 
     def _all(self) -> tuple[IntArray, FloatArray]:
         if self._joined is None:
@@ -108,6 +185,12 @@ class MotionTable:
         if not len(p):
             return np.zeros(len(queries), dtype=np.bool_)
         return _overlap(queries[:, None, :], p[None, :, :], s * (1.0 - DEPTH)).any(axis=1)
+
+
+def _stops_of(times: FloatArray, xy: FloatArray) -> FloatArray:
+    """A track's breakpoints as rows (t, x, y)."""
+    t = np.asarray(times, dtype=np.float64).reshape(-1, 1)
+    return np.concatenate([t, np.asarray(xy, dtype=np.float64).reshape(-1, 2)], axis=1)
 
 
 def _overlap(q: FloatArray, p: FloatArray, reach: float) -> BoolArray:

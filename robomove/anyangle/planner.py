@@ -34,12 +34,14 @@ from robomove.planners.base import Planner, PlanResult, Problem
 
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["AnyAnglePlanner", "improve_plan", "split_long_pieces"]
+__all__ = ["PIECE_STEPS", "AnyAnglePlanner", "improve_plan"]
 
 # the part of the time left (shared with the replans of events still to come) that the
 # improvement may use, and the most passes over all robots
 _SHARE = 0.25
 _PASSES = 4
+PIECE_STEPS = 2
+"""The longest piece handed back, in lattice steps per axis (robomove.anyangle.pieces)."""
 
 
 class AnyAnglePlanner:
@@ -96,7 +98,8 @@ def improve_plan(
             current.append((np.array([st.ready]), np.array([st.position], dtype=np.float64)))
     world = StaticWorld(sc.workspace, problem.walls, problem.blocks, sc.robot_size)
     table = MotionTable(current, sc.robot_size)
-    cutter = Shortcutter(world, table, graph=_graph(sc, problem.walls, problem.blocks))
+    graph = _graph(sc, problem.walls, problem.blocks)
+    cutter = Shortcutter(world, table, graph=graph, pitch=sc.grid, piece_steps=PIECE_STEPS)
     t1 = max([problem.time, *(st.ready for st in problem.robots)])
     before = _arrival_sum(current)
     done = 0
@@ -118,12 +121,7 @@ def improve_plan(
         done += 1
         if gained <= 1e-9 or time.monotonic() >= deadline:
             break
-    step = sc.grid
-    out = {
-        name: split_long_pieces(*current[i], step / problem.robots[i].speed)
-        for i, name in enumerate(names)
-        if name in tracks
-    }
+    out = {name: current[i] for i, name in enumerate(names) if name in tracks}
     stats: dict[str, float | int | str] = {
         "anyangle_seconds": time.monotonic() - started,
         "anyangle_passes": done,
@@ -155,31 +153,3 @@ def _arrival(times: FloatArray, xy: FloatArray) -> float:
 
 def _arrival_sum(tracks: list[tuple[FloatArray, FloatArray]]) -> float:
     return math.fsum(_arrival(t, xy) for t, xy in tracks)
-
-
-def split_long_pieces(
-    times: FloatArray, xy: FloatArray, longest: float
-) -> tuple[FloatArray, FloatArray]:
-    """The same motion with every moving piece longer than `longest` seconds cut into equal
-    pieces of at most that duration (waits stay whole).
-
-    >>> import numpy as np
-    >>> t, p = split_long_pieces(np.array([0.0, 3.0, 5.0]),
-    ...                          np.array([[0.0, 0.0], [60.0, 30.0], [60.0, 30.0]]), 1.0)
-    >>> t.tolist(), p.tolist()
-    ([0.0, 1.0, 2.0, 3.0, 5.0], [[0.0, 0.0], [20.0, 10.0], [40.0, 20.0], [60.0, 30.0], [60.0, 30.0]])
-    """
-    out_t = [float(times[0])]
-    out_p = [xy[0]]
-    for k in range(1, len(times)):
-        t0, t1 = float(times[k - 1]), float(times[k])
-        p0, p1 = xy[k - 1], xy[k]
-        moving = bool(np.any(p0 != p1))
-        parts = math.ceil((t1 - t0) / longest - 1e-9) if moving and longest > 0 else 1
-        for j in range(1, parts):
-            u = j / parts
-            out_t.append(t0 + u * (t1 - t0))
-            out_p.append(p0 + u * (p1 - p0))
-        out_t.append(t1)
-        out_p.append(p1)
-    return np.asarray(out_t), np.asarray(out_p, dtype=np.float64).reshape(-1, 2)

@@ -28,6 +28,7 @@ import numpy.typing as npt
 
 from robomove.anyangle.clearance import StaticWorld
 from robomove.anyangle.motions import MotionTable
+from robomove.anyangle.pieces import lattice_polyline, on_lattice
 from robomove.lowerbound import VisibilityGraph
 
 FloatArray = npt.NDArray[np.float64]
@@ -68,7 +69,9 @@ class Shortcutter:
         tries: int = 6,
         routes: int = 3,
         delays: tuple[float, ...] = (0.0, 1.0, 2.0, 4.0),
-        vias: int = 6,
+        vias: int = 4,
+        pitch: float = 20.0,
+        piece_steps: int = 2,
     ) -> None:
         self.world = world
         self.table = table
@@ -78,6 +81,9 @@ class Shortcutter:
         self.routes = routes
         self.delays = delays
         self.vias = vias
+        self.pitch = pitch
+        self.piece_steps = piece_steps
+        self.allowed: set[tuple[float, float]] = set()
 
     def improve(
         self,
@@ -100,6 +106,12 @@ class Shortcutter:
             times = np.concatenate([times[:cut], [t_from], times[cut:]])
             xy = np.concatenate([xy[:cut], [[x, y]], xy[cut:]])
         ms_t, ms_p = times[cut:], xy[cut:]
+        if self._optimal(ms_t, ms_p, speed):
+            return times, xy
+        # the track's own off-lattice points (its start and goal legs) may end pieces
+        self.allowed = {
+            (float(x), float(y)) for x, y in ms_p if not on_lattice(np.array([x, y]), self.pitch)
+        }
         sight = self._sight(ms_p)
         out_t: list[float] = [float(ms_t[0])]
         out_p: list[tuple[float, float]] = [(float(ms_p[0, 0]), float(ms_p[0, 1]))]
@@ -112,9 +124,7 @@ class Shortcutter:
                 routes_left -= 1
                 way = self._route(robot, ms_p, a, t, speed, step_time)
                 if way is not None:
-                    for tt, pp in way[1:]:
-                        out_t.append(tt)
-                        out_p.append(pp)
+                    _append(out_t, out_p, way)
                     t, a = way[-1][0], last
                     break
             step = self._step(robot, ms_t, ms_p, sight, t, a, speed)
@@ -126,14 +136,9 @@ class Shortcutter:
                 out_t.append(t)
                 out_p.append((float(ms_p[a, 0]), float(ms_p[a, 1])))
                 continue
-            dep, arr, k = step
-            if dep > t + TIME_EPS:
-                out_t.append(dep)
-                out_p.append(out_p[-1])
-            if arr > out_t[-1] + TIME_EPS or (float(ms_p[k, 0]), float(ms_p[k, 1])) != out_p[-1]:
-                out_t.append(arr)
-                out_p.append((float(ms_p[k, 0]), float(ms_p[k, 1])))
-            t, a = arr, k
+            way, k = step
+            _append(out_t, out_p, way)
+            t, a = way[-1][0], k
         # the fall-back of the invariant: wait until t_a, then the original remainder
         if t < ms_t[a] - TIME_EPS:
             out_t.append(float(ms_t[a]))
@@ -143,6 +148,16 @@ class Shortcutter:
         new_t = np.concatenate([times[:cut], np.asarray(out_t)])
         new_p = np.concatenate([xy[:cut], np.asarray(out_p, dtype=np.float64).reshape(-1, 2)])
         return _merge_waits(new_t, new_p)
+
+    def _optimal(self, ms_t: FloatArray, ms_p: FloatArray, speed: float) -> bool:
+        """Whether the track already arrives as early as the robot could alone."""
+        if self.graph is None:
+            return False
+        start, goal = ms_p[0], ms_p[-1]
+        alone = self.graph.length((float(start[0]), float(start[1])), (float(goal[0]), float(goal[1])))
+        away = np.flatnonzero(np.any(ms_p != goal, axis=1))
+        arrival = float(ms_t[int(away[-1]) + 1]) if len(away) else float(ms_t[0])
+        return arrival <= float(ms_t[0]) + alone / speed + TIME_EPS
 
     def _sight(self, ms_p: FloatArray) -> _Sight:
         """Which milestones see which (within the window) and the straight cost to go."""
@@ -171,8 +186,9 @@ class Shortcutter:
         t: float,
         a: int,
         speed: float,
-    ) -> tuple[float, float, int] | None:
-        """The best clean try from milestone `a` at time `t`: (departure, arrival, target).
+    ) -> tuple[list[tuple[float, tuple[float, float]]], int] | None:
+        """The best clean try from milestone `a` at time `t`: its timed points (from the
+        departure on) and the milestone it reaches.
 
         Targets are tried in the order of their straight cost to the goal through them
         (farther first among equals)."""
@@ -182,16 +198,34 @@ class Shortcutter:
         ks = sight.dst[lo:hi][ok]
         linf = sight.linf[lo:hi][ok]
         rank = np.lexsort((-ks, linf + sight.togo[ks]))[: self.tries]
-        here = ms_p[a]
         for j in rank.tolist():
-            k, d = int(ks[j]), float(linf[j]) / speed
-            t_k = math.inf if k == last else float(ms_t[k])
+            k = int(ks[j])
+            pts = self._pieces(ms_p[[a, k]])
+            if pts is None:
+                continue
+            dur = _durations(pts, speed)
+            d = float(dur.sum())
             if t + d > float(ms_t[k]) + TIME_EPS:
                 continue
+            t_k = math.inf if k == last else float(ms_t[k])
             for dep in _departures(t, float(ms_t[a]), float(ms_t[k]), d):
-                if self._clean(robot, here, ms_p[k], dep, d, t_k):
-                    return (dep, dep + d, k)
+                way = self._timed_clean(robot, pts, dur, t, dep, t_k)
+                if way is not None:
+                    return way, k
         return None
+
+    def _pieces(self, pts: FloatArray) -> FloatArray | None:
+        """`pts` as lattice pieces (robomove.anyangle.pieces) whose sweeps are clear of the
+        standing world, or None."""
+        out = lattice_polyline(pts, self.pitch, self.piece_steps, self.allowed)
+        if out is None:
+            return None
+        keep = np.ones(len(out), dtype=np.bool_)
+        keep[1:] = np.any(out[1:] != out[:-1], axis=1)
+        out = out[keep]
+        if len(out) >= 2 and not bool(self.world.clear(out[:-1], out[1:]).all()):
+            return None
+        return out
 
     def _route(
         self,
@@ -216,13 +250,17 @@ class Shortcutter:
             if pts is not None and m < last:
                 rest = self._corners(ms_p[m], ms_p[last])
                 pts = None if rest is None else np.concatenate([pts, rest[1:]])
+            if pts is not None:
+                pts = self._pieces(pts)
             if pts is not None and len(pts) >= 2:
                 ways.append(pts)
-        lengths = [float(np.abs(np.diff(w, axis=0)).max(axis=1).sum()) for w in ways]
+        lengths = [float(_durations(w, 1.0).sum()) for w in ways]
         for k in np.argsort(lengths, kind="stable").tolist():
-            way = self._timed(robot, ways[k], t, speed, step)
-            if way is not None:
-                return way
+            dur = _durations(ways[k], speed)
+            for delay in self.delays:
+                way = self._timed_clean(robot, ways[k], dur, t, t + delay * step, math.inf)
+                if way is not None:
+                    return way
         return None
 
     def _corners(self, p: FloatArray, q: FloatArray) -> FloatArray | None:
@@ -230,53 +268,54 @@ class Shortcutter:
         corners = self.graph.route((float(p[0]), float(p[1])), (float(q[0]), float(q[1])))
         return None if corners is None else np.asarray(corners, dtype=np.float64)
 
-    def _timed(
-        self, robot: int, pts: FloatArray, t: float, speed: float, step: float
+    def _timed_clean(
+        self, robot: int, pts: FloatArray, dur: FloatArray, t: float, dep: float, until: float
     ) -> list[tuple[float, tuple[float, float]]] | None:
-        """The polyline `pts` timed at full speed after the first clean delay, or None."""
-        keep = np.ones(len(pts), dtype=np.bool_)
-        keep[1:] = np.any(pts[1:] != pts[:-1], axis=1)
-        pts = pts[keep]
-        if len(pts) < 2 or not bool(self.world.clear(pts[:-1], pts[1:]).all()):
+        """The pieces `pts` (durations `dur`) after waiting at pts[0] from `t` to `dep`, then
+        a wait at the end until `until`, as timed points from `dep` on; None when any of that
+        meets another robot."""
+        times = dep + np.concatenate([[0.0], np.cumsum(dur)])
+        rows = [[t, dep, *pts[0], 0.0, 0.0]] if dep > t + TIME_EPS else []
+        rows += [
+            [times[i], times[i + 1], *pts[i], *((pts[i + 1] - pts[i]) / dur[i])]
+            for i in range(len(dur))
+            if dur[i] > 0
+        ]
+        if until > times[-1]:
+            rows.append([times[-1], until, *pts[-1], 0.0, 0.0])
+        table = np.asarray(rows, dtype=np.float64).reshape(-1, 6)
+        if len(table) and bool(self.table.meets(robot, table).any()):
             return None
-        dur = np.abs(np.diff(pts, axis=0)).max(axis=1) / speed
-        for delay in self.delays:
-            dep = t + delay * step
-            times = dep + np.concatenate([[0.0], np.cumsum(dur)])
-            rows = [[t, dep, *pts[0], 0.0, 0.0]] if dep > t else []
-            rows += [
-                [times[i], times[i + 1], *pts[i], *((pts[i + 1] - pts[i]) / dur[i])]
-                for i in range(len(dur))
-            ]
-            rows.append([times[-1], math.inf, *pts[-1], 0.0, 0.0])
-            if not bool(self.table.meets(robot, np.asarray(rows, dtype=np.float64)).any()):
-                way = [(t, (float(pts[0, 0]), float(pts[0, 1])))]
-                return way + [
-                    (float(tt), (float(x), float(y))) for tt, (x, y) in zip(times, pts, strict=True)
-                ]
-        return None
+        moves = table[(table[:, 4] != 0) | (table[:, 5] != 0)]
+        stops = np.column_stack([times, pts])
+        if dep > t + TIME_EPS:
+            stops = np.concatenate([[[t, pts[0, 0], pts[0, 1]]], stops])
+        if self.table.stop_unsafe(robot, moves, stops):
+            return None
+        return [(float(tt), (float(x), float(y))) for tt, (x, y) in zip(times, pts, strict=True)]
 
-    def _clean(
-        self, robot: int, p0: FloatArray, p1: FloatArray, dep: float, dur: float, until: float
-    ) -> bool:
-        """Whether moving p0 -> p1 over [dep, dep + dur], then waiting at p1 until `until`,
-        meets no other robot (the wait before `dep` is covered by the invariant)."""
-        arr = dep + dur
-        rows = []
-        if dur > 0:
-            v = (p1 - p0) / dur
-            rows.append([dep, arr, p0[0], p0[1], v[0], v[1]])
-        if until > arr:
-            rows.append([arr, until, p1[0], p1[1], 0.0, 0.0])
-        if not rows:
-            return True
-        return not bool(self.table.meets(robot, np.asarray(rows, dtype=np.float64)).any())
+
+def _durations(pts: FloatArray, speed: float) -> FloatArray:
+    """Each piece's duration at full speed under the per-axis rule."""
+    return np.asarray(np.abs(np.diff(pts, axis=0)).max(axis=1) / speed, dtype=np.float64)
 
 
 def _departures(t: float, t_a: float, t_k: float, dur: float) -> list[float]:
     """When to leave: at once, else as late as still arrives by t_k (at the latest t_a)."""
     late = min(t_a, t_k - dur)
     return [t, late] if late > t + TIME_EPS else [t]
+
+
+def _append(
+    out_t: list[float], out_p: list[tuple[float, float]], way: list[tuple[float, tuple[float, float]]]
+) -> None:
+    """Append timed points that start where the track is (a wait first when they start
+    later), skipping points that add nothing."""
+    for tt, pp in way:
+        if pp == out_p[-1] and tt <= out_t[-1] + TIME_EPS:
+            continue
+        out_t.append(max(tt, out_t[-1]))
+        out_p.append(pp)
 
 
 def _merge_waits(times: FloatArray, xy: FloatArray) -> tuple[FloatArray, FloatArray]:
