@@ -196,11 +196,7 @@ class VisibilityGraph:
 
 def _standing(scenario: Scenario) -> tuple[tuple[Wall, ...], tuple[Block, ...]]:
     """The top-level walls and blocks no event removes (they stand the whole run)."""
-    removed = {
-        e.action.name
-        for e in scenario.events
-        if isinstance(e.action, RemoveObstacle)
-    }
+    removed = {e.action.name for e in scenario.events if isinstance(e.action, RemoveObstacle)}
     walls = tuple(w for w in scenario.walls if w.name is None or w.name not in removed)
     blocks = tuple(b for b in scenario.blocks if b.name is None or b.name not in removed)
     return walls, blocks
@@ -252,7 +248,10 @@ def bound_stats(scenario: Scenario, arrived: Mapping[str, float | None]) -> dict
     {'geometric_lower_bound': 3.0, 'lower_bound_method': 'visibility', 'quality': 1.5}
     """
     lb = lower_bound(scenario)
-    out: dict[str, float | str] = {"geometric_lower_bound": lb.value, "lower_bound_method": lb.method}
+    out: dict[str, float | str] = {
+        "geometric_lower_bound": lb.value,
+        "lower_bound_method": lb.method,
+    }
     times = [arrived.get(name) for name in lb.per_robot]
     if lb.value > 0 and all(t is not None for t in times):
         out["quality"] = math.fsum(t for t in times if t is not None) / lb.value

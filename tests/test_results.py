@@ -122,7 +122,9 @@ def test_json_layout_matches_the_contract() -> None:
         assert key in data
     assert data["format"] == FORMAT
     assert data["planner"] == "test" and data["plan_seconds"] == 0.5
-    assert data["stats"] == {"sum_of_costs": 12}
+    assert data["stats"]["sum_of_costs"] == 12
+    assert data["stats"]["lower_bound_method"] == "visibility"
+    assert data["stats"]["geometric_lower_bound"] > 0
     assert data["verified"] is True and data["violations"] == []
     assert set(data["robots"][0]) == {
         "name",

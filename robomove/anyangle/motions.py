@@ -34,8 +34,12 @@ def pieces_of(times: FloatArray, xy: FloatArray) -> FloatArray:
     Pieces of zero duration carry no motion (a jump is never produced here) and are left out.
 
     >>> import numpy as np
-    >>> pieces_of(np.array([0.0, 1.0, 3.0]), np.array([[0, 0], [20, 0], [20, 0]])).tolist()
-    [[0.0, 1.0, 0.0, 0.0, 20.0, 0.0], [1.0, 3.0, 20.0, 0.0, 0.0, 0.0], [3.0, inf, 20.0, 0.0, 0.0, 0.0]]
+    >>> rows = pieces_of(np.array([0.0, 1.0, 3.0]), np.array([[0, 0], [20, 0], [20, 0]]))
+    >>> for row in rows.tolist():
+    ...     print(row)
+    [0.0, 1.0, 0.0, 0.0, 20.0, 0.0]
+    [1.0, 3.0, 20.0, 0.0, 0.0, 0.0]
+    [3.0, inf, 20.0, 0.0, 0.0, 0.0]
     """
     t = np.asarray(times, dtype=np.float64)
     p = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
@@ -113,9 +117,18 @@ class MotionTable:
                 m, b = moves[mi], st[si]
                 tb = b[:, 0]
                 q = np.column_stack(
-                    [tb, m[:, 1], m[:, 2] + m[:, 4] * (tb - m[:, 0]), m[:, 3] + m[:, 5] * (tb - m[:, 0]), m[:, 4], m[:, 5]]
+                    [
+                        tb,
+                        m[:, 1],
+                        m[:, 2] + m[:, 4] * (tb - m[:, 0]),
+                        m[:, 3] + m[:, 5] * (tb - m[:, 0]),
+                        m[:, 4],
+                        m[:, 5],
+                    ]
                 )
-                p = np.column_stack([tb, m[:, 1], b[:, 1], b[:, 2], np.zeros(len(tb)), np.zeros(len(tb))])
+                p = np.column_stack(
+                    [tb, m[:, 1], b[:, 1], b[:, 2], np.zeros(len(tb)), np.zeros(len(tb))]
+                )
                 if bool(_overlap(q, p, s).any()):
                     return True
         rid, pc = self._all()
@@ -130,9 +143,18 @@ class MotionTable:
             if len(bi):
                 b, m = stops[bi], pc[pi]
                 tb = b[:, 0]
-                q = np.column_stack([tb, m[:, 1], b[:, 1], b[:, 2], np.zeros(len(tb)), np.zeros(len(tb))])
+                q = np.column_stack(
+                    [tb, m[:, 1], b[:, 1], b[:, 2], np.zeros(len(tb)), np.zeros(len(tb))]
+                )
                 p = np.column_stack(
-                    [tb, m[:, 1], m[:, 2] + m[:, 4] * (tb - m[:, 0]), m[:, 3] + m[:, 5] * (tb - m[:, 0]), m[:, 4], m[:, 5]]
+                    [
+                        tb,
+                        m[:, 1],
+                        m[:, 2] + m[:, 4] * (tb - m[:, 0]),
+                        m[:, 3] + m[:, 5] * (tb - m[:, 0]),
+                        m[:, 4],
+                        m[:, 5],
+                    ]
                 )
                 if bool(_overlap(q, p, s).any()):
                     return True
@@ -180,11 +202,14 @@ class MotionTable:
         px_end = p[:, 2] + p[:, 4] * (pend - p[:, 0])
         py_end = p[:, 3] + p[:, 5] * (pend - p[:, 0])
         near = (np.minimum(p[:, 2], px_end) < qhi_x + s) & (np.maximum(p[:, 2], px_end) > qlo_x - s)
-        near &= (np.minimum(p[:, 3], py_end) < qhi_y + s) & (np.maximum(p[:, 3], py_end) > qlo_y - s)
+        near &= (np.minimum(p[:, 3], py_end) < qhi_y + s) & (
+            np.maximum(p[:, 3], py_end) > qlo_y - s
+        )
         p = p[near]
         if not len(p):
             return np.zeros(len(queries), dtype=np.bool_)
-        return _overlap(queries[:, None, :], p[None, :, :], s * (1.0 - DEPTH)).any(axis=1)
+        hits = _overlap(queries[:, None, :], p[None, :, :], s * (1.0 - DEPTH))
+        return np.asarray(hits.any(axis=1), dtype=np.bool_)
 
 
 def _stops_of(times: FloatArray, xy: FloatArray) -> FloatArray:
@@ -215,6 +240,10 @@ def _overlap(q: FloatArray, p: FloatArray, reach: float) -> BoolArray:
         t1 = (-reach - r) / vs
         t2 = (reach - r) / vs
         inside = np.abs(r) < reach
-        enter = np.maximum(enter, np.where(still, np.where(inside, 0.0, np.inf), np.minimum(t1, t2)))
-        leave = np.minimum(leave, np.where(still, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2)))
+        enter = np.maximum(
+            enter, np.where(still, np.where(inside, 0.0, np.inf), np.minimum(t1, t2))
+        )
+        leave = np.minimum(
+            leave, np.where(still, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
+        )
     return np.asarray(valid & (enter < leave), dtype=np.bool_)

@@ -13,6 +13,7 @@ as long whenever no piece's minor axis outgrows its major one by rounding.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -48,7 +49,7 @@ def lattice_polyline(
     True
     """
     out = [pts[0]]
-    for a, b in zip(pts[:-1], pts[1:], strict=True):
+    for a, b in itertools.pairwise(pts):
         if not (on_lattice(a, pitch) and on_lattice(b, pitch)):
             ends = {(float(a[0]), float(a[1])), (float(b[0]), float(b[1]))}
             off = {e for e in ends if not on_lattice(np.asarray(e), pitch)}

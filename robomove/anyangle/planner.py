@@ -142,7 +142,9 @@ def _graph(
     scenario: Scenario, walls: Sequence[Wall], blocks: Sequence[Block]
 ) -> VisibilityGraph | None:
     """The visibility graph of the standing world (None when too big), cached per world."""
-    return _graph_cached(tuple(scenario.workspace), tuple(walls), tuple(blocks), scenario.robot_size)
+    return _graph_cached(
+        tuple(scenario.workspace), tuple(walls), tuple(blocks), scenario.robot_size
+    )
 
 
 def _arrival(times: FloatArray, xy: FloatArray) -> float:

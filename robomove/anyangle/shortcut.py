@@ -49,6 +49,7 @@ class _Sight:
     togo: FloatArray
     starts: npt.NDArray[np.int64]
 
+
 TIME_EPS = 1e-9
 
 
@@ -154,7 +155,9 @@ class Shortcutter:
         if self.graph is None:
             return False
         start, goal = ms_p[0], ms_p[-1]
-        alone = self.graph.length((float(start[0]), float(start[1])), (float(goal[0]), float(goal[1])))
+        alone = self.graph.length(
+            (float(start[0]), float(start[1])), (float(goal[0]), float(goal[1]))
+        )
         away = np.flatnonzero(np.any(ms_p != goal, axis=1))
         arrival = float(ms_t[int(away[-1]) + 1]) if len(away) else float(ms_t[0])
         return arrival <= float(ms_t[0]) + alone / speed + TIME_EPS
@@ -162,10 +165,12 @@ class Shortcutter:
     def _sight(self, ms_p: FloatArray) -> _Sight:
         """Which milestones see which (within the window) and the straight cost to go."""
         last = len(ms_p) - 1
-        src = np.concatenate([np.full(min(self.window, last - j), j) for j in range(last)] or [[]])
-        src = src.astype(np.int64)
-        off = np.concatenate([np.arange(1, min(self.window, last - j) + 1) for j in range(last)] or [[]])
-        dst = src + off.astype(np.int64)
+        reach = [min(self.window, last - j) for j in range(last)]
+        src = np.repeat(np.arange(last, dtype=np.int64), reach)
+        off = np.concatenate(
+            [np.arange(1, r + 1, dtype=np.int64) for r in reach] or [np.zeros(0, np.int64)]
+        )
+        dst = src + off
         clear = self.world.clear(ms_p[src], ms_p[dst]) if len(src) else np.zeros(0, np.bool_)
         clear |= dst == src + 1  # the original piece is clean
         linf = np.abs(ms_p[dst] - ms_p[src]).max(axis=1) if len(src) else np.zeros(0)
@@ -307,7 +312,9 @@ def _departures(t: float, t_a: float, t_k: float, dur: float) -> list[float]:
 
 
 def _append(
-    out_t: list[float], out_p: list[tuple[float, float]], way: list[tuple[float, tuple[float, float]]]
+    out_t: list[float],
+    out_p: list[tuple[float, float]],
+    way: list[tuple[float, tuple[float, float]]],
 ) -> None:
     """Append timed points that start where the track is (a wait first when they start
     later), skipping points that add nothing."""
