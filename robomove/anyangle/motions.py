@@ -25,6 +25,10 @@ BoolArray = npt.NDArray[np.bool_]
 DEPTH = 1e-10
 """Overlaps deeper than this fraction of the robot size count (see the module docstring)."""
 
+_SHORT = 4.0
+"""Pieces up to this many seconds long are found by their start time; longer ones always."""
+TINY = 1e-9
+
 __all__ = ["DEPTH", "MotionTable", "pieces_of"]
 
 
@@ -61,6 +65,11 @@ class MotionTable:
         self._stops = [_stops_of(t, xy) for t, xy in tracks]
         self._joined: tuple[IntArray, FloatArray] | None = None
         self._joined_stops: tuple[IntArray, FloatArray] | None = None
+        self._long = self._short = np.zeros(0, dtype=np.int64)
+        self._short_t0 = np.zeros(0)
+        self._long_t0 = np.zeros(0)
+        self._reach = 0.0
+        self._box = np.zeros((0, 4))
 
     def replace(self, robot: int, times: FloatArray, xy: FloatArray) -> None:
         """Robot `robot` now follows the track (`times`, `xy`)."""
@@ -74,7 +83,9 @@ class MotionTable:
             rid = np.concatenate(
                 [np.full(len(p), i, dtype=np.int64) for i, p in enumerate(self._stops)]
             )
-            self._joined_stops = (rid, np.concatenate(self._stops))
+            st = np.concatenate(self._stops)
+            order = np.argsort(st[:, 0], kind="stable")
+            self._joined_stops = (rid[order], st[order])
         return self._joined_stops
 
     def stop_unsafe(self, robot: int, moves: FloatArray, stops: FloatArray) -> bool:
@@ -105,6 +116,9 @@ class MotionTable:
         s = self.size * (1.0 - DEPTH)
         rid_s, st = self._all_stops()
         if len(moves) and len(st):
+            lo = int(np.searchsorted(st[:, 0], float(moves[:, 0].min()), side="right"))
+            hi = int(np.searchsorted(st[:, 0], float(moves[:, 1].max()), side="left"))
+            rid_s, st = rid_s[lo:hi], st[lo:hi]
             other = rid_s != robot
             # the others' stops strictly inside one of the new moving pieces
             inside = (
@@ -133,6 +147,8 @@ class MotionTable:
                     return True
         rid, pc = self._all()
         if len(stops):
+            idx = self._during(float(stops[:, 0].min()), float(stops[:, 0].max()) + TINY)
+            rid, pc = rid[idx], pc[idx]
             moving = (rid != robot) & np.isfinite(pc[:, 1]) & ((pc[:, 4] != 0) | (pc[:, 5] != 0))
             inside = (
                 moving[None, :]
@@ -161,12 +177,33 @@ class MotionTable:
         return False
 
     def _all(self) -> tuple[IntArray, FloatArray]:
+        """Every robot's pieces, sorted by start time (with `_short_end` and `_long`)."""
         if self._joined is None:
             rid = np.concatenate(
                 [np.full(len(p), i, dtype=np.int64) for i, p in enumerate(self._per_robot)]
             )
-            self._joined = (rid, np.concatenate(self._per_robot))
+            pc = np.concatenate(self._per_robot)
+            order = np.argsort(pc[:, 0], kind="stable")
+            rid, pc = rid[order], pc[order]
+            dur = pc[:, 1] - pc[:, 0]
+            long = ~(dur <= _SHORT)
+            self._long = np.flatnonzero(long)
+            self._short = np.flatnonzero(~long)
+            self._short_t0 = pc[self._short, 0]
+            self._long_t0 = pc[self._long, 0]
+            self._reach = float(dur[self._short].max()) if len(self._short) else 0.0
+            self._box = _boxes(pc)
+            self._joined = (rid, pc)
         return self._joined
+
+    def _during(self, a: float, b: float) -> IntArray:
+        """Indices (into `_all`) of the pieces that may share a moment with [a, b)."""
+        rid, pc = self._all()
+        lo = int(np.searchsorted(self._short_t0, a - self._reach, side="left"))
+        hi = int(np.searchsorted(self._short_t0, b, side="left"))
+        idx = np.concatenate([self._short[lo:hi], self._long])
+        keep = (pc[idx, 0] < b) & (pc[idx, 1] > a)
+        return idx[keep]
 
     def meets(self, robot: int, queries: FloatArray) -> BoolArray:
         """For each query piece (rows t0, t1, x0, y0, vx, vy; t1 may be inf) of `robot`:
@@ -182,34 +219,99 @@ class MotionTable:
         if not len(queries):
             return np.zeros(0, dtype=np.bool_)
         rid, pc = self._all()
+        qi, pi = self._pairs(queries)
+        qbox, pbox = _boxes(queries), self._box
         s = self.size
-        qa, qb = queries[:, 0], queries[:, 1]
-        # the queries' joint window and box first: one pass over the table
-        a_min, b_max = float(qa.min()), float(qb.max())
-        qend = np.where(np.isfinite(qb), qb, qa)
-        qx_end = queries[:, 2] + queries[:, 4] * (qend - qa)
-        qy_end = queries[:, 3] + queries[:, 5] * (qend - qa)
-        qlo_x = min(float(queries[:, 2].min()), float(qx_end.min()))
-        qhi_x = max(float(queries[:, 2].max()), float(qx_end.max()))
-        qlo_y = min(float(queries[:, 3].min()), float(qy_end.min()))
-        qhi_y = max(float(queries[:, 3].max()), float(qy_end.max()))
-        sel = (rid != robot) & (pc[:, 0] < b_max) & (pc[:, 1] > a_min)
-        idx = np.flatnonzero(sel)
-        if not len(idx):
-            return np.zeros(len(queries), dtype=np.bool_)
-        p = pc[idx]
-        pend = np.where(np.isfinite(p[:, 1]), p[:, 1], p[:, 0])
-        px_end = p[:, 2] + p[:, 4] * (pend - p[:, 0])
-        py_end = p[:, 3] + p[:, 5] * (pend - p[:, 0])
-        near = (np.minimum(p[:, 2], px_end) < qhi_x + s) & (np.maximum(p[:, 2], px_end) > qlo_x - s)
-        near &= (np.minimum(p[:, 3], py_end) < qhi_y + s) & (
-            np.maximum(p[:, 3], py_end) > qlo_y - s
-        )
-        p = p[near]
-        if not len(p):
-            return np.zeros(len(queries), dtype=np.bool_)
-        hits = _overlap(queries[:, None, :], p[None, :, :], s * (1.0 - DEPTH))
-        return np.asarray(hits.any(axis=1), dtype=np.bool_)
+        keep = rid[pi] != robot
+        keep &= pbox[pi, 0] < qbox[qi, 1] + s
+        keep &= pbox[pi, 1] > qbox[qi, 0] - s
+        keep &= pbox[pi, 2] < qbox[qi, 3] + s
+        keep &= pbox[pi, 3] > qbox[qi, 2] - s
+        qi, pi = qi[keep], pi[keep]
+        q, p = queries[qi], pc[pi]
+        lo = np.maximum(q[:, 0], p[:, 0])
+        hi = np.minimum(q[:, 1], p[:, 1])
+        keep = lo < hi
+        qi, q, p, lo, hi = qi[keep], q[keep], p[keep], lo[keep], hi[keep]
+        # boxes of both on the common window (stays have no velocity: any finite end works)
+        hi_f = np.where(np.isfinite(hi), hi, lo)
+        near = np.ones(len(qi), dtype=np.bool_)
+        for k in range(2):
+            q_lo = q[:, 2 + k] + q[:, 4 + k] * (lo - q[:, 0])
+            q_hi = q[:, 2 + k] + q[:, 4 + k] * (hi_f - q[:, 0])
+            p_lo = p[:, 2 + k] + p[:, 4 + k] * (lo - p[:, 0])
+            p_hi = p[:, 2 + k] + p[:, 4 + k] * (hi_f - p[:, 0])
+            near &= (np.maximum(p_lo, p_hi) > np.minimum(q_lo, q_hi) - self.size) & (
+                np.minimum(p_lo, p_hi) < np.maximum(q_lo, q_hi) + self.size
+            )
+        qi, q, p = qi[near], q[near], p[near]
+        out = np.zeros(len(queries), dtype=np.bool_)
+        if len(qi):
+            hits = _overlap(q, p, self.size * (1.0 - DEPTH))
+            out[qi[hits]] = True
+        return out
+
+    def _pairs(self, queries: FloatArray) -> tuple[IntArray, IntArray]:
+        """Candidate (query, piece) pairs: short pieces that start in each query's window
+        (less the longest short piece's duration), and every long piece; a query that lasts
+        for ever is paired only with the pieces whose boxes come near it."""
+        self._all()
+        endless = ~np.isfinite(queries[:, 1])
+        qi_f, pi_f = self._finite_pairs(np.flatnonzero(~endless), queries)
+        qis, pis = [qi_f], [pi_f]
+        box, s = self._box, self.size
+        for i in np.flatnonzero(endless).tolist():
+            x, y, a = queries[i, 2], queries[i, 3], queries[i, 0]
+            lo = int(np.searchsorted(self._short_t0, a - self._reach, side="left"))
+            idx = np.concatenate([self._short[lo:], self._long])
+            b = box[idx]
+            near = (b[:, 0] < x + s) & (b[:, 1] > x - s) & (b[:, 2] < y + s) & (b[:, 3] > y - s)
+            idx = idx[near]
+            qis.append(np.full(len(idx), i, dtype=np.int64))
+            pis.append(idx)
+        return np.concatenate(qis), np.concatenate(pis)
+
+    def _finite_pairs(self, which: IntArray, queries: FloatArray) -> tuple[IntArray, IntArray]:
+        """`_pairs` for the queries `which`, all of finite duration."""
+        if not len(which):
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        q = queries[which]
+        lo = np.searchsorted(self._short_t0, q[:, 0] - self._reach, side="left")
+        hi = np.searchsorted(self._short_t0, q[:, 1], side="left")
+        counts = hi - lo
+        qi, pos = _ranges(which, lo, hi)
+        pi = self._short[pos]
+        if len(self._long):  # long pieces that start before the query ends
+            hi_long = np.searchsorted(self._long_t0, q[:, 1], side="left")
+            qj, pos_long = _ranges(which, np.zeros_like(hi_long), hi_long)
+            qi = np.concatenate([qi, qj])
+            pi = np.concatenate([pi, self._long[pos_long]])
+        return qi.astype(np.int64), pi.astype(np.int64)
+
+
+def _ranges(
+    owner: IntArray, lo: npt.NDArray[np.intp], hi: npt.NDArray[np.intp]
+) -> tuple[IntArray, IntArray]:
+    """All (owner[i], j) with lo[i] <= j < hi[i], as two flat arrays."""
+    counts = np.maximum(hi - lo, 0)
+    qi = np.repeat(owner, counts)
+    starts = np.repeat(lo - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
+    return qi, (np.arange(int(counts.sum())) + starts).astype(np.int64)
+
+
+def _boxes(pc: FloatArray) -> FloatArray:
+    """Each piece's box (x_lo, x_hi, y_lo, y_hi) of its top-left corner over the piece."""
+    dur = np.where(np.isfinite(pc[:, 1]), pc[:, 1] - pc[:, 0], 0.0)
+    x1 = pc[:, 2] + pc[:, 4] * dur
+    y1 = pc[:, 3] + pc[:, 5] * dur
+    return np.column_stack(
+        [
+            np.minimum(pc[:, 2], x1),
+            np.maximum(pc[:, 2], x1),
+            np.minimum(pc[:, 3], y1),
+            np.maximum(pc[:, 3], y1),
+        ]
+    )
 
 
 def _stops_of(times: FloatArray, xy: FloatArray) -> FloatArray:

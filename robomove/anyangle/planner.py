@@ -40,6 +40,10 @@ __all__ = ["PIECE_STEPS", "AnyAnglePlanner", "improve_plan"]
 # improvement may use, and the most passes over all robots
 _SHARE = 0.25
 _PASSES = 4
+# the most seconds one plan is improved for by default
+_CAP = 8.0
+# up to this many robots each one tries several ways round the obstacles
+_FEW = 20
 PIECE_STEPS = 2
 """The longest piece handed back, in lattice steps per axis (robomove.anyangle.pieces)."""
 
@@ -64,7 +68,7 @@ class AnyAnglePlanner:
         budget = self.budget
         if budget is None:
             later = {e.time for e in problem.scenario.events if e.time > problem.time}
-            budget = _SHARE * max(0.0, deadline - now) / (1 + len(later))
+            budget = min(_CAP, _SHARE * max(0.0, deadline - now) / (1 + len(later)))
         until = min(deadline, now + budget)
         tracks, stats = improve_plan(problem, result.tracks, deadline=until)
         result.tracks = tracks
@@ -99,7 +103,18 @@ def improve_plan(
     world = StaticWorld(sc.workspace, problem.walls, problem.blocks, sc.robot_size)
     table = MotionTable(current, sc.robot_size)
     graph = _graph(sc, problem.walls, problem.blocks)
-    cutter = Shortcutter(world, table, graph=graph, pitch=sc.grid, piece_steps=PIECE_STEPS)
+    # ways round through the free space cost most; in a crowd they mostly meet someone
+    few = len(problem.robots) <= _FEW
+    cutter = Shortcutter(
+        world,
+        table,
+        graph=graph,
+        pitch=sc.grid,
+        piece_steps=PIECE_STEPS,
+        routes=3 if few else 1,
+        vias=4 if few else 0,
+        delays=(0.0, 1.0, 2.0, 4.0) if few else (0.0,),
+    )
     t1 = max([problem.time, *(st.ready for st in problem.robots)])
     before = _arrival_sum(current)
     done = 0

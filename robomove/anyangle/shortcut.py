@@ -6,7 +6,8 @@ speed under the per-axis rule (``max(|dx|, |dy|) / speed`` seconds), to a milest
 on, arriving no later than ``t_k``, and to wait there until ``t_k``. A try is taken only when
 the swept square is clear of the standing world (robomove.anyangle.clearance) and neither the
 move nor the wait meets another robot's motion (robomove.anyangle.motions); it departs at
-once, or else as late as still arrives by ``t_k`` (never after ``t_a``). When no try is clean
+once, or else so as to arrive just at ``t_k`` (a wait at ``p_a`` beyond ``t_a`` is checked
+too). When no try is clean
 the robot takes its original piece a -> a+1 at the original times.
 
 The invariant: from every state, waiting at ``p_a`` until ``t_a`` and then following the
@@ -51,6 +52,7 @@ class _Sight:
 
 
 TIME_EPS = 1e-9
+_BATCH = 4
 
 
 class Shortcutter:
@@ -202,8 +204,9 @@ class Shortcutter:
         ok = sight.clear[lo:hi]
         ks = sight.dst[lo:hi][ok]
         linf = sight.linf[lo:hi][ok]
-        rank = np.lexsort((-ks, linf + sight.togo[ks]))[: self.tries]
-        for j in rank.tolist():
+        options: list[_Option] = []
+        targets: list[int] = []
+        for j in _spread(ks - a, linf + sight.togo[ks], self.tries):
             k = int(ks[j])
             pts = self._pieces(ms_p[[a, k]])
             if pts is None:
@@ -214,10 +217,10 @@ class Shortcutter:
                 continue
             t_k = math.inf if k == last else float(ms_t[k])
             for dep in _departures(t, float(ms_t[a]), float(ms_t[k]), d):
-                way = self._timed_clean(robot, pts, dur, t, dep, t_k)
-                if way is not None:
-                    return way, k
-        return None
+                options.append(_Option(pts, dur, t, dep, t_k))
+                targets.append(k)
+        pick = self._first_clean(robot, options)
+        return None if pick is None else (pick[1], targets[pick[0]])
 
     def _pieces(self, pts: FloatArray) -> FloatArray | None:
         """`pts` as lattice pieces (robomove.anyangle.pieces) whose sweeps are clear of the
@@ -260,44 +263,80 @@ class Shortcutter:
             if pts is not None and len(pts) >= 2:
                 ways.append(pts)
         lengths = [float(_durations(w, 1.0).sum()) for w in ways]
+        options = []
         for k in np.argsort(lengths, kind="stable").tolist():
             dur = _durations(ways[k], speed)
-            for delay in self.delays:
-                way = self._timed_clean(robot, ways[k], dur, t, t + delay * step, math.inf)
-                if way is not None:
-                    return way
-        return None
+            options += [_Option(ways[k], dur, t, t + d * step, math.inf) for d in self.delays]
+        pick = self._first_clean(robot, options)
+        return None if pick is None else pick[1]
 
     def _corners(self, p: FloatArray, q: FloatArray) -> FloatArray | None:
         assert self.graph is not None
         corners = self.graph.route((float(p[0]), float(p[1])), (float(q[0]), float(q[1])))
         return None if corners is None else np.asarray(corners, dtype=np.float64)
 
-    def _timed_clean(
-        self, robot: int, pts: FloatArray, dur: FloatArray, t: float, dep: float, until: float
-    ) -> list[tuple[float, tuple[float, float]]] | None:
-        """The pieces `pts` (durations `dur`) after waiting at pts[0] from `t` to `dep`, then
-        a wait at the end until `until`, as timed points from `dep` on; None when any of that
-        meets another robot."""
-        times = dep + np.concatenate([[0.0], np.cumsum(dur)])
-        rows = [[t, dep, *pts[0], 0.0, 0.0]] if dep > t + TIME_EPS else []
-        rows += [
-            [times[i], times[i + 1], *pts[i], *((pts[i + 1] - pts[i]) / dur[i])]
-            for i in range(len(dur))
-            if dur[i] > 0
+    def _first_clean(
+        self, robot: int, options: list[_Option]
+    ) -> tuple[int, list[tuple[float, tuple[float, float]]]] | None:
+        """The first of `options` whose motion meets no other robot and stays safe when an
+        event stops everybody (checked against the others `_BATCH` options at a time), with
+        its timed points from the departure on."""
+        for lo in range(0, len(options), _BATCH):
+            batch = options[lo : lo + _BATCH]
+            tables = [o.rows() for o in batch]
+            group = np.repeat(np.arange(len(batch)), [len(r) for r in tables])
+            hits = self.table.meets(robot, np.concatenate(tables))
+            bad = np.zeros(len(batch), dtype=np.bool_)
+            np.logical_or.at(bad, group, hits)
+            for i in np.flatnonzero(~bad).tolist():
+                o, rows = batch[i], tables[i]
+                moves = rows[(rows[:, 4] != 0) | (rows[:, 5] != 0)]
+                if not self.table.stop_unsafe(robot, moves, o.stops()):
+                    return lo + i, o.points()
+        return None
+
+
+@dataclass(frozen=True)
+class _Option:
+    """A candidate motion: wait at pts[0] from `t` to `dep`, take the pieces `pts` (durations
+    `dur`) at full speed, then wait at the end until `until`."""
+
+    pts: FloatArray
+    dur: FloatArray
+    t: float
+    dep: float
+    until: float
+
+    def times(self) -> FloatArray:
+        return np.asarray(self.dep + np.concatenate([[0.0], np.cumsum(self.dur)]))
+
+    def rows(self) -> FloatArray:
+        """The motion as pieces (t0, t1, x0, y0, vx, vy), the waits included."""
+        times, pts, dur = self.times(), self.pts, self.dur
+        moving = dur > 0
+        vel = np.zeros((len(dur), 2))
+        vel[moving] = (pts[1:][moving] - pts[:-1][moving]) / dur[moving, None]
+        rows = np.column_stack([times[:-1], times[1:], pts[:-1], vel])[moving]
+        parts = [rows]
+        if self.dep > self.t + TIME_EPS:
+            parts.insert(0, np.array([[self.t, self.dep, *pts[0], 0.0, 0.0]]))
+        if self.until > times[-1]:
+            parts.append(np.array([[times[-1], self.until, *pts[-1], 0.0, 0.0]]))
+        return np.concatenate(parts)
+
+    def stops(self) -> FloatArray:
+        """The breakpoints (t, x, y) of the motion."""
+        out = np.column_stack([self.times(), self.pts])
+        if self.dep > self.t + TIME_EPS:
+            out = np.concatenate([[[self.t, self.pts[0, 0], self.pts[0, 1]]], out])
+        return out
+
+    def points(self) -> list[tuple[float, tuple[float, float]]]:
+        """The timed points from the departure on."""
+        return [
+            (float(tt), (float(x), float(y)))
+            for tt, (x, y) in zip(self.times(), self.pts, strict=True)
         ]
-        if until > times[-1]:
-            rows.append([times[-1], until, *pts[-1], 0.0, 0.0])
-        table = np.asarray(rows, dtype=np.float64).reshape(-1, 6)
-        if len(table) and bool(self.table.meets(robot, table).any()):
-            return None
-        moves = table[(table[:, 4] != 0) | (table[:, 5] != 0)]
-        stops = np.column_stack([times, pts])
-        if dep > t + TIME_EPS:
-            stops = np.concatenate([[[t, pts[0, 0], pts[0, 1]]], stops])
-        if self.table.stop_unsafe(robot, moves, stops):
-            return None
-        return [(float(tt), (float(x), float(y))) for tt, (x, y) in zip(times, pts, strict=True)]
 
 
 def _durations(pts: FloatArray, speed: float) -> FloatArray:
@@ -305,9 +344,34 @@ def _durations(pts: FloatArray, speed: float) -> FloatArray:
     return np.asarray(np.abs(np.diff(pts, axis=0)).max(axis=1) / speed, dtype=np.float64)
 
 
+def _spread(reach: npt.NDArray[np.int64], cost: FloatArray, tries: int) -> list[int]:
+    """Which targets to try, at most `tries`: among the cheapest the farthest, then ones
+    about half as far, a quarter, ... (a far jump is likelier to meet another robot), then
+    the next cheapest.
+
+    >>> import numpy as np
+    >>> _spread(np.array([1, 2, 3, 4, 5, 6, 7, 8]), np.array([9, 8, 8, 8, 8, 8, 8, 8.0]), 4)
+    [7, 3, 1, 6]
+    """
+    order = np.lexsort((-reach, cost))
+    best = cost[order[0]]
+    cheapest = [int(j) for j in order if cost[j] <= best + 1e-9]
+    picked: list[int] = []
+    want = int(reach[cheapest[0]])
+    for j in cheapest:  # farthest first: take the first at or below each halving
+        if int(reach[j]) <= want:
+            picked.append(j)
+            want = int(reach[j]) // 2
+        if len(picked) >= tries or want < 1:
+            break
+    rest = [int(j) for j in order if int(j) not in picked]
+    return (picked + rest)[:tries]
+
+
 def _departures(t: float, t_a: float, t_k: float, dur: float) -> list[float]:
-    """When to leave: at once, else as late as still arrives by t_k (at the latest t_a)."""
-    late = min(t_a, t_k - dur)
+    """When to leave: at once, else so as to arrive just at t_k (the wait at p_a beyond t_a
+    is checked with the move)."""
+    late = t_k - dur
     return [t, late] if late > t + TIME_EPS else [t]
 
 
