@@ -198,12 +198,12 @@ class MotionTable:
 
     def _during(self, a: float, b: float) -> IntArray:
         """Indices (into `_all`) of the pieces that may share a moment with [a, b)."""
-        rid, pc = self._all()
+        _rid, pc = self._all()
         lo = int(np.searchsorted(self._short_t0, a - self._reach, side="left"))
         hi = int(np.searchsorted(self._short_t0, b, side="left"))
         idx = np.concatenate([self._short[lo:hi], self._long])
         keep = (pc[idx, 0] < b) & (pc[idx, 1] > a)
-        return idx[keep]
+        return np.asarray(idx[keep], dtype=np.int64)
 
     def meets(self, robot: int, queries: FloatArray) -> BoolArray:
         """For each query piece (rows t0, t1, x0, y0, vx, vy; t1 may be inf) of `robot`:
@@ -278,7 +278,6 @@ class MotionTable:
         q = queries[which]
         lo = np.searchsorted(self._short_t0, q[:, 0] - self._reach, side="left")
         hi = np.searchsorted(self._short_t0, q[:, 1], side="left")
-        counts = hi - lo
         qi, pos = _ranges(which, lo, hi)
         pi = self._short[pos]
         if len(self._long):  # long pieces that start before the query ends
