@@ -1,12 +1,13 @@
 """Benchmark of the motion models: `motion grid` against `motion any-angle` on built scenarios.
 
-Builds a suite of geometric scenarios (open rooms, rooms with boundary lines and doorways, a
-polygon workspace, oblique walls, shelves, events, robots of two speeds), runs each with the
-default planner (hybrid) under both motion models and prints, per scenario and model: the sum
-of arrival times, the makespan, the geometric lower bound (robomove.lowerbound) and the ratio,
-planning CPU and wall seconds, the checker's verdict, the robots' share of the free area and
-the machine's load. The targets: sum at most 1.10 x the bound under 10 % cover, at most 1.3 x
-up to 30 %, and never above the grid plan of the same scenario.
+Runs scenarios/paper.rmv and a suite of geometric scenarios it builds (open rooms, rooms with
+boundary lines and doorways, a polygon workspace, oblique walls, shelves, events, robots of
+two speeds) with the default planner (hybrid) under both motion models and prints, per
+scenario and model: the sum of arrival times, the makespan, the geometric lower bound
+(robomove.lowerbound) and the ratio, planning CPU and wall seconds, the checker's verdict,
+the robots' share of the free area and the machine's load. The targets: sum at most 1.10 x
+the bound under 10 % cover, at most 1.3 x up to 30 %, and never above the grid plan of the
+same scenario.
 
     .venv/bin/python bench/anyangle_bench.py                  # the whole suite
     .venv/bin/python bench/anyangle_bench.py --only shelves   # scenarios whose name has it
@@ -25,7 +26,7 @@ from collections.abc import Callable
 import numpy as np
 
 from robomove import geometry
-from robomove.dsl import parse
+from robomove.dsl import load, parse
 from robomove.lowerbound import lower_bound
 from robomove.model import Scenario
 from robomove.planners import get_planner
@@ -94,6 +95,7 @@ OBLIQUE = (
 )
 
 SUITE: dict[str, Callable[[], Scenario]] = {
+    "paper": lambda: load("scenarios/paper.rmv"),
     "open-10": lambda: _with_robots("workspace 600 x 400", 10, 1),
     "open-50": lambda: _with_robots("workspace 600 x 400", 50, 2),
     "open-100": lambda: _with_robots("workspace 800 x 600", 100, 3),

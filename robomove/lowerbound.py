@@ -7,7 +7,8 @@ event time. The sum of those figures bounds every plan's sum of arrival times fr
 
 Shortest paths: the square's free positions form a closed region whose boundary bends only at
 obstacle and workspace vertices offset by the square's corners (``v - (0, 0)``, ``v - (S, 0)``,
-``v - (0, S)``, ``v - (S, S)``). A shortest path under any norm can be pulled taut onto a
+``v - (0, S)``, ``v - (S, S)``; of a block only the four corners of its copy grown by the
+square, the other offsets lie inside it or on its edges). A shortest path under any norm can be pulled taut onto a
 polyline that bends only at such vertices (the taut Euclidean path of a homotopy class is
 shortest for every norm), so the exact length is the shortest path in the visibility graph over
 those vertices, whose edges are the straight moves with a clean swept square
@@ -69,13 +70,21 @@ class VisibilityGraph:
         self.world = StaticWorld(polygon, walls, blocks, size)
         self.size = float(size)
         corners = [p for w in walls for p in w.points] + list(polygon)
-        for b in blocks:
-            x0, y0, x1, y1 = b.bounds
-            corners += [(x0, y0), (x1, y0), (x0, y1), (x1, y1)]
         s = self.size
         offsets = np.array([[0.0, 0.0], [s, 0.0], [0.0, s], [s, s]])
         cand = (np.asarray(corners, dtype=np.float64).reshape(-1, 1, 2) - offsets).reshape(-1, 2)
-        cand = np.unique(cand, axis=0)
+        # a block's square-sized grown copy has just its four corners
+        grown = [
+            c
+            for b in blocks
+            for c in (
+                (b.bounds[0] - s, b.bounds[1] - s),
+                (b.bounds[2], b.bounds[1] - s),
+                (b.bounds[0] - s, b.bounds[3]),
+                (b.bounds[2], b.bounds[3]),
+            )
+        ]
+        cand = np.unique(np.concatenate([cand, np.asarray(grown).reshape(-1, 2)]), axis=0)
         self.too_big = len(cand) > 4 * max_vertices
         if not self.too_big:
             cand = cand[self._free(cand)]

@@ -113,7 +113,7 @@ def improve_plan(
         piece_steps=PIECE_STEPS,
         routes=3 if few else 1,
         vias=4 if few else 0,
-        delays=(0.0, 1.0, 2.0, 4.0) if few else (0.0,),
+        delays=(0.0, 1.0, 2.0, 4.0),
     )
     t1 = max([problem.time, *(st.ready for st in problem.robots)])
     before = _arrival_sum(current)
