@@ -8,13 +8,13 @@ event time. The sum of those figures bounds every plan's sum of arrival times fr
 Shortest paths: the square's free positions form a closed region whose boundary bends only at
 obstacle and workspace vertices offset by the square's corners (``v - (0, 0)``, ``v - (S, 0)``,
 ``v - (0, S)``, ``v - (S, S)``; of a block only the four corners of its copy grown by the
-square, the other offsets lie inside it or on its edges). A shortest path under any norm can be pulled taut onto a
-polyline that bends only at such vertices (the taut Euclidean path of a homotopy class is
-shortest for every norm), so the exact length is the shortest path in the visibility graph over
-those vertices, whose edges are the straight moves with a clean swept square
-(robomove.anyangle.clearance). When the graph would have more than `MAX_VERTICES` vertices the
-bound falls back to the straight per-axis distance ignoring obstacles (weaker, still valid) and
-says so.
+square, the other offsets lie inside it or on its edges). A shortest path under any norm can
+be pulled taut onto a polyline that bends only at such vertices (the taut Euclidean path of a
+homotopy class is shortest for every norm), so the exact length is the shortest path in the
+visibility graph over those vertices, whose edges are the straight moves with a clean swept
+square (robomove.anyangle.clearance). When the graph would have more than `MAX_VERTICES`
+vertices the bound falls back to the straight per-axis distance ignoring obstacles (weaker,
+still valid) and says so.
 """
 
 from __future__ import annotations

@@ -2,8 +2,9 @@
 
 Front door: `AnyAnglePlanner` (robomove.anyangle.planner). The parts, one concept each:
 clearance (swept squares against the standing world), motions (a robot's pieces against all
-other robots' pieces), shortcut (one robot's track made straighter and earlier), planner (the
-wrapper, the passes and the split of long moves).
+other robots' pieces, and safety when an event stops everybody), pieces (straight moves cut
+into short pieces between lattice positions), shortcut (one robot's track made straighter and
+earlier), planner (the wrapper, the passes and the time budget).
 
 The package itself imports nothing, so that robomove.lowerbound can use its clearance module;
 import the wrapper from robomove.anyangle.planner.

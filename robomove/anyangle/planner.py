@@ -10,9 +10,11 @@ proofs and priorities carry over from the inner planner and no arrival gets late
 repeat while they gain and time remains.
 
 Nothing before T1 (the latest `ready` of the problem) changes: before then a robot may still
-be finishing a move the problem does not describe. Long straight moves are handed back split
-into pieces of at most one lattice step's duration, so a replanning event waits at most that
-long for a robot to finish its piece.
+be finishing a move the problem does not describe. Every piece handed back ends on a lattice
+position and lasts at most `PIECE_STEPS` lattice steps (robomove.anyangle.pieces), and every
+change is safe when an event stops each robot at the end of its piece
+(robomove.anyangle.motions.MotionTable.stop_unsafe), so the replan at an event starts from a
+clean configuration the lattice planner can take up.
 """
 
 from __future__ import annotations
@@ -86,7 +88,7 @@ def improve_plan(
     """`tracks` (a plan for `problem`) with straight moves and earlier times where clean.
 
     Robots missing from `tracks` stand still at their positions and are obstacles too.
-    Returns the new tracks (long moves split, see `split_long_pieces`) and figures:
+    Returns the new tracks and figures:
     ``anyangle_seconds``, ``anyangle_passes`` and ``anyangle_gain`` (seconds of arrival
     time saved, summed over robots).
     """

@@ -3,12 +3,14 @@
 The robot's breakpoints from `t_from` on are its milestones ``(t_k, p_k)``. Walking forward
 from a state "at milestone a at time t <= t_a", the robot tries to go straight, at its full
 speed under the per-axis rule (``max(|dx|, |dy|) / speed`` seconds), to a milestone k further
-on, arriving no later than ``t_k``, and to wait there until ``t_k``. A try is taken only when
-the swept square is clear of the standing world (robomove.anyangle.clearance) and neither the
-move nor the wait meets another robot's motion (robomove.anyangle.motions); it departs at
-once, or else so as to arrive just at ``t_k`` (a wait at ``p_a`` beyond ``t_a`` is checked
-too). When no try is clean
-the robot takes its original piece a -> a+1 at the original times.
+on, arriving no later than ``t_k``, and to wait there until ``t_k``; before that it may try a
+way round the obstacles to its goal from the visibility graph (robomove.lowerbound), staying
+there for ever. Moves are cut into lattice pieces (robomove.anyangle.pieces). A try is taken
+only when the swept square is clear of the standing world (robomove.anyangle.clearance),
+neither the moves nor the waits meet another robot's motion and the motion stays safe when an
+event stops everybody (robomove.anyangle.motions); it departs at once, or else so as to arrive
+just at ``t_k`` (a wait at ``p_a`` beyond ``t_a`` is checked too). When no try is clean the
+robot takes its original piece a -> a+1 at the original times.
 
 The invariant: from every state, waiting at ``p_a`` until ``t_a`` and then following the
 original track is clean. It holds at the start (that is the original), each accepted try
