@@ -18,7 +18,7 @@ from robomove.dsl import load, parse
 from robomove.errors import ScenarioError
 from robomove.fmt import format_scenario
 from robomove.mapimport import grid_to_scenario
-from robomove.model import Scenario, Wall
+from robomove.model import Block, Robot, Scenario, Wall
 from robomove.planners import get_planner
 from robomove.planners.base import Problem, RobotState
 from robomove.results import compute_results
@@ -116,6 +116,19 @@ def test_paper_scenario_beats_the_paper_method_and_is_clean() -> None:
     assert res.makespan is not None and res.makespan <= 29.0 + 1e-9
 
 
+def test_a_way_round_never_makes_a_robot_arrive_later() -> None:
+    # r1 must wait for r0's last pixel; a way round after a one-step wait would arrive at 1.05
+    sc = Scenario(
+        workspace=((0.0, 0.0), (60.0, 0.0), (60.0, 60.0), (0.0, 60.0)),
+        blocks=(Block("b0", (0.0, 0.0), (20.0, 20.0)), Block("b2", (40.0, 0.0), (20.0, 20.0))),
+        robots=(Robot("r0", (1.0, 20.0), (0.0, 20.0)), Robot("r1", (20.0, 0.0), (20.0, 1.0))),
+    )
+    grid, anyangle = _run(sc, "grid"), _run(sc, "any-angle")
+    assert verify(sc, anyangle.trajectory) == []
+    assert anyangle.trajectory.tracks["r1"].arrival((20.0, 1.0)) == pytest.approx(0.1)
+    assert _sum(sc, anyangle) <= _sum(sc, grid) + 1e-9
+
+
 def test_improvement_past_its_deadline_keeps_the_plan() -> None:
     sc = parse("workspace 200 x 200\nrobot a (0,0) -> (160,80)\n")
     robot = sc.robots[0]
@@ -156,6 +169,10 @@ def _check_against_grid(generated: Generated, planner: str, compare_sums: bool) 
         assert anyangle.status == "solved", anyangle.messages
         if compare_sums:
             assert _sum(sc, anyangle) <= _sum(sc, grid) + 1e-6
+            for r in sc.all_robots():  # and no robot arrives later
+                late = anyangle.trajectory.tracks[r.name].arrival(r.goal)
+                early = grid.trajectory.tracks[r.name].arrival(r.goal)
+                assert late is not None and early is not None and late <= early + 1e-6
 
 
 @pytest.mark.slow

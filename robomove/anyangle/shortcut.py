@@ -111,6 +111,14 @@ class Shortcutter:
             times = np.concatenate([times[:cut], [t_from], times[cut:]])
             xy = np.concatenate([xy[:cut], [[x, y]], xy[cut:]])
         ms_t, ms_p = times[cut:], xy[cut:]
+        # the milestones end where the robot reaches its final point to stay (the waits there
+        # after it are the stay itself), so reaching the last one by its time is arriving no
+        # later than now
+        away = np.flatnonzero(np.any(ms_p != ms_p[-1], axis=1))
+        if not len(away):
+            return times, xy
+        end = int(away[-1]) + 2
+        ms_t, ms_p = ms_t[:end], ms_p[:end]
         if self._optimal(ms_t, ms_p, speed):
             return times, xy
         # the track's own off-lattice points (its start and goal legs) may end pieces
@@ -127,7 +135,7 @@ class Shortcutter:
                 break
             if routes_left > 0:
                 routes_left -= 1
-                way = self._route(robot, ms_p, a, t, speed, step_time)
+                way = self._route(robot, ms_t, ms_p, a, t, speed, step_time)
                 if way is not None:
                     _append(out_t, out_p, way)
                     t, a = way[-1][0], last
@@ -240,19 +248,21 @@ class Shortcutter:
     def _route(
         self,
         robot: int,
+        ms_t: FloatArray,
         ms_p: FloatArray,
         a: int,
         t: float,
         speed: float,
         step: float,
     ) -> list[tuple[float, tuple[float, float]]] | None:
-        """A clean way from milestone `a` to the last one: a shortest path among the standing
-        world, straight or through one later milestone (another way round), at full speed
-        after waiting at ``p_a`` for one of `delays` lattice steps (`step` seconds each) from
-        `t`; clean means neither the wait, the path nor the stay at the goal afterwards meets
-        another robot. Shorter ways are tried first."""
+        """A clean way from milestone `a` to the last one, arriving by its time: a shortest
+        path among the standing world, straight or through one later milestone (another way
+        round), at full speed after waiting at ``p_a`` for one of `delays` lattice steps
+        (`step` seconds each) from `t`; clean means neither the wait, the path nor the stay at
+        the goal afterwards meets another robot. Shorter ways are tried first."""
         assert self.graph is not None
         last = len(ms_p) - 1
+        deadline = float(ms_t[last])  # never later than the track arrives now
         vias = np.unique(np.linspace(a + 1, last, num=min(self.vias, last - a) + 1).astype(int))
         ways: list[FloatArray] = []
         for m in [last, *vias[vias < last].tolist()]:
@@ -268,7 +278,12 @@ class Shortcutter:
         options = []
         for k in np.argsort(lengths, kind="stable").tolist():
             dur = _durations(ways[k], speed)
-            options += [_Option(ways[k], dur, t, t + d * step, math.inf) for d in self.delays]
+            total = float(dur.sum())
+            options += [
+                _Option(ways[k], dur, t, t + d * step, math.inf)
+                for d in self.delays
+                if t + d * step + total <= deadline + TIME_EPS
+            ]
         pick = self._first_clean(robot, options)
         return None if pick is None else pick[1]
 
