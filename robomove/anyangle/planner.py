@@ -113,6 +113,8 @@ def improve_plan(
         graph=graph,
         pitch=sc.grid,
         piece_steps=PIECE_STEPS,
+        window=40 if few else 24,
+        tries=6 if few else 3,
         routes=3 if few else 1,
         vias=4 if few else 0,
         delays=(0.0, 1.0, 2.0, 4.0),
