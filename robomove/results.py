@@ -32,6 +32,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from robomove.lowerbound import bound_stats
 from robomove.model import RemoveRobot, Robot, Scenario
 from robomove.trajectory import GOAL_TOL, Track, Trajectory
 from robomove.verify import Violation, verify
@@ -385,7 +386,7 @@ def compute_results(
         failures=tuple(basic_failures(rows, found, end) if failures is None else failures),
         messages=tuple(messages),
         plan_seconds=plan_seconds,
-        stats=dict(stats or {}),
+        stats={**dict(stats or {}), **bound_stats(scenario, {r.name: r.arrived for r in rows})},
         **settings,
     )
 

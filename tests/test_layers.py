@@ -33,6 +33,8 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
         (
             "robomove.mapf",
             "robomove.planners",
+            "robomove.anyangle",
+            "robomove.lowerbound",
             "robomove.graph",
             "robomove.distances",
             "robomove.roadmap",

@@ -1,0 +1,176 @@
+"""`AnyAnglePlanner`: a lattice planner's plan, then straight moves at any angle where clear.
+
+The inner planner (prioritized, lacam or hybrid) answers the simulator's `Problem` on the
+4-connected lattice. Its tracks are then improved robot by robot, in priority order, with
+every other robot's track fixed (robomove.anyangle.shortcut): straight moves at full speed
+under the per-axis speed rule replace runs of breakpoints, and the rest is taken earlier,
+wherever that is clean against the standing world and every other robot's motion. A change
+is kept only when it is clean and brings no milestone later, so completeness, infeasibility
+proofs and priorities carry over from the inner planner and no arrival gets later. Passes
+repeat while they gain and time remains.
+
+Nothing before T1 (the latest `ready` of the problem) changes: before then a robot may still
+be finishing a move the problem does not describe. Every piece handed back ends on a lattice
+position and lasts at most `PIECE_STEPS` lattice steps (robomove.anyangle.pieces), and every
+change is safe when an event stops each robot at the end of its piece
+(robomove.anyangle.motions.MotionTable.stop_unsafe), so the replan at an event starts from a
+clean configuration the lattice planner can take up.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from functools import lru_cache
+
+import numpy as np
+import numpy.typing as npt
+
+from robomove.anyangle.clearance import StaticWorld
+from robomove.anyangle.motions import MotionTable
+from robomove.anyangle.shortcut import Shortcutter
+from robomove.lowerbound import VisibilityGraph
+from robomove.model import Block, Point, Scenario, Wall
+from robomove.planners.base import Planner, PlanResult, Problem
+
+FloatArray = npt.NDArray[np.float64]
+
+__all__ = ["PIECE_STEPS", "AnyAnglePlanner", "improve_plan"]
+
+# the part of the time left (shared with the replans of events still to come) that the
+# improvement may use, and the most passes over all robots
+_SHARE = 0.25
+_PASSES = 4
+# the most seconds one plan is improved for by default
+_CAP = 8.0
+# up to this many robots each one tries several ways round the obstacles
+_FEW = 20
+PIECE_STEPS = 2
+"""The longest piece handed back, in lattice steps per axis (robomove.anyangle.pieces)."""
+
+
+class AnyAnglePlanner:
+    """Wraps a lattice planner; its name is the inner planner's. Scenarios with
+    ``motion grid`` get the inner planner's answer unchanged."""
+
+    def __init__(self, inner: Planner, *, budget: float | None = None) -> None:
+        """`budget`: the most seconds each plan is improved for (None: a share of the time
+        left, see `_SHARE`; 0: not at all)."""
+        self.inner = inner
+        self.name = inner.name
+        self.budget = budget
+
+    def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
+        """The inner planner's answer with its tracks improved (module docstring)."""
+        result = self.inner.plan(problem, deadline=deadline, rng=rng)
+        if problem.scenario.motion == "grid" or not result.tracks or result.status == "timeout":
+            return result
+        now = time.monotonic()
+        budget = self.budget
+        if budget is None:
+            later = {e.time for e in problem.scenario.events if e.time > problem.time}
+            budget = min(_CAP, _SHARE * max(0.0, deadline - now) / (1 + len(later)))
+        until = min(deadline, now + budget)
+        tracks, stats = improve_plan(problem, result.tracks, deadline=until)
+        result.tracks = tracks
+        result.stats.update(stats)
+        return result
+
+
+def improve_plan(
+    problem: Problem,
+    tracks: dict[str, tuple[FloatArray, FloatArray]],
+    *,
+    deadline: float,
+    passes: int = _PASSES,
+) -> tuple[dict[str, tuple[FloatArray, FloatArray]], dict[str, float | int | str]]:
+    """`tracks` (a plan for `problem`) with straight moves and earlier times where clean.
+
+    Robots missing from `tracks` stand still at their positions and are obstacles too.
+    Returns the new tracks and figures:
+    ``anyangle_seconds``, ``anyangle_passes`` and ``anyangle_gain`` (seconds of arrival
+    time saved, summed over robots).
+    """
+    started = time.monotonic()
+    sc = problem.scenario
+    names = [st.robot.name for st in problem.robots]
+    current: list[tuple[FloatArray, FloatArray]] = []
+    for st in problem.robots:
+        if st.robot.name in tracks:
+            t, xy = tracks[st.robot.name]
+            current.append((np.asarray(t, dtype=np.float64), np.asarray(xy, dtype=np.float64)))
+        else:
+            current.append((np.array([st.ready]), np.array([st.position], dtype=np.float64)))
+    world = StaticWorld(sc.workspace, problem.walls, problem.blocks, sc.robot_size)
+    table = MotionTable(current, sc.robot_size)
+    graph = _graph(sc, problem.walls, problem.blocks)
+    # ways round through the free space cost most; in a crowd they mostly meet someone
+    few = len(problem.robots) <= _FEW
+    cutter = Shortcutter(
+        world,
+        table,
+        graph=graph,
+        pitch=sc.grid,
+        piece_steps=PIECE_STEPS,
+        window=40 if few else 24,
+        tries=6 if few else 3,
+        routes=3 if few else 1,
+        vias=4 if few else 0,
+        delays=(0.0, 1.0, 2.0, 4.0),
+    )
+    t1 = max([problem.time, *(st.ready for st in problem.robots)])
+    before = _arrival_sum(current)
+    done = 0
+    for _ in range(passes):
+        gained = 0.0
+        for i, st in enumerate(problem.robots):
+            if time.monotonic() >= deadline:
+                break
+            if st.robot.name not in tracks:
+                continue
+            t, xy = current[i]
+            old_end = _arrival(t, xy)
+            nt, nxy = cutter.improve(
+                i, t, xy, speed=st.speed, t_from=t1, deadline=deadline, step_time=sc.grid / st.speed
+            )
+            gained += old_end - _arrival(nt, nxy)
+            current[i] = (nt, nxy)
+            table.replace(i, nt, nxy)
+        done += 1
+        if gained <= 1e-9 or time.monotonic() >= deadline:
+            break
+    out = {name: current[i] for i, name in enumerate(names) if name in tracks}
+    stats: dict[str, float | int | str] = {
+        "anyangle_seconds": time.monotonic() - started,
+        "anyangle_passes": done,
+        "anyangle_gain": before - _arrival_sum(current),
+    }
+    return out, stats
+
+
+@lru_cache(maxsize=8)
+def _graph_cached(
+    polygon: tuple[Point, ...], walls: tuple[Wall, ...], blocks: tuple[Block, ...], size: float
+) -> VisibilityGraph | None:
+    graph = VisibilityGraph(polygon, walls, blocks, size)
+    return None if graph.too_big else graph
+
+
+def _graph(
+    scenario: Scenario, walls: Sequence[Wall], blocks: Sequence[Block]
+) -> VisibilityGraph | None:
+    """The visibility graph of the standing world (None when too big), cached per world."""
+    return _graph_cached(
+        tuple(scenario.workspace), tuple(walls), tuple(blocks), scenario.robot_size
+    )
+
+
+def _arrival(times: FloatArray, xy: FloatArray) -> float:
+    """When the track reaches its final point to stay."""
+    away = np.flatnonzero(np.any(xy != xy[-1], axis=1))
+    return float(times[int(away[-1]) + 1]) if len(away) else float(times[0])
+
+
+def _arrival_sum(tracks: list[tuple[FloatArray, FloatArray]]) -> float:
+    return math.fsum(_arrival(t, xy) for t, xy in tracks)
