@@ -37,7 +37,17 @@ MAX_VERTICES = 700
 
 _LINKS_KEPT = 4096
 
-__all__ = ["MAX_VERTICES", "LowerBound", "VisibilityGraph", "bound_stats", "lower_bound"]
+BOUND_KEYS = ("geometric_lower_bound", "lower_bound_method", "quality")
+"""The keys `bound_stats` adds to a run's stats."""
+
+__all__ = [
+    "BOUND_KEYS",
+    "MAX_VERTICES",
+    "LowerBound",
+    "VisibilityGraph",
+    "bound_stats",
+    "lower_bound",
+]
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ from PIL import Image
 
 from robomove.errors import RobomoveError
 from robomove.fileio import atomic_path, atomic_write_text
+from robomove.lowerbound import BOUND_KEYS
 from robomove.render.gif import SUFFIXES, GifInfo, Progress, write_animation
 from robomove.render.raster import Rasterizer, to_rgb
 from robomove.run import Run
@@ -62,6 +63,10 @@ def markdown(run: Run, *, gif_name: str = "run.gif", png_name: str = "summary.pn
     lines += ["", "## Quality", ""]
     lines.append(f"- makespan: {_cell(res.makespan, ' s') or 'no robot arrived'}")
     lines.append(f"- sum of arrival times: {_cell(res.sum_of_arrival_times, ' s') or '-'}")
+    if res.geometric_lower_bound is not None:
+        lines.append(f"- geometric lower bound: {res.geometric_lower_bound:.1f} s")
+    if res.quality is not None:
+        lines.append(f"- sum of arrival times / lower bound: {res.quality:.3f}")
     lines.append(f"- waiting, all robots: {math.fsum(r.waiting for r in res.robots):.1f} s")
     if res.plan_seconds is not None:
         lines.append(f"- planning time: {res.plan_seconds:.3f} s over {res.replans} plan(s)")
@@ -69,10 +74,11 @@ def markdown(run: Run, *, gif_name: str = "run.gif", png_name: str = "summary.pn
     if res.failures:
         lines += ["", "## Why it is not solved", ""]
         lines += [f"- {f.rule}: {_md_escape(f.message)}" for f in res.failures]
-    if res.stats:
+    figures = {k: v for k, v in res.stats.items() if k not in BOUND_KEYS}
+    if figures:
         at = "" if res.last_plan_at is None else f", made at {res.last_plan_at:g} s"
         lines += ["", f"## Figures of the planner's last plan{at}", ""]
-        lines += [f"- {_md_escape(str(k))}: {v}" for k, v in sorted(res.stats.items())]
+        lines += [f"- {_md_escape(str(k))}: {v}" for k, v in sorted(figures.items())]
     lines += ["", "## Checker", "", f"**{verdict(run)}**", ""]
     if run.violations:
         lines += [

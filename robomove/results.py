@@ -180,6 +180,19 @@ class Results:
         return math.fsum(times) if times else None
 
     @property
+    def geometric_lower_bound(self) -> float | None:
+        """The sum over robots of the fastest time alone (robomove.lowerbound), from `stats`."""
+        value = self.stats.get("geometric_lower_bound")
+        return None if value is None else float(value)
+
+    @property
+    def quality(self) -> float | None:
+        """The sum of arrival times over the geometric lower bound (1 is perfect); None unless
+        every robot the bound counts arrived."""
+        value = self.stats.get("quality")
+        return None if value is None else float(value)
+
+    @property
     def verified(self) -> bool:
         return not self.violations
 

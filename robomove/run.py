@@ -306,14 +306,15 @@ def judge(
     `planner_message` the last plan's message with its time (kept, for planners without a
     `FAILURE_NAMERS` entry, as a message about the last plan).
     """
+    from robomove.lowerbound import bound_stats
     from robomove.verify import verify
 
     name = planner or scenario.planner
-    stats = dict(stats or {})
     t1 = time.perf_counter()
     violations = tuple(verify(scenario, trajectory))
     t2 = time.perf_counter()
     rows = robot_results(scenario, trajectory)
+    stats = {**dict(stats or {}), **bound_stats(scenario, {r.name: r.arrived for r in rows})}
     end = run_end(trajectory)
     namer = FAILURE_NAMERS.get(name)
     if namer is not None:

@@ -87,3 +87,23 @@ def test_no_clean_plan_beats_the_bound(generated: Generated) -> None:
     for r in res.robots:
         if r.name in lb.per_robot and r.arrived is not None:
             assert r.arrived >= lb.per_robot[r.name] - 1e-6
+
+
+def test_a_run_reports_the_bound_in_its_json_table_and_report() -> None:
+    from robomove.cli.tables import results_table
+    from robomove.report import markdown
+    from robomove.run import execute
+
+    scenario = parse("workspace 200 x 100\nrobot a (0,0) -> (60,20)\nrobot b (100,60) -> (0,60)")
+    run = execute(scenario, planner="prioritized", refine=0, time_limit=10)
+    assert run.status == "solved"
+    bound = lower_bound(scenario).value
+    assert run.results.geometric_lower_bound == pytest.approx(bound)
+    total = run.results.sum_of_arrival_times
+    assert total is not None and run.results.quality == pytest.approx(total / bound)
+    stats = run.results.to_json()["stats"]
+    assert stats["geometric_lower_bound"] == pytest.approx(bound)
+    assert "lower bound" in str(results_table(run.results).caption)
+    md = markdown(run)
+    assert f"- geometric lower bound: {bound:.1f} s" in md
+    assert "- sum of arrival times / lower bound:" in md

@@ -46,9 +46,14 @@ def results_table(results: Results, *, title: str | None = None) -> Table:
             _num(r.waiting),
             f"[{ROBOT_STYLES[r.status]}]{r.status.replace('_', ' ')}[/]",
         )
+    bound = ""
+    if results.geometric_lower_bound is not None:
+        bound = f" (lower bound {_num(results.geometric_lower_bound)} s"
+        bound += ")" if results.quality is None else f", x {results.quality:.3f})"
     table.caption = (
         f"{results.planner}: {results.status}; makespan {_num(results.makespan)} s; "
-        f"sum of arrival times {_num(results.sum_of_arrival_times)} s; {verdict(results)}"
+        f"sum of arrival times {_num(results.sum_of_arrival_times)} s{bound}; "
+        f"{verdict(results)}"
     )
     return table
 
