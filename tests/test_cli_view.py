@@ -14,6 +14,8 @@ from rich.console import Console
 
 from robomove.cli import main
 from robomove.cli import view as V
+from robomove.fmt import format_scenario
+from robomove.live import LiveSession
 from robomove.model import Robot, Scenario
 from robomove.run import Run, judge
 from robomove.trajectory import Track, Trajectory
@@ -48,6 +50,11 @@ def tiny_record() -> Run:
     tr = Trajectory(end_time=0.5)
     tr.tracks["0"] = Track("0", [0.0, 0.5], [[0.0, 0.0], [40.0, 0.0]])
     return judge(sc, tr, planner="paper")
+
+
+def tiny_session() -> LiveSession:
+    run = tiny_record()
+    return LiveSession(format_scenario(run.scenario), "tiny.rmv", run=run)
 
 
 def test_play_without_a_terminal_prints_the_results(
@@ -108,7 +115,7 @@ def test_interactive_playback_without_keyboard_ends_by_itself(
     monkeypatch.setattr(sys, "stdin", io.StringIO(""))
     sink = io.StringIO()
     console = Console(file=sink, width=90, height=20, force_terminal=True, color_system="256")
-    V.play_interactive(tiny_record(), console, speed=4.0, hold_at_end=0.0)
+    V.play_interactive(tiny_session(), console, speed=4.0, hold_at_end=0.0)
     text = sink.getvalue()
     assert "\x1b[?1049h" in text and "\x1b[?1049l" in text  # alternate screen in and out
     assert "tiny" in text and "finished" in text

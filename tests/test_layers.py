@@ -39,7 +39,7 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
         ),
     ),
     ("simulation", ("robomove.simulate",)),
-    ("run", ("robomove.results", "robomove.run")),
+    ("run", ("robomove.results", "robomove.run", "robomove.live")),
     ("outputs", ("robomove.render", "robomove.report", "robomove.benchmark")),
     ("command line", ("robomove.cli", "robomove.__main__")),
 )

@@ -3,6 +3,9 @@
 `play` plans and simulates the scenario (the bundled paper scenario when no file is given)
 and plays it in the terminal with rich Live: space pause/resume, "." one step while paused,
 "+"/"-" speed, "r" restart, "n"/"p"/"f" follow a robot, "?" keys, "q" quit (docs/views.md).
+Robots, walls and blocks are added and removed while it plays (robomove.live: "a", "g", "x",
+"w", "b", "d"; robomove.render.terminal.LiveEditor); `--record OUT.rmv` writes the scenario
+with those changes as `at T` lines when the playback ends, "s" at any time.
 The terminal is put in cbreak mode only here, and restored on quit, Ctrl-C or an error.
 When standard output is not a terminal it prints the results table instead. `report`
 writes run.gif (or run.apng, run.webp: --format), summary.png and report.md into a folder.
@@ -26,12 +29,40 @@ from robomove.errors import RobomoveError
 if TYPE_CHECKING:
     from rich.console import Console
 
+    from robomove.live import LiveSession, RunOptions
+    from robomove.render.terminal import TerminalView
     from robomove.run import Run
 
 DEFAULT_VIEW_FPS = 30.0
 
 
 # --------------------------------------------------------------------------- the run itself
+
+
+def run_options(args: argparse.Namespace) -> RunOptions:
+    """The run options of the command line, for every run of a live session."""
+    from robomove.live import RunOptions
+
+    return RunOptions(
+        planner=args.planner,
+        refine=args.refine,
+        seed=args.seed,
+        time_limit=args.time_limit,
+        horizon=args.horizon,
+    )
+
+
+def scenario_text(file: str | None) -> tuple[str, str]:
+    """(name shown, text) of the scenario at `file` (``-``: standard input; None: the
+    bundled paper scenario)."""
+    from robomove.cli._common import read_input
+    from robomove.fileio import read_text
+    from robomove.resources import scenario_path
+    from robomove.run import DEFAULT_SOURCE
+
+    if file is None:
+        return DEFAULT_SOURCE, read_text(scenario_path())
+    return read_input(file)
 
 
 def start_run(args: argparse.Namespace) -> Run:
@@ -94,8 +125,51 @@ def _read_keys(fd: int | None, timeout: float) -> str:
     return os.read(fd, 64).decode("utf-8", errors="ignore")
 
 
+def default_record_path(source: str) -> str:
+    """Where "s" saves without --record: ``NAME-live.rmv`` in the current folder.
+
+    >>> default_record_path("scenarios/paper.rmv"), default_record_path("<stdin>")
+    ('paper-live.rmv', 'scenario-live.rmv')
+    """
+    from pathlib import Path
+
+    stem = Path(source).stem
+    if not stem or not stem.replace("-", "").replace("_", "").isalnum():
+        stem = "scenario"
+    return f"{stem}-live.rmv"
+
+
+def make_view(run: Run, *, trails: bool) -> TerminalView:
+    from robomove.render.terminal import RunInfo, TerminalView
+
+    res = run.results
+    return TerminalView(
+        run.scenario,
+        run.trajectory,
+        res,
+        info=RunInfo(res.planner, res.plan_seconds, res.status, run.title),
+        trails=trails,
+    )
+
+
+def session_of(run: Run) -> LiveSession:
+    """A live session that starts from `run` (its scenario written canonically, its options)."""
+    from robomove.fmt import format_scenario
+    from robomove.live import LiveSession, RunOptions
+
+    refine = run.planner_options.get("refine")
+    options = RunOptions(
+        planner=None if run.planner == run.scenario.planner else run.planner,
+        refine=float(refine) if isinstance(refine, int | float) else None,
+        seed=run.seed or 0,
+        time_limit=run.time_limit if run.time_limit is not None else 60.0,
+        horizon=run.horizon,
+    )
+    return LiveSession(format_scenario(run.scenario), run.source, options=options, run=run)
+
+
 def play_interactive(
-    run: Run,
+    played: LiveSession | Run,
     console: Console,
     *,
     speed: float = 1.0,
@@ -103,48 +177,62 @@ def play_interactive(
     trails: bool = True,
     hold_at_end: float = 3.0,
     follow: str | None = None,
+    record: str | None = None,
 ) -> None:
-    """Play the run in the terminal until "q".
+    """Play the session's run (or a run, in a session of its own) in the terminal until "q",
+    taking in live changes.
 
     Without a keyboard (standard input not a terminal) it ends by itself `hold_at_end`
-    seconds after the end of the run.
+    seconds after the end of the run. With `record`, the scenario with the changes is
+    written there when the playback ends (also on Ctrl-C).
     """
     from rich.live import Live
 
-    from robomove.render.terminal import RunInfo, TerminalView
+    from robomove.live import LiveSession
+    from robomove.render.terminal import LiveEditor, split_keys
 
-    res = run.results
-    view = TerminalView(
-        run.scenario,
-        run.trajectory,
-        res,
-        info=RunInfo(res.planner, res.plan_seconds, res.status, run.title),
-        trails=trails,
-    )
+    session = played if isinstance(played, LiveSession) else session_of(played)
+    view = make_view(session.run, trails=trails)
     playback = view.playback(speed=speed)
     playback.selected = follow
+    save_path = record or default_record_path(session.source)
+    editor = LiveEditor(session, playback, save_path=save_path)
     period = 1.0 / fps
-    with (
-        cbreak_keys() as fd,
-        Live(console=console, screen=True, auto_refresh=False, redirect_stdout=False) as live,
-    ):
-        last = time.monotonic()
-        finished_at: float | None = None
-        while True:
-            width, height = console.size
-            live.update(view.screen(playback, width, height), refresh=True)
-            if fd is None and playback.finished:
-                # No keyboard: hold the last picture a moment, then end by ourselves.
-                finished_at = last if finished_at is None else finished_at
-                if time.monotonic() - finished_at >= hold_at_end:
-                    return
-            keys = _read_keys(fd, last + period - time.monotonic())
-            for key in keys:
-                if not playback.handle_key(key):
-                    return
-            now = time.monotonic()
-            playback.advance(now - last)
-            last = now
+    try:
+        with (
+            cbreak_keys() as fd,
+            Live(console=console, screen=True, auto_refresh=False, redirect_stdout=False) as live,
+        ):
+            last = time.monotonic()
+            finished_at: float | None = None
+            while True:
+                asked = None if session.pending is None else session.pending.change.asked_at
+                new = session.poll()
+                if new is not None:
+                    view = make_view(new, trails=trails)
+                    playback.retarget(new.trajectory.end_time, view.playback().robots)
+                width, height = console.size
+                screen = view.screen(
+                    playback, width, height, marks=editor.marks(), extra=editor.lines()
+                )
+                live.update(screen, refresh=True)
+                if new is not None and asked is not None:
+                    editor.shown_after = time.perf_counter() - asked
+                if fd is None and playback.finished and not session.busy:
+                    # No keyboard: hold the last picture a moment, then end by ourselves.
+                    finished_at = last if finished_at is None else finished_at
+                    if time.monotonic() - finished_at >= hold_at_end:
+                        return
+                keys = _read_keys(fd, last + period - time.monotonic())
+                for key in split_keys(keys):
+                    if not editor.handle_key(key):
+                        return
+                now = time.monotonic()
+                playback.advance(now - last)
+                last = now
+    finally:
+        if record is not None:
+            session.save(record)
 
 
 # --------------------------------------------------------------------------- sub-commands
@@ -154,9 +242,11 @@ def _cmd_play(args: argparse.Namespace) -> int:
     def body() -> int:
         from rich.console import Console
 
+        from robomove.live import LiveSession
+
         out = Console()
-        run = start_run(args)
         if not sys.stdout.isatty():
+            run = start_run(args)
             print_summary(run, out)
             print(
                 "standard output is not a terminal, so there is no animation here; "
@@ -165,19 +255,22 @@ def _cmd_play(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return exit_code(run)
+        source, text = scenario_text(args.file)
+        session = LiveSession(text, source, options=run_options(args))
         if args.follow is not None and args.follow not in {
-            r.name for r in run.scenario.all_robots()
+            r.name for r in session.scenario.all_robots()
         }:
             raise RobomoveError(f"there is no robot {args.follow!r} to follow")
         play_interactive(
-            run,
+            session,
             out,
             speed=args.speed,
             fps=args.fps,
             trails=not args.no_trails,
             follow=args.follow,
+            record=args.record,
         )
-        return exit_code(run)
+        return exit_code(session.run)
 
     return guarded(body)
 
@@ -224,8 +317,10 @@ def register(subparsers: Any) -> None:
         help="plan a scenario and watch it in the terminal",
         description="Plan and simulate a scenario, then play it in the terminal. Keys: space "
         "pause/resume, . one step while paused, +/- speed, r restart, n/p follow the next/"
-        "previous robot, f type a robot id to follow, c stop following, ? keys, q quit. Without a "
-        "terminal, prints the results table.",
+        "previous robot, f type a robot id to follow, c stop following, ? keys, q quit. While it "
+        "plays: a/A add a robot (picked with the arrows / typed), g add a random robot, x/X "
+        "remove a robot, w/W add a wall, b/B add a block, d remove a wall or block, s save "
+        "the scenario with the changes. Without a terminal, prints the results table.",
     )
     add_run_arguments(play)
     _add_speed_option(play)
@@ -234,6 +329,12 @@ def register(subparsers: Any) -> None:
     )
     play.add_argument("--no-trails", action="store_true", help="do not draw the paths taken")
     play.add_argument("--follow", metavar="ID", help="follow this robot from the start")
+    play.add_argument(
+        "--record",
+        metavar="OUT.rmv",
+        help="write the scenario with the changes made while playing (as `at T` lines) here "
+        "when the playback ends; s saves there at any time",
+    )
     play.set_defaults(handler=_cmd_play)
 
     report = subparsers.add_parser(

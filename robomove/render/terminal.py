@@ -15,6 +15,8 @@ Titles and names are rich `Text` objects, never markup, so scenario text shows a
 from __future__ import annotations
 
 import itertools
+import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -25,10 +27,13 @@ from rich.segment import Segment
 from rich.style import Style
 from rich.text import Text
 
-from robomove.model import Scenario
+from robomove.errors import RobomoveError
+from robomove.live import Cursor, LiveSession, parse_points, robot_under
+from robomove.model import Point, Scenario
 from robomove.render.raster import (
     DENSE_ROBOTS,
     PALETTE,
+    SELECTED,
     SOLID,
     Frame,
     Rasterizer,
@@ -138,6 +143,16 @@ KEYS: tuple[tuple[str, str], ...] = (
     ("n / p", "follow the next / previous robot"),
     ("f", "type a robot id, Enter to follow"),
     ("c", "stop following"),
+    ("a", "add a robot: start, goal with arrows + Enter"),
+    ("A", "add a robot typed as x,y x,y"),
+    ("g", "add a robot between random free places"),
+    ("x", "remove the robot under the cursor"),
+    ("X", "remove a robot by id"),
+    ("w / W", "add a wall: two ends picked / typed"),
+    ("b / B", "add a block: two corners picked / typed"),
+    ("d", "remove a wall or block by name"),
+    ("s", "save the scenario with the changes"),
+    ("Esc", "cancel picking or typing"),
     ("?", "show / hide these keys"),
     ("q", "quit"),
 )
@@ -194,6 +209,14 @@ class Playback:
 
     def restart(self) -> None:
         self.time = 0.0
+
+    def retarget(self, end_time: float, robots: Sequence[str]) -> None:
+        """Go on with another run of the scenario: its end and its robots (the clock, speed
+        and followed robot stay)."""
+        self.end_time = end_time
+        self.robots = tuple(robots)
+        self._names = frozenset(self.robots)
+        self.time = min(self.time, end_time)
 
     def cycle(self, step: int) -> None:
         """Follow the robot `step` places after (before, when negative) the one followed."""
@@ -378,8 +401,9 @@ class TerminalView:
             state = Text(word, style="red" if a.flagged and playback.finished else "")
         return Text.assemble(("following ", "bold"), self._robot_text(a), (" ", ""), state)
 
-    def panel(self, playback: Playback, *, height: int = 0) -> Group:
-        """The side panel: title, clock, planner, verdict, standing, followed robot, keys.
+    def panel(self, playback: Playback, *, height: int = 0, extra: Sequence[Text] = ()) -> Group:
+        """The side panel: title, clock, planner, verdict, standing, followed robot, the
+        `extra` lines (the live changes), keys.
 
         `height` (0: unbounded) is the number of lines available: every robot is listed when
         the list fits in it, otherwise the counts, latest arrivals and slowest robots.
@@ -426,6 +450,7 @@ class TerminalView:
             grid.add_row(Text.assemble(("follow robot: ", "bold"), (playback.entering + "_", "")))
         elif playback.message:
             grid.add_row(Text(playback.message, style="yellow"))
+        grid.extend([line.copy() for line in extra])
         keys = self._keys(playback)
         used = len(grid.rows) + len(keys)
         room = (height - used) if height > 0 else self.summary.total + 1
@@ -448,15 +473,90 @@ class TerminalView:
         return [
             Text("space pause  . step  +/- speed", style="dim"),
             Text("n/p/f follow  ? keys  q quit", style="dim"),
+            Text("a/A/g add robot  x/X remove", style="dim"),
+            Text("w/b wall/block  d remove  s save", style="dim"),
         ]
 
-    def screen(self, playback: Playback, width: int, height: int) -> Screen:
-        """The whole screen for a terminal of `width` x `height` cells."""
+    def screen(
+        self,
+        playback: Playback,
+        width: int,
+        height: int,
+        *,
+        marks: Sequence[Mark] = (),
+        extra: Sequence[Text] = (),
+    ) -> Screen:
+        """The whole screen for a terminal of `width` x `height` cells, with `marks` drawn
+        over the canvas and `extra` lines in the panel."""
         panel_w = min(PANEL_WIDTH, max(0, width // 3))
         columns = max(8, width - panel_w - 1)
         pixels = self.frame(playback.time, columns, max(4, height), selected=playback.selected)
+        if marks:
+            self.draw_marks(pixels, marks, columns, max(4, height))
         canvas = HalfBlockCanvas(pixels)
-        return Screen(canvas, self.panel(playback, height=height), panel_w, height)
+        return Screen(canvas, self.panel(playback, height=height, extra=extra), panel_w, height)
+
+    def draw_marks(self, pixels: Frame, marks: Sequence[Mark], columns: int, lines: int) -> None:
+        """Draw `marks` (world coordinates) into `pixels`, a frame of this view at that size."""
+        raster = self.raster_for(columns, lines)
+        lay = raster.layout
+        size = self.scenario.robot_size
+        for m in marks:
+            if m.kind == "square":
+                a = m.a
+                b = (m.a[0] + size, m.a[1] + size)
+            else:
+                a, b = m.a, m.b if m.b is not None else m.a
+            c0, r0 = lay.to_px(*a)
+            c1, r1 = lay.to_px(*b)
+            if m.kind == "line":
+                _draw_line(pixels, (c0, r0), (c1, r1), m.ink)
+            elif m.kind == "point":
+                _draw_rect(
+                    pixels, round(c0) - 1, round(r0) - 1, round(c0) + 1, round(r0) + 1, m.ink
+                )
+            else:
+                lo_c, hi_c = sorted((round(c0), round(c1)))
+                lo_r, hi_r = sorted((round(r0), round(r1)))
+                _draw_rect(pixels, lo_c, lo_r, max(lo_c, hi_c - 1), max(lo_r, hi_r - 1), m.ink)
+
+
+@dataclass(frozen=True)
+class Mark:
+    """Something drawn over the canvas in world coordinates: a robot-sized ``square`` at `a`
+    (its top-left corner), a ``point``, a ``line`` from `a` to `b` or a ``rect`` with
+    opposite corners `a` and `b`; `ink` is a palette index."""
+
+    kind: str
+    a: Point
+    b: Point | None = None
+    ink: int = SELECTED
+
+
+def _draw_rect(pixels: Frame, c0: int, r0: int, c1: int, r1: int, ink: int) -> None:
+    """The outline of the pixel rectangle with corners (c0, r0) and (c1, r1), inclusive,
+    clipped to the frame."""
+    h, w = pixels.shape
+    cs, ce = max(c0, 0), min(c1, w - 1)
+    rs, re = max(r0, 0), min(r1, h - 1)
+    if cs > ce or rs > re:
+        return
+    for r in (r0, r1):
+        if 0 <= r < h:
+            pixels[r, cs : ce + 1] = ink
+    for c in (c0, c1):
+        if 0 <= c < w:
+            pixels[rs : re + 1, c] = ink
+
+
+def _draw_line(pixels: Frame, p: tuple[float, float], q: tuple[float, float], ink: int) -> None:
+    """A one-pixel line from `p` to `q` (columns, rows), clipped to the frame."""
+    n = max(1, math.ceil(max(abs(q[0] - p[0]), abs(q[1] - p[1]))))
+    cols = np.rint(np.linspace(p[0], q[0], n + 1)).astype(np.int64)
+    rows = np.rint(np.linspace(p[1], q[1], n + 1)).astype(np.int64)
+    h, w = pixels.shape
+    ok = (cols >= 0) & (cols < w) & (rows >= 0) & (rows < h)
+    pixels[rows[ok], cols[ok]] = ink
 
 
 class Screen:
@@ -485,3 +585,265 @@ class Screen:
                 yield Segment(" ")
                 yield from right[i] if i < len(right) else blank_right
             yield new_line
+
+
+# --------------------------------------------------------------------------- live changes
+
+ARROWS: dict[str, tuple[int, int]] = {
+    "up": (0, -1),
+    "down": (0, 1),
+    "left": (-1, 0),
+    "right": (1, 0),
+}
+_ARROW_CODES = {"A": "up", "B": "down", "C": "right", "D": "left"}
+
+
+def split_keys(text: str) -> list[str]:
+    """The keys in what the terminal sent: an arrow's escape sequence (``ESC [ A`` or
+    ``ESC O A``) is one key named "up", "down", "right" or "left"; other escape sequences
+    are dropped; a lone Escape and every other character are one key each.
+
+    >>> split_keys("a\\x1b[A\\x1bOD\\x1b[1;5C\\x1b")
+    ['a', 'up', 'left', '\\x1b']
+    """
+    out: list[str] = []
+    i = 0
+    while i < len(text):
+        lead = text[i : i + 2]
+        if lead in ("\x1b[", "\x1bO") and i + 2 < len(text):
+            code = text[i + 2]
+            if code in _ARROW_CODES:
+                out.append(_ARROW_CODES[code])
+                i += 3
+                continue
+            j = i + 2
+            while j < len(text) and not ("@" <= text[j] <= "~"):
+                j += 1
+            i = j + 1  # a sequence of another key: not one of ours
+            continue
+        out.append(text[i])
+        i += 1
+    return out
+
+
+@dataclass(frozen=True)
+class _Pick:
+    what: str
+    points: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class _Prompt:
+    what: str
+    form: str
+
+
+PICKS: dict[str, _Pick] = {
+    "a": _Pick("add robot", ("start", "goal")),
+    "x": _Pick("remove robot", ("robot",)),
+    "w": _Pick("add wall", ("one end", "the other end")),
+    "b": _Pick("add block", ("one corner", "the opposite corner")),
+}
+PROMPTS: dict[str, _Prompt] = {
+    "A": _Prompt("add robot", "x,y x,y"),
+    "X": _Prompt("remove robot", "id"),
+    "W": _Prompt("add wall", "x,y x,y"),
+    "B": _Prompt("add block", "x,y x,y"),
+    "d": _Prompt("remove wall or block", "name"),
+}
+MAX_TYPED = 80
+PICKED = 6  # palette index of the points picked so far (TEXT: black)
+
+
+class LiveEditor:
+    """The keys that change the scenario while it plays, on top of `Playback.handle_key`.
+
+    Lower-case keys pick points on the canvas with a cursor (arrows move it one grid step,
+    Enter picks, Escape cancels; other keys such as space still reach the playback), upper
+    case ones and "d" open a prompt line (Enter applies, Escape cancels), "g" adds a robot
+    between random free places, "s" saves. Every change is asked of the `LiveSession` at the
+    playback's current time. `handle_key` returns False for quit.
+    """
+
+    def __init__(self, session: LiveSession, playback: Playback, *, save_path: str) -> None:
+        self.session = session
+        self.playback = playback
+        self.save_path = save_path
+        self.cursor = Cursor.of(session.scenario)
+        self.picking: str | None = None
+        self.picked: list[Point] = []
+        self.typing: str | None = None
+        self.typed = ""
+        self.note = ""
+        self.shown_after: float | None = None  # key press to the first frame of the new plan
+
+    # ----- keys
+
+    def handle_key(self, key: str) -> bool:
+        """Apply one key; False when it means quit."""
+        if self.typing is not None:
+            self._type(key)
+            return True
+        if self.picking is not None and self._pick(key):
+            return True
+        if self.playback.entering is not None or key not in (*PICKS, *PROMPTS, "g", "s"):
+            return self.playback.handle_key(key)
+        self.note = ""
+        if key in PICKS:
+            self.picking, self.picked = key, []
+        elif key in PROMPTS:
+            self.typing, self.typed = key, ""
+        elif key == "g":
+            self.session.add_random_robot(self.playback.time)
+        else:
+            self.save()
+        return True
+
+    def _pick(self, key: str) -> bool:
+        """A key while picking; False when it is not the picking's (the playback's then)."""
+        assert self.picking is not None
+        if key in ARROWS:
+            self.cursor.move(*ARROWS[key])
+        elif key == ESCAPE:
+            self.picking, self.picked = None, []
+        elif key in ENTER:
+            self.picked.append(self.cursor.point)
+            if len(self.picked) == len(PICKS[self.picking].points):
+                what, points = self.picking, self.picked
+                self.picking, self.picked = None, []
+                self._apply_pick(what, points)
+        else:
+            return False
+        return True
+
+    def _apply_pick(self, what: str, points: list[Point]) -> None:
+        s, t = self.session, self.playback.time
+        if what == "a":
+            s.add_robot(points[0], points[1], t)
+        elif what == "w":
+            s.add_wall(points[0], points[1], t)
+        elif what == "b":
+            s.add_block(points[0], points[1], t)
+        else:
+            half = s.scenario.robot_size / 2
+            name = robot_under(s.run, (points[0][0] + half, points[0][1] + half), t)
+            if name is None:
+                self.note = "no robot under the cursor"
+            else:
+                s.remove_robot(name, t)
+
+    def _type(self, key: str) -> None:
+        assert self.typing is not None
+        if key in ENTER:
+            what, typed = self.typing, self.typed.strip()
+            self.typing, self.typed = None, ""
+            if typed:
+                self._apply_typed(what, typed)
+        elif key == ESCAPE:
+            self.typing, self.typed = None, ""
+        elif key in BACKSPACE:
+            self.typed = self.typed[:-1]
+        elif len(key) == 1 and key.isprintable() and len(self.typed) < MAX_TYPED:
+            self.typed += key
+
+    def _apply_typed(self, what: str, typed: str) -> None:
+        s, t = self.session, self.playback.time
+        if what == "X":
+            s.remove_robot(typed, t)
+            return
+        if what == "d":
+            s.remove_obstacle(typed, t)
+            return
+        try:
+            points = parse_points(typed)
+        except RobomoveError as exc:
+            self.note = str(exc)
+            return
+        if len(points) != 2:
+            self.note = f"type two points as x,y x,y, not {typed!r}"
+        elif what == "A":
+            s.add_robot(points[0], points[1], t)
+        elif what == "W":
+            s.add_wall(points[0], points[1], t)
+        else:
+            s.add_block(points[0], points[1], t)
+
+    def save(self) -> None:
+        """Write the scenario with the accepted changes to `save_path`."""
+        try:
+            self.session.save(self.save_path)
+        except (OSError, RobomoveError) as exc:
+            self.note = f"cannot save {self.save_path}: {exc}"
+            return
+        self.note = f"saved {len(self.session.changes)} change(s) to {self.save_path}"
+
+    # ----- what is shown
+
+    def marks(self) -> list[Mark]:
+        """The cursor and the points picked so far, to draw over the canvas."""
+        if self.picking is None:
+            return []
+        robotish = self.picking in ("a", "x")
+        here = self.cursor.point
+        out = [
+            Mark("square", p, ink=PICKED) if robotish else Mark("point", p, ink=PICKED)
+            for p in self.picked
+        ]
+        if self.picked and self.picking == "w":
+            out.append(Mark("line", self.picked[0], here, ink=PICKED))
+        elif self.picked and self.picking == "b":
+            out.append(Mark("rect", self.picked[0], here, ink=PICKED))
+        out.append(Mark("square" if robotish else "point", here))
+        return out
+
+    def lines(self) -> list[Text]:
+        """The panel's lines about the live changes."""
+        from robomove.fmt import format_point
+
+        s = self.session
+        out: list[Text] = []
+        if self.typing is not None:
+            p = PROMPTS[self.typing]
+            out.append(Text.assemble((f"{p.what} ({p.form}): ", "bold"), (self.typed + "_", "")))
+        elif self.picking is not None:
+            pick = PICKS[self.picking]
+            which = pick.points[len(self.picked)]
+            out.append(
+                Text.assemble(
+                    (f"{pick.what}: ", "bold"),
+                    (f"{which} at {format_point(self.cursor.point)}", ""),
+                )
+            )
+            out.append(Text("arrows move, Enter picks, Esc cancels", style="dim"))
+        if s.pending is not None:
+            waiting = f" (+{len(s.queued)} waiting)" if s.queued else ""
+            took = time.perf_counter() - s.pending.change.asked_at
+            out.append(Text(f"replanning {took:.1f} s{waiting}", style="bold yellow"))
+            out.append(Text(s.pending.change.line, style="yellow"))
+        if s.refused:
+            out.append(Text(s.refused, style="bold red"))
+        if self.note:
+            out.append(Text(self.note, style="yellow"))
+        applied = s.applied
+        if applied is not None:
+            out.append(Text(applied.change.line, style="bold"))
+            plan = "" if applied.plan_seconds is None else f", plan {applied.plan_seconds:.2f}"
+            shown = "" if self.shown_after is None else f", shown {self.shown_after:.2f}"
+            out.append(Text(f"replanned {applied.wall_seconds:.2f} s{plan}{shown}"))
+            if applied.same_before:
+                out.append(Text("plan before it unchanged", style="green"))
+            else:
+                out.append(Text("plan before it changed", style="bold red"))
+            for name, was, now in applied.arrivals[:3]:
+                old = "-" if was is None else f"{was:.1f}"
+                new = "not arrived" if now is None else f"{now:.1f}"
+                out.append(
+                    Text.assemble(("  robot ", "dim"), (name, "bold"), (f" {old} -> {new}", ""))
+                )
+            if len(applied.arrivals) > 3:
+                out.append(Text(f"  and {len(applied.arrivals) - 3} more arrivals", style="dim"))
+        if s.changes:
+            out.append(
+                Text(f"{len(s.changes)} change(s); s saves to {self.save_path}", style="dim")
+            )
+        return out
