@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from robomove import geometry
-from robomove.errors import DiagnosticError, RobomoveError
+from robomove.errors import RobomoveError
 from robomove.model import (
     Action,
     AddBlock,
@@ -44,6 +44,7 @@ from robomove.model import (
     Scenario,
     Wall,
 )
+from robomove.planners.base import Planner, PlanResult, Problem
 from robomove.run import Run
 from robomove.trajectory import Trajectory
 
@@ -103,11 +104,108 @@ class RunOptions:
         return out
 
 
-def execute(scenario: Scenario, source: str, options: RunOptions) -> Run:
-    """One run of `scenario` through robomove.run with `options`."""
+REUSABLE_PLANNERS = frozenset({"prioritized", "lacam", "hybrid"})
+"""Planners whose answer depends only on the problem and the random generator's state (the
+paper's method remembers each robot's virtual path from plan to plan, so it is not one)."""
+
+
+@dataclass(frozen=True)
+class _Answer:
+    """A plan made once: what the random generator was after it, the answer, the horizon it
+    was made for and the latest time in it."""
+
+    rng_after: object
+    result: PlanResult
+    horizon: float
+    latest: float
+
+
+def _problem_key(problem: Problem, rng: np.random.Generator) -> tuple[object, ...]:
+    """What a stateless planner's answer can depend on, besides the deadline and horizon: the
+    time, the robots' states, the walls and blocks standing, the workspace and its settings,
+    and the random generator's state."""
+    sc = problem.scenario
+    settings = (sc.workspace, sc.robot_size, sc.grid, sc.speed)
+    return (
+        problem.time,
+        problem.robots,
+        problem.walls,
+        problem.blocks,
+        settings,
+        repr(rng.bit_generator.state),
+    )
+
+
+def _latest(result: PlanResult) -> float:
+    ends = [float(times[-1]) for times, _xy in result.tracks.values() if len(times)]
+    return max(ends, default=-math.inf)
+
+
+class PlanMemory:
+    """The plans of the latest run of a session, to answer the same problems again.
+
+    A rerun after a change at T meets, before T, exactly the problems the run before it met
+    (the same events, the same robots, the same random generator), so their answers are
+    taken from here instead of being planned again (`ReusingPlanner`). An answer is kept only
+    when the plan ended by itself: solved or not, but not stopped by the time limit nor by
+    its refinement's time budget; it is reused for the same problem when it ends before both
+    runs' horizons (the default horizon grows with the events).
+    """
+
+    def __init__(self) -> None:
+        self.answers: dict[tuple[object, ...], _Answer] = {}
+        self.reused = 0
+        self.planned = 0
+
+    @staticmethod
+    def keeps(result: PlanResult) -> bool:
+        return result.status != "timeout" and result.stats.get("refine_stop") != "deadline"
+
+
+class ReusingPlanner:
+    """A planner that answers from `memory` the problems it has answered before and records
+    every answer into `record` (the memory of the run being made)."""
+
+    def __init__(self, inner: Planner, memory: PlanMemory, record: PlanMemory) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.memory = memory
+        self.record = record
+
+    def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
+        key = _problem_key(problem, rng)
+        known = self.memory.answers.get(key)
+        if known is not None and (
+            known.horizon == problem.horizon
+            or known.latest < min(known.horizon, problem.horizon) - 1e-9
+        ):
+            rng.bit_generator.state = known.rng_after  # type: ignore[assignment]
+            self.record.answers[key] = known
+            self.record.reused += 1
+            return known.result
+        result = self.inner.plan(problem, deadline=deadline, rng=rng)
+        self.record.planned += 1
+        if PlanMemory.keeps(result):
+            after = rng.bit_generator.state
+            self.record.answers[key] = _Answer(after, result, problem.horizon, _latest(result))
+        return result
+
+
+def execute(
+    scenario: Scenario, source: str, options: RunOptions, memory: PlanMemory | None = None
+) -> tuple[Run, PlanMemory]:
+    """One run of `scenario` through robomove.run with `options`, and the memory of its
+    plans. With `memory` (the plans of an earlier run), the plans it holds are reused when
+    the planner is one of `REUSABLE_PLANNERS`."""
     from robomove.run import execute as run_execute
 
-    return run_execute(
+    record = PlanMemory()
+    name = options.planner or scenario.planner
+
+    def wrap(planner: Planner) -> Planner:
+        return ReusingPlanner(planner, memory or PlanMemory(), record)
+
+    run = run_execute(
         scenario,
         source=source,
         planner=options.planner,
@@ -115,7 +213,9 @@ def execute(scenario: Scenario, source: str, options: RunOptions) -> Run:
         seed=options.seed,
         time_limit=options.time_limit,
         horizon=options.horizon,
+        wrap=wrap if name in REUSABLE_PLANNERS else None,
     )
+    return run, record
 
 
 # --------------------------------------------------------------------------- the changes
@@ -343,8 +443,9 @@ def random_pair(run: Run, t: float, rng: np.random.Generator) -> tuple[Point, Po
 
 def same_before(old: Trajectory, new: Trajectory, t: float, *, tol: float = SAME_TOL) -> bool:
     """Whether every robot moves the same in `old` and `new` before time `t`: the same robots
-    have entered, each at the same time, and each is at the same place at every breakpoint of
-    either track before `t` (tracks are linear between breakpoints).
+    have entered, each at the same time, none has left in one and not the other, and each is
+    at the same place at every breakpoint of either track before `t` and just before `t`
+    (tracks are linear between breakpoints).
 
     >>> from robomove.trajectory import Track, Trajectory
     >>> a = Trajectory({"r": Track("r", [0, 4], [(0, 0), (40, 0)])}, {}, 4)
@@ -354,20 +455,23 @@ def same_before(old: Trajectory, new: Trajectory, t: float, *, tol: float = SAME
     """
     names = {n for n, tr in old.tracks.items() if tr.entered is not None and tr.entered < t}
     names |= {n for n, tr in new.tracks.items() if tr.entered is not None and tr.entered < t}
+    just_before = math.nextafter(t, -math.inf)
     for name in names:
         a, b = old.tracks.get(name), new.tracks.get(name)
         if a is None or b is None or a.entered != b.entered:
             return False
-        times = np.concatenate([a.times[a.times < t], b.times[b.times < t], [t]])
-        for s in times.tolist():
-            if s >= t:
-                s = math.nextafter(t, -math.inf)
-            pa, pb = a.position(s), b.position(s)
-            if pa is None or pb is None:
-                if pa != pb:
-                    return False
-                continue
-            if abs(pa[0] - pb[0]) > tol or abs(pa[1] - pb[1]) > tol:
+        left_a = a.left is not None and a.left < t
+        left_b = b.left is not None and b.left < t
+        if left_a != left_b or (left_a and a.left != b.left):
+            return False
+        stop = min(t, a.left) if left_a and a.left is not None else t
+        times = np.concatenate([a.times[a.times < stop], b.times[b.times < stop]])
+        times = np.append(times, min(just_before, math.nextafter(stop, -math.inf)))
+        times = times[times >= a.times[0]]
+        for axis in (0, 1):
+            pa = np.interp(times, a.times, a.xy[:, axis])
+            pb = np.interp(times, b.times, b.xy[:, axis])
+            if np.any(np.abs(pa - pb) > tol):
                 return False
     return True
 
@@ -403,22 +507,53 @@ class Change:
     asked_at: float = field(default_factory=time.perf_counter, compare=False)
 
 
+def with_event(scenario: Scenario, event: Event) -> Scenario:
+    """`scenario` with `event` after every event at its time or before: where the parser puts
+    an event line appended at the end of the file (events in time order, file order within a
+    time).
+
+    >>> from robomove.model import RemoveRobot, Robot, Scenario
+    >>> sc = Scenario(((0, 0), (9, 0), (9, 9)), events=(Event(1, RemoveRobot("a")),
+    ...     Event(3, RemoveRobot("b"))))
+    >>> [e.time for e in with_event(sc, Event(1, RemoveRobot("c"))).events]
+    [1, 1, 3]
+    """
+    from dataclasses import replace
+
+    k = sum(1 for e in scenario.events if e.time <= event.time)
+    return replace(scenario, events=(*scenario.events[:k], event, *scenario.events[k:]))
+
+
+def problems(scenario: Scenario) -> list[str]:
+    """What ``robomove check`` says is wrong with `scenario` (its messages and hints)."""
+    from robomove.validate import check
+
+    return [_said(d.message, d.hint) for d in check(scenario)]
+
+
 @dataclass
 class Replan:
     """A change being checked and run in a background thread.
 
+    The change's event is added to `scenario` (`with_event`) and the result checked as
+    ``robomove check`` would; a scenario with problems is `refused` with check's messages.
+    Otherwise it is run from time 0 (`execute`, reusing the plans in `memory`) and compared
+    with the `before` trajectory up to the change's time (`same_before`).
+
     `start()` begins; `done` tells whether it ended. Then either `run` holds the new run, or
     `refused` the reason (check's messages, or the planner's error). `wall_seconds` and
-    `cpu_seconds` (the thread's own CPU time) cover parse, check, simulation and checker;
-    `plan_seconds` is the planner's share (the new run's own figure).
+    `cpu_seconds` (the thread's own CPU time) cover check, simulation, checker and the
+    comparison; the planner's share is the new run's `plan_seconds`.
     """
 
     change: Change
-    text: str
-    source: str
+    scenario: Scenario
+    before: Trajectory
     options: RunOptions
-    asked_at: float = field(default_factory=time.perf_counter)
+    memory: PlanMemory | None = None
+    record: PlanMemory | None = None
     run: Run | None = None
+    same: bool = True
     refused: str | None = None
     wall_seconds: float = 0.0
     cpu_seconds: float = 0.0
@@ -444,12 +579,13 @@ class Replan:
     def _work(self) -> None:
         t0, c0 = time.perf_counter(), time.thread_time()
         try:
-            from robomove.run import parse_text
-
-            scenario = parse_text(self.text, self.source)
-            self.run = execute(scenario, self.source, self.options)
-        except DiagnosticError as exc:
-            self.refused = "; ".join(_said(d.message, d.hint) for d in exc.diagnostics)
+            scenario = with_event(self.scenario, self.change.event)
+            found = problems(scenario)
+            if found:
+                self.refused = "; ".join(found)
+                return
+            self.run, self.record = execute(scenario, scenario.source, self.options, self.memory)
+            self.same = same_before(self.before, self.run.trajectory, self.change.event.time)
         except RobomoveError as exc:
             self.refused = str(exc)
         except Exception as exc:  # a planner's own failure must not end the playback
@@ -466,7 +602,9 @@ def _said(message: str, hint: str | None) -> str:
 
 @dataclass(frozen=True)
 class Applied:
-    """What the last accepted change did: the change, its figures and the new arrivals."""
+    """What the last accepted change did: the change, its figures (the replan's seconds, the
+    planner's, how many plans were reused from the run before and how many made), whether
+    the plan before its time stayed the same, and the arrivals that changed."""
 
     change: Change
     wall_seconds: float
@@ -474,6 +612,8 @@ class Applied:
     plan_seconds: float | None
     same_before: bool
     arrivals: tuple[tuple[str, float | None, float | None], ...]
+    plans_reused: int = 0
+    plans_made: int = 0
 
 
 class LiveSession:
@@ -501,9 +641,10 @@ class LiveSession:
         self.source = source
         self.options = options or RunOptions()
         self.background = background
-        self.run = (
-            run if run is not None else execute(parse_text(text, source), source, self.options)
-        )
+        self.memory = PlanMemory()
+        if run is None:
+            run, self.memory = execute(parse_text(text, source), source, self.options)
+        self.run: Run = run
         self.changes: list[Change] = []
         self.pending: Replan | None = None
         self.queued: list[Change] = []
@@ -573,8 +714,9 @@ class LiveSession:
         if self.pending is not None or not self.queued:
             return
         change = self.queued.pop(0)
-        text = self.text_with([*self.changes, change])
-        self.pending = Replan(change, text, self.source, self.options)
+        self.pending = Replan(
+            change, self.run.scenario, self.run.trajectory, self.options, self.memory
+        )
         if self.background:
             self.pending.start()
         else:
@@ -597,11 +739,15 @@ class LiveSession:
             wall_seconds=job.wall_seconds,
             cpu_seconds=job.cpu_seconds,
             plan_seconds=new.results.plan_seconds,
-            same_before=same_before(old.trajectory, new.trajectory, job.change.event.time),
+            same_before=job.same,
             arrivals=tuple(arrival_changes(old, new)),
+            plans_reused=0 if job.record is None else job.record.reused,
+            plans_made=0 if job.record is None else job.record.planned,
         )
         self.changes.append(job.change)
         self.run = new
+        if job.record is not None:
+            self.memory = job.record
         self._next()
         return new
 
@@ -637,10 +783,15 @@ class LiveSession:
         return self.text_with(self.changes)
 
     def save(self, path: str) -> None:
-        """Write `record_text()` to `path` atomically (robomove.fileio)."""
+        """Write `record_text()` to `path` atomically (robomove.fileio), once it is known to
+        read back as the scenario being played."""
         from robomove.fileio import atomic_write_text
+        from robomove.run import parse_text
 
-        atomic_write_text(path, self.record_text())
+        text = self.record_text()
+        if parse_text(text, path) != self.run.scenario:
+            raise RobomoveError(f"{path}: the recording does not read back as the scenario played")
+        atomic_write_text(path, text)
 
 
 __all__ = [

@@ -21,6 +21,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -39,6 +40,9 @@ from robomove.results import (
 )
 from robomove.trajectory import Trajectory
 from robomove.verify import Violation
+
+if TYPE_CHECKING:
+    from robomove.planners.base import Planner
 
 DEFAULT_SOURCE = "scenarios/paper.rmv"
 """The name shown for the bundled paper scenario, the default of the commands."""
@@ -236,20 +240,23 @@ def execute(
     time_limit: float = 60.0,
     horizon: float | None = None,
     load_seconds: float | None = None,
+    wrap: Callable[[Planner], Planner] | None = None,
 ) -> Run:
     """Simulate `scenario` with `planner` (default: the scenario's), check and judge it.
 
     `refine` as in robomove.planners.get_planner; `seed` seeds the run's random generator;
-    `time_limit` bounds the planning seconds, `horizon` the simulated ones (docs/simulation.md).
+    `time_limit` bounds the planning seconds, `horizon` the simulated ones (docs/simulation.md);
+    `wrap`, when given, is applied to the planner before the simulation uses it.
     """
     from robomove.planners import get_planner
     from robomove.simulate import simulate
 
     name = planner or scenario.planner
     t0 = time.perf_counter()
+    chosen = get_planner(name, refine=refine)
     outcome = simulate(
         scenario,
-        get_planner(name, refine=refine),
+        chosen if wrap is None else wrap(chosen),
         horizon=horizon,
         time_limit=time_limit,
         rng=np.random.default_rng(seed),

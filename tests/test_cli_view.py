@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 import sys
 import termios
 from pathlib import Path
@@ -19,6 +20,8 @@ from robomove.live import LiveSession
 from robomove.model import Robot, Scenario
 from robomove.run import Run, judge
 from robomove.trajectory import Track, Trajectory
+
+ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]")
 
 SCENARIO = """\
 title "CLI view test"
@@ -149,3 +152,60 @@ def test_cbreak_mode_is_restored_after_an_error(monkeypatch: pytest.MonkeyPatch)
     finally:
         os.close(master)
         os.close(slave)
+
+
+def _scripted(session: LiveSession, keys: list[str], *, then: str | type[BaseException] = "q"):  # type: ignore[no-untyped-def]
+    """A key reader that hands out `keys`, then waits for the replans, then `then` (a key, or
+    an exception raised as Ctrl-C would)."""
+    pending = list(keys)
+
+    def read(fd: int | None, timeout: float) -> str:
+        if pending:
+            return pending.pop(0)
+        if session.pending is not None:
+            session.pending.wait(30)  # the playback loop takes the new run in itself
+            return ""
+        if isinstance(then, str):
+            return then
+        raise then
+
+    return read
+
+
+def test_play_records_the_changes_made_with_keys(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    session = LiveSession(SCENARIO, "two.rmv")
+    monkeypatch.setattr(V, "_read_keys", _scripted(session, [" ", "A", "100,0 160,40", "\r"]))
+    monkeypatch.setattr(sys, "stdin", io.StringIO(""))
+    sink = io.StringIO()
+    console = Console(file=sink, width=120, height=30, force_terminal=True)
+    out = tmp_path / "rec.rmv"
+    V.play_interactive(session, console, record=str(out))
+    text = out.read_text()
+    assert "at 0 add robot 2 (100,0) -> (160,40)" in text
+    assert "replanned in" in ANSI.sub("", sink.getvalue())
+    assert main(["run", str(out), "--planner", "hybrid"]) == 0
+
+
+def test_ctrl_c_restores_and_still_writes_the_recording(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    session = LiveSession(SCENARIO, "two.rmv")
+    reader = _scripted(session, [" ", "X", "1", "\r"], then=KeyboardInterrupt)
+    monkeypatch.setattr(V, "_read_keys", reader)
+    monkeypatch.setattr(sys, "stdin", io.StringIO(""))
+    sink = io.StringIO()
+    console = Console(file=sink, width=120, height=30, force_terminal=True)
+    out = tmp_path / "rec.rmv"
+    with pytest.raises(KeyboardInterrupt):
+        V.play_interactive(session, console, record=str(out))
+    assert "\x1b[?1049l" in sink.getvalue()  # the alternate screen was left
+    assert "at 0 remove robot 1" in out.read_text()
+
+
+def test_play_help_names_the_live_keys(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["play", "--help"])
+    out = capsys.readouterr().out
+    assert "--record" in out and "add a robot" in out

@@ -10,6 +10,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rich.console import Console
+from rich.text import Text
 
 from robomove.model import Robot, Scenario
 from robomove.render import raster as R
@@ -17,9 +18,11 @@ from robomove.render.terminal import (
     SPEEDS,
     UPPER_HALF,
     HalfBlockCanvas,
+    Mark,
     Playback,
     RunInfo,
     TerminalView,
+    split_keys,
 )
 from robomove.results import Results, compute_results
 from robomove.trajectory import Track, Trajectory
@@ -278,3 +281,45 @@ def test_titles_and_names_are_shown_as_written() -> None:
     view = TerminalView(sc, tr, res(sc, tr))
     joined = "\n".join(plain(render(view.screen(view.playback(), 100, 20), 100, 20)))
     assert "[bold]not markup[/bold]" in joined and "[red]x" in joined
+
+
+def test_arrow_keys_arrive_as_one_key_each() -> None:
+    assert split_keys("\x1b[A\x1b[B\x1b[C\x1b[Dq") == ["up", "down", "right", "left", "q"]
+    assert split_keys("\x1bOA") == ["up"]  # application cursor mode
+    assert split_keys("\x1b[5~x") == ["x"]  # page up: not one of ours
+    assert split_keys("\x1b") == ["\x1b"]
+
+
+def test_marks_are_drawn_over_the_canvas() -> None:
+    sc, tr = make_run()
+    view = TerminalView(sc, tr, res(sc, tr))
+    plain_frame = view.frame(0.0, 80, 20).copy()
+    marked = view.frame(0.0, 80, 20).copy()
+    view.draw_marks(
+        marked, [Mark("square", (200.0, 100.0)), Mark("line", (0.0, 0.0), (400.0, 200.0))], 80, 20
+    )
+    changed = marked != plain_frame
+    assert changed.any() and set(np.unique(marked[changed]).tolist()) == {R.SELECTED}
+
+
+def test_retarget_keeps_the_clock_and_the_followed_robot() -> None:
+    pb = Playback(end_time=10.0, time=4.0, robots=("0", "1"), selected="1")
+    pb.retarget(20.0, ("0", "1", "2"))
+    assert (pb.time, pb.end_time, pb.selected) == (4.0, 20.0, "1")
+    pb.cycle(1)
+    assert pb.selected == "2"
+    pb.retarget(3.0, ("0",))
+    assert pb.time == 3.0 and pb.finished
+
+
+def test_the_panel_shows_the_live_lines_and_the_help_the_live_keys() -> None:
+    sc, tr = make_run()
+    view = TerminalView(sc, tr, res(sc, tr))
+    pb = view.playback()
+    extra = [Text("[bold]refused at 1 add robot 2[/bold]")]
+    shown = "\n".join(plain(render(view.panel(pb, extra=extra), 40, 60)))
+    assert "[bold]refused at 1 add robot 2[/bold]" in shown
+    assert "a/A/g add robot" in shown
+    pb.handle_key("?")
+    help_text = "\n".join(plain(render(view.panel(pb), 40, 60)))
+    assert "add a robot typed as x,y x,y" in help_text and "save the scenario" in help_text

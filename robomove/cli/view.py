@@ -34,6 +34,10 @@ if TYPE_CHECKING:
     from robomove.run import Run
 
 DEFAULT_VIEW_FPS = 30.0
+BUSY_FPS = 10.0
+"""Screens per second at most while a live change is being replanned."""
+BUSY_TICK = 0.01
+"""Seconds between looks for the new plan while a live change is being replanned."""
 
 
 # --------------------------------------------------------------------------- the run itself
@@ -197,13 +201,13 @@ def play_interactive(
     playback.selected = follow
     save_path = record or default_record_path(session.source)
     editor = LiveEditor(session, playback, save_path=save_path)
-    period = 1.0 / fps
     try:
         with (
             cbreak_keys() as fd,
             Live(console=console, screen=True, auto_refresh=False, redirect_stdout=False) as live,
         ):
             last = time.monotonic()
+            next_draw = last
             finished_at: float | None = None
             while True:
                 asked = None if session.pending is None else session.pending.change.asked_at
@@ -211,22 +215,31 @@ def play_interactive(
                 if new is not None:
                     view = make_view(new, trails=trails)
                     playback.retarget(new.trajectory.end_time, view.playback().robots)
-                width, height = console.size
-                screen = view.screen(
-                    playback, width, height, marks=editor.marks(), extra=editor.lines()
-                )
-                live.update(screen, refresh=True)
-                if new is not None and asked is not None:
-                    editor.shown_after = time.perf_counter() - asked
+                # while a change is replanned the screen is drawn less often, so that the
+                # replanning thread gets the interpreter more of the time, and the new plan
+                # is looked for every BUSY_TICK seconds
+                period = 1.0 / (min(fps, BUSY_FPS) if session.busy else fps)
+                if new is not None or time.monotonic() >= next_draw:
+                    next_draw = time.monotonic() + period
+                    width, height = console.size
+                    screen = view.screen(
+                        playback, width, height, marks=editor.marks(), extra=editor.lines()
+                    )
+                    live.update(screen, refresh=True)
+                    if new is not None and asked is not None:
+                        editor.shown_after = time.perf_counter() - asked
                 if fd is None and playback.finished and not session.busy:
                     # No keyboard: hold the last picture a moment, then end by ourselves.
                     finished_at = last if finished_at is None else finished_at
                     if time.monotonic() - finished_at >= hold_at_end:
                         return
-                keys = _read_keys(fd, last + period - time.monotonic())
+                wait = next_draw - time.monotonic()
+                keys = _read_keys(fd, min(wait, BUSY_TICK) if session.busy else wait)
                 for key in split_keys(keys):
                     if not editor.handle_key(key):
                         return
+                if keys:
+                    next_draw = time.monotonic()  # show what the keys did at once
                 now = time.monotonic()
                 playback.advance(now - last)
                 last = now

@@ -819,17 +819,18 @@ class LiveEditor:
             waiting = f" (+{len(s.queued)} waiting)" if s.queued else ""
             took = time.perf_counter() - s.pending.change.asked_at
             out.append(Text(f"replanning {took:.1f} s{waiting}", style="bold yellow"))
-            out.append(Text(s.pending.change.line, style="yellow"))
+            out += _wrapped(s.pending.change.line, "yellow")
         if s.refused:
-            out.append(Text(s.refused, style="bold red"))
+            out += _wrapped(s.refused, "bold red", lines=5)
         if self.note:
-            out.append(Text(self.note, style="yellow"))
+            out += _wrapped(self.note, "yellow")
         applied = s.applied
         if applied is not None:
-            out.append(Text(applied.change.line, style="bold"))
-            plan = "" if applied.plan_seconds is None else f", plan {applied.plan_seconds:.2f}"
-            shown = "" if self.shown_after is None else f", shown {self.shown_after:.2f}"
-            out.append(Text(f"replanned {applied.wall_seconds:.2f} s{plan}{shown}"))
+            out += _wrapped(applied.change.line, "bold")
+            plan = "" if applied.plan_seconds is None else f" (plan {applied.plan_seconds:.2f} s)"
+            out.append(Text(f"replanned in {applied.wall_seconds:.2f} s{plan}"))
+            if self.shown_after is not None:
+                out.append(Text(f"on screen after {self.shown_after:.2f} s", style="dim"))
             if applied.same_before:
                 out.append(Text("plan before it unchanged", style="green"))
             else:
@@ -843,7 +844,15 @@ class LiveEditor:
             if len(applied.arrivals) > 3:
                 out.append(Text(f"  and {len(applied.arrivals) - 3} more arrivals", style="dim"))
         if s.changes:
-            out.append(
-                Text(f"{len(s.changes)} change(s); s saves to {self.save_path}", style="dim")
-            )
+            out.append(Text(f"{len(s.changes)} change(s), s saves them", style="dim"))
         return out
+
+
+def _wrapped(text: str, style: str, *, lines: int = 3, width: int = PANEL_WIDTH) -> list[Text]:
+    """`text` broken into at most `lines` panel lines (the last one cut with an ellipsis)."""
+    import textwrap
+
+    parts = textwrap.wrap(text, width=width) or [""]
+    if len(parts) > lines:
+        parts = [*parts[: lines - 1], " ".join(parts[lines - 1 :])]
+    return [Text(p, style=style) for p in parts]
