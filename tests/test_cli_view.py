@@ -7,6 +7,7 @@ import os
 import re
 import sys
 import termios
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -154,7 +155,9 @@ def test_cbreak_mode_is_restored_after_an_error(monkeypatch: pytest.MonkeyPatch)
         os.close(slave)
 
 
-def _scripted(session: LiveSession, keys: list[str], *, then: str | type[BaseException] = "q"):  # type: ignore[no-untyped-def]
+def _scripted(
+    session: LiveSession, keys: list[str], *, then: str | type[BaseException] = "q"
+) -> Callable[[int | None, float], str]:
     """A key reader that hands out `keys`, then waits for the replans, then `then` (a key, or
     an exception raised as Ctrl-C would)."""
     pending = list(keys)
