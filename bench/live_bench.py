@@ -25,7 +25,8 @@ gives the same arrival times.
 The run options are those of ``robomove run`` (``--refine S``, ``--planner``); the default
 refinement of hybrid runs until its stall rule, so ``--refine 0`` shows the cost without it.
 
-Run: ``.venv/bin/python bench/live_bench.py [--refine S] [--floors paper30 warehouse300]``.
+Run: ``.venv/bin/python bench/live_bench.py [--refine S] [--floors paper30 warehouse300]
+[--no-reuse]`` (``--no-reuse``: every rerun plans from 0, the cost without the plan memory).
 """
 
 from __future__ import annotations
@@ -94,6 +95,7 @@ def one_change(session: LiveSession, kind: str, t: float, console: Console, fps:
     """Ask for one change at playback time `t` while drawing `fps` frames a second (0: none,
     the replan alone); the result line."""
     view = view_of(session.run)
+    draw(view, t, console)  # the view playing before the key press, warmed up as in play
     if kind == "robot":
         change = session.add_random_robot(t)
         if change is None:
@@ -131,10 +133,10 @@ def one_change(session: LiveSession, kind: str, t: float, console: Console, fps:
     )
 
 
-def bench_floor(name: str, text: str, options: RunOptions) -> None:
+def bench_floor(name: str, text: str, options: RunOptions, *, reuse: bool) -> None:
     console = Console(file=io.StringIO(), width=WIDTH, height=HEIGHT, force_terminal=True)
     c0, t0 = time.process_time(), time.perf_counter()
-    session = LiveSession(text, f"{name}.rmv", options=options)
+    session = LiveSession(text, f"{name}.rmv", options=options, reuse=reuse)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     run = session.run
     n = len(run.scenario.all_robots())
@@ -183,16 +185,20 @@ def main() -> None:
     ap.add_argument("--refine", type=float, default=None, help="as robomove run --refine")
     ap.add_argument("--planner", default=None, help="as robomove run --planner")
     ap.add_argument("--floors", nargs="+", default=list(FLOORS), choices=list(FLOORS))
+    ap.add_argument(
+        "--no-reuse", action="store_true", help="plan every rerun from 0 (no plans reused)"
+    )
     args = ap.parse_args()
     load = os.getloadavg()
     print(
         f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores; "
         f"planner {args.planner or 'the scenario'}, refine "
-        f"{'default' if args.refine is None else f'{args.refine:g} s'}"
+        f"{'default' if args.refine is None else f'{args.refine:g} s'}; plans before a change "
+        f"{'planned again' if args.no_reuse else 'reused'}"
     )
     options = RunOptions(planner=args.planner, refine=args.refine)
     for name in args.floors:
-        bench_floor(name, FLOORS[name](), options)
+        bench_floor(name, FLOORS[name](), options, reuse=not args.no_reuse)
 
 
 if __name__ == "__main__":

@@ -476,11 +476,15 @@ def same_before(old: Trajectory, new: Trajectory, t: float, *, tol: float = SAME
     return True
 
 
-def arrival_changes(old: Run, new: Run) -> list[tuple[str, float | None, float | None]]:
-    """(robot, arrival before, arrival now) for each robot that is new or whose arrival time
-    changed, in the new run's robot order."""
+Arrival = tuple[str, float | None, float | None, str]
+"""(robot, arrival before, arrival now, status now: robomove.results.RobotStatus)."""
+
+
+def arrival_changes(old: Run, new: Run) -> list[Arrival]:
+    """Each robot that is new or whose arrival time changed, in the new run's robot order:
+    (robot, arrival before, arrival now, its status now)."""
     before = {r.name: r.arrived for r in old.results.robots}
-    out: list[tuple[str, float | None, float | None]] = []
+    out: list[Arrival] = []
     for r in new.results.robots:
         if r.name in before:
             was = before[r.name]
@@ -488,9 +492,9 @@ def arrival_changes(old: Run, new: Run) -> list[tuple[str, float | None, float |
                 continue
             if was is not None and r.arrived is not None and abs(was - r.arrived) <= 1e-6:
                 continue
-            out.append((r.name, was, r.arrived))
+            out.append((r.name, was, r.arrived, r.status))
         else:
-            out.append((r.name, None, r.arrived))
+            out.append((r.name, None, r.arrived, r.status))
     return out
 
 
@@ -611,7 +615,7 @@ class Applied:
     cpu_seconds: float
     plan_seconds: float | None
     same_before: bool
-    arrivals: tuple[tuple[str, float | None, float | None], ...]
+    arrivals: tuple[Arrival, ...]
     plans_reused: int = 0
     plans_made: int = 0
 
@@ -623,7 +627,9 @@ class LiveSession:
     `t`; it is checked and run by a `Replan` in the background (started at once, or after the
     changes asked for before it). `poll()` takes in a finished replan: it returns the new
     `Run` when there is one (and sets `applied`), else None; a refused change sets `refused`
-    and changes nothing. `record_text()` is the scenario with the accepted changes.
+    and changes nothing. `record_text()` is the scenario with the accepted changes. With
+    `background` False a replan runs in the calling thread; with `reuse` False every replan
+    plans from 0 (no `PlanMemory`).
     """
 
     def __init__(
@@ -634,6 +640,7 @@ class LiveSession:
         options: RunOptions | None = None,
         run: Run | None = None,
         background: bool = True,
+        reuse: bool = True,
     ) -> None:
         from robomove.run import parse_text
 
@@ -641,6 +648,7 @@ class LiveSession:
         self.source = source
         self.options = options or RunOptions()
         self.background = background
+        self.reuse = reuse
         self.memory = PlanMemory()
         if run is None:
             run, self.memory = execute(parse_text(text, source), source, self.options)
@@ -714,9 +722,8 @@ class LiveSession:
         if self.pending is not None or not self.queued:
             return
         change = self.queued.pop(0)
-        self.pending = Replan(
-            change, self.run.scenario, self.run.trajectory, self.options, self.memory
-        )
+        memory = self.memory if self.reuse else None
+        self.pending = Replan(change, self.run.scenario, self.run.trajectory, self.options, memory)
         if self.background:
             self.pending.start()
         else:
@@ -797,6 +804,7 @@ class LiveSession:
 __all__ = [
     "TIME_STEP",
     "Applied",
+    "Arrival",
     "Change",
     "Cursor",
     "LiveSession",

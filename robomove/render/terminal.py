@@ -835,9 +835,9 @@ class LiveEditor:
                 out.append(Text("plan before it unchanged", style="green"))
             else:
                 out.append(Text("plan before it changed", style="bold red"))
-            for name, was, now in applied.arrivals[:3]:
+            for name, was, now, status in applied.arrivals[:3]:
                 old = "-" if was is None else f"{was:.1f}"
-                new = "not arrived" if now is None else f"{now:.1f}"
+                new = f"{now:.1f}" if now is not None else status.replace("_", " ")
                 out.append(
                     Text.assemble(("  robot ", "dim"), (name, "bold"), (f" {old} -> {new}", ""))
                 )
