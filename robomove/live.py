@@ -778,11 +778,13 @@ class LiveSession:
 
         text = self.base_text.rstrip("\n")
         if changes:
-            head = [f"{RECORD_NOTE}"]
+            # a recording played again gets its new lines under the same comment
+            head = [] if RECORD_NOTE in self.base_text else ["", RECORD_NOTE]
             opts = self.options.command_options()
-            if opts:
-                head.append(f"# replay with: robomove run FILE {' '.join(opts)}")
-            text += "\n\n" + "\n".join(head + [c.line for c in changes])
+            replay = f"# replay with: robomove run FILE {' '.join(opts)}"
+            if opts and replay not in self.base_text:
+                head.append(replay)
+            text += "\n" + "\n".join(head + [c.line for c in changes])
         return format_text(text + "\n", file=self.source)
 
     def record_text(self) -> str:

@@ -231,3 +231,16 @@ def test_event_times_read_back_as_written(t: float) -> None:
     made = event_time(t)
     assert float(format_number(made)) == made
     assert made >= 0.0 and (t < 0 or abs(made - t) <= 0.005 + 1e-9)
+
+
+def test_a_recording_played_again_keeps_one_comment_over_its_changes(tmp_path: Path) -> None:
+    first = session_of(SMALL, seed=3)
+    first.remove_robot("1", 1.0)
+    first.wait(30)
+    again = session_of(first.record_text(), seed=3)
+    again.remove_robot("0", 2.0)
+    again.wait(30)
+    text = again.record_text()
+    assert text.count("changes made while the scenario played") == 1
+    assert text.count("# replay with: robomove run FILE --seed 3") == 1
+    assert text.rstrip().endswith("at 1 remove robot 1\nat 2 remove robot 0")
