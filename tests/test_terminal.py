@@ -322,4 +322,4 @@ def test_the_panel_shows_the_live_lines_and_the_help_the_live_keys() -> None:
     assert "a/A/g add robot" in shown
     pb.handle_key("?")
     help_text = "\n".join(plain(render(view.panel(pb), 40, 60)))
-    assert "add a robot typed as x,y x,y" in help_text and "save the scenario" in help_text
+    assert "add a robot typed as x,y x,y" in help_text and "save scenario with changes" in help_text
