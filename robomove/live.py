@@ -215,6 +215,8 @@ def execute(
         horizon=options.horizon,
         wrap=wrap if name in REUSABLE_PLANNERS else None,
     )
+    if name not in REUSABLE_PLANNERS:
+        record.planned = run.results.replans or 0
     return run, record
 
 

@@ -127,6 +127,7 @@ def test_the_paper_planner_replans_from_scratch_and_keeps_the_plan_before() -> N
     session.remove_robot("1", 1.5)
     assert session.poll() is not None and session.applied is not None
     assert session.applied.same_before and session.applied.plans_reused == 0
+    assert session.applied.plans_made == 2  # at 0 again, and at the change
     [(name, was, now, status)] = session.applied.arrivals
     assert (name, now, status) == ("1", None, "removed") and was is not None
 
