@@ -3,7 +3,7 @@
 Prints, per instance (robomove.bench.SPEED_CARD): success, planning seconds (distance tables
 included), sum of costs, the lower bound (sum of single-agent shortest paths), their ratio,
 makespan, and the ratio of the C++ LaCAM3 first solution for reference. Every plan is checked
-with `robomove.graph.fast_plan_violations` before it is counted as solved.
+with `robomove.mapf.graph.fast_plan_violations` before it is counted as solved.
 
     .venv/bin/python bench/mapf_bench.py                      # all instances, 20 s each
     .venv/bin/python bench/mapf_bench.py --only random den520d --time-limit 30
@@ -25,8 +25,8 @@ from benchdata import ENVIRONMENT, SHIPPED, movingai_dir
 
 from robomove import movingai
 from robomove.bench import SPEED_CARD
-from robomove.graph import fast_plan_violations
-from robomove.planners.lacam import LacamOptions, solve_lacam, sum_of_costs
+from robomove.mapf.graph import fast_plan_violations
+from robomove.mapf.lacam import LacamOptions, solve_lacam, sum_of_costs
 
 
 def run_one(

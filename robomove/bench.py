@@ -39,7 +39,7 @@ import numpy.typing as npt
 
 from robomove.errors import RobomoveError
 from robomove.fileio import atomic_write_text
-from robomove.graph import GridGraph
+from robomove.mapf.graph import GridGraph
 from robomove.mapimport import scenario_cells, scenario_free
 from robomove.model import DEFAULT_ROBOT_SIZE, PLANNERS, Scenario
 from robomove.movingai import format_solution
@@ -247,7 +247,7 @@ def plan_on_grid(name: str) -> PlanFunction:
     """
 
     def run(scenario: Scenario, time_limit: float, rng: np.random.Generator) -> Attempt:
-        from robomove.roadmap import right_angle_follow_is_safe
+        from robomove.planners.roadmap import right_angle_follow_is_safe
 
         free = scenario_free(scenario)
         graph = GridGraph.from_free(
@@ -260,11 +260,11 @@ def plan_on_grid(name: str) -> PlanFunction:
         t0 = time.monotonic()
         deadline = t0 + time_limit
         if name == "grid-lacam":
-            from robomove.planners.lacam import solve_lacam
+            from robomove.mapf.lacam import solve_lacam
 
             result = solve_lacam(graph, starts, goals, deadline=deadline, rng=rng)
         else:
-            from robomove.planners.prioritized import solve_prioritized
+            from robomove.mapf.prioritized import solve_prioritized
 
             result = solve_prioritized(graph, starts, goals, deadline=deadline, rng=rng)
         seconds = time.monotonic() - t0

@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from robomove.errors import Diagnostic, InputFormatError, RobomoveError
-from robomove.graph import GridGraph, IntArray
+from robomove.mapf.graph import GridGraph, IntArray
 
 BoolArray = npt.NDArray[np.bool_]
 

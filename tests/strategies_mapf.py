@@ -2,7 +2,7 @@
 
 A scenario is drawn on a 20 px lattice: a rectangular or L-shaped (rectilinear) workspace,
 blocks on lattice cells and thin walls along cell boundaries, robots on distinct nodes. The
-goals are where a random walk of valid joint moves (robomove.graph's rules) takes the starts,
+goals are where a random walk of valid joint moves (robomove.mapf.graph's rules) takes the starts,
 so a plan is known to exist. Some robots start or end a few pixels off the lattice (on a
 point that rounds back to their node and whose square stays clear), some have their own
 speed. Event variants keep solvability: removing robots or obstacles (every joint move is
@@ -21,7 +21,7 @@ import numpy as np
 from hypothesis import strategies as st
 
 from robomove import geometry
-from robomove.graph import GridGraph, step_violations
+from robomove.mapf.graph import GridGraph, step_violations
 from robomove.model import (
     AddBlock,
     AddRobot,
@@ -35,7 +35,7 @@ from robomove.model import (
     Scenario,
     Wall,
 )
-from robomove.roadmap import Lattice, build_lattice
+from robomove.planners.roadmap import Lattice, build_lattice
 
 PITCH = 20.0
 

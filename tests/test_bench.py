@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from robomove import bench
 from robomove.cli import main
 from robomove.errors import RobomoveError
-from robomove.graph import GridGraph
+from robomove.mapf.graph import GridGraph
 from robomove.mapimport import grid_to_scenario
 from robomove.model import Scenario
 from robomove.trajectory import Track, Trajectory

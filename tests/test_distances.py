@@ -8,8 +8,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from robomove.distances import distance_table, distances_from, lower_bound, reverse_neighbors
-from robomove.graph import E, GridGraph
+from robomove.mapf.distances import distance_table, distances_from, lower_bound, reverse_neighbors
+from robomove.mapf.graph import E, GridGraph
 
 
 def plain_bfs(g: GridGraph, goal: int) -> list[int]:
@@ -82,7 +82,7 @@ def test_a_passed_deadline_stops_the_table() -> None:
 
     import pytest
 
-    from robomove.distances import DistanceTimeout
+    from robomove.mapf.distances import DistanceTimeout
 
     graph = GridGraph.from_free(np.ones((30, 30), dtype=bool))
     goals = np.arange(0, 900, 7, dtype=np.int64)

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from robomove.graph import (
+from robomove.mapf.graph import (
     E,
     GridGraph,
     N,

@@ -15,9 +15,9 @@ from shipped_data import MOVINGAI
 from strategies_mapf import small_grid_graphs
 
 from robomove import movingai
-from robomove.errors import PlanningError
-from robomove.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
-from robomove.planners.lacam import LacamOptions, _Search, solve_lacam, sum_of_costs
+from robomove.mapf.errors import InvalidInstance
+from robomove.mapf.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
+from robomove.mapf.lacam import LacamOptions, _Search, solve_lacam, sum_of_costs
 
 
 def solve(
@@ -207,11 +207,11 @@ def test_same_goal_is_infeasible() -> None:
 
 def test_bad_input_raises() -> None:
     g = GridGraph.from_free(np.ones((2, 2), dtype=bool))
-    with pytest.raises(PlanningError, match="same node"):
+    with pytest.raises(InvalidInstance, match="same node"):
         solve(g, [0, 0], [1, 2])
-    with pytest.raises(PlanningError, match="not a node"):
+    with pytest.raises(InvalidInstance, match="not a node"):
         solve(g, [0, 9], [1, 2])
-    with pytest.raises(PlanningError, match="2 starts but 1 goals"):
+    with pytest.raises(InvalidInstance, match="2 starts but 1 goals"):
         solve(g, [0, 1], [2])
 
 
@@ -309,7 +309,7 @@ def test_constraint_pruning_matches_the_rules(
 ) -> None:
     """The search drops a constraint exactly when the agents it fixes already break a rule
     among themselves (so no step completing it can be valid)."""
-    from robomove.planners.lacam import _Search
+    from robomove.mapf.lacam import _Search
 
     g, q, moves = case
     qa = np.array(q, dtype=np.int64)
@@ -361,7 +361,7 @@ def test_anytime_is_no_worse() -> None:
 
 
 def test_precomputed_distances_are_used() -> None:
-    from robomove.distances import distance_table
+    from robomove.mapf.distances import distance_table
 
     g = GridGraph.from_free(np.ones((3, 4), dtype=bool))
     starts, goals = np.array([0, 1, 2]), np.array([11, 10, 9])
@@ -429,7 +429,7 @@ def _scatter(
     g: GridGraph, starts: list[int], goals: list[int], margin: int, rounds: int = 2, seed: int = 0
 ) -> _Search:
     """A search whose LaCAM3 scatter paths are built (margin > 0)."""
-    from robomove.distances import distance_table
+    from robomove.mapf.distances import distance_table
 
     opts = LacamOptions(
         scatter_margin=margin,
@@ -495,7 +495,7 @@ def test_scatter_cut_short_by_its_deadline_still_solves() -> None:
     distance alone); the search still solves the instance."""
     g = GridGraph.from_free(np.ones((4, 6), dtype=bool))
     starts, goals = [0, 1, 2, 3], [23, 22, 21, 20]
-    from robomove.distances import distance_table
+    from robomove.mapf.distances import distance_table
 
     search = _Search(
         g,

@@ -213,7 +213,7 @@ def test_an_unreachable_goal_stays_reported_when_the_search_runs_out(
     planner: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """A goal known to be unreachable is reported as infeasible even if LaCAM then times out."""
-    from robomove.graph import MapfResult
+    from robomove.mapf.graph import MapfResult
     from robomove.planners import lattice
 
     def out_of_time(*args: object, **kwargs: object) -> MapfResult:

@@ -70,8 +70,8 @@ def test_imported_lattice_is_the_grid(cells: list[list[bool]], size: float, fill
     grid of free cells, whatever the robot's share of a cell: a plan of the scenario is a plan
     of the MovingAI instance. Right-angle following is allowed once a robot fills at most half
     of its cell (the standard MAPF rules)."""
-    from robomove.graph import GridGraph
-    from robomove.roadmap import build_lattice
+    from robomove.mapf.graph import GridGraph
+    from robomove.planners.roadmap import build_lattice
 
     free = np.array(cells, dtype=bool)
     s = grid_to_scenario(free, robot_size=size * fill, cell=size)
@@ -187,7 +187,7 @@ def test_import_shipped_maps(name: str) -> None:
     if name != "random-32-32-10":  # solid areas: far fewer blocks than blocked cells
         assert len(s.blocks) * 10 < int(blocked.sum())
     assert len(s.robots) == 50
-    from robomove.roadmap import build_lattice
+    from robomove.planners.roadmap import build_lattice
 
     graph = build_lattice(s, s.walls, s.blocks).graph
     assert graph.num_nodes == int(grid.free.sum())

@@ -10,10 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from robomove.distances import distance_table
-from robomove.graph import GridGraph, IntArray, MapfResult, plan_violations
-from robomove.planners import prioritized
-from robomove.planners.prioritized import (
+from robomove.mapf.distances import distance_table
+from robomove.mapf.graph import GridGraph, IntArray, MapfResult, plan_violations
+from robomove.mapf import prioritized
+from robomove.mapf.prioritized import (
     _attempt,
     _default_order,
     _polish,

@@ -16,12 +16,12 @@ from shipped_data import MOVINGAI
 from strategies_mapf import small_grid_graphs
 
 from robomove import movingai
-from robomove.distances import distance_table
-from robomove.errors import PlanningError
-from robomove.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
-from robomove.planners.lacam import sum_of_costs
-from robomove.planners.prioritized import _sipp, _World, solve_prioritized
-from robomove.planners.refine import (
+from robomove.mapf.distances import distance_table
+from robomove.mapf.errors import InvalidInstance
+from robomove.mapf.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
+from robomove.mapf.lacam import sum_of_costs
+from robomove.mapf.prioritized import _sipp, _World, solve_prioritized
+from robomove.mapf.refine import (
     RefineStats,
     _fits,
     _Lns,
@@ -236,7 +236,7 @@ def test_same_seed_same_plan_whatever_the_clock(case: Case, seed: int, clock: in
     g, paths, goals = case
     kw: dict[str, Any] = {"rng": np.random.default_rng(seed), "max_iterations": 400}
     calm = refine_plan(g, paths, goals, deadline=time.monotonic() + 60, **kw)
-    with mock.patch("robomove.planners.refine.time", _LoadedClock(clock)):
+    with mock.patch("robomove.mapf.refine.time", _LoadedClock(clock)):
         kw["rng"] = np.random.default_rng(seed)
         loaded = refine_plan(g, paths, goals, deadline=1e9, **kw)
     assert calm.stats.stop_reason != "deadline"
@@ -321,7 +321,7 @@ def test_invalid_plans_raise() -> None:
     """Two robots swap places in one step: not a plan to refine."""
     g = GridGraph.from_free(np.ones((1, 3), dtype=bool))
     paths = np.array([[0, 1], [1, 0]], dtype=np.int64)
-    with pytest.raises(PlanningError, match="not valid: step 0: swap"):
+    with pytest.raises(InvalidInstance, match="not valid: step 0: swap"):
         refine_plan(
             g, paths, paths[-1], deadline=time.monotonic() + 1, rng=np.random.default_rng(0)
         )
@@ -351,11 +351,11 @@ def test_no_agents() -> None:
 def test_malformed_plans_raise() -> None:
     g = GridGraph.from_free(np.ones((3, 3), dtype=bool))
     paths = np.array([[0, 8], [1, 8]], dtype=np.int64)
-    with pytest.raises(PlanningError, match="last row"):
+    with pytest.raises(InvalidInstance, match="last row"):
         refine_plan(
             g, paths, np.array([2, 8]), deadline=time.monotonic() + 1, rng=np.random.default_rng(0)
         )
-    with pytest.raises(PlanningError, match="must be"):
+    with pytest.raises(InvalidInstance, match="must be"):
         refine_plan(
             g,
             paths,
@@ -367,7 +367,7 @@ def test_malformed_plans_raise() -> None:
 
 def reference_arrival(g: GridGraph, others: np.ndarray, me: int, start: int, goal: int) -> int:
     """The earliest final arrival of agent `me` around the fixed paths of the others (a
-    breadth-first search over (node, step), each step checked by robomove.graph), or -1."""
+    breadth-first search over (node, step), each step checked by robomove.mapf.graph), or -1."""
     last_visit = max([t for t in range(len(others)) if goal in others[t].tolist()], default=-1)
     horizon = len(others) + g.num_nodes + 2
 
@@ -577,7 +577,7 @@ def test_unloop_lets_a_robot_stay_home() -> None:
 def test_fits_agrees_with_the_rules(case: Case, seed: int) -> None:
     """`_fits` says yes to every agent's own path around the others of a valid plan, and for a
     path changed at random (a step replaced by a neighbour or a wait) it says yes exactly when
-    the plan with that path passes robomove.graph's rules (reaching the goal for good)."""
+    the plan with that path passes robomove.mapf.graph's rules (reaching the goal for good)."""
     g, paths, goals = case
     n = paths.shape[1]
     world = _World(g, paths[0].tolist(), set())

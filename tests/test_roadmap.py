@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 
 from robomove import geometry
 from robomove.errors import PlanningError
-from robomove.graph import DIRECTIONS
+from robomove.mapf.graph import DIRECTIONS
 from robomove.model import Block, Scenario, Wall
-from robomove.roadmap import build_lattice, right_angle_follow_is_safe
+from robomove.planners.roadmap import build_lattice, right_angle_follow_is_safe
 
 coord = st.integers(-2, 26).map(lambda k: k * 5.0)  # multiples of 5 px: touching is exact
 

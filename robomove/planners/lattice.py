@@ -1,15 +1,15 @@
 """The lattice planners: `prioritized`, `lacam` and `hybrid` on the simulator's snapshots.
 
 Each `Problem` is the world at one moment (the start, or an event). The adapter builds the
-lattice for the walls and blocks present then (robomove.roadmap, cached per obstacle set),
+lattice for the walls and blocks present then (robomove.planners.roadmap, cached per obstacle set),
 joins every robot's position and goal to a node, runs a discrete solver, and times the plan
-(robomove.execute) from T1 = the latest `ready` of all robots: a robot that finished its move
+(robomove.planners.execute) from T1 = the latest `ready` of all robots: a robot that finished its move
 earlier waits on its node until then, which is safe because the snapshot configuration is
 conflict-free. Tracks start at (ready, position) as robomove.planners.base requires.
 
 `hybrid` runs the fast decoupled solver first and falls back to the complete LaCAM search for
 all robots when some robot could not be planned; ``stats["path"]`` says which answered. It then
-refines the plan by large neighbourhood search (robomove.planners.refine) for at most half of
+refines the plan by large neighbourhood search (robomove.mapf.refine) for at most half of
 the time left, stopping earlier when the refinement stalls or reaches the lower bound.
 """
 
@@ -22,13 +22,13 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from robomove.distances import DistanceTimeout, distance_table, lower_bound, path_visits
+from robomove.mapf.distances import DistanceTimeout, distance_table, lower_bound, path_visits
 from robomove.errors import PlanningError
-from robomove.execute import execute_plan
-from robomove.graph import GridGraph, IntArray, MapfResult
+from robomove.planners.execute import execute_plan
+from robomove.mapf.graph import GridGraph, IntArray, MapfResult
 from robomove.planners.base import PlanResult, Problem, Status
-from robomove.planners.prioritized import solve_prioritized
-from robomove.roadmap import build_lattice
+from robomove.mapf.prioritized import solve_prioritized
+from robomove.planners.roadmap import build_lattice
 
 __all__ = ["HybridPlanner", "LacamPlanner", "PrioritizedPlanner", "solve_on_lattice"]
 
@@ -39,13 +39,13 @@ PathName = Literal["prioritized", "lacam"]
 _SHARE = 0.6
 # hybrid's prioritized attempts: shortest trips first (retried while the failures fall), then
 # the order that keeps goals out of the way, retried likewise
-# (robomove.planners.prioritized.solve_prioritized)
+# (robomove.mapf.prioritized.solve_prioritized)
 ATTEMPTS = 4
-# no polishing of a prioritized solution (robomove.planners.prioritized._polish): with the
+# no polishing of a prioritized solution (robomove.mapf.prioritized._polish): with the
 # shortest trips first it gained 0.4-1 % for up to a second, and the refinement that follows
 # makes up for it (random 400 std's first plan: 1.88 s with it, 0.82 s without, load 2.2)
 # hybrid refines its first plan for at most this part of the time left (the stall rule of
-# robomove.planners.refine usually ends it much earlier)
+# robomove.mapf.refine usually ends it much earlier)
 _REFINE_SHARE = 0.5
 
 
@@ -57,7 +57,7 @@ def _lacam(
     rng: np.random.Generator,
     dist: npt.NDArray[np.int32] | None = None,
 ) -> MapfResult:
-    from robomove.planners.lacam import solve_lacam  # the centralized core, imported when used
+    from robomove.mapf.lacam import solve_lacam  # the centralized core, imported when used
 
     return solve_lacam(graph, starts, goals, deadline=deadline, rng=rng, distances=dist)
 
@@ -181,7 +181,7 @@ def _refine(
 ) -> IntArray:
     """`paths` refined for at most `budget` seconds (never past `deadline`); what the
     refinement did goes into `stats` (refine_seconds, refine_iterations, refine_stop)."""
-    from robomove.planners.refine import refine_plan  # imported when used
+    from robomove.mapf.refine import refine_plan  # imported when used
 
     t0 = time.monotonic()
     until = min(deadline, t0 + budget)
@@ -227,7 +227,7 @@ def solve_on_lattice(
 ) -> PlanResult:
     """Plan `problem` on its lattice with `method` ("prioritized", "lacam" or "hybrid").
 
-    `refine` is the most seconds spent refining a complete plan (robomove.planners.refine);
+    `refine` is the most seconds spent refining a complete plan (robomove.mapf.refine);
     None means hybrid's share of the time left (`_refine_budget`) and none for the others; 0
     never.
     """
@@ -312,7 +312,7 @@ def solve_on_lattice(
             status_none, {}, unplanned=tuple(failed), message=message_none, stats=stats
         )
     paths = result.paths
-    from robomove.planners.lacam import sum_of_costs
+    from robomove.mapf.lacam import sum_of_costs
 
     stats["sum_of_costs"] = sum_of_costs(paths, goals)
     if result.status == "solved":

@@ -4,7 +4,7 @@ Positions sit at multiples of the pitch ``grid`` (aligned to (0, 0)): a position
 the robot's closed square there lies inside the workspace polygon and meets no present wall
 (in its open interior) or block (with positive area). Two 4-neighbours are joined by a move when
 the area the square sweeps between them is clear in the same sense. The result is a
-`robomove.graph.GridGraph` whose `right_angle_follow` flag is ``pitch >= 2 * robot_size``
+`robomove.mapf.graph.GridGraph` whose `right_angle_follow` flag is ``pitch >= 2 * robot_size``
 (the derivation is in docs/planners.md and in `right_angle_follow_is_safe`).
 
 Why this is fast: blocks and axis-parallel walls (the common case, thousands of them on an
@@ -29,7 +29,7 @@ import numpy.typing as npt
 
 from robomove import geometry
 from robomove.errors import PlanningError
-from robomove.graph import GridGraph, IntArray
+from robomove.mapf.graph import GridGraph, IntArray
 from robomove.model import Block, Point, Scenario, Wall
 
 FloatArray = npt.NDArray[np.float64]

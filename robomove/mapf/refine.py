@@ -5,7 +5,7 @@ Follows Li et al., "Anytime Multi-Agent Path Finding via Large Neighborhood Sear
 one by one (the least delayed first in a crowd, else in a random order: `_Lns.least_first`)
 by safe interval path planning (SIPP) around everyone
 else, and keep the new paths when the neighbourhood's sum of costs did not get worse (else
-restore the old ones). Every accepted step keeps the plan valid under robomove.graph's
+restore the old ones). Every accepted step keeps the plan valid under robomove.mapf.graph's
 conflict rules, so the plan can be handed out at any time.
 
 Tightening (`tighten`, before the search, again and again during it, and once at its end):
@@ -57,7 +57,7 @@ fail on a search run to its budget).
 The semantics of the replanning are those of prioritized planning: agents outside the
 neighbourhood keep their paths and park at their goals forever once they arrive; a replanned
 agent may only finish at its goal once nobody passes there any more. Costs are final-arrival
-steps (robomove.planners.lacam.sum_of_costs), so the sum of costs of the returned plan is never
+steps (robomove.mapf.lacam.sum_of_costs), so the sum of costs of the returned plan is never
 larger than that of the input.
 
 Stopping rule (`refine_plan`): at the deadline, at the lower bound (no plan can be cheaper), or
@@ -88,10 +88,10 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from robomove.distances import DistanceTimeout, distance_table
-from robomove.errors import PlanningError
-from robomove.graph import GridGraph, IntArray, arrivals, fast_plan_violations
-from robomove.planners.prioritized import _INF, _sipp, _Timeout, _World
+from robomove.mapf.distances import DistanceTimeout, distance_table
+from robomove.mapf.errors import InvalidInstance
+from robomove.mapf.graph import GridGraph, IntArray, arrivals, fast_plan_violations
+from robomove.mapf.prioritized import _INF, _sipp, _Timeout, _World
 
 __all__ = [
     "RefineResult",
@@ -173,7 +173,7 @@ class RefineResult:
 
 
 def _arrivals(paths: IntArray, goals: IntArray) -> list[int]:
-    """Per agent, the step of its final arrival at its goal (robomove.graph.arrivals)."""
+    """Per agent, the step of its final arrival at its goal (robomove.mapf.graph.arrivals)."""
     return arrivals(paths, goals).tolist()  # type: ignore[no-any-return]
 
 
@@ -713,10 +713,10 @@ def refine_plan(
     """Lower the sum of costs of a valid plan `paths` (T+1, n; last row `goals`) until
     `deadline` (a time.monotonic() value) or the stopping rule of the module docstring.
 
-    `distances`, if given, is ``robomove.distances.distance_table(graph, goals)``. With
-    `check`, the input and the result are verified with robomove.graph.fast_plan_violations
+    `distances`, if given, is ``robomove.mapf.distances.distance_table(graph, goals)``. With
+    `check`, the input and the result are verified with robomove.mapf.graph.fast_plan_violations
     (about 40 ms for 1000 agents over 400 steps); should the result fail, the input is
-    returned instead (a safety net: it never has in the tests). Raises PlanningError when the
+    returned instead (a safety net: it never has in the tests). Raises InvalidInstance when the
     input is not a valid plan of the graph ending at `goals`.
 
     The other options: `stall_iterations` (the stall window; None: 4 per agent, at least 50),
@@ -731,16 +731,16 @@ def refine_plan(
     paths = np.asarray(paths, dtype=np.int64)
     goals = np.asarray(goals, dtype=np.int64).reshape(-1)
     if paths.ndim != 2 or paths.shape[1] != len(goals) or len(paths) == 0:
-        raise PlanningError(
+        raise InvalidInstance(
             f"a plan for {len(goals)} agents must be (T+1, {len(goals)}), got {paths.shape}"
         )
     if not np.array_equal(paths[-1], goals):
-        raise PlanningError("the plan's last row is not the goals: not a complete plan")
+        raise InvalidInstance("the plan's last row is not the goals: not a complete plan")
     n = len(goals)
     if check:
         bad = fast_plan_violations(graph, paths)
         if bad:
-            raise PlanningError(f"the plan to refine is not valid: {bad[0]}")
+            raise InvalidInstance(f"the plan to refine is not valid: {bad[0]}")
     initial = int(sum(_arrivals(paths, goals)))
     if distances is not None and distances.shape == (n, graph.num_nodes):
         dist = distances

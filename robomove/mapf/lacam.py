@@ -19,7 +19,7 @@ complete: it ends with a plan when one exists and with "infeasible" when every c
 reachable from the start has been expanded with all its constraints.
 
 The generator is PIBT (Okumura et al., AIJ 2022) under robomove's conflict rules (see
-robomove.graph): no vertex or swap conflicts and, unless ``graph.right_angle_follow``, an agent
+robomove.mapf.graph): no vertex or swap conflicts and, unless ``graph.right_angle_follow``, an agent
 enters a node that another agent leaves only when both move in the same direction. Adapted so:
 
 - priority inheritance as in LaCAM3's PIBT: an agent i that wants the node of an undecided
@@ -55,10 +55,10 @@ so the recursion limit is raised to fit the number of agents while PIBT runs.
 
 Every PIBT step is checked against the rules when constraints are present (constrained agents
 are placed first and may clash); without constraints PIBT keeps them by construction, and the
-tests check every returned plan with `robomove.graph.plan_violations`.
+tests check every returned plan with `robomove.mapf.graph.plan_violations`.
 
 Configurations are hashed as the bytes of int32 arrays. Distances come from one batched BFS
-(robomove.distances); the PIBT loop itself runs in plain Python over lists, with each agent's
+(robomove.mapf.distances); the PIBT loop itself runs in plain Python over lists, with each agent's
 candidates sorted for all agents at once by numpy.
 """
 
@@ -73,9 +73,9 @@ from heapq import heappop, heappush
 import numpy as np
 import numpy.typing as npt
 
-from robomove.distances import DistanceTimeout, distance_table
-from robomove.errors import PlanningError
-from robomove.graph import GridGraph, IntArray, MapfResult, arrivals
+from robomove.mapf.distances import DistanceTimeout, distance_table
+from robomove.mapf.errors import InvalidInstance
+from robomove.mapf.graph import GridGraph, IntArray, MapfResult, arrivals
 
 STAY = 4
 BUSY = 5
@@ -1012,8 +1012,8 @@ def solve_lacam(
     `anytime`, LaCAM* goes on improving the first plan until the deadline or until it is
     proven optimal for its cost; stats then carry the first solution's figures too.
     `options` tunes the configuration generator (see LacamOptions). `distances`, if given,
-    is ``robomove.distances.distance_table(graph, goals)`` computed already by the caller.
-    Raises PlanningError for malformed input (node ids out of range, two agents on one start).
+    is ``robomove.mapf.distances.distance_table(graph, goals)`` computed already by the caller.
+    Raises InvalidInstance for malformed input (node ids out of range, two agents on one start).
     """
     t_start = time.monotonic()
     opts = LacamOptions() if options is None else options
@@ -1021,18 +1021,18 @@ def solve_lacam(
     goals = np.asarray(goals, dtype=np.int64).reshape(-1)
     n = len(starts)
     if len(goals) != n:
-        raise PlanningError(f"{n} starts but {len(goals)} goals")
+        raise InvalidInstance(f"{n} starts but {len(goals)} goals")
     n_nodes = graph.num_nodes
     for label, arr in (("start", starts), ("goal", goals)):
         bad = np.nonzero((arr < 0) | (arr >= n_nodes))[0]
         if len(bad):
             i = int(bad[0])
-            raise PlanningError(f"agent {i}'s {label} {int(arr[i])} is not a node of the graph")
+            raise InvalidInstance(f"agent {i}'s {label} {int(arr[i])} is not a node of the graph")
     uniq, first, counts = np.unique(starts, return_index=True, return_counts=True)
     if np.any(counts > 1):
         v = int(uniq[counts > 1][0])
         who = np.nonzero(starts == v)[0].tolist()
-        raise PlanningError(f"agents {who[0]} and {who[1]} start on the same node {v}")
+        raise InvalidInstance(f"agents {who[0]} and {who[1]} start on the same node {v}")
     del first
     stats: dict[str, float | int | str] = {"agents": n}
     if n == 0:

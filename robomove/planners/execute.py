@@ -39,9 +39,9 @@ import numpy.typing as npt
 
 from robomove import geometry
 from robomove.errors import PlanningError
-from robomove.graph import IntArray
+from robomove.mapf.graph import IntArray
 from robomove.model import Point
-from robomove.roadmap import Lattice
+from robomove.planners.roadmap import Lattice
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -2,7 +2,7 @@
 
 Each robot runs safe interval path planning (SIPP: A* over (node, safe interval) states, with
 the true single-robot distance to its goal as the heuristic) against the reservations of the
-robots planned before it. The conflict rules are those of robomove.graph (no shared node, no
+robots planned before it. The conflict rules are those of robomove.mapf.graph (no shared node, no
 swap, no right-angle following when the pitch is below twice the robot size): the safe
 intervals rule out shared nodes, and the moves at the ends of an interval are checked for swaps
 and following. A robot may only finish at its goal once no robot planned before it passes there
@@ -10,7 +10,7 @@ any more, and from then on its goal is closed to everyone after it (parking). A 
 waits for its goal to clear gives up a step of optimality each time it has expanded about
 twice its trip's length of states (`_sipp`): on open maps exact A* would flood the whole
 region the robot could reach before that step. The same search, under another policy (a cost
-bound, weighted, ties by the time to go), replans agents in robomove.planners.refine.
+bound, weighted, ties by the time to go), replans agents in robomove.mapf.refine.
 
 The first attempt plans the shortest trips first (`_shortest_first`): the robots before a
 robot then mostly pass its goal before it could arrive anyway, so few robots wait for a goal
@@ -44,8 +44,8 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from robomove.distances import DistanceTimeout, distance_table, path_visits
-from robomove.graph import GridGraph, IntArray, MapfResult
+from robomove.mapf.distances import DistanceTimeout, distance_table, path_visits
+from robomove.mapf.graph import GridGraph, IntArray, MapfResult
 
 __all__ = ["solve_prioritized"]
 
@@ -191,7 +191,7 @@ def _sipp(
       key is max(g + w * h, E) (weighted A*: an arrival at most about w times the best, found
       deep first instead of after the whole plateau of equally short detours round the robots
       parked on the way): prioritized's shortest-first attempts use w = `_WEIGHT`.
-    - ``ties="to_go"`` (refinement, robomove.planners.refine): with r = max(g + h, E) - g the
+    - ``ties="to_go"`` (refinement, robomove.mapf.refine): with r = max(g + h, E) - g the
       least time still to go, f = g + `weight` * r, ties by r (the states that have already
       waited for the goal first, rather than the whole space-time region before E by h); the
       search ends when the goal's last interval comes off the heap. `patience` is not used.
@@ -431,7 +431,7 @@ def solve_prioritized(
     With `repair`, a robot that finds no path takes back the plans of a few robots in its way
     (parked on its shortest path, or about to run over its start), goes first, and replans them.
     `rng` shuffles the order of later retries. `distances`, if given, is
-    ``robomove.distances.distance_table(graph, goals)`` computed already by the caller.
+    ``robomove.mapf.distances.distance_table(graph, goals)`` computed already by the caller.
     `polish` > 0: once solved, up to that many more seconds (within `deadline`, and no more
     search effort than `_POLISH` times the solving attempt's) go to `_polish`, which moves
     robots that waited for their goal to clear ahead of the robot that passed last and keeps

@@ -15,7 +15,7 @@ import time
 import numpy as np
 import numpy.typing as npt
 
-from robomove.graph import GridGraph, IntArray
+from robomove.mapf.graph import GridGraph, IntArray
 
 Int32Array = npt.NDArray[np.int32]
 
