@@ -24,9 +24,9 @@ from robomove import movingai
 from robomove.bench import SPEED_CARD
 from robomove.mapf.distances import distance_table
 from robomove.mapf.graph import fast_plan_violations
-from robomove.planners import lattice
 from robomove.mapf.lacam import sum_of_costs
 from robomove.mapf.prioritized import solve_prioritized
+from robomove.planners import lattice
 
 
 def run_one(

@@ -9,11 +9,11 @@ import pytest
 from hypothesis import given, settings
 from strategies_mapf import Generated, solvable_scenarios
 
-from robomove.planners.execute import compress, execute_plan
 from robomove.mapf.graph import plan_violations
-from robomove.model import Robot, Scenario
 from robomove.mapf.lacam import solve_lacam
 from robomove.mapf.prioritized import solve_prioritized
+from robomove.model import Robot, Scenario
+from robomove.planners.execute import compress, execute_plan
 from robomove.planners.roadmap import Lattice, build_lattice
 from robomove.trajectory import Track, Trajectory
 from robomove.verify import verify

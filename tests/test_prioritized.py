@@ -10,9 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from robomove.mapf import prioritized
 from robomove.mapf.distances import distance_table
 from robomove.mapf.graph import GridGraph, IntArray, MapfResult, plan_violations
-from robomove.mapf import prioritized
 from robomove.mapf.prioritized import (
     _attempt,
     _default_order,

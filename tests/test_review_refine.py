@@ -30,11 +30,11 @@ import numpy.typing as npt
 import pytest
 
 from robomove.dsl import load
-from robomove.mapf.graph import GridGraph, IntArray
-from robomove.planners import get_planner
 from robomove.mapf import refine as refine_module
-from robomove.planners.base import PlanResult, Problem
+from robomove.mapf.graph import GridGraph, IntArray
 from robomove.mapf.refine import RefineResult, RefineStats
+from robomove.planners import get_planner
+from robomove.planners.base import PlanResult, Problem
 from robomove.simulate import simulate
 from robomove.verify import verify
 

@@ -38,14 +38,14 @@ from strategies_mapf import Generated, random_walk_plan, solvable_scenarios
 
 from robomove.dsl import load
 from robomove.mapf.graph import GridGraph, IntArray, plan_violations, step_violations
+from robomove.mapf.lacam import solve_lacam
+from robomove.mapf.prioritized import solve_prioritized
+from robomove.mapf.refine import retime, tighten, unloop
 from robomove.mapimport import movingai_to_scenario
 from robomove.model import Robot, Scenario
 from robomove.movingai import read_map, read_scen
 from robomove.planners import get_planner
 from robomove.planners.base import PlanResult, Problem
-from robomove.mapf.lacam import solve_lacam
-from robomove.mapf.prioritized import solve_prioritized
-from robomove.mapf.refine import retime, tighten, unloop
 from robomove.planners.roadmap import build_lattice
 from robomove.simulate import simulate
 from robomove.verify import verify

@@ -1,11 +1,12 @@
 """The lattice planners: `prioritized`, `lacam` and `hybrid` on the simulator's snapshots.
 
 Each `Problem` is the world at one moment (the start, or an event). The adapter builds the
-lattice for the walls and blocks present then (robomove.planners.roadmap, cached per obstacle set),
-joins every robot's position and goal to a node, runs a discrete solver, and times the plan
-(robomove.planners.execute) from T1 = the latest `ready` of all robots: a robot that finished its move
-earlier waits on its node until then, which is safe because the snapshot configuration is
-conflict-free. Tracks start at (ready, position) as robomove.planners.base requires.
+lattice for the walls and blocks present then (robomove.planners.roadmap, cached per obstacle
+set), joins every robot's position and goal to a node, runs a discrete solver (robomove.mapf),
+and times the plan (robomove.planners.execute) from T1 = the latest `ready` of all robots: a
+robot that finished its move earlier waits on its node until then, which is safe because the
+snapshot configuration is conflict-free. Tracks start at (ready, position) as
+robomove.planners.base requires.
 
 `hybrid` runs the fast decoupled solver first and falls back to the complete LaCAM search for
 all robots when some robot could not be planned; ``stats["path"]`` says which answered. It then
@@ -22,12 +23,12 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from robomove.mapf.distances import DistanceTimeout, distance_table, lower_bound, path_visits
 from robomove.errors import PlanningError
-from robomove.planners.execute import execute_plan
+from robomove.mapf.distances import DistanceTimeout, distance_table, lower_bound, path_visits
 from robomove.mapf.graph import GridGraph, IntArray, MapfResult
-from robomove.planners.base import PlanResult, Problem, Status
 from robomove.mapf.prioritized import solve_prioritized
+from robomove.planners.base import PlanResult, Problem, Status
+from robomove.planners.execute import execute_plan
 from robomove.planners.roadmap import build_lattice
 
 __all__ = ["HybridPlanner", "LacamPlanner", "PrioritizedPlanner", "solve_on_lattice"]
