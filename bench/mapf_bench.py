@@ -1,21 +1,23 @@
-"""Benchmark of `solve_lacam` on the MovingAI instances of issue 5 (scenario 1, first N agents).
+"""Benchmark of the discrete solvers on the MovingAI reference instances (scenario 1, first N
+agents).
 
-Prints, per instance (robomove.bench.SPEED_CARD): success, planning seconds (distance tables
-included), sum of costs, the lower bound (sum of single-agent shortest paths), their ratio,
-makespan, and the ratio of the C++ LaCAM3 first solution for reference. Every plan is checked
-with `robomove.mapf.graph.fast_plan_violations` before it is counted as solved.
+Prints, per instance (robomove.bench.SPEED_CARD): success, planning wall and CPU seconds
+(distance tables included), sum of costs, the lower bound (sum of single-agent shortest paths),
+their ratio, makespan, and the ratio of the C++ LaCAM3 first solution for reference; the load
+average before and after. Every plan is checked with
+`robomove.mapf.conflict.fast_plan_violations` before it is counted as solved.
 
     .venv/bin/python bench/mapf_bench.py                      # all instances, 20 s each
     .venv/bin/python bench/mapf_bench.py --only random den520d --time-limit 30
     .venv/bin/python bench/mapf_bench.py --anytime 5          # also LaCAM* refinement for 5 s
     .venv/bin/python bench/mapf_bench.py --standard-rules     # right-angle following allowed
-    .venv/bin/python bench/mapf_bench.py --scatter-margin 0   # the simplified scatter of before
+    .venv/bin/python bench/mapf_bench.py --solver prioritized # the decoupled solver instead
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import os
 import sys
 import time
 from pathlib import Path
@@ -25,40 +27,44 @@ from benchdata import ENVIRONMENT, SHIPPED, movingai_dir
 
 from robomove import movingai
 from robomove.bench import SPEED_CARD
-from robomove.mapf.graph import fast_plan_violations
-from robomove.mapf.lacam import LacamOptions, solve_lacam, sum_of_costs
+
+try:
+    from robomove.mapf.conflict import fast_plan_violations
+    from robomove.mapf.lacam import solve_lacam, sum_of_costs
+    from robomove.mapf.prioritized import solve_prioritized
+except ImportError:  # the layout before robomove.mapf, for before/after comparisons
+    from robomove.graph import fast_plan_violations  # type: ignore[no-redef]
+    from robomove.planners.lacam import solve_lacam, sum_of_costs  # type: ignore[no-redef]
+    from robomove.planners.prioritized import solve_prioritized  # type: ignore[no-redef]
 
 
 def run_one(
     bench_dir: Path,
     map_name: str,
     agents: int,
-    time_limit: float,
-    seed: int,
-    anytime: float,
-    options: LacamOptions,
-    standard_rules: bool = False,
+    args: argparse.Namespace,
 ) -> dict[str, object]:
     """Solve one instance; the returned row holds the figures of the table."""
     graph, starts, goals = movingai.benchmark_instance(
-        bench_dir, map_name, agents, standard_rules=standard_rules
+        bench_dir, map_name, agents, standard_rules=args.standard_rules
     )
     t0 = time.monotonic()
-    result = solve_lacam(
+    c0 = time.process_time()
+    solve = solve_lacam if args.solver == "lacam" else solve_prioritized
+    result = solve(
         graph,
         starts,
         goals,
-        deadline=t0 + time_limit,
-        rng=np.random.default_rng(seed),
-        options=options,
+        deadline=t0 + args.time_limit,
+        rng=np.random.default_rng(args.seed),
     )
-    seconds = time.monotonic() - t0
     row: dict[str, object] = {
         "map": map_name,
         "agents": agents,
         "status": result.status,
-        "seconds": seconds,
-        "lb": result.stats.get("lower_bound", -1),
+        "seconds": time.monotonic() - t0,
+        "cpu": time.process_time() - c0,
+        "lb": result.stats.get("lower_bound", movingai_lower_bound(graph, starts, goals)),
     }
     if result.paths is not None:
         violations = fast_plan_violations(graph, result.paths)
@@ -66,20 +72,33 @@ def run_one(
             row["status"] = f"INVALID ({len(violations)} violations)"
         row["soc"] = sum_of_costs(result.paths, goals)
         row["makespan"] = len(result.paths) - 1
-        if anytime > 0:
+        if args.anytime > 0 and args.solver == "lacam":
             t1 = time.monotonic()
             refined = solve_lacam(
                 graph,
                 starts,
                 goals,
-                deadline=t1 + anytime,
-                rng=np.random.default_rng(seed),
+                deadline=t1 + args.anytime,
+                rng=np.random.default_rng(args.seed),
                 anytime=True,
-                options=options,
             )
             if refined.paths is not None and not fast_plan_violations(graph, refined.paths):
                 row["refined_soc"] = sum_of_costs(refined.paths, goals)
     return row
+
+
+def movingai_lower_bound(graph: object, starts: np.ndarray, goals: np.ndarray) -> int:
+    """The lower bound for solvers whose stats do not carry it."""
+    try:
+        from robomove.mapf.distances import lower_bound
+    except ImportError:
+        from robomove.distances import lower_bound  # type: ignore[no-redef]
+    return int(lower_bound(graph, starts, goals))  # type: ignore[arg-type]
+
+
+def _load() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.2f} {five:.2f} {fifteen:.2f}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -99,48 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--anytime", type=float, default=0.0, help="also refine with LaCAM* for this many s"
     )
-    parser.add_argument("--no-swap", action="store_true", help="LaCAM3's swap emulation off")
-    parser.add_argument("--no-scatter", action="store_true", help="scatter paths off")
     parser.add_argument(
-        "--scatter-margin",
-        type=int,
-        default=None,
-        help="how much longer than the shortest a scatter path may be (0: the simplified "
-        "scatter; default: LacamOptions' for the rules in use)",
-    )
-    parser.add_argument(
-        "--scatter-rounds",
-        type=int,
-        default=None,
-        help="at most this many rounds of LaCAM3's scatter (default: LacamOptions' for the "
-        "rules in use)",
-    )
-    parser.add_argument(
-        "--scatter-ties",
-        action="store_true",
-        help="scatter paths only break ties among equally near candidates (not first of all)",
-    )
-    parser.add_argument(
-        "--scatter-crowded",
-        type=float,
-        default=LacamOptions.scatter_crowded_strict,
-        help="strict rule: above this many scatter meetings per agent, the simplified scatter",
-    )
-    parser.add_argument("--pibt-runs", type=int, default=1, help="PIBT runs per expansion")
-    parser.add_argument(
-        "--restart-rate",
-        type=float,
-        default=LacamOptions.restart_rate,
-        help="chance that a known configuration sends the search back to the start",
-    )
-    parser.add_argument(
-        "--no-free-first", action="store_true", help="free nodes first among equals off"
-    )
-    parser.add_argument(
-        "--no-hold-freed", action="store_true", help="nodes left sideways for a pusher not kept"
-    )
-    parser.add_argument(
-        "--no-pending-pulls", action="store_true", help="swap pulls spread over two steps off"
+        "--solver", choices=("lacam", "prioritized"), default="lacam", help="which solver"
     )
     parser.add_argument(
         "--standard-rules",
@@ -148,31 +127,13 @@ def main(argv: list[str] | None = None) -> int:
         help="let robots follow at right angles (the usual MAPF rules, as the C++ solver)",
     )
     args = parser.parse_args(argv)
-    options = LacamOptions(
-        swap=not args.no_swap,
-        scatter=not args.no_scatter,
-        pibt_runs=args.pibt_runs,
-        restart_rate=args.restart_rate,
-        free_first=not args.no_free_first,
-        hold_freed=not args.no_hold_freed,
-        pending_pulls=not args.no_pending_pulls,
-        scatter_first=not args.scatter_ties,
-        scatter_crowded_strict=args.scatter_crowded,
-    )
-    if args.scatter_rounds is not None:
-        options = dataclasses.replace(
-            options, scatter_rounds=args.scatter_rounds, scatter_rounds_strict=args.scatter_rounds
-        )
-    if args.scatter_margin is not None:
-        options = dataclasses.replace(
-            options, scatter_margin=args.scatter_margin, scatter_margin_strict=args.scatter_margin
-        )
     header = (
-        f"{'map':<24}{'agents':>7}  {'status':<10}{'seconds':>9}{'SoC':>9}{'LB':>9}"
+        f"{'map':<24}{'agents':>7}  {'status':<11}{'seconds':>9}{'CPU s':>8}{'SoC':>9}{'LB':>9}"
         f"{'SoC/LB':>8}{'LaCAM3':>8}{'makespan':>9}"
     )
     if args.anytime > 0:
         header += f"{'refined':>9}"
+    print(f"{args.solver}, {_load()}")
     print(header)
     print("-" * len(header))
     for map_name, agents, ref in SPEED_CARD:
@@ -180,16 +141,7 @@ def main(argv: list[str] | None = None) -> int:
             continue
         if args.max_agents is not None and agents > args.max_agents:
             continue
-        row = run_one(
-            args.data,
-            map_name,
-            agents,
-            args.time_limit,
-            args.seed,
-            args.anytime,
-            options,
-            args.standard_rules,
-        )
+        row = run_one(args.data, map_name, agents, args)
         soc = row.get("soc")
         lb = row["lb"]
         ratio = (
@@ -198,13 +150,15 @@ def main(argv: list[str] | None = None) -> int:
             else "-"
         )
         line = (
-            f"{map_name:<24}{agents:>7}  {row['status']!s:<10}{row['seconds']:>9.2f}"
+            f"{map_name:<24}{agents:>7}  {row['status']!s:<11}{row['seconds']:>9.2f}"
+            f"{row['cpu']:>8.2f}"
             f"{soc if soc is not None else '-':>9}{lb!s:>9}{ratio:>8}{ref:>8.2f}"
             f"{row.get('makespan', '-')!s:>9}"
         )
         if args.anytime > 0:
             line += f"{row.get('refined_soc', '-')!s:>9}"
         print(line, flush=True)
+    print(_load())
     return 0
 
 

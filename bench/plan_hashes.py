@@ -5,8 +5,8 @@ of every robot's track for the bundled scenarios), the instance and the planner.
 that could depend on the machine is a count or a deadline no run reaches, so the output is the
 same on every machine and under any load:
 
-- the nine MovingAI reference instances (scenario 1; strict rules, and standard rules with
-  right-angle following): `solve_prioritized` (its default attempts), `solve_lacam` (the first
+- the nine MovingAI reference instances (scenario 1) under the strict rules, and the five
+  32 x 32 ones under the standard rules (right-angle following): `solve_prioritized` (its default attempts), `solve_lacam` (the first
   plan), the hybrid chain (prioritized that gives up when stuck, LaCAM when it fails) and that
   plan refined by `refine_plan` for a fixed number of iterations;
 - the bundled scenarios/ through `simulate` with the lattice planners prioritized, lacam and
@@ -63,6 +63,8 @@ INSTANCES: tuple[tuple[str, int], ...] = (
     ("den520d", 500),
     ("den520d", 1000),
 )
+# the instances also planned under the standard rules (their branches of the conflict rule)
+STANDARD = INSTANCES[:5]
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 # far beyond any run: the planners' own counts and rules end them, never the clock
 NEVER = 1e6
@@ -131,7 +133,7 @@ def movingai_lines(only: list[str], rules: list[bool]) -> list[str]:
     )
     for standard in rules:
         rule = "standard" if standard else "strict"
-        for name, agents in INSTANCES:
+        for name, agents in STANDARD if standard else INSTANCES:
             if only and not any(o in name for o in only):
                 continue
             graph, starts, goals = movingai.benchmark_instance(

@@ -3,7 +3,7 @@
 Prints, per instance (robomove.bench.SPEED_CARD, scenario 1, first N agents): status, seconds
 (distance tables excluded, as hybrid computes them before), sum of costs, the lower bound,
 their ratio, the attempts, and (with --polish) the same before polishing. Every solved
-plan is checked with `robomove.mapf.graph.fast_plan_violations`.
+plan is checked with `robomove.mapf.conflict.fast_plan_violations`.
 
     .venv/bin/python bench/pp_bench.py                         # all instances, strict rules
     .venv/bin/python bench/pp_bench.py --only den520d --standard-rules
@@ -22,8 +22,8 @@ from benchdata import ENVIRONMENT, SHIPPED, movingai_dir
 
 from robomove import movingai
 from robomove.bench import SPEED_CARD
+from robomove.mapf.conflict import fast_plan_violations
 from robomove.mapf.distances import distance_table
-from robomove.mapf.graph import fast_plan_violations
 from robomove.mapf.lacam import sum_of_costs
 from robomove.mapf.prioritized import solve_prioritized
 from robomove.planners import lattice

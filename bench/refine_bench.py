@@ -34,8 +34,9 @@ from robomove import movingai
 from robomove.bench import SPEED_CARD
 from robomove.mapf import prioritized as prioritized_module
 from robomove.mapf import refine as refine_module
+from robomove.mapf.conflict import fast_plan_violations
 from robomove.mapf.distances import distance_table
-from robomove.mapf.graph import GridGraph, fast_plan_violations
+from robomove.mapf.graph import GridGraph
 from robomove.mapf.lacam import solve_lacam, sum_of_costs
 from robomove.mapf.prioritized import solve_prioritized
 from robomove.mapf.refine import refine_plan

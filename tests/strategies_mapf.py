@@ -21,7 +21,8 @@ import numpy as np
 from hypothesis import strategies as st
 
 from robomove import geometry
-from robomove.mapf.graph import GridGraph, step_violations
+from robomove.mapf.conflict import step_violations
+from robomove.mapf.graph import GridGraph
 from robomove.model import (
     AddBlock,
     AddRobot,

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from strategies_mapf import Generated, solvable_scenarios
 
-from robomove.mapf.graph import plan_violations
+from robomove.mapf.conflict import plan_violations
 from robomove.mapf.lacam import solve_lacam
 from robomove.mapf.prioritized import solve_prioritized
 from robomove.model import Robot, Scenario

@@ -7,17 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from robomove.mapf.graph import (
-    E,
-    GridGraph,
-    N,
-    S,
-    W,
-    fast_plan_violations,
-    move_direction,
-    plan_violations,
-    step_violations,
-)
+from robomove.mapf.conflict import fast_plan_violations, plan_violations, step_violations
+from robomove.mapf.graph import E, GridGraph, N, S, W, move_direction
 
 
 def line_graph(length: int) -> GridGraph:

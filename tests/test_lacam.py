@@ -15,9 +15,12 @@ from shipped_data import MOVINGAI
 from strategies_mapf import small_grid_graphs
 
 from robomove import movingai
+from robomove.mapf.conflict import fast_plan_violations, plan_violations, step_violations
 from robomove.mapf.errors import InvalidInstance
-from robomove.mapf.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
-from robomove.mapf.lacam import LacamOptions, _Search, solve_lacam, sum_of_costs
+from robomove.mapf.graph import GridGraph
+from robomove.mapf.instance import Instance
+from robomove.mapf.lacam import LacamSettings, _Search, solve_lacam, sum_of_costs
+from robomove.mapf.scatter import Scatter, ScatterSettings, build_scatter
 
 
 def solve(
@@ -26,7 +29,7 @@ def solve(
     goals: list[int],
     seconds: float = 10.0,
     seed: int = 0,
-    options: LacamOptions | None = None,
+    settings: LacamSettings | None = None,
 ) -> tuple[str, np.ndarray | None, str]:
     r = solve_lacam(
         g,
@@ -34,7 +37,7 @@ def solve(
         np.array(goals, dtype=np.int64),
         deadline=time.monotonic() + seconds,
         rng=np.random.default_rng(seed),
-        options=options,
+        settings=settings,
     )
     return r.status, r.paths, r.message
 
@@ -309,23 +312,15 @@ def test_constraint_pruning_matches_the_rules(
 ) -> None:
     """The search drops a constraint exactly when the agents it fixes already break a rule
     among themselves (so no step completing it can be valid)."""
-    from robomove.mapf.lacam import _Search
-
     g, q, moves = case
     qa = np.array(q, dtype=np.int64)
-    search = _Search(
-        g,
-        qa,
-        qa,
-        np.zeros((len(q), g.num_nodes), dtype=np.int32),
-        np.random.default_rng(0),
-        LacamOptions(),
-    )
+    inst = Instance(g, qa, qa, np.zeros((len(q), g.num_nodes), dtype=np.int32))
+    search = _Search(inst, np.random.default_rng(0), LacamSettings())
     key = qa.astype(np.int32).tobytes()
     who: tuple[int, ...] = ()
     where: tuple[int, ...] = ()
     for a, v in moves:
-        ok = search._compatible(key, who, where, q[a], v)
+        ok = search.compatible(key, who, where, q[a], v)
         who, where = (*who, a), (*where, v)
         sub = list(who)
         expected = step_violations(g, qa[sub], np.array(where, dtype=np.int64)) == []
@@ -380,74 +375,62 @@ def test_precomputed_distances_are_used() -> None:
     assert_valid(g, a.paths, starts.tolist(), goals.tolist())
 
 
-options = st.builds(
-    LacamOptions,
-    swap=st.booleans(),
-    scatter=st.booleans(),
-    scatter_goal_weight=st.integers(0, 10),
-    free_first=st.booleans(),
-    hold_freed=st.booleans(),
-    pending_pulls=st.booleans(),
-    pibt_runs=st.integers(1, 3),
+settings_drawn = st.builds(
+    LacamSettings,
+    scatter=st.builds(
+        ScatterSettings,
+        margin=st.integers(0, 4),
+        rounds=st.integers(1, 3),
+        rounds_strict=st.integers(1, 3),
+        enough=st.sampled_from([0.0, 0.5, 100.0]),
+        crowded_strict=st.sampled_from([0.0, 0.5, 100.0]),
+        goal_weight=st.integers(0, 10),
+    ),
     restart_rate=st.sampled_from([0.0, 0.001, 0.5, 1.0]),
-    scatter_margin=st.integers(0, 4),
-    scatter_margin_strict=st.integers(0, 4),
-    scatter_rounds=st.integers(1, 3),
-    scatter_rounds_strict=st.integers(1, 3),
-    scatter_enough=st.sampled_from([0.0, 0.5, 100.0]),
-    scatter_first=st.booleans(),
-    scatter_crowded_strict=st.sampled_from([0.0, 0.5, 100.0]),
 )
 
 
 @settings(max_examples=60)
-@given(tiny(), options)
-def test_every_option_set_is_complete(
-    case: tuple[GridGraph, list[int], list[int]], opts: LacamOptions
+@given(tiny(), settings_drawn)
+def test_every_setting_is_complete(
+    case: tuple[GridGraph, list[int], list[int]], opts: LacamSettings
 ) -> None:
-    """The generator's switches change the plans, never the verdict."""
+    """The scatter's and the restarts' settings change the plans, never the verdict."""
     g, starts, goals = case
-    status, paths, _ = solve(g, starts, goals, seed=0, options=opts)
+    status, paths, _ = solve(g, starts, goals, seed=0, settings=opts)
     assert status == ("solved" if brute_force_feasible(g, starts, goals) else "infeasible")
     if paths is not None:
         assert_valid(g, paths, starts, goals)
 
 
 @settings(max_examples=30)
-@given(solvable(), options)
-def test_every_option_set_solves(
-    case: tuple[GridGraph, list[int], list[int]], opts: LacamOptions
+@given(solvable(), settings_drawn)
+def test_every_setting_solves(
+    case: tuple[GridGraph, list[int], list[int]], opts: LacamSettings
 ) -> None:
     g, starts, goals = case
-    status, paths, _ = solve(g, starts, goals, seed=1, options=opts)
+    status, paths, _ = solve(g, starts, goals, seed=1, settings=opts)
     assert status == "solved"
     assert paths is not None
     assert_valid(g, paths, starts, goals)
 
 
-def _scatter(
-    g: GridGraph, starts: list[int], goals: list[int], margin: int, rounds: int = 2, seed: int = 0
-) -> _Search:
-    """A search whose LaCAM3 scatter paths are built (margin > 0)."""
+def _instance(g: GridGraph, starts: list[int], goals: list[int]) -> Instance:
     from robomove.mapf.distances import distance_table
 
-    opts = LacamOptions(
-        scatter_margin=margin,
-        scatter_margin_strict=margin,
-        scatter_rounds=rounds,
-        scatter_rounds_strict=rounds,
+    goal_arr = np.array(goals, dtype=np.int64)
+    return Instance(g, np.array(starts, dtype=np.int64), goal_arr, distance_table(g, goal_arr))
+
+
+def _scatter(
+    g: GridGraph, starts: list[int], goals: list[int], margin: int, rounds: int = 2, seed: int = 0
+) -> Scatter:
+    """LaCAM3's scatter paths with detours (margin > 0), never replaced by shortest ones."""
+    settings = ScatterSettings(
+        margin=margin, rounds=rounds, rounds_strict=rounds, crowded_strict=float("inf")
     )
-    table = distance_table(g, np.array(goals, dtype=np.int64))
-    search = _Search(
-        g,
-        np.array(starts, dtype=np.int64),
-        np.array(goals, dtype=np.int64),
-        table,
-        np.random.default_rng(seed),
-        opts,
-    )
-    search.build_scatter_detours(time.monotonic() + 30)
-    return search
+    inst = _instance(g, starts, goals)
+    return build_scatter(inst, np.random.default_rng(seed), time.monotonic() + 30, settings)
 
 
 @settings(max_examples=60)
@@ -457,21 +440,21 @@ def test_scatter_paths_are_simple_walks_within_the_margin(
 ) -> None:
     g, starts, goals = case
     search = _scatter(g, starts, goals, margin, rounds, seed)
-    assert 1 <= search.scatter_rounds <= rounds
+    dist = _instance(g, starts, goals).dist
+    assert 1 <= search.rounds <= rounds
     # the paths kept are those of the round with the fewest meetings
-    assert search.scatter_meetings == min(search.scatter_history)
-    assert 0 <= search.scatter_retried <= len(starts) * (search.scatter_rounds - 1)
-    for i, path in enumerate(search.scatter_paths):
+    assert search.meetings == min(search.history)
+    assert 0 <= search.retried <= len(starts) * (search.rounds - 1)
+    for i, path in enumerate(search.paths):
         assert path[0] == starts[i] and path[-1] == goals[i]
         assert len(set(path)) == len(path)  # no node twice
         for u, v in itertools.pairwise(path):
             assert v in g.neighbors[u].tolist()
-        assert len(path) - 1 <= int(search.dist[i, starts[i]]) + margin
+        assert len(path) - 1 <= int(dist[i, starts[i]]) + margin
     # PIBT's table: agent i at node u goes to the path's next node
     n_nodes = g.num_nodes
-    assert search.scatter_keys is not None and search.scatter_dirs is not None
-    table = dict(zip(search.scatter_keys.tolist(), search.scatter_dirs.tolist(), strict=True))
-    for i, path in enumerate(search.scatter_paths):
+    table = dict(zip(search.keys.tolist(), search.dirs.tolist(), strict=True))
+    for i, path in enumerate(search.paths):
         for u, v in itertools.pairwise(path):
             assert g.neighbors[u][table[i * n_nodes + u]] == v
 
@@ -483,11 +466,11 @@ def test_scatter_detours_around_a_head_on_meeting(right_angle_follow: bool) -> N
     g = GridGraph.from_free(np.ones((3, 5), dtype=bool), right_angle_follow=right_angle_follow)
     left, right = int(g.index[1, 0]), int(g.index[1, 4])
     search = _scatter(g, [left, right], [right, left], margin=2)
-    assert search.scatter_meetings == 0
-    lengths = sorted(len(p) - 1 for p in search.scatter_paths)
+    assert search.meetings == 0
+    lengths = sorted(len(p) - 1 for p in search.paths)
     assert lengths[0] >= 4 and lengths[1] == 6
     straight = _scatter(g, [left, right], [right, left], margin=1)
-    assert straight.scatter_meetings > 0  # no detour fits in one step more
+    assert straight.meetings > 0  # no detour fits in one step more
 
 
 def test_scatter_cut_short_by_its_deadline_still_solves() -> None:
@@ -495,44 +478,36 @@ def test_scatter_cut_short_by_its_deadline_still_solves() -> None:
     distance alone); the search still solves the instance."""
     g = GridGraph.from_free(np.ones((4, 6), dtype=bool))
     starts, goals = [0, 1, 2, 3], [23, 22, 21, 20]
-    from robomove.mapf.distances import distance_table
-
-    search = _Search(
-        g,
-        np.array(starts, dtype=np.int64),
-        np.array(goals, dtype=np.int64),
-        distance_table(g, np.array(goals, dtype=np.int64)),
-        np.random.default_rng(0),
-        LacamOptions(),
-    )
-    search.build_scatter_detours(time.monotonic() - 1)
-    assert search.scatter_paths == [[], [], [], []]
-    assert search.scatter_keys is not None and len(search.scatter_keys) == 0
-    goal, status, _ = search.run(time.monotonic() + 10, False, time.monotonic())
-    assert status == "solved" and goal is not None
-    assert search.first_paths is not None
-    assert_valid(g, search.first_paths, starts, goals)
+    inst = _instance(g, starts, goals)
+    rng = np.random.default_rng(0)
+    scatter = build_scatter(inst, rng, time.monotonic() - 1, ScatterSettings())
+    assert scatter.paths == [[], [], [], []]
+    assert len(scatter.keys) == 0
+    search = _Search(inst, rng, LacamSettings())
+    search.pibt.scatter = scatter
+    out = search.run(time.monotonic() + 10, False, time.monotonic())
+    assert out.status == "solved" and out.goal is not None
+    assert out.first_paths is not None
+    assert_valid(g, out.first_paths, starts, goals)
 
 
 @pytest.mark.parametrize("right_angle_follow", [False, True])
 def test_crowded_scatter_falls_back_to_shortest_paths(right_angle_follow: bool) -> None:
     """Without right-angle following, a scatter that leaves more meetings per agent than
-    scatter_crowded_strict is replaced by the simplified one (shortest paths as tie-breaks);
+    crowded_strict is replaced by the simplified one (shortest paths as tie-breaks);
     under the standard rules it is kept. Both plans pass the checker."""
     g = GridGraph.from_free(np.ones((3, 5), dtype=bool), right_angle_follow=right_angle_follow)
     left, right = int(g.index[1, 0]), int(g.index[1, 4])
     starts, goals = [left, right], [right, left]
     for crowded, expect in ((0.0, not right_angle_follow), (100.0, False)):
-        opts = LacamOptions(
-            scatter_margin=1, scatter_margin_strict=1, scatter_crowded_strict=crowded
-        )
+        opts = LacamSettings(scatter=ScatterSettings(margin=1, crowded_strict=crowded))
         r = solve_lacam(
             g,
             np.array(starts, dtype=np.int64),
             np.array(goals, dtype=np.int64),
             deadline=time.monotonic() + 10,
             rng=np.random.default_rng(0),
-            options=opts,
+            settings=opts,
         )
         assert int(r.stats["scatter_meetings"]) > 0  # a margin of 1 cannot avoid the meeting
         assert ("scatter_crowded" in r.stats) == expect

@@ -11,8 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from robomove.mapf import prioritized
+from robomove.mapf.conflict import plan_violations
 from robomove.mapf.distances import distance_table
-from robomove.mapf.graph import GridGraph, IntArray, MapfResult, plan_violations
+from robomove.mapf.graph import GridGraph, IntArray, MapfResult
 from robomove.mapf.prioritized import (
     _attempt,
     _default_order,

@@ -16,9 +16,10 @@ from shipped_data import MOVINGAI
 from strategies_mapf import small_grid_graphs
 
 from robomove import movingai
+from robomove.mapf.conflict import fast_plan_violations, plan_violations, step_violations
 from robomove.mapf.distances import distance_table
 from robomove.mapf.errors import InvalidInstance
-from robomove.mapf.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
+from robomove.mapf.graph import GridGraph
 from robomove.mapf.lacam import sum_of_costs
 from robomove.mapf.prioritized import _sipp, _World, solve_prioritized
 from robomove.mapf.refine import (

@@ -37,7 +37,8 @@ from shipped_data import MOVINGAI
 from strategies_mapf import Generated, random_walk_plan, solvable_scenarios
 
 from robomove.dsl import load
-from robomove.mapf.graph import GridGraph, IntArray, plan_violations, step_violations
+from robomove.mapf.conflict import plan_violations, step_violations
+from robomove.mapf.graph import GridGraph, IntArray
 from robomove.mapf.lacam import solve_lacam
 from robomove.mapf.prioritized import solve_prioritized
 from robomove.mapf.refine import retime, tighten, unloop

@@ -1,15 +1,10 @@
-"""The discrete world of the lattice planners: a 4-connected grid graph and its conflict rules.
+"""The discrete world: a 4-connected grid graph, plans on it and a solver's result.
 
 Nodes are lattice positions where a robot's square fits; ``neighbors[v, d]`` is the node one
 pitch away in direction ``d`` (E, W, S, N; screen coordinates, S is +y) when that move is clear,
-else -1. Plans are arrays of node ids, one row per time step (row 0 the starts).
-
-Conflict rules for robots that all step at once (derived in docs/planners.md): with pitch p and
-robot side s (p >= s), two robots only interact through shared nodes, and a step is valid when
-- no two robots end at one node (vertex conflict);
-- no two robots swap nodes (edge conflict);
-- a robot entering a node that another robot is leaving moves in the same direction as it,
-  unless p >= 2 s (at right angles the squares overlap halfway through the step when p < 2 s).
+else -1. A move is encoded by its direction, a wait by STAY. Plans are arrays of node ids, one
+row per time step (row 0 the starts). The rule between two robots' moves is
+robomove.mapf.conflict's; the graph carries which variant holds (`right_angle_follow`).
 """
 
 from __future__ import annotations
@@ -24,6 +19,7 @@ IntArray = npt.NDArray[np.int64]
 BoolArray = npt.NDArray[np.bool_]
 
 E, W, S, N = 0, 1, 2, 3
+STAY = 4  # the direction code of a wait
 DIRECTIONS: tuple[tuple[int, int], ...] = ((1, 0), (-1, 0), (0, 1), (0, -1))  # (dcol, drow)
 MapfStatus = Literal["solved", "infeasible", "timeout", "incomplete"]
 
@@ -34,7 +30,8 @@ class GridGraph:
 
     `index[r, c]` is the node id of cell (c, r) or -1; `cells[v]` is (col, row) of node v;
     `neighbors[v, d]` as in the module docstring. `right_angle_follow` says whether a robot
-    may enter a node that another robot leaves at a right angle in the same step.
+    may enter a node that another robot leaves at a right angle in the same step (the rule of
+    robomove.mapf.conflict).
     """
 
     index: IntArray
@@ -91,47 +88,6 @@ def move_direction(graph: GridGraph, u: int, v: int) -> int:
     return int(hits[0]) if len(hits) else -1
 
 
-def step_violations(graph: GridGraph, prev: IntArray, nxt: IntArray) -> list[str]:
-    """Every broken rule of one synchronous step ``prev -> nxt`` (empty when valid)."""
-    prev = np.asarray(prev)
-    nxt = np.asarray(nxt)
-    out: list[str] = []
-    n = len(prev)
-    for i in range(n):
-        u, v = int(prev[i]), int(nxt[i])
-        if u != v and move_direction(graph, u, v) < 0:
-            out.append(f"agent {i}: {u} -> {v} is not a move of the graph")
-    uniq, counts = np.unique(nxt, return_counts=True)
-    for v in uniq[counts > 1]:
-        out.append(f"vertex conflict at node {int(v)}: agents {np.nonzero(nxt == v)[0].tolist()}")
-    where_prev = {int(u): i for i, u in enumerate(prev)}
-    for i in range(n):
-        u, v = int(prev[i]), int(nxt[i])
-        if u == v:
-            continue
-        j = where_prev.get(v)
-        if j is None or j == i:
-            continue
-        if int(nxt[j]) == v:
-            continue  # j stays: already a vertex conflict
-        if int(nxt[j]) == u:
-            out.append(f"swap between agents {i} and {j}")
-            continue
-        if not graph.right_angle_follow and move_direction(graph, u, v) != move_direction(
-            graph, v, int(nxt[j])
-        ):
-            out.append(f"agent {i} follows agent {j} at a right angle into node {v}")
-    return out
-
-
-def plan_violations(graph: GridGraph, paths: IntArray) -> list[str]:
-    """Every broken rule of a whole plan (T+1, n): each step checked with `step_violations`."""
-    out: list[str] = []
-    for t in range(len(paths) - 1):
-        out.extend(f"step {t}: {m}" for m in step_violations(graph, paths[t], paths[t + 1]))
-    return out
-
-
 @dataclass
 class MapfResult:
     """The outcome of a discrete solver. `paths` is (T+1, n) node ids, row 0 the starts and,
@@ -143,58 +99,6 @@ class MapfResult:
     failed: tuple[int, ...] = ()
     message: str = ""
     stats: dict[str, float | int | str] = field(default_factory=dict)
-
-
-def fast_plan_violations(graph: GridGraph, paths: IntArray) -> list[str]:
-    """The same list as `plan_violations`, found with numpy one step at a time.
-
-    Each step is screened with array operations (moves of the graph, vertex conflicts, swaps
-    and right-angle following); only the steps that fail the screen are explained by
-    `step_violations`, so the messages are exactly those of `plan_violations`. Use it for big
-    plans (a thousand agents over hundreds of steps).
-    """
-    paths = np.asarray(paths, dtype=np.int64)
-    if paths.ndim != 2:
-        return [f"a plan is a (T+1, n) array, got shape {paths.shape}"]
-    steps, n = paths.shape
-    if steps < 2 or n == 0:
-        return []
-    nbr = graph.neighbors
-    n_nodes = graph.num_nodes
-    if np.any((paths < 0) | (paths >= n_nodes)):
-        bad = np.argwhere((paths < 0) | (paths >= n_nodes))[0]
-        return [
-            f"step {int(bad[0])}: agent {int(bad[1])} is at {int(paths[tuple(bad)])}, "
-            "not a node of the graph"
-        ]
-    occ = np.full(n_nodes, -1, dtype=np.int64)
-    agents = np.arange(n)
-    out: list[str] = []
-    for t in range(steps - 1):
-        prev, nxt = paths[t], paths[t + 1]
-        moved = prev != nxt
-        match = nbr[prev] == nxt[:, None]
-        direction = np.where(moved, np.argmax(match, axis=1), -1)
-        bad = bool(np.any(moved & ~match.any(axis=1)))
-        if not bad:
-            bad = len(np.unique(nxt)) != n
-        if not bad:
-            occ[prev] = agents
-            j = occ[nxt]
-            occ[prev] = -1
-            follow = moved & (j >= 0) & (j != agents)
-            if np.any(follow):
-                jj = j[follow]
-                dj = direction[jj]
-                di = direction[follow]
-                swap = nxt[jj] == prev[follow]
-                if graph.right_angle_follow:
-                    bad = bool(np.any(swap | (dj < 0)))
-                else:
-                    bad = bool(np.any(swap | (dj != di)))
-        if bad:
-            out.extend(f"step {t}: {m}" for m in step_violations(graph, prev, nxt))
-    return out
 
 
 def arrivals(paths: IntArray, goals: IntArray) -> IntArray:

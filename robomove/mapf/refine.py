@@ -88,9 +88,10 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
+from robomove.mapf.conflict import fast_plan_violations
 from robomove.mapf.distances import DistanceTimeout, distance_table
 from robomove.mapf.errors import InvalidInstance
-from robomove.mapf.graph import GridGraph, IntArray, arrivals, fast_plan_violations
+from robomove.mapf.graph import GridGraph, IntArray, arrivals
 from robomove.mapf.prioritized import _INF, _sipp, _Timeout, _World
 
 __all__ = [
@@ -714,7 +715,7 @@ def refine_plan(
     `deadline` (a time.monotonic() value) or the stopping rule of the module docstring.
 
     `distances`, if given, is ``robomove.mapf.distances.distance_table(graph, goals)``. With
-    `check`, the input and the result are verified with robomove.mapf.graph.fast_plan_violations
+    `check`, the input and the result are verified with robomove.mapf.conflict.fast_plan_violations
     (about 40 ms for 1000 agents over 400 steps); should the result fail, the input is
     returned instead (a safety net: it never has in the tests). Raises InvalidInstance when the
     input is not a valid plan of the graph ending at `goals`.
