@@ -6,9 +6,10 @@ that could depend on the machine is a count or a deadline no run reaches, so the
 same on every machine and under any load:
 
 - the nine MovingAI reference instances (scenario 1) under the strict rules, and the five
-  32 x 32 ones under the standard rules (right-angle following): `solve_prioritized` (its default attempts), `solve_lacam` (the first
-  plan), the hybrid chain (prioritized that gives up when stuck, LaCAM when it fails) and that
-  plan refined by `refine_plan` for a fixed number of iterations;
+  32 x 32 ones under the standard rules (right-angle following): `solve_prioritized` (two
+  attempts, then the partial plan), `solve_lacam` (the first plan), the hybrid chain
+  (prioritized that gives up when stuck, LaCAM when it fails) and that plan refined by
+  `refine_plan` for a fixed number of iterations;
 - the bundled scenarios/ through `simulate` with the lattice planners prioritized, lacam and
   hybrid, hybrid's refinement ended by its stall rule (a budget of seconds no run reaches).
 

@@ -32,8 +32,9 @@ from benchdata import ENVIRONMENT, SHIPPED, movingai_dir
 
 from robomove import movingai
 from robomove.bench import SPEED_CARD
-from robomove.mapf import prioritized as prioritized_module
 from robomove.mapf import refine as refine_module
+from robomove.mapf import sipp as sipp_module
+from robomove.mapf import tighten as tighten_module
 from robomove.mapf.conflict import fast_plan_violations
 from robomove.mapf.distances import distance_table
 from robomove.mapf.graph import GridGraph
@@ -94,7 +95,8 @@ def _cpu_clock(restore: bool = False) -> Callable[[], float]:
     back. A bench-only device: the library reads time.monotonic, as it must for deadlines."""
     clock = time if restore else types.SimpleNamespace(monotonic=time.process_time)
     setattr(refine_module, "time", clock)  # noqa: B010 - the modules' `time`, swapped
-    setattr(prioritized_module, "time", clock)  # noqa: B010
+    setattr(sipp_module, "time", clock)  # noqa: B010
+    setattr(tighten_module, "time", clock)  # noqa: B010
     return time.monotonic if restore else time.process_time
 
 

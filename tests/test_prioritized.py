@@ -10,20 +10,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from robomove.mapf import attempt as attempt_module
 from robomove.mapf import prioritized
+from robomove.mapf.attempt import AttemptRules, Problem, attempt
 from robomove.mapf.conflict import plan_violations
 from robomove.mapf.distances import distance_table
 from robomove.mapf.graph import GridGraph, IntArray, MapfResult
-from robomove.mapf.prioritized import (
-    _attempt,
-    _default_order,
-    _polish,
-    _shortest_first,
-    _sipp,
-    _Timeout,
-    _World,
-    solve_prioritized,
-)
+from robomove.mapf.orders import default_order, shortest_first
+from robomove.mapf.polish import PolishLimits, polish_plan
+from robomove.mapf.prioritized import solve_prioritized
+from robomove.mapf.reservations import ReservationTable
+from robomove.mapf.sipp import SearchTimeout, SippLimits, SippPolicy, SippQuery, sipp
 
 
 def _solve(
@@ -181,7 +178,7 @@ def test_default_order_lets_the_others_pass_a_goal_first() -> None:
     idx = graph.index
     starts = np.array([idx[1, 4], idx[0, 0]])
     goals = np.array([idx[0, 3], idx[0, 6]])
-    assert _default_order(graph, starts, goals, distance_table(graph, goals)) == [1, 0]
+    assert default_order(graph, starts, goals, distance_table(graph, goals)) == [1, 0]
     res = _solve(graph, starts, goals)
     assert res.status == "solved" and res.paths is not None
     assert plan_violations(graph, res.paths) == []
@@ -247,9 +244,9 @@ def test_stop_when_stuck_ends_retries_after_an_attempt_that_fails_many() -> None
 
 def _plain_world(
     graph: GridGraph, starts: list[int], reserved: dict[int, list[int]]
-) -> tuple[_World, list[list[int]]]:
+) -> tuple[ReservationTable, list[list[int]]]:
     """A reservation table with the given plans (agent -> path) already reserved."""
-    world = _World(graph, starts, set())
+    world = ReservationTable(graph, starts, set())
     for j, path in reserved.items():
         world.reserve(j, path)
     return world, [reserved.get(k, [s]) for k, s in enumerate(starts)]
@@ -276,7 +273,9 @@ def test_a_goal_passed_late_costs_few_expansions_with_patience() -> None:
     found: dict[str, tuple[int, int]] = {}
     for label, patience in (("exact", 0), ("patient", None)):
         world, _ = _plain_world(graph, starts, {0: path0, 2: path2})
-        path = _sipp(world, 1, starts[1], goal, h, time.monotonic() + 10, 10**6, patience=patience)
+        query = SippQuery(1, starts[1], goal, h)
+        limits = SippLimits(time.monotonic() + 10, 10**6)
+        path = sipp(world, query, SippPolicy(patience=patience), limits)
         assert path is not None and path[-1] == goal
         assert plan_violations(graph, _padded([path0, path, path2])) == []
         found[label] = (len(path) - 1, world.expanded)
@@ -295,7 +294,7 @@ class _Setup(NamedTuple):
     graph: GridGraph
     starts: list[int]
     goals: list[int]
-    world: _World
+    world: ReservationTable
     plans: list[list[int]]
     last: int
     h: list[int]
@@ -311,17 +310,17 @@ def _around_the_others(inst: tuple[GridGraph, np.ndarray, np.ndarray]) -> _Setup
     last = len(starts) - 1
     if dist[last, starts[-1]] < 0:
         return None
-    world = _World(graph, starts, set())
+    world = ReservationTable(graph, starts, set())
     plans: list[list[int]] = []
     for i in range(last):
-        path = _sipp(world, i, starts[i], goals[i], dist[i].tolist(), time.monotonic() + 10, 10**6)
+        query = SippQuery(i, starts[i], goals[i], dist[i].tolist())
+        path = sipp(world, query, SippPolicy(), SippLimits(time.monotonic() + 10, 10**6))
         if path is not None:
             world.reserve(i, path)
             plans.append(path)
     h = dist[last].tolist()
-    exact = _sipp(
-        world, last, starts[last], goals[last], h, time.monotonic() + 10, 10**6, patience=0
-    )
+    query = SippQuery(last, starts[last], goals[last], h)
+    exact = sipp(world, query, SippPolicy(patience=0), SippLimits(time.monotonic() + 10, 10**6))
     return _Setup(graph, starts, goals, world, plans, last, h, exact)
 
 
@@ -337,7 +336,8 @@ def test_patience_never_beats_the_exact_search_and_stays_valid(
         return  # the last robot cannot reach its goal at all
     graph, starts, goals, world, plans, last, h, exact = setup
     deadline = time.monotonic() + 10
-    patient = _sipp(world, last, starts[last], goals[last], h, deadline, 10**6, patience=patience)
+    query = SippQuery(last, starts[last], goals[last], h)
+    patient = sipp(world, query, SippPolicy(patience=patience), SippLimits(deadline, 10**6))
     # raising the floor only reorders the search: it finds a path exactly when A* does
     assert (exact is None) == (patient is None)
     if exact is None or patient is None:
@@ -359,9 +359,9 @@ def test_a_weighted_search_stays_within_its_weight_of_the_exact_one(
         return  # the last robot cannot reach its goal at all
     graph, starts, goals, world, plans, last, h, exact = setup
     deadline = time.monotonic() + 10
-    quick = _sipp(
-        world, last, starts[last], goals[last], h, deadline, 10**6, patience=0, weight=weight
-    )
+    query = SippQuery(last, starts[last], goals[last], h)
+    policy = SippPolicy(patience=0, weight=weight)
+    quick = sipp(world, query, policy, SippLimits(deadline, 10**6))
     assert (exact is None) == (quick is None)
     if exact is None or quick is None:
         return
@@ -380,10 +380,10 @@ def test_shortest_first_orders_by_priority_then_trip_length(
     dist = np.zeros((n, n), dtype=np.int32)
     dist[np.arange(n), np.arange(n)] = lengths
     starts = np.arange(n)
-    order = _shortest_first(starts, dist, prio)
+    order = shortest_first(starts, dist, prio)
     assert sorted(order) == list(range(n))
     assert order == sorted(range(n), key=lambda k: (-prio[k], lengths[k], k))
-    assert _shortest_first(starts, dist) == sorted(range(n), key=lambda k: (lengths[k], k))
+    assert shortest_first(starts, dist) == sorted(range(n), key=lambda k: (lengths[k], k))
 
 
 def _pockets(pairs: int) -> tuple[GridGraph, list[int], list[int]]:
@@ -411,8 +411,8 @@ def test_a_hopeless_shortest_first_attempt_gives_way_to_the_default_order() -> N
     # puts each A (whose goal a B crosses) after its B, and solves
     graph, starts, goals = _pockets(2)
     dist = distance_table(graph, np.asarray(goals))
-    assert _shortest_first(np.asarray(starts), dist) == [0, 2, 1, 3]
-    assert _default_order(graph, np.asarray(starts), np.asarray(goals), dist) == [1, 3, 0, 2]
+    assert shortest_first(np.asarray(starts), dist) == [0, 2, 1, 3]
+    assert default_order(graph, np.asarray(starts), np.asarray(goals), dist) == [1, 3, 0, 2]
     first = _solve(graph, starts, goals, order=[0, 2, 1, 3], max_attempts=1, repair=False)
     assert first.status == "incomplete" and first.failed == (1, 3)
     res = _solve(graph, starts, goals, max_attempts=2, repair=False)
@@ -434,8 +434,9 @@ def test_the_shortest_first_attempts_are_weighted_and_the_others_end_sooner(
     seen: list[tuple[int, float]] = []
     real = prioritized._attempt
 
-    def spy(*args: Any, **kwargs: Any) -> tuple[list[list[int]], list[int]]:
-        seen.append((kwargs["early"], kwargs["weight"]))
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        rules: AttemptRules = args[3]
+        seen.append((rules.early, rules.weight))
         return real(*args, **kwargs)
 
     monkeypatch.setattr(prioritized, "_attempt", spy)
@@ -444,7 +445,7 @@ def test_the_shortest_first_attempts_are_weighted_and_the_others_end_sooner(
         graph, starts, goals, partial=False, max_attempts=3, repair=False, stop_when_stuck=True
     )
     assert res.status == "solved"
-    w, early = prioritized._WEIGHT, prioritized._EARLY
+    w, early = prioritized._WEIGHT, attempt_module.EARLY
     assert w > 1.0
     assert seen == [(early, w), (early - 1, 1.0)]
     seen.clear()
@@ -469,8 +470,8 @@ def test_a_shortest_first_attempt_that_fails_few_is_retried_in_that_order(
     seen: list[float] = []
     real = prioritized._attempt
 
-    def spy(*args: Any, **kwargs: Any) -> tuple[list[list[int]], list[int]]:
-        seen.append(kwargs["weight"])
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        seen.append(args[3].weight)
         return real(*args, **kwargs)
 
     monkeypatch.setattr(prioritized, "_attempt", spy)
@@ -506,19 +507,19 @@ def test_an_attempt_ends_at_its_third_early_failure() -> None:
     dist = distance_table(graph, g_arr)
     deadline = time.monotonic() + 10
 
-    def attempt(repair: int = 4, early: int = 0) -> list[int]:
-        return _attempt(
-            graph, s_arr, g_arr, dist, order, set(), deadline, 10**5, repair=repair, early=early
-        )[1]
+    problem = Problem(graph, s_arr, g_arr, dist, budget=10**5)
+
+    def attempt_failed(repair: int = 4, early: int = 0) -> list[int]:
+        return attempt(problem, order, deadline, AttemptRules(repair=repair, early=early)).failed
 
     # without repairs the second robot of each corridor fails as soon as its turn comes
-    assert attempt(repair=0) == [1, 3, 5, 7, 9, 11, 13, 15]
-    failed = attempt(repair=0, early=3)
+    assert attempt_failed(repair=0) == [1, 3, 5, 7, 9, 11, 13, 15]
+    failed = attempt_failed(repair=0, early=3)
     # everyone after the third failure counts as failed, the robots in the field included
     assert failed == [1, 3, 5, *range(6, 28)]
     # failures once three quarters are planned do not count: with repairs, each failing
     # robot takes its partner's plan back and the partner fails at the end of the order
-    failed = attempt(early=3)
+    failed = attempt_failed(early=3)
     assert len(failed) == 8 and not set(failed) & set(range(16, 28))
 
 
@@ -533,19 +534,20 @@ def test_an_attempt_whose_pace_cannot_finish_in_time_ends_at_once(
         now[0] += 1.0
         return now[0]
 
-    monkeypatch.setattr(prioritized, "_clock", clock)
+    monkeypatch.setattr(attempt_module, "_clock", clock)
     graph = GridGraph.from_free(np.ones((10, 10), dtype=bool))
     s_arr = np.arange(0, 80, 2)
     g_arr = s_arr + 1
     dist = distance_table(graph, g_arr)
     order = list(range(40))
-    _, failed = _attempt(graph, s_arr, g_arr, dist, order, set(), 20.0, 10**5, pace=True)
+    problem = Problem(graph, s_arr, g_arr, dist, budget=10**5)
+    failed = attempt(problem, order, 20.0, AttemptRules(pace=True)).failed
     assert 25 <= len(failed) < 40 and set(failed) == set(order[40 - len(failed) :])
     now[0] = 0.0
-    with pytest.raises(_Timeout):  # without the pace it runs into the deadline
-        _attempt(graph, s_arr, g_arr, dist, order, set(), 20.0, 10**5)
+    with pytest.raises(SearchTimeout):  # without the pace it runs into the deadline
+        attempt(problem, order, 20.0, AttemptRules())
     now[0] = 0.0  # with time enough, the pace lets it finish
-    _, failed = _attempt(graph, s_arr, g_arr, dist, order, set(), 200.0, 10**5, pace=True)
+    failed = attempt(problem, order, 200.0, AttemptRules(pace=True)).failed
     assert failed == []
 
 
@@ -559,25 +561,22 @@ def test_polish_lets_a_robot_park_before_a_robot_that_can_go_round() -> None:
     starts = np.array([idx[0, 3], idx[1, 0]])
     goals = np.array([idx[1, 3], idx[1, 6]])
     dist = distance_table(graph, goals)
-    order = _default_order(graph, starts, goals, dist)
+    order = default_order(graph, starts, goals, dist)
     assert order == [1, 0]
     deadline = time.monotonic() + 10
-    paths, failed = _attempt(graph, starts, goals, dist, order, set(), deadline, 10**5)
+    problem = Problem(graph, starts, goals, dist, budget=10**5)
+    paths, failed, _ = attempt(problem, order, deadline, AttemptRules())
     assert not failed and [len(p) - 1 for p in paths] == [5, 6]
-    polished, trials = _polish(
-        graph, starts, goals, dist, order, paths, deadline, 10**5, 4, None, 0.0
-    )
+    rules = AttemptRules(repair=4)
+    polished, trials = polish_plan(problem, order, paths, rules, PolishLimits(deadline, 0.0))
     assert trials == 1 and [len(p) - 1 for p in polished] == [1, 8]
     assert plan_violations(graph, _padded(polished)) == []
     # no effort allowed, no trial
-    kept, trials = _polish(
-        graph, starts, goals, dist, order, paths, deadline, 10**5, 4, None, 0.0, effort=0
-    )
+    kept, trials = polish_plan(problem, order, paths, rules, PolishLimits(deadline, 0.0, 0))
     assert trials == 0 and kept == paths
     # a robot of lower priority does not go ahead of a higher one
-    kept, trials = _polish(
-        graph, starts, goals, dist, order, paths, deadline, 10**5, 4, [0, 1], 0.0
-    )
+    ranked = Problem(graph, starts, goals, dist, [0, 1], budget=10**5)
+    kept, trials = polish_plan(ranked, order, paths, rules, PolishLimits(deadline, 0.0))
     assert trials == 0 and kept == paths
 
 
@@ -590,12 +589,14 @@ def test_polish_never_raises_the_cost_and_keeps_the_plan_valid(
     dist = distance_table(graph, goals)
     if (dist[np.arange(len(starts)), starts] < 0).any():
         return
-    order = _default_order(graph, starts, goals, dist)
+    order = default_order(graph, starts, goals, dist)
     deadline = time.monotonic() + 10
-    paths, failed = _attempt(graph, starts, goals, dist, order, set(), deadline, 10**5)
+    problem = Problem(graph, starts, goals, dist, budget=10**5)
+    paths, failed, _ = attempt(problem, order, deadline, AttemptRules())
     if failed:
         return
-    polished, _ = _polish(graph, starts, goals, dist, order, paths, deadline, 10**5, 4, None, 0.0)
+    limits = PolishLimits(deadline, 0.0)
+    polished, _ = polish_plan(problem, order, paths, AttemptRules(repair=4), limits)
     assert sum(len(p) for p in polished) <= sum(len(p) for p in paths)
     assert [p[0] for p in polished] == starts.tolist()
     assert [p[-1] for p in polished] == goals.tolist()

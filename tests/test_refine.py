@@ -21,7 +21,7 @@ from robomove.mapf.distances import distance_table
 from robomove.mapf.errors import InvalidInstance
 from robomove.mapf.graph import GridGraph
 from robomove.mapf.lacam import sum_of_costs
-from robomove.mapf.prioritized import _sipp, _World, solve_prioritized
+from robomove.mapf.prioritized import solve_prioritized
 from robomove.mapf.refine import (
     RefineStats,
     _fits,
@@ -32,6 +32,8 @@ from robomove.mapf.refine import (
     tighten,
     unloop,
 )
+from robomove.mapf.reservations import ReservationTable
+from robomove.mapf.sipp import SippLimits, SippPolicy, SippQuery, sipp
 
 Case = tuple[GridGraph, np.ndarray, np.ndarray]
 
@@ -400,7 +402,7 @@ def test_refine_sipp_is_optimal_and_valid(case: Case, seed: int, weight: float) 
     g, paths, goals = case
     n = paths.shape[1]
     dist = distance_table(g, goals)
-    world = _World(g, paths[0].tolist(), set())
+    world = ReservationTable(g, paths[0].tolist(), set())
     cols = paths.T.tolist()
     for i in range(n):
         world.reserve(i, cols[i])
@@ -411,9 +413,10 @@ def test_refine_sipp_is_optimal_and_valid(case: Case, seed: int, weight: float) 
     best = reference_arrival(g, others, i, start, goal)
     h = dist[i].tolist()
     far = time.monotonic() + 60
-    # the refinement's policy of prioritized._sipp (no expansion budget)
-    refine_policy: dict[str, Any] = {"ties": "to_go", "weight": weight}
-    path = _sipp(world, i, start, goal, h, far, 1 << 62, bound=10**9, **refine_policy)
+    # the refinement's policy of robomove.mapf.sipp (no expansion budget)
+    query = SippQuery(i, start, goal, h)
+    policy = SippPolicy(ties="to_go", weight=weight)
+    path = sipp(world, query, policy, SippLimits(far, 1 << 62, 10**9))
     if best < 0:
         assert path is None
         return
@@ -426,7 +429,7 @@ def test_refine_sipp_is_optimal_and_valid(case: Case, seed: int, weight: float) 
     full = np.vstack([paths, np.repeat(paths[-1:], horizon - len(paths), axis=0)])
     full[:, i] = path + [goal] * (horizon - len(path))
     assert plan_violations(g, full) == []
-    assert _sipp(world, i, start, goal, h, far, 1 << 62, bound=best - 1, **refine_policy) is None
+    assert sipp(world, query, policy, SippLimits(far, 1 << 62, best - 1)) is None
 
 
 @st.composite
@@ -581,7 +584,7 @@ def test_fits_agrees_with_the_rules(case: Case, seed: int) -> None:
     the plan with that path passes robomove.mapf.graph's rules (reaching the goal for good)."""
     g, paths, goals = case
     n = paths.shape[1]
-    world = _World(g, paths[0].tolist(), set())
+    world = ReservationTable(g, paths[0].tolist(), set())
     arrive = [max(a, 0) for a in _arrivals_of(paths, goals)]
     cols = paths.T.tolist()
     for k in range(n):
@@ -630,7 +633,7 @@ def test_bulk_load_builds_the_world_reserve_would(case: Case) -> None:
     n = paths.shape[1]
     dist = distance_table(g, goals)
     lns = _Lns(g, paths, goals, dist, np.random.default_rng(0), 100, (1.5,))
-    world = _World(g, paths[0].tolist(), set())
+    world = ReservationTable(g, paths[0].tolist(), set())
     arrive = _arrivals_of(paths, goals)
     cols = paths.T.tolist()
     for i in range(n):

@@ -16,6 +16,8 @@ same rule as a table indexed by the two directions, which every planner and the 
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import numpy.typing as npt
 
@@ -45,17 +47,17 @@ def may_follow(leader: int, follower: int, *, right_angle_follow: bool) -> bool:
     return leader == follower or right_angle_follow
 
 
-def follow_table(graph: GridGraph) -> FollowTable:
-    """``follow_table(graph)[leader][follower]`` is `may_follow` under the graph's rule, for
-    `leader` in E, W, S, N, STAY and `follower` in E, W, S, N.
+@functools.cache
+def follow_table(*, right_angle_follow: bool) -> FollowTable:
+    """``follow_table(...)[leader][follower]`` is `may_follow` under that rule, for `leader`
+    in E, W, S, N, STAY and `follower` in E, W, S, N: what the planners' loops read.
 
     >>> from robomove.mapf.graph import E, S, STAY
-    >>> free = np.ones((2, 2), dtype=bool)
-    >>> strict = follow_table(GridGraph.from_free(free))
+    >>> strict = follow_table(right_angle_follow=False)
     >>> strict[E][E], strict[S][E], strict[STAY][E]
     (True, False, False)
     """
-    rule = graph.right_angle_follow
+    rule = right_angle_follow
     moves = range(len(DIRECTIONS))
     return tuple(
         tuple(may_follow(leader, f, right_angle_follow=rule) for f in moves)
@@ -64,8 +66,8 @@ def follow_table(graph: GridGraph) -> FollowTable:
 
 
 def follow_array(graph: GridGraph) -> npt.NDArray[np.bool_]:
-    """`follow_table` as a (5, 4) boolean array, for rules checked on whole plans at once."""
-    return np.asarray(follow_table(graph), dtype=bool)
+    """`follow_table` of the graph's rule as a (5, 4) boolean array, for whole plans at once."""
+    return np.asarray(follow_table(right_angle_follow=graph.right_angle_follow), dtype=bool)
 
 
 def directions(graph: GridGraph, u: IntArray, v: IntArray) -> IntArray:

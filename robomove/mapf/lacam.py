@@ -95,7 +95,7 @@ class _Search:
         self.rng = rng
         self.settings = settings
         self.pibt = Pibt(inst, rng)
-        self.follow = follow_table(inst.graph)
+        self.follow = follow_table(right_angle_follow=inst.right_angle_follow)
         self.goal_key = inst.goals.astype(np.int32).tobytes()
         self.agents = np.arange(self.n)
 

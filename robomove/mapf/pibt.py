@@ -57,7 +57,10 @@ class Pibt:
         self.occ_now: list[int] = [-1] * inst.n_nodes
         self.occ_next: list[int] = [-1] * inst.n_nodes
         # leader x follower; an agent marked BUSY is followed by nobody
-        self.follow: list[tuple[bool, ...]] = [*follow_table(inst.graph), (False,) * 4]
+        self.follow: list[tuple[bool, ...]] = [
+            *follow_table(right_angle_follow=inst.right_angle_follow),
+            (False,) * 4,
+        ]
         self.swap = SwapTest(inst, self.occ_now)
         self.scatter: Scatter | None = None
         self.generated = 0

@@ -88,11 +88,13 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from robomove.mapf.conflict import fast_plan_violations
+from robomove.mapf.conflict import fast_plan_violations, follow_table
 from robomove.mapf.distances import DistanceTimeout, distance_table
 from robomove.mapf.errors import InvalidInstance
 from robomove.mapf.graph import GridGraph, IntArray, arrivals
-from robomove.mapf.prioritized import _INF, _sipp, _Timeout, _World
+from robomove.mapf.reservations import INF, ReservationTable
+from robomove.mapf.sipp import SearchTimeout, SippLimits, SippPolicy, SippQuery, sipp
+from robomove.mapf.tighten import retime, tighten, unloop
 
 __all__ = [
     "RefineResult",
@@ -131,8 +133,6 @@ _H_CACHE = 64
 _RETIME_EVERY = 2
 # the first tightening stops once a round gains less than this fraction of the sum of costs
 _TIGHT_GAIN = 0.002
-# a generous estimate of a tightening round's seconds per cell of the plan (measured 0.1-0.3 us)
-_ROUND_SECONDS_PER_CELL = 1e-6
 # a neighbourhood is replanned least delayed agent first while the plan costs more than this
 # many times the lower bound, in a random order below (see `_Lns.least_first`)
 _NEAR = 1.5
@@ -165,6 +165,11 @@ class RefineStats:
         return self.iterations / search if search > 0 else 0.0
 
 
+def _arrivals(paths: IntArray, goals: IntArray) -> list[int]:
+    """Per agent, the step of its final arrival at its goal (robomove.mapf.graph.arrivals)."""
+    return arrivals(paths, goals).tolist()  # type: ignore[no-any-return]
+
+
 @dataclass
 class RefineResult:
     """The refined plan (T+1, n) node ids, last row the goals, and how it was found."""
@@ -173,172 +178,17 @@ class RefineResult:
     stats: RefineStats
 
 
-def _arrivals(paths: IntArray, goals: IntArray) -> list[int]:
-    """Per agent, the step of its final arrival at its goal (robomove.mapf.graph.arrivals)."""
-    return arrivals(paths, goals).tolist()  # type: ignore[no-any-return]
-
-
-def _visits(paths: IntArray) -> tuple[IntArray, IntArray, IntArray, IntArray]:
-    """The plan as visits, agent by agent in time order: (agent, node, step of arrival, the
-    previous visit of the same node or -1). A visit is a stay at one node; waits are part of it.
-    """
-    steps = len(paths)
-    arrive = np.ones(paths.shape, dtype=bool)
-    arrive[1:] = paths[1:] != paths[:-1]
-    a_idx, t_idx = np.nonzero(arrive.T)  # agent by agent, in time order
-    agent = a_idx.astype(np.int64)
-    step = t_idx.astype(np.int64)
-    node = paths[step, agent]
-    by_node = np.argsort(node * steps + step)
-    pred = np.full(len(agent), -1, dtype=np.int64)
-    same = node[by_node][1:] == node[by_node][:-1]
-    pred[by_node[1:][same]] = by_node[:-1][same]
-    return agent, node, step, pred
-
-
-def retime(graph: GridGraph, paths: IntArray) -> IntArray:
-    """The valid plan `paths` with every robot moving as early as the order in which the robots
-    visit each node allows (no robot's arrival anywhere is later than in `paths`).
-
-    The plan's temporal plan graph: each robot keeps its sequence of nodes, and each node its
-    sequence of visitors; a robot enters a node once the previous visitor has left it, in the
-    same step when following it is allowed by the conflict rules for those two moves (not a
-    swap; with strict rules only straight on), else a step later. The earliest times that
-    meet these constraints (a longest path, computed step by step of the old plan) keep every
-    pair of robots apart as the old times did, and are never later than them, since the old
-    times meet the constraints too. Waits that nothing forces disappear, and so do the steps
-    they cost every robot held up behind them (about 1 of 5 extra steps of a LaCAM plan on
-    random-32-32-10 with 400 robots). The input is returned when it does not look valid.
-    """
-    paths = np.asarray(paths, dtype=np.int64)
-    steps, n = paths.shape
-    agent, node, step, pred = _visits(paths)
-    m = len(agent)
-    first = np.ones(m, dtype=bool)
-    first[1:] = agent[1:] != agent[:-1]
-    has = pred >= 0
-    leave = np.where(has, pred + 1, 0)  # the previous visitor's next visit: it has left then
-    if np.any(has & ((leave >= m) | (agent[np.minimum(leave, m - 1)] != agent[pred]) | first)):
-        return paths  # a visit follows one that never ends, or a start shared: not a plan
-    came_from = np.roll(node, 1)
-    went_to = node[leave]
-    follow = has & (went_to != came_from)  # entering as the previous visitor leaves: no swap
-    if not graph.right_angle_follow:
-        cells = graph.cells
-        follow &= np.all(cells[node] - cells[came_from] == cells[went_to] - cells[node], axis=1)
-    gap = np.where(follow, 0, 1)
-    at = np.zeros(m, dtype=np.int64)  # the new step of arrival of each visit
-    by_step = np.argsort(step, kind="stable")
-    bounds = np.searchsorted(step[by_step], np.arange(steps + 1))
-    for t in range(1, steps):
-        group = by_step[bounds[t] : bounds[t + 1]]
-        if not len(group):
-            continue
-        new = at[group - 1] + 1  # never a first visit: those are at step 0
-        lv = leave[group]
-        held = has[group]
-        now = held & (step[lv] == t)  # held up by a visitor that left in this very step
-        before = held & ~now
-        new[before] = np.maximum(new[before], at[lv[before]] + gap[group[before]])
-        at[group] = new
-        if now.any():
-            # followers in one step (a train, or a rotation with the standard rules): raise
-            # each to its leader's time until nothing changes
-            g_now, l_now = group[now], lv[now]
-            while True:
-                raised = np.maximum(at[g_now], at[l_now] + gap[g_now])
-                if np.array_equal(raised, at[g_now]):
-                    break
-                at[g_now] = raised
-    horizon = int(at.max()) + 1
-    until = np.append(at[1:], horizon)
-    last = np.ones(m, dtype=bool)
-    last[:-1] = first[1:]
-    until[last] = horizon
-    out = np.repeat(node, until - at).reshape(n, horizon).T
-    return np.ascontiguousarray(out)
-
-
-def unloop(paths: IntArray) -> IntArray:
-    """`paths` with each robot's round trips back to a node that no other robot visited in
-    between replaced by a wait there (same times, so the plan stays valid; a robot that came
-    back to its goal now stays from its first visit). The trips freed for `retime`: their
-    nodes no longer wait for that robot, and it no longer waits for their other visitors."""
-    paths = np.asarray(paths, dtype=np.int64)
-    steps, _n = paths.shape
-    agent, node, step, pred = _visits(paths)
-    m = len(agent)
-    own = pred >= 0
-    own[own] = agent[pred[own]] == agent[own]
-    # the first visit of each run of one robot's consecutive visits of a node (pointer jumping)
-    root = np.where(own, pred, np.arange(m))
-    while True:
-        nxt = root[root]
-        if np.array_equal(nxt, root):
-            break
-        root = nxt
-    reach = np.arange(m)
-    np.maximum.at(reach, root, np.arange(m))
-    jump = reach[root] > np.arange(m)  # a later visit of the same run: a round trip from here
-    if not jump.any():
-        return paths
-    out = paths.copy()
-    ends = np.searchsorted(agent, np.arange(_n + 1))
-    r_l = reach[root].tolist()
-    s_l = step.tolist()
-    for a in np.unique(agent[jump]).tolist():
-        k, end = int(ends[a]), int(ends[a + 1])
-        while k < end:
-            k2 = r_l[k]
-            if k2 > k:
-                stop = s_l[k2 + 1] if k2 + 1 < end else steps
-                out[s_l[k] : stop, a] = node[k]
-                k = k2 + 1
-            else:
-                k += 1
-    return out
-
-
-def tighten(
-    graph: GridGraph,
-    paths: IntArray,
-    goals: IntArray,
-    deadline: float,
-    rounds: int = 8,
-    min_gain: float = 0.0,
-) -> IntArray:
-    """`unloop` then `retime`, repeated while the sum of costs falls by more than `min_gain`
-    times itself: at most `rounds` times, and no round begun that would likely end after
-    `deadline`. On LaCAM's plans of the MovingAI maps with strict rules this is worth more
-    than seconds of LNS: random-32-32-10 400 4.82 -> 4.28 x LB in 0.06 s, warehouse 1000
-    4.16 -> 3.86 in 0.6 s."""
-    soc = sum(_arrivals(paths, goals))
-    for _ in range(rounds):
-        # a round takes about 0.3 us per plan cell (0.2 s on warehouse 1000 x 600 steps):
-        # none is begun that would end after the deadline
-        if time.monotonic() + _ROUND_SECONDS_PER_CELL * paths.size >= deadline:
-            break
-        cand = retime(graph, unloop(paths))
-        cost = sum(_arrivals(cand, goals))
-        if cost > soc:  # pragma: no cover - retime never delays a robot
-            break
-        paths = cand
-        if soc - cost <= min_gain * soc:
-            break
-        soc = cost
-    return paths
-
-
-def _fits(world: _World, i: int, path: list[int]) -> bool:
+def _fits(table: ReservationTable, i: int, path: list[int]) -> bool:
     """Whether agent i's `path` (ending at its goal for good) breaks none of the conflict rules
-    against the paths reserved in `world` (i's own taken back): no shared node, no swap, no
-    forbidden following, no node of an agent parked there, nobody at its goal afterwards."""
-    nv = world.nv
-    occ = world.occ.get
-    parked = world.parked_from
-    paths = world.paths
-    key = world.key
-    raf = world.raf
+    against the paths reserved in `table` (i's own taken back): no shared node, no node of an
+    agent parked there, no move the rule forbids with an agent leaving the node entered or
+    entering the node left, nobody at its goal afterwards."""
+    nv = table.nv
+    occ = table.occ.get
+    parked = table.parked_from
+    paths = table.paths
+    follow = follow_table(right_angle_follow=table.right_angle_follow)
+    direction = table.move_direction
     for t in range(1, len(path)):
         u, v = path[t - 1], path[t]
         j = occ(t * nv + v)
@@ -347,19 +197,19 @@ def _fits(world: _World, i: int, path: list[int]) -> bool:
         if u == v:
             continue
         j = occ((t - 1) * nv + v)
-        if j is not None and j != i:  # j leaves v as i enters it: straight on, not to u
+        if j is not None and j != i:  # j leaves v as i enters it
             pj = paths[j]
             x = pj[t] if t < len(pj) else pj[-1]
-            if x == u or (not raf and 2 * key[v] != key[u] + key[x]):
+            if not follow[direction(v, x)][direction(u, v)]:
                 return False
         j = occ(t * nv + u)
-        if j is not None and j != i:  # j enters u as i leaves it: straight on, not from v
+        if j is not None and j != i:  # j enters u as i leaves it
             pj = paths[j]
             y = pj[t - 1] if t - 1 < len(pj) else pj[-1]
-            if y == v or (not raf and 2 * key[u] != key[y] + key[v]):
+            if not follow[direction(u, v)][direction(y, u)]:
                 return False
     goal, arrival = path[-1], len(path) - 1
-    times = world.busy[goal]
+    times = table.busy[goal]
     return not (times and times[-1] > arrival and occ(times[-1] * nv + goal, i) != i)
 
 
@@ -392,7 +242,7 @@ class _Lns:
         self.starts: list[int] = paths[0].tolist()
         self.goals: list[int] = goals.tolist()
         self.goal_arr = goals
-        self.world = _World(graph, self.starts, set())
+        self.world = ReservationTable(graph, self.starts, set())
         self.cost: list[int] = []
         self.soc = 0
         self.load(paths)
@@ -430,7 +280,7 @@ class _Lns:
         world.busy = [times[cuts[v] : cuts[v + 1]] for v in range(nv)]
         cols = paths.T.tolist()
         world.paths = {i: cols[i][: arrive[i] + 1] for i in range(self.n)}
-        world.parked_from = [_INF] * nv
+        world.parked_from = [INF] * nv
         for i, g in enumerate(self.goals):
             world.parked_from[g] = arrive[i]
         world.pending = set()
@@ -476,7 +326,7 @@ class _Lns:
                 j = occ.get(tt * nv + v, a)
                 if j != a:
                     (hard if at_goal else soft).append(j)
-            if parked_from[v] < _INF:
+            if parked_from[v] < INF:
                 j = occ.get(parked_from[v] * nv + v, a)
                 if j != a:
                     hard.append(j)
@@ -609,20 +459,13 @@ class _Lns:
                 keep = len(old[i]) - 1 <= bound and _fits(world, i, old[i])
                 if keep:
                     bound = len(old[i]) - 1
-                path = _sipp(
-                    world,
-                    i,
-                    self.starts[i],
-                    self.goals[i],
-                    self.heuristic(i),
-                    deadline,
-                    self.search_budget(),
-                    bound=bound,
-                    ties="to_go",
-                    weight=weight,
-                    tally=self.tally,
-                    effort=self.effort,
-                )
+                query = SippQuery(i, self.starts[i], self.goals[i], self.heuristic(i))
+                limits = SippLimits(deadline, self.search_budget(), bound)
+                before = world.expanded
+                path = sipp(world, query, SippPolicy(ties="to_go", weight=weight), limits)
+                self.effort[0] += world.expanded - before
+                if path is not None:
+                    self.tally.append(world.expanded - before)
                 if path is None and keep:
                     path = old[i]
                 if path is None:
@@ -633,7 +476,7 @@ class _Lns:
             else:
                 ok = True
         finally:
-            if not ok:  # also on _Timeout: the old paths are back before it propagates
+            if not ok:  # also on SearchTimeout: the old paths are back before it propagates
                 for i in done:
                     world.unreserve(i)
                 for i in agents:
@@ -845,7 +688,7 @@ def refine_plan(
                 floor = _FLOOR * max(weights)
                 for q in range(len(weights)):
                     weights[q] = max(weights[q], floor, 1e-6)
-    except _Timeout:
+    except SearchTimeout:
         reason = "deadline"
     out = lns.plan()
     stats.final_soc = lns.soc
