@@ -30,7 +30,7 @@ from robomove.bench import SPEED_CARD
 
 try:
     from robomove.mapf.conflict import fast_plan_violations
-    from robomove.mapf.lacam import solve_lacam, sum_of_costs
+    from robomove.mapf.lacam import LacamSettings, solve_lacam, sum_of_costs
     from robomove.mapf.prioritized import solve_prioritized
 except ImportError:  # the layout before robomove.mapf, for before/after comparisons
     from robomove.graph import fast_plan_violations  # type: ignore[no-redef]
@@ -80,7 +80,7 @@ def run_one(
                 goals,
                 deadline=t1 + args.anytime,
                 rng=np.random.default_rng(args.seed),
-                anytime=True,
+                settings=LacamSettings(anytime=True),
             )
             if refined.paths is not None and not fast_plan_violations(graph, refined.paths):
                 row["refined_soc"] = sum_of_costs(refined.paths, goals)

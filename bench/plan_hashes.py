@@ -92,7 +92,12 @@ def _deadline() -> float:
 def _prioritized(graph: GridGraph, starts: IntArray, goals: IntArray) -> MapfResult:
     rng = np.random.default_rng(SEED)
     return solve_prioritized(
-        graph, starts, goals, deadline=_deadline(), rng=rng, max_attempts=PRIORITIZED_ATTEMPTS
+        graph,
+        starts,
+        goals,
+        deadline=_deadline(),
+        rng=rng,
+        **_prioritized_options(max_attempts=PRIORITIZED_ATTEMPTS),
     )
 
 
@@ -110,13 +115,29 @@ def _hybrid(graph: GridGraph, starts: IntArray, goals: IntArray) -> MapfResult:
         goals,
         deadline=_deadline(),
         rng=rng,
-        partial=False,
-        max_attempts=4,
-        stop_when_stuck=True,
+        **_prioritized_options(partial=False, max_attempts=4, stop_when_stuck=True),
     )
     if first.status in ("solved", "infeasible"):
         return first
     return solve_lacam(graph, starts, goals, deadline=_deadline(), rng=rng)
+
+
+def _prioritized_options(**kw: object) -> dict[str, object]:
+    """`solve_prioritized`'s options, as the tree at hand takes them."""
+    try:
+        from robomove.mapf.prioritized import PrioritizedOptions
+    except ImportError:  # the layout before robomove.mapf
+        return kw
+    return {"options": PrioritizedOptions(**kw)}  # type: ignore[arg-type]
+
+
+def _refine_options() -> dict[str, object]:
+    """`refine_plan`'s fixed iteration count, as the tree at hand takes it."""
+    try:
+        from robomove.mapf.refine import RefineOptions
+    except ImportError:  # the layout before robomove.mapf
+        return {"max_iterations": REFINE_ITERATIONS}
+    return {"options": RefineOptions(max_iterations=REFINE_ITERATIONS)}
 
 
 def _row(label: str, paths: IntArray | None, extra: str = "") -> str:
@@ -154,7 +175,7 @@ def movingai_lines(only: list[str], rules: list[bool]) -> list[str]:
                         goals,
                         deadline=_deadline(),
                         rng=np.random.default_rng(SEED),
-                        max_iterations=REFINE_ITERATIONS,
+                        **_refine_options(),
                     )
                     out.append(_row(f"{label}+refine{REFINE_ITERATIONS}", refined.paths))
                     print(out[-1], flush=True)

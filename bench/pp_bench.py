@@ -25,7 +25,7 @@ from robomove.bench import SPEED_CARD
 from robomove.mapf.conflict import fast_plan_violations
 from robomove.mapf.distances import distance_table
 from robomove.mapf.lacam import sum_of_costs
-from robomove.mapf.prioritized import solve_prioritized
+from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
 from robomove.planners import lattice
 
 
@@ -55,11 +55,10 @@ def run_one(
         goals,
         deadline=t0 + limit,
         rng=np.random.default_rng(seed),
-        partial=False,
-        max_attempts=lattice.ATTEMPTS,
         distances=dist,
-        stop_when_stuck=True,
-        polish=polish,
+        options=PrioritizedOptions(
+            partial=False, max_attempts=lattice.ATTEMPTS, stop_when_stuck=True, polish=polish
+        ),
     )
     row: dict[str, object] = {
         "status": res.status,

@@ -39,8 +39,8 @@ from robomove.mapf.conflict import fast_plan_violations
 from robomove.mapf.distances import distance_table
 from robomove.mapf.graph import GridGraph
 from robomove.mapf.lacam import solve_lacam, sum_of_costs
-from robomove.mapf.prioritized import solve_prioritized
-from robomove.mapf.refine import refine_plan
+from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
+from robomove.mapf.refine import RefineOptions, refine_plan
 
 
 def first_plan(
@@ -69,8 +69,7 @@ def first_plan(
             deadline=t0 + min(limit, 2.0),
             rng=np.random.default_rng(seed),
             distances=dist,
-            partial=False,
-            stop_when_stuck=True,
+            options=PrioritizedOptions(partial=False, stop_when_stuck=True),
         )
         if res.status == "solved" and res.paths is not None:
             return "prioritized", res.paths, time.monotonic() - t0
@@ -138,9 +137,7 @@ def run_one(
         deadline=t1 + args.checkpoints[-1],
         rng=np.random.default_rng(args.seed),
         distances=dist,
-        min_gain=0.0,
-        check=False,
-        retiming=not args.no_retiming,
+        options=RefineOptions(min_gain=0.0, check=False, retiming=not args.no_retiming),
     )
     if args.cpu:
         _cpu_clock(restore=True)

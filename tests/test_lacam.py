@@ -347,7 +347,7 @@ def test_anytime_is_no_worse() -> None:
         np.array(goals),
         deadline=time.monotonic() + 1,
         rng=np.random.default_rng(0),
-        anytime=True,
+        settings=LacamSettings(anytime=True),
     )
     assert first.paths is not None and refined.paths is not None
     assert_valid(g, refined.paths, starts, goals)

@@ -18,7 +18,7 @@ from robomove.mapf.distances import distance_table
 from robomove.mapf.graph import GridGraph, IntArray, MapfResult
 from robomove.mapf.orders import default_order, shortest_first
 from robomove.mapf.polish import PolishLimits, polish_plan
-from robomove.mapf.prioritized import solve_prioritized
+from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
 from robomove.mapf.reservations import ReservationTable
 from robomove.mapf.sipp import SearchTimeout, SippLimits, SippPolicy, SippQuery, sipp
 
@@ -37,7 +37,7 @@ def _solve(
         goals,
         deadline=time.monotonic() + seconds,
         rng=np.random.default_rng(0),
-        **options,
+        options=PrioritizedOptions(**options),
     )
 
 

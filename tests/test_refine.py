@@ -21,8 +21,9 @@ from robomove.mapf.distances import distance_table
 from robomove.mapf.errors import InvalidInstance
 from robomove.mapf.graph import GridGraph
 from robomove.mapf.lacam import sum_of_costs
-from robomove.mapf.prioritized import solve_prioritized
+from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
 from robomove.mapf.refine import (
+    RefineOptions,
     RefineStats,
     _fits,
     _Lns,
@@ -66,7 +67,7 @@ def refine(case: Case, seed: int = 0, **kw: Any) -> tuple[np.ndarray, RefineStat
         goals,
         deadline=time.monotonic() + 5.0,
         rng=np.random.default_rng(seed),
-        **kw,
+        options=RefineOptions(**kw),
     )
     return res.paths, res.stats
 
@@ -237,7 +238,10 @@ def test_same_seed_same_plan_whatever_the_clock(case: Case, seed: int, clock: in
     machine), give the same plan, stop for the same reason after the same iterations and
     effort: only the deadline reads the clock."""
     g, paths, goals = case
-    kw: dict[str, Any] = {"rng": np.random.default_rng(seed), "max_iterations": 400}
+    kw: dict[str, Any] = {
+        "rng": np.random.default_rng(seed),
+        "options": RefineOptions(max_iterations=400),
+    }
     calm = refine_plan(g, paths, goals, deadline=time.monotonic() + 60, **kw)
     with mock.patch("robomove.mapf.refine.time", _LoadedClock(clock)):
         kw["rng"] = np.random.default_rng(seed)
@@ -259,7 +263,7 @@ def movingai_case(map_name: str, agents: int) -> tuple[Case, np.ndarray]:
         deadline=time.monotonic() + 30,
         rng=np.random.default_rng(0),
         distances=dist,
-        partial=False,
+        options=PrioritizedOptions(partial=False),
     )
     assert first.paths is not None
     return (g, first.paths, goals), dist

@@ -55,6 +55,7 @@ class LacamSettings:
 
     scatter: ScatterSettings = field(default_factory=ScatterSettings)  # the spread before it
     restart_rate: float = 0.01  # the chance that a known configuration restarts from the start
+    anytime: bool = False  # LaCAM*: go on improving the first plan until the deadline
 
 
 @dataclass(eq=False)
@@ -388,7 +389,6 @@ def solve_lacam(
     *,
     deadline: float,
     rng: np.random.Generator,
-    anytime: bool = False,
     distances: npt.NDArray[np.int32] | None = None,
     settings: LacamSettings | None = None,
 ) -> MapfResult:
@@ -397,7 +397,7 @@ def solve_lacam(
     Returns "solved" with paths (T+1, n) whose last row is `goals`, "infeasible" (at once, with
     the agent named, when a goal cannot be reached from its start; else when the search space
     is exhausted), or "timeout" when `deadline` (a time.monotonic() value) passes first. With
-    `anytime`, LaCAM* goes on improving the first plan until the deadline or until it is
+    `settings.anytime`, LaCAM* goes on improving the first plan until the deadline or until it is
     proven optimal for its cost; stats then carry the first solution's figures too.
     `distances`, if given, is ``robomove.mapf.distances.distance_table(graph, goals)`` computed
     already by the caller. Raises InvalidInstance for malformed input (node ids out of range,
@@ -425,10 +425,11 @@ def solve_lacam(
     if unreachable:
         return MapfResult("infeasible", None, message=unreachable, stats=stats)
     stats["lower_bound"] = int(dist[np.arange(n), starts].sum())
-    search = _Search(inst, rng, LacamSettings() if settings is None else settings)
+    opts = LacamSettings() if settings is None else settings
+    search = _Search(inst, rng, opts)
     _scatter(search, deadline, stats)
     stats["scatter_seconds"] = time.monotonic() - t_start - float(stats["distance_seconds"])
-    out = search.run(deadline, anytime, t_start)
+    out = search.run(deadline, opts.anytime, t_start)
     stats.update(out.stats)
     stats["seconds"] = time.monotonic() - t_start
     return _plan(search, out, stats)

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -44,7 +45,7 @@ from robomove.mapf.orders import default_order, shortest_first
 from robomove.mapf.polish import POLISH_EFFORT, PolishLimits, polish_plan
 from robomove.mapf.sipp import SearchTimeout
 
-__all__ = ["solve_prioritized"]
+__all__ = ["PrioritizedOptions", "solve_prioritized"]
 
 # a shortest-first attempt that fails at most one robot in this many is retried in that order
 # (the failed robots first); otherwise the attempts go on in `default_order`
@@ -54,6 +55,19 @@ _WEIGHT = 1.1
 
 # a module attribute so that tests can spy on the attempts
 _attempt = attempt
+
+
+class _Options:
+    """The options as the attempts read them, with the start time of the run."""
+
+    def __init__(self, o: PrioritizedOptions) -> None:
+        self.order = o.order
+        self.partial = o.partial
+        self.max_attempts = o.max_attempts
+        self.repair = o.repair
+        self.stuck = o.stop_when_stuck
+        self.polish = o.polish
+        self.t0 = time.monotonic()
 
 
 class _Attempts:
@@ -139,25 +153,17 @@ class _Attempts:
         return res
 
 
-class _Options:
-    """`solve_prioritized`'s choices, as the attempts read them."""
+@dataclass(frozen=True)
+class PrioritizedOptions:
+    """`solve_prioritized`'s choices (see its docstring); the defaults are the planner's."""
 
-    def __init__(
-        self,
-        order: Sequence[int] | None,
-        partial: bool,
-        max_attempts: int,
-        repair: bool,
-        stuck: bool,
-        polish: float,
-    ) -> None:
-        self.order = order
-        self.partial = partial
-        self.max_attempts = max_attempts
-        self.repair = repair
-        self.stuck = stuck
-        self.polish = polish
-        self.t0 = time.monotonic()
+    order: Sequence[int] | None = None  # the first attempt's order (None: shortest first)
+    partial: bool = True  # on failure, a plan with the failed robots standing still
+    max_attempts: int = 4  # attempts before giving up
+    repair: bool = True  # a failing robot takes back the plans of a few robots in its way
+    priorities: Sequence[int] | None = None  # robots' own priorities, higher planned first
+    stop_when_stuck: bool = False  # give up early when the attempts look hopeless
+    polish: float = 0.0  # seconds to polish a solved plan (0: none)
 
 
 def _partial(problem: Problem, attempts: _Attempts, deadline: float) -> MapfResult:
@@ -207,17 +213,12 @@ def solve_prioritized(
     *,
     deadline: float,
     rng: np.random.Generator,
-    order: Sequence[int] | None = None,
-    partial: bool = True,
-    max_attempts: int = 4,
     distances: npt.NDArray[np.int32] | None = None,
-    repair: bool = True,
-    priorities: Sequence[int] | None = None,
-    stop_when_stuck: bool = False,
-    polish: float = 0.0,
+    options: PrioritizedOptions | None = None,
 ) -> MapfResult:
-    """Plan agents one at a time in `order` (default: `shortest_first`, then `default_order`
-    once the attempts in that order look hopeless, see the module docstring).
+    """Plan agents one at a time in `options.order` (default: `shortest_first`, then
+    `default_order` once the attempts in that order look hopeless, see the module docstring).
+    The other options are `PrioritizedOptions`' fields.
 
     `priorities` (larger is more important), when given without `order`, decide both default
     orders first: higher priorities first, the orders' own rules only among equals.
@@ -249,7 +250,9 @@ def solve_prioritized(
     s_arr = np.asarray(starts, dtype=np.int64).reshape(-1)
     g_arr = np.asarray(goals, dtype=np.int64).reshape(-1)
     n = len(s_arr)
-    options = _Options(order, partial, max_attempts, repair, stop_when_stuck, polish)
+    opts = PrioritizedOptions() if options is None else options
+    order, priorities = opts.order, opts.priorities
+    run_options = _Options(opts)
     if n == 0:
         return MapfResult("solved", np.zeros((1, 0), dtype=np.int64))
     if len(set(s_arr.tolist())) < n or len(set(g_arr.tolist())) < n:
@@ -270,7 +273,7 @@ def solve_prioritized(
     if sorted(base) != list(range(n)):
         raise ValueError("order must be a permutation of the agents")
     problem = Problem(graph, s_arr, g_arr, dist, priorities)
-    attempts = _Attempts(problem, base, fresh, options)
+    attempts = _Attempts(problem, base, fresh, run_options)
     try:
         solved = attempts.run(deadline, rng)
         return solved if solved is not None else _partial(problem, attempts, deadline)

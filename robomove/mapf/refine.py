@@ -81,7 +81,6 @@ from __future__ import annotations
 import bisect
 import time
 from collections import deque
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -399,6 +398,14 @@ class _Lns:
             frontier = nxt
         return list(out)
 
+    def neighbourhood(self, name: str, size: int) -> list[int]:
+        """The agents of a neighbourhood of heuristic `name` (see the module docstring)."""
+        if name == "agent":
+            return self.agent_based(size)
+        if name == "intersection":
+            return self.intersection_based(size)
+        return self.random_agents(size)
+
     def random_agents(self, size: int) -> list[int]:
         """Agents drawn uniformly, half of them (when there are) among the delayed ones."""
         size = min(size, self.n)
@@ -538,6 +545,19 @@ def stall_window(agents: int, stall_iterations: int | None = None) -> int:
     return max(_STALL_PER_AGENT * agents, _MIN_STALL)
 
 
+@dataclass(frozen=True)
+class RefineOptions:
+    """When the refinement stops and how it searches; the defaults are the planners'."""
+
+    stall_iterations: int | None = None  # the stall window (None: `stall_window`'s rule)
+    min_gain: float = 0.001  # a window that gains less than this fraction is a stall (0: off)
+    max_iterations: int | None = None  # stop after this many iterations (None: no limit)
+    search_weights: tuple[float, ...] = (1.2, 1.5, 2.0)  # the SIPP weights adapted among
+    expansions: int = 5000  # the most states one single-agent search may expand
+    check: bool = True  # verify the input and the result (fast_plan_violations)
+    retiming: bool = True  # tighten before the search, during it and at its end
+
+
 def refine_plan(
     graph: GridGraph,
     paths: IntArray,
@@ -546,45 +566,22 @@ def refine_plan(
     deadline: float,
     rng: np.random.Generator,
     distances: npt.NDArray[np.int32] | None = None,
-    stall_iterations: int | None = None,
-    min_gain: float = 0.001,
-    max_iterations: int | None = None,
-    search_weights: Sequence[float] = (1.2, 1.5, 2.0),
-    expansions: int = 5000,
-    check: bool = True,
-    retiming: bool = True,
+    options: RefineOptions | None = None,
 ) -> RefineResult:
     """Lower the sum of costs of a valid plan `paths` (T+1, n; last row `goals`) until
     `deadline` (a time.monotonic() value) or the stopping rule of the module docstring.
 
     `distances`, if given, is ``robomove.mapf.distances.distance_table(graph, goals)``. With
-    `check`, the input and the result are verified with robomove.mapf.conflict.fast_plan_violations
-    (about 40 ms for 1000 agents over 400 steps); should the result fail, the input is
-    returned instead (a safety net: it never has in the tests). Raises InvalidInstance when the
-    input is not a valid plan of the graph ending at `goals`.
-
-    The other options: `stall_iterations` (the stall window; None: 4 per agent, at least 50),
-    `min_gain` (the stall rule of the module docstring; 0 turns it off; it counts iterations,
-    not seconds, so that runs are reproducible), `max_iterations`, `search_weights` (the
-    weights of the single-agent search among which the refinement adapts; 1.0 alone is optimal
-    but slow in a crowd) and `expansions` (the most states one single-agent search may expand).
-    For a given `rng` seed the result is the same on every machine as long as the deadline
-    does not stop the run.
+    `options.check`, the input and the result are verified with
+    robomove.mapf.conflict.fast_plan_violations; should the result fail, the input is returned
+    instead (a safety net). Raises InvalidInstance when the input is not a valid plan of the
+    graph ending at `goals`. For a given `rng` seed the result is the same on every machine as
+    long as the deadline does not stop the run.
     """
     t0 = time.monotonic()
-    paths = np.asarray(paths, dtype=np.int64)
-    goals = np.asarray(goals, dtype=np.int64).reshape(-1)
-    if paths.ndim != 2 or paths.shape[1] != len(goals) or len(paths) == 0:
-        raise InvalidInstance(
-            f"a plan for {len(goals)} agents must be (T+1, {len(goals)}), got {paths.shape}"
-        )
-    if not np.array_equal(paths[-1], goals):
-        raise InvalidInstance("the plan's last row is not the goals: not a complete plan")
+    opts = RefineOptions() if options is None else options
+    paths, goals = _checked_plan(graph, paths, goals, opts.check)
     n = len(goals)
-    if check:
-        bad = fast_plan_violations(graph, paths)
-        if bad:
-            raise InvalidInstance(f"the plan to refine is not valid: {bad[0]}")
     initial = int(sum(_arrivals(paths, goals)))
     if distances is not None and distances.shape == (n, graph.num_nodes):
         dist = distances
@@ -600,115 +597,184 @@ def refine_plan(
     if n == 0:
         stats.stop_reason = "no_agents"
         return RefineResult(paths, stats)
-    tight = tighten(graph, paths, goals, deadline, min_gain=_TIGHT_GAIN) if retiming else paths
-    soc = int(sum(_arrivals(tight, goals)))
-    if soc < initial:
-        stats.history.append((time.monotonic() - t0, soc))
-        stats.retime_gain = initial - soc
-        stats.retimes = 1
-    lns = _Lns(graph, tight, goals, dist, rng, expansions, tuple(search_weights))
-    stats.setup_seconds = time.monotonic() - t0
-    # the sum of costs before each of the latest `window` iterations, for the stall rule
-    window = stall_window(n, stall_iterations)
-    marks: deque[int] = deque(maxlen=window)
-    reason: StopReason = "deadline"
-    # tightening again: every `every` units of effort (see `_RETIME_EVERY`); the interval
-    # doubles when the last tightening bought less per unit of work than the search did
-    # meanwhile and halves (to no less than twice its work) when it bought more
-    every: int = _RETIME_EVERY * lns.soc
-    retime_at = every
-    since = (lns.soc, 0)  # the sum of costs and effort after the last tightening
-    reserve = 0.0  # the seconds of the latest tightening: kept for the last one
-    try:
-        while True:
-            if time.monotonic() >= deadline - reserve:
-                reason = "deadline"
-                break
-            if retiming and lns.effort[0] >= retime_at:
-                reserve = time.monotonic()
-                plan = lns.plan()
-                # its work, counted in visits (about one expansion's time each, with the load)
-                cells = int(np.count_nonzero(plan[1:] != plan[:-1])) + n
-                searched = (since[0] - lns.soc, lns.effort[0] - since[1])
-                cand = tighten(graph, plan, goals, deadline)
-                soc = int(sum(_arrivals(cand, goals)))
-                if soc < lns.soc:
-                    stats.retime_gain += lns.soc - soc
-                    stats.retimes += 1
-                    lns.load(cand)
-                    stats.history.append((time.monotonic() - t0, soc))
-                if (since[0] - soc - searched[0]) * searched[1] < searched[0] * cells:
-                    every *= 2
-                else:
-                    every = max(every // 2, 2 * cells)
-                since = (lns.soc, lns.effort[0])
-                retime_at = lns.effort[0] + every
-                reserve = time.monotonic() - reserve
-            if lns.soc <= lower:
-                reason = "lower_bound"
-                break
-            if max_iterations is not None and stats.iterations >= max_iterations:
-                reason = "iterations"
-                break
-            if len(marks) == window and marks[0] - lns.soc < min_gain * lns.soc:
-                if not lns.least_first():
-                    reason = "stalled"
-                    break
-                # stalled with the least delayed first: one more window in a random order
-                # (the paper's), which keeps finding gains on near-optimal plans
-                lns.random_phase = True
-                marks.clear()
-            marks.append(lns.soc)
-            hk = lns.choose(lns.h_weights)
-            sk = lns.choose(lns.s_weights)
-            wk = lns.choose(lns.w_weights)
-            size = min(SIZES[sk], n)
-            name = HEURISTICS[hk]
-            effort0 = lns.effort[0]
-            if name == "agent":
-                agents = lns.agent_based(size)
-            elif name == "intersection":
-                agents = lns.intersection_based(size)
-            else:
-                agents = lns.random_agents(size)
-            gain = lns.replan(agents, deadline, lns.search_weights[wk])
-            stats.iterations += 1
-            if gain is None:
-                stats.failed += 1
-                gain = 0
-            elif gain > 0:
-                stats.improved += 1
-                stats.history.append((time.monotonic() - t0, lns.soc))
-            # the reward is the gain per unit of effort (expansions and path steps): what a
-            # budget of work buys, counted so that a seed always gives the same run
-            reward = 1000.0 * gain / max(lns.effort[0] - effort0, 1)
-            for weights, k in ((lns.h_weights, hk), (lns.s_weights, sk), (lns.w_weights, wk)):
-                weights[k] = (1 - _REACTION) * weights[k] + _REACTION * reward
-                # weights never die out: every choice keeps a chance to be retried
-                floor = _FLOOR * max(weights)
-                for q in range(len(weights)):
-                    weights[q] = max(weights[q], floor, 1e-6)
-    except SearchTimeout:
-        reason = "deadline"
-    out = lns.plan()
-    stats.final_soc = lns.soc
-    if retiming and stats.iterations:
-        cand = tighten(graph, out, goals, deadline)
-        soc = int(sum(_arrivals(cand, goals)))
-        if soc < stats.final_soc:
-            stats.retime_gain += stats.final_soc - soc
-            stats.retimes += 1
+    run = _Refinement(graph, paths, goals, dist, rng, opts, stats, t0, deadline)
+    return run.finish(run.search())
+
+
+def _checked_plan(
+    graph: GridGraph, paths: IntArray, goals: IntArray, check: bool
+) -> tuple[IntArray, IntArray]:
+    """`paths` and `goals` as int64 arrays; InvalidInstance when they are no complete plan
+    (with `check`, also when the plan breaks the conflict rule)."""
+    paths = np.asarray(paths, dtype=np.int64)
+    goals = np.asarray(goals, dtype=np.int64).reshape(-1)
+    if paths.ndim != 2 or paths.shape[1] != len(goals) or len(paths) == 0:
+        raise InvalidInstance(
+            f"a plan for {len(goals)} agents must be (T+1, {len(goals)}), got {paths.shape}"
+        )
+    if not np.array_equal(paths[-1], goals):
+        raise InvalidInstance("the plan's last row is not the goals: not a complete plan")
+    if check:
+        bad = fast_plan_violations(graph, paths)
+        if bad:
+            raise InvalidInstance(f"the plan to refine is not valid: {bad[0]}")
+    return paths, goals
+
+
+class _Refinement:
+    """One run of `refine_plan`: the LNS state, the stall window and the tightening rhythm."""
+
+    def __init__(
+        self,
+        graph: GridGraph,
+        paths: IntArray,
+        goals: IntArray,
+        dist: npt.NDArray[np.int32],
+        rng: np.random.Generator,
+        opts: RefineOptions,
+        stats: RefineStats,
+        t0: float,
+        deadline: float,
+    ) -> None:
+        self.graph, self.paths, self.goals = graph, paths, goals
+        self.opts, self.stats, self.t0, self.deadline = opts, stats, t0, deadline
+        initial = stats.initial_soc
+        tight = paths
+        if opts.retiming:
+            tight = tighten(graph, paths, goals, deadline, min_gain=_TIGHT_GAIN)
+        soc = int(sum(_arrivals(tight, goals)))
+        if soc < initial:
             stats.history.append((time.monotonic() - t0, soc))
-            out, stats.final_soc = cand, soc
-    if check and (fast_plan_violations(graph, out) or not np.array_equal(out[-1], goals)):
-        out = paths  # pragma: no cover - a safety net, see the docstring
-        stats.final_soc = initial
-    stats.stop_reason = reason
-    stats.seconds = time.monotonic() - t0
-    stats.effort = lns.effort[0]
-    stats.weights = {f"h:{h}": w for h, w in zip(HEURISTICS, lns.h_weights, strict=True)}
-    stats.weights.update({f"n:{s}": w for s, w in zip(SIZES, lns.s_weights, strict=True)})
-    stats.weights.update(
-        {f"w:{s}": w for s, w in zip(lns.search_weights, lns.w_weights, strict=True)}
-    )
-    return RefineResult(out, stats)
+            stats.retime_gain = initial - soc
+            stats.retimes = 1
+        self.lns = _Lns(graph, tight, goals, dist, rng, opts.expansions, opts.search_weights)
+        stats.setup_seconds = time.monotonic() - t0
+        # the sum of costs before each of the latest `window` iterations, for the stall rule
+        self.window = stall_window(paths.shape[1], opts.stall_iterations)
+        self.marks: deque[int] = deque(maxlen=self.window)
+        # tightening again: every `every` units of effort (see `_RETIME_EVERY`)
+        self.every: int = _RETIME_EVERY * self.lns.soc
+        self.retime_at = self.every
+        self.since = (self.lns.soc, 0)  # the sum of costs and effort after the last tightening
+        self.reserve = 0.0  # the seconds of the latest tightening: kept for the last one
+
+    def search(self) -> StopReason:
+        """Iterations until the stopping rule; the reason it stopped."""
+        lns, stats = self.lns, self.stats
+        try:
+            while True:
+                if time.monotonic() >= self.deadline - self.reserve:
+                    return "deadline"
+                if self.opts.retiming and lns.effort[0] >= self.retime_at:
+                    self._retighten()
+                reason = self._stop()
+                if reason is not None:
+                    return reason
+                self.marks.append(lns.soc)
+                self._iterate()
+                stats.iterations += 1
+        except SearchTimeout:
+            return "deadline"
+
+    def _stop(self) -> StopReason | None:
+        """The reason to stop before the next iteration, or None. A stall with the least
+        delayed first is followed by one more window in a random order (the paper's), which
+        keeps finding gains on near-optimal plans."""
+        lns = self.lns
+        if lns.soc <= self.stats.lower_bound:
+            return "lower_bound"
+        cap = self.opts.max_iterations
+        if cap is not None and self.stats.iterations >= cap:
+            return "iterations"
+        marks = self.marks
+        if len(marks) == self.window and marks[0] - lns.soc < self.opts.min_gain * lns.soc:
+            if not lns.least_first():
+                return "stalled"
+            lns.random_phase = True
+            marks.clear()
+        return None
+
+    def _retighten(self) -> None:
+        """Tighten the current plan; the interval to the next doubles when this one bought less
+        per unit of work than the search did meanwhile, and halves (to no less than twice its
+        work) when it bought more."""
+        lns, stats = self.lns, self.stats
+        started = time.monotonic()
+        plan = lns.plan()
+        # its work, counted in visits (about one expansion's time each)
+        cells = int(np.count_nonzero(plan[1:] != plan[:-1])) + plan.shape[1]
+        searched = (self.since[0] - lns.soc, lns.effort[0] - self.since[1])
+        cand = tighten(self.graph, plan, self.goals, self.deadline)
+        soc = int(sum(_arrivals(cand, self.goals)))
+        if soc < lns.soc:
+            stats.retime_gain += lns.soc - soc
+            stats.retimes += 1
+            lns.load(cand)
+            stats.history.append((time.monotonic() - self.t0, soc))
+        if (self.since[0] - soc - searched[0]) * searched[1] < searched[0] * cells:
+            self.every *= 2
+        else:
+            self.every = max(self.every // 2, 2 * cells)
+        self.since = (lns.soc, lns.effort[0])
+        self.retime_at = lns.effort[0] + self.every
+        self.reserve = time.monotonic() - started
+
+    def _iterate(self) -> None:
+        """One LNS iteration: choose heuristic, size and weight by their adaptive weights,
+        replan the neighbourhood, and reward the choices by the gain per unit of effort."""
+        lns, stats = self.lns, self.stats
+        hk = lns.choose(lns.h_weights)
+        sk = lns.choose(lns.s_weights)
+        wk = lns.choose(lns.w_weights)
+        size = min(SIZES[sk], lns.n)
+        effort0 = lns.effort[0]
+        agents = lns.neighbourhood(HEURISTICS[hk], size)
+        gain = lns.replan(agents, self.deadline, lns.search_weights[wk])
+        if gain is None:
+            stats.failed += 1
+            gain = 0
+        elif gain > 0:
+            stats.improved += 1
+            stats.history.append((time.monotonic() - self.t0, lns.soc))
+        # the reward is the gain per unit of effort (expansions and path steps): what a
+        # budget of work buys, counted so that a seed always gives the same run
+        reward = 1000.0 * gain / max(lns.effort[0] - effort0, 1)
+        for weights, k in ((lns.h_weights, hk), (lns.s_weights, sk), (lns.w_weights, wk)):
+            _reward(weights, k, reward)
+
+    def finish(self, reason: StopReason) -> RefineResult:
+        """The result: the plan tightened once more, checked, and the figures."""
+        lns, stats, goals = self.lns, self.stats, self.goals
+        out = lns.plan()
+        stats.final_soc = lns.soc
+        if self.opts.retiming and stats.iterations:
+            cand = tighten(self.graph, out, goals, self.deadline)
+            soc = int(sum(_arrivals(cand, goals)))
+            if soc < stats.final_soc:
+                stats.retime_gain += stats.final_soc - soc
+                stats.retimes += 1
+                stats.history.append((time.monotonic() - self.t0, soc))
+                out, stats.final_soc = cand, soc
+        if self.opts.check and (
+            fast_plan_violations(self.graph, out) or not np.array_equal(out[-1], goals)
+        ):
+            out = self.paths  # pragma: no cover - a safety net, see refine_plan
+            stats.final_soc = stats.initial_soc
+        stats.stop_reason = reason
+        stats.seconds = time.monotonic() - self.t0
+        stats.effort = lns.effort[0]
+        stats.weights = {f"h:{h}": w for h, w in zip(HEURISTICS, lns.h_weights, strict=True)}
+        stats.weights.update({f"n:{s}": w for s, w in zip(SIZES, lns.s_weights, strict=True)})
+        stats.weights.update(
+            {f"w:{s}": w for s, w in zip(lns.search_weights, lns.w_weights, strict=True)}
+        )
+        return RefineResult(out, stats)
+
+
+def _reward(weights: list[float], k: int, reward: float) -> None:
+    """Move choice k's weight towards `reward`; weights never die out: every choice keeps a
+    chance to be retried."""
+    weights[k] = (1 - _REACTION) * weights[k] + _REACTION * reward
+    floor = _FLOOR * max(weights)
+    for q in range(len(weights)):
+        weights[q] = max(weights[q], floor, 1e-6)

@@ -26,7 +26,7 @@ import numpy.typing as npt
 from robomove.errors import PlanningError
 from robomove.mapf.distances import DistanceTimeout, distance_table, lower_bound, path_visits
 from robomove.mapf.graph import GridGraph, IntArray, MapfResult
-from robomove.mapf.prioritized import solve_prioritized
+from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
 from robomove.planners.base import PlanResult, Problem, Status
 from robomove.planners.execute import execute_plan
 from robomove.planners.roadmap import build_lattice
@@ -79,7 +79,13 @@ def _solve(
     """
     if method == "prioritized":
         res = solve_prioritized(
-            graph, starts, goals, deadline=deadline, rng=rng, distances=dist, priorities=priorities
+            graph,
+            starts,
+            goals,
+            deadline=deadline,
+            rng=rng,
+            distances=dist,
+            options=PrioritizedOptions(priorities=priorities),
         )
         return res, "prioritized"
     if method == "lacam":
@@ -97,11 +103,10 @@ def _solve(
         goals,
         deadline=now + share,
         rng=rng,
-        partial=False,
-        max_attempts=ATTEMPTS,
         distances=dist,
-        priorities=priorities,
-        stop_when_stuck=True,
+        options=PrioritizedOptions(
+            partial=False, max_attempts=ATTEMPTS, priorities=priorities, stop_when_stuck=True
+        ),
     )
     if first.status in ("solved", "infeasible"):
         first.stats["prioritized_seconds"] = time.monotonic() - now
