@@ -187,7 +187,14 @@ def test_the_order_is_least_delayed_first_only_far_from_the_lower_bound() -> Non
     order (`random_phase`), never at or below it."""
     g, paths, goals = _corridor_plan()
     dist = distance_table(g, goals)
-    lns = _Lns(g, paths, goals, dist, np.random.default_rng(0), 100, (1.5,))
+    lns = _Lns(
+        g,
+        paths,
+        goals,
+        dist,
+        np.random.default_rng(0),
+        RefineOptions(expansions=100, search_weights=(1.5,)),
+    )
     assert (lns.soc, lns.lb_sum) == (14, 8)
     assert lns.least_first()
     lns.soc = 13  # the rule reads the current sum of costs: above 1.5 x 8
@@ -636,7 +643,14 @@ def test_bulk_load_builds_the_world_reserve_would(case: Case) -> None:
     g, paths, goals = case
     n = paths.shape[1]
     dist = distance_table(g, goals)
-    lns = _Lns(g, paths, goals, dist, np.random.default_rng(0), 100, (1.5,))
+    lns = _Lns(
+        g,
+        paths,
+        goals,
+        dist,
+        np.random.default_rng(0),
+        RefineOptions(expansions=100, search_weights=(1.5,)),
+    )
     world = ReservationTable(g, paths[0].tolist(), set())
     arrive = _arrivals_of(paths, goals)
     cols = paths.T.tolist()

@@ -212,6 +212,19 @@ def _fits(table: ReservationTable, i: int, path: list[int]) -> bool:
     return not (times and times[-1] > arrival and occ(times[-1] * nv + goal, i) != i)
 
 
+@dataclass(frozen=True)
+class RefineOptions:
+    """When the refinement stops and how it searches; the defaults are the planners'."""
+
+    stall_iterations: int | None = None  # the stall window (None: `stall_window`'s rule)
+    min_gain: float = 0.001  # a window that gains less than this fraction is a stall (0: off)
+    max_iterations: int | None = None  # stop after this many iterations (None: no limit)
+    search_weights: tuple[float, ...] = (1.2, 1.5, 2.0)  # the SIPP weights adapted among
+    expansions: int = 5000  # the most states one single-agent search may expand
+    check: bool = True  # verify the input and the result (fast_plan_violations)
+    retiming: bool = True  # tighten before the search, during it and at its end
+
+
 class _Lns:
     """The state of one refinement: the reservation world, costs, adaptive weights."""
 
@@ -222,14 +235,16 @@ class _Lns:
         goals: IntArray,
         dist: npt.NDArray[np.int32],
         rng: np.random.Generator,
-        budget: int,
-        search_weights: tuple[float, ...],
+        options: RefineOptions,
     ) -> None:
+        """`paths` the plan to start from; `options` give the search's expansion cap and
+        weights."""
+        self.graph = graph
         self.rng = rng
         self.n = paths.shape[1]
         self.dist = dist
-        self.budget = budget
-        self.search_weights = search_weights
+        budget = self.budget = options.expansions
+        self.search_weights = options.search_weights
         # expansions of the latest successful searches: a search that has gone on several
         # times longer than most successful ones is given up (failures run to the budget)
         self.tally: list[int] = []
@@ -431,70 +446,74 @@ class _Lns:
         # their steps count as effort besides the expansions of the searches
         self.effort[0] += _ITERATION_EFFORT + sum(len(p) for p in old.values())
         # in a crowd the least delayed first (ties in a random order): they mostly find their
-        # old way again, and the delayed ones then search around them. Measured against a
-        # random order (the paper's), 5 s, 2 seeds: room-32-32-4 200 strict 2.64 -> 2.47 x LB,
-        # random-32-32-10 400 3.58 -> 3.53 (strict) and 1.84 -> 1.79 (std), warehouse 1000 std
-        # 2.134 -> 2.119; the most delayed first was worse than random (3.13 on room). Near
-        # the lower bound a random order (see `least_first`)
+        # old way again, and the delayed ones then search around them; near the lower bound a
+        # random order (see `least_first`)
         order = [agents[k] for k in self.rng.permutation(len(agents)).tolist()]
         if self.least_first():
             order.sort(key=lambda a: self.cost[a] - self.lb[a])
         # each agent's earliest final arrival: its distance, and the step after the last
         # visit of its goal by an agent outside the neighbourhood (more reservations can only
         # make it later); when these already add up to more than before, give up at once
-        nv = world.nv
-        busy = world.busy
-        occ = world.occ
-        floor: dict[int, int] = {}
-        for i in agents:
-            times = busy[self.goals[i]]
-            last = times[-1] if times else -1
-            end = last + 1 if last >= 0 and occ.get(last * nv + self.goals[i], i) != i else 0
-            floor[i] = max(self.lb[i], end)
-        rest_lb = sum(floor.values())
-        new_sum = 0
+        floor = {i: max(self.lb[i], world.goal_floor(i, self.goals[i])) for i in agents}
         done: list[int] = []
-        ok = False
+        new_sum: int | None = None
         try:
-            if rest_lb > old_sum:
-                return None  # `finally` puts the old paths back
-            for i in order:
-                rest_lb -= floor[i]
-                bound = old_sum - new_sum - rest_lb
-                # the old path, when it still fits around the new ones and the bound: the
-                # search need not do worse (a tighter bound) and falls back on it
-                keep = len(old[i]) - 1 <= bound and _fits(world, i, old[i])
-                if keep:
-                    bound = len(old[i]) - 1
-                query = SippQuery(i, self.starts[i], self.goals[i], self.heuristic(i))
-                limits = SippLimits(deadline, self.search_budget(), bound)
-                before = world.expanded
-                path = sipp(world, query, SippPolicy(ties="to_go", weight=weight), limits)
-                self.effort[0] += world.expanded - before
-                if path is not None:
-                    self.tally.append(world.expanded - before)
-                if path is None and keep:
-                    path = old[i]
-                if path is None:
-                    break
-                world.reserve(i, path)
-                done.append(i)
-                new_sum += len(path) - 1
-            else:
-                ok = True
+            if sum(floor.values()) <= old_sum:
+                new_sum = self._replan_in_order(order, old, floor, old_sum, done, deadline, weight)
         finally:
-            if not ok:  # also on SearchTimeout: the old paths are back before it propagates
+            if new_sum is None:  # also on SearchTimeout: the old paths are back before it goes on
                 for i in done:
                     world.unreserve(i)
                 for i in agents:
                     world.reserve(i, old[i])
-        if not ok:
+        if new_sum is None:
             return None
         for i in agents:
             self.cost[i] = len(world.paths[i]) - 1
         gain = old_sum - new_sum
         self.soc -= gain
         return gain
+
+    def _replan_in_order(
+        self,
+        order: list[int],
+        old: dict[int, list[int]],
+        floor: dict[int, int],
+        old_sum: int,
+        done: list[int],
+        deadline: float,
+        weight: float,
+    ) -> int | None:
+        """Plan the agents of `order` one by one, each within what the neighbourhood can still
+        afford (the old sum less the new paths so far and the floors of those to come); the new
+        sum of costs, or None when an agent found no path (`done` lists those reserved)."""
+        world = self.world
+        rest_lb = sum(floor.values())
+        new_sum = 0
+        policy = SippPolicy(ties="to_go", weight=weight)
+        for i in order:
+            rest_lb -= floor[i]
+            bound = old_sum - new_sum - rest_lb
+            # the old path, when it still fits around the new ones and the bound: the search
+            # need not do worse (a tighter bound) and falls back on it
+            keep = len(old[i]) - 1 <= bound and _fits(world, i, old[i])
+            if keep:
+                bound = len(old[i]) - 1
+            query = SippQuery(i, self.starts[i], self.goals[i], self.heuristic(i))
+            limits = SippLimits(deadline, self.search_budget(), bound)
+            before = world.expanded
+            path = sipp(world, query, policy, limits)
+            self.effort[0] += world.expanded - before
+            if path is not None:
+                self.tally.append(world.expanded - before)
+            elif keep:
+                path = old[i]
+            else:
+                return None
+            world.reserve(i, path)
+            done.append(i)
+            new_sum += len(path) - 1
+        return new_sum
 
     def least_first(self) -> bool:
         """Whether a neighbourhood is replanned least delayed agent first (else in a random
@@ -545,19 +564,6 @@ def stall_window(agents: int, stall_iterations: int | None = None) -> int:
     return max(_STALL_PER_AGENT * agents, _MIN_STALL)
 
 
-@dataclass(frozen=True)
-class RefineOptions:
-    """When the refinement stops and how it searches; the defaults are the planners'."""
-
-    stall_iterations: int | None = None  # the stall window (None: `stall_window`'s rule)
-    min_gain: float = 0.001  # a window that gains less than this fraction is a stall (0: off)
-    max_iterations: int | None = None  # stop after this many iterations (None: no limit)
-    search_weights: tuple[float, ...] = (1.2, 1.5, 2.0)  # the SIPP weights adapted among
-    expansions: int = 5000  # the most states one single-agent search may expand
-    check: bool = True  # verify the input and the result (fast_plan_violations)
-    retiming: bool = True  # tighten before the search, during it and at its end
-
-
 def refine_plan(
     graph: GridGraph,
     paths: IntArray,
@@ -597,7 +603,17 @@ def refine_plan(
     if n == 0:
         stats.stop_reason = "no_agents"
         return RefineResult(paths, stats)
-    run = _Refinement(graph, paths, goals, dist, rng, opts, stats, t0, deadline)
+    tight = paths
+    if opts.retiming:
+        tight = tighten(graph, paths, goals, deadline, min_gain=_TIGHT_GAIN)
+    soc = int(sum(_arrivals(tight, goals)))
+    if soc < initial:
+        stats.history.append((time.monotonic() - t0, soc))
+        stats.retime_gain = initial - soc
+        stats.retimes = 1
+    lns = _Lns(graph, tight, goals, dist, rng, opts)
+    stats.setup_seconds = time.monotonic() - t0
+    run = _Refinement(lns, paths, opts, stats, (t0, deadline))
     return run.finish(run.search())
 
 
@@ -626,29 +642,17 @@ class _Refinement:
 
     def __init__(
         self,
-        graph: GridGraph,
+        lns: _Lns,
         paths: IntArray,
-        goals: IntArray,
-        dist: npt.NDArray[np.int32],
-        rng: np.random.Generator,
         opts: RefineOptions,
         stats: RefineStats,
-        t0: float,
-        deadline: float,
+        clock: tuple[float, float],
     ) -> None:
-        self.graph, self.paths, self.goals = graph, paths, goals
-        self.opts, self.stats, self.t0, self.deadline = opts, stats, t0, deadline
-        initial = stats.initial_soc
-        tight = paths
-        if opts.retiming:
-            tight = tighten(graph, paths, goals, deadline, min_gain=_TIGHT_GAIN)
-        soc = int(sum(_arrivals(tight, goals)))
-        if soc < initial:
-            stats.history.append((time.monotonic() - t0, soc))
-            stats.retime_gain = initial - soc
-            stats.retimes = 1
-        self.lns = _Lns(graph, tight, goals, dist, rng, opts.expansions, opts.search_weights)
-        stats.setup_seconds = time.monotonic() - t0
+        """`paths` the input plan (returned should the result fail its check); `clock` the
+        start and the deadline of the run."""
+        self.lns, self.paths, self.opts, self.stats = lns, paths, opts, stats
+        self.graph, self.goals = lns.graph, lns.goal_arr
+        self.t0, self.deadline = clock
         # the sum of costs before each of the latest `window` iterations, for the stall rule
         self.window = stall_window(paths.shape[1], opts.stall_iterations)
         self.marks: deque[int] = deque(maxlen=self.window)
