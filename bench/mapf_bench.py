@@ -17,10 +17,12 @@ average before and after. Every plan is checked with
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from benchdata import ENVIRONMENT, SHIPPED, movingai_dir
@@ -28,14 +30,32 @@ from benchdata import ENVIRONMENT, SHIPPED, movingai_dir
 from robomove import movingai
 from robomove.bench import SPEED_CARD
 
-try:
-    from robomove.mapf.conflict import fast_plan_violations
-    from robomove.mapf.lacam import LacamSettings, solve_lacam, sum_of_costs
-    from robomove.mapf.prioritized import solve_prioritized
-except ImportError:  # the layout before robomove.mapf, for before/after comparisons
-    from robomove.graph import fast_plan_violations  # type: ignore[no-redef]
-    from robomove.planners.lacam import solve_lacam, sum_of_costs  # type: ignore[no-redef]
-    from robomove.planners.prioritized import solve_prioritized  # type: ignore[no-redef]
+
+def _tree() -> dict[str, Any]:
+    """The functions this script calls, from robomove.mapf or, run from a checkout of the
+    layout before it (for before/after comparisons), from their old homes."""
+    names = {
+        "fast_plan_violations": ("robomove.mapf.conflict", "robomove.graph"),
+        "solve_lacam": ("robomove.mapf.lacam", "robomove.planners.lacam"),
+        "sum_of_costs": ("robomove.mapf.lacam", "robomove.planners.lacam"),
+        "solve_prioritized": ("robomove.mapf.prioritized", "robomove.planners.prioritized"),
+        "lower_bound": ("robomove.mapf.distances", "robomove.distances"),
+    }
+    out: dict[str, Any] = {}
+    for name, (new, old) in names.items():
+        try:
+            module = importlib.import_module(new)
+        except ImportError:
+            module = importlib.import_module(old)
+        out[name] = getattr(module, name)
+    return out
+
+
+TREE = _tree()
+fast_plan_violations = TREE["fast_plan_violations"]
+solve_lacam = TREE["solve_lacam"]
+solve_prioritized = TREE["solve_prioritized"]
+sum_of_costs = TREE["sum_of_costs"]
 
 
 def run_one(
@@ -80,20 +100,16 @@ def run_one(
                 goals,
                 deadline=t1 + args.anytime,
                 rng=np.random.default_rng(args.seed),
-                settings=LacamSettings(anytime=True),
+                settings=importlib.import_module("robomove.mapf.lacam").LacamSettings(anytime=True),
             )
             if refined.paths is not None and not fast_plan_violations(graph, refined.paths):
                 row["refined_soc"] = sum_of_costs(refined.paths, goals)
     return row
 
 
-def movingai_lower_bound(graph: object, starts: np.ndarray, goals: np.ndarray) -> int:
+def movingai_lower_bound(graph: Any, starts: np.ndarray, goals: np.ndarray) -> int:
     """The lower bound for solvers whose stats do not carry it."""
-    try:
-        from robomove.mapf.distances import lower_bound
-    except ImportError:
-        from robomove.distances import lower_bound  # type: ignore[no-redef]
-    return int(lower_bound(graph, starts, goals))  # type: ignore[arg-type]
+    return int(TREE["lower_bound"](graph, starts, goals))
 
 
 def _load() -> str:

@@ -27,6 +27,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -34,22 +35,11 @@ from benchdata import movingai_dir
 
 from robomove import movingai
 from robomove.dsl import load
+from robomove.mapf import GridGraph, MapfResult, refine_plan, solve_lacam, solve_prioritized
+from robomove.mapf.prioritized import PrioritizedOptions
+from robomove.mapf.refine import RefineOptions
 from robomove.planners import get_planner
 from robomove.simulate import simulate
-
-try:
-    from robomove.mapf import (
-        GridGraph,
-        MapfResult,
-        refine_plan,
-        solve_lacam,
-        solve_prioritized,
-    )
-except ImportError:  # the layout before robomove.mapf
-    from robomove.graph import GridGraph, MapfResult  # type: ignore[no-redef]
-    from robomove.planners.lacam import solve_lacam  # type: ignore[no-redef]
-    from robomove.planners.prioritized import solve_prioritized  # type: ignore[no-redef]
-    from robomove.planners.refine import refine_plan  # type: ignore[no-redef]
 
 IntArray = npt.NDArray[np.int64]
 
@@ -122,21 +112,11 @@ def _hybrid(graph: GridGraph, starts: IntArray, goals: IntArray) -> MapfResult:
     return solve_lacam(graph, starts, goals, deadline=_deadline(), rng=rng)
 
 
-def _prioritized_options(**kw: object) -> dict[str, object]:
-    """`solve_prioritized`'s options, as the tree at hand takes them."""
-    try:
-        from robomove.mapf.prioritized import PrioritizedOptions
-    except ImportError:  # the layout before robomove.mapf
-        return kw
-    return {"options": PrioritizedOptions(**kw)}  # type: ignore[arg-type]
+def _prioritized_options(**kw: Any) -> dict[str, Any]:
+    return {"options": PrioritizedOptions(**kw)}
 
 
-def _refine_options() -> dict[str, object]:
-    """`refine_plan`'s fixed iteration count, as the tree at hand takes it."""
-    try:
-        from robomove.mapf.refine import RefineOptions
-    except ImportError:  # the layout before robomove.mapf
-        return {"max_iterations": REFINE_ITERATIONS}
+def _refine_options() -> dict[str, Any]:
     return {"options": RefineOptions(max_iterations=REFINE_ITERATIONS)}
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import random
 import sys
 import time
 
@@ -20,6 +21,7 @@ from robomove.mapf.errors import InvalidInstance
 from robomove.mapf.graph import GridGraph
 from robomove.mapf.instance import Instance
 from robomove.mapf.lacam import LacamSettings, _Search, solve_lacam, sum_of_costs
+from robomove.mapf.prioritized import solve_prioritized
 from robomove.mapf.scatter import Scatter, ScatterSettings, build_scatter
 
 
@@ -513,3 +515,69 @@ def test_crowded_scatter_falls_back_to_shortest_paths(right_angle_follow: bool) 
         assert ("scatter_crowded" in r.stats) == expect
         assert r.status == "solved" and r.paths is not None
         assert_valid(g, r.paths, starts, goals)
+
+
+def _feasible_by_search(graph: GridGraph, starts: list[int], goals: list[int]) -> bool:
+    """Whether a plan exists: breadth-first search over joint configurations (tiny only)."""
+    nbr = graph.neighbors.tolist()
+    start, goal = tuple(starts), tuple(goals)
+    seen = {start}
+    frontier = [start]
+    while frontier:
+        nxt_frontier = []
+        for q in frontier:
+            if q == goal:
+                return True
+            options = [[v, *[w for w in nbr[v] if w >= 0]] for v in q]
+            for nxt in itertools.product(*options):
+                if nxt in seen or len(set(nxt)) < len(nxt):
+                    continue
+                if step_violations(graph, np.asarray(q), np.asarray(nxt)):
+                    continue
+                seen.add(nxt)
+                nxt_frontier.append(nxt)
+        frontier = nxt_frontier
+    return False
+
+
+@st.composite
+def _random_graphs(draw: st.DrawFn, max_rows: int = 6, max_cols: int = 6) -> GridGraph:
+    """A small grid with random blocked cells (every third kept) and either follow rule."""
+    rows = draw(st.integers(1, max_rows))
+    cols = draw(st.integers(2, max_cols))
+    cells = rows * cols
+    free = np.array(draw(st.lists(st.booleans(), min_size=cells, max_size=cells)))
+    free = free.reshape(rows, cols) | (np.arange(cells).reshape(rows, cols) % 3 == 0)
+    return GridGraph.from_free(free, right_angle_follow=draw(st.booleans()))
+
+
+@pytest.mark.slow
+@settings(max_examples=150)
+@given(_random_graphs(max_rows=3, max_cols=4), st.randoms(use_true_random=False), st.integers(1, 3))
+def test_lacam_is_complete_and_prioritized_honest_on_tiny_graphs(
+    graph: GridGraph, rnd: random.Random, agents: int
+) -> None:
+    n = min(agents, graph.num_nodes)
+    starts = rnd.sample(range(graph.num_nodes), n)
+    goals = rnd.sample(range(graph.num_nodes), n)
+    truth = _feasible_by_search(graph, starts, goals)
+    res = solve_lacam(
+        graph,
+        np.asarray(starts),
+        np.asarray(goals),
+        deadline=time.monotonic() + 10.0,
+        rng=np.random.default_rng(0),
+    )
+    assert res.status == ("solved" if truth else "infeasible"), res.message
+    if res.paths is not None:
+        assert plan_violations(graph, res.paths) == []
+        assert res.paths[-1].tolist() == goals
+    pri = solve_prioritized(
+        graph, starts, goals, deadline=time.monotonic() + 10.0, rng=np.random.default_rng(0)
+    )
+    if pri.status == "solved":
+        assert truth
+    if pri.status == "infeasible":
+        assert not truth, pri.message
+    if pri.paths is not None:
+        assert plan_violations(graph, pri.paths) == []

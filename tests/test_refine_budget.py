@@ -1,23 +1,13 @@
-"""Regression found by the review of hybrid's default refinement (each test is a bug).
+"""Hybrid's default refinement leaves time for the replans of later events, and the events
+after a timeout still happen in the trajectory.
 
-By default hybrid refines every complete plan for up to half of the run's time left
-(robomove.planners.lattice._REFINE_SHARE), and on large instances the refinement does use its
-whole budget (den520d with 200 robots: ``refine_stop == "deadline"`` on every plan). In a
-scenario with events each replan then halves the time left, so after a handful of events the
-first-plan solver no longer has the time it needs and the run ends as ``timeout`` with robots
-that never arrive, where ``--refine 0`` solves it: den520d 200 robots with 8 events (robots
-removed and added every 3 s) is solved in 14 s with ``--refine 0`` and times out at 60 s by
-default, 194 robots not arrived (/work/scratch/review2/ev_den200.rmv).
-
+By default hybrid refines every complete plan for a share of the run's time left
+(robomove.planners.lattice._REFINE_SHARE), shared with the replans of the events still to come.
 The test stands in for a refinement that keeps improving until its deadline (which refine_plan's
 contract allows) with one that returns the plan unchanged at its deadline, so that a tiny
-scenario with twelve events shows the budget policy in about a second.
-
-Found on the way (not from the refinement, older): after a timeout the scenario's later events
-no longer happen in the trajectory, so the checker reports "presence" violations (a robot
-removed at 21 s still there, a block lifted at 10 s still raised): `robomove run
-scenarios/doors.rmv --time-limit 0.001 --json` gives verified false, a presence violation of
-robot 3 at 12 s.
+scenario with twelve events shows the budget policy in about a second. After a timeout the
+scenario's later events (a robot removed, a block lifted) must still be in the trajectory, or
+the checker reports presence violations.
 """
 
 from __future__ import annotations

@@ -1,13 +1,10 @@
-"""Regressions found by the adversarial review of the lattice planners (each test is a bug).
+"""A robot that cannot reach its goal stays out of the others' way.
 
-A robot that cannot reach its goal holds its place and, as robomove.planners.lattice promises,
-"the others are planned around it". When the place it holds is another robot's goal, the
-discrete solvers are handed two agents with the same goal node and answer "infeasible" for
-everyone, so robots that could arrive never move (fixed in 79f886e: the robot steps aside).
-
-Stepping aside to the nearest node that is nobody's goal can still freeze the run: in a
-corridor that node may be the start of the robot coming for the held place (the two would have
-to swap) or lie on its way, and LaCAM then proves the whole problem infeasible.
+It holds its place and the others are planned around it. When the place it holds is another
+robot's goal, it steps aside (else the discrete solvers would be handed two agents with one goal
+and answer "infeasible" for everyone). Stepping aside to the nearest node that is nobody's goal
+must not freeze the run either: in a corridor that node may be the start of the robot coming
+for the held place (the two would have to swap) or lie on its way.
 """
 
 from __future__ import annotations
