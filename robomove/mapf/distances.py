@@ -3,8 +3,8 @@
 `distance_table(graph, goals)[k, v]` is the number of moves from node v to node goals[k]
 (-1 where the goal cannot be reached). All goals are searched together by one level-synchronous
 breadth-first search over flattened (goal, node) indices, so numpy's per-call overhead is paid
-once per BFS level rather than once per goal: on den520d (28 178 nodes), 1000 goals take about a
-second. Searches run along reversed moves, so the table is right on graphs whose moves are not
+once per BFS level rather than once per goal (docs/benchmarks.md has its speed). Searches run
+along reversed moves, so the table is right on graphs whose moves are not
 symmetric.
 """
 
@@ -24,8 +24,8 @@ UNREACHABLE = -1
 
 class DistanceTimeout(Exception):
     """The deadline passed while a distance table was being computed (planners turn it into
-    a "timeout" answer: on den520d a thousand goals take a second or more). Its text is the
-    answer's message."""
+    a "timeout" answer; a thousand goals on a large map take a second or more). Its text is
+    the answer's message."""
 
     def __init__(self) -> None:
         super().__init__("the deadline passed while the distance tables were computed")

@@ -3,22 +3,16 @@
 Follows Li et al., "Anytime Multi-Agent Path Finding via Large Neighborhood Search" (IJCAI
 2021): repeatedly choose a *neighbourhood* of a few agents, take back their paths, replan them
 one by one (the least delayed first in a crowd, else in a random order: `_Lns.least_first`)
-by safe interval path planning (SIPP) around everyone
-else, and keep the new paths when the neighbourhood's sum of costs did not get worse (else
-restore the old ones). Every accepted step keeps the plan valid under robomove.mapf.graph's
-conflict rules, so the plan can be handed out at any time.
+by safe interval path planning (robomove.mapf.sipp) around everyone else, and keep the new
+paths when the neighbourhood's sum of costs did not get worse (else restore the old ones).
+Every accepted step keeps the plan valid under the conflict rule (robomove.mapf.conflict), so
+the plan can be handed out at any time.
 
-Tightening (`tighten`, before the search, again and again during it, and once at its end):
-the plan's temporal plan graph keeps each robot's sequence of nodes and each node's sequence of
-visitors, and `retime` moves every robot as early as those orders allow (waits nothing forces
-disappear, and so do the steps they cost every robot held up behind them); `unloop` first
-turns round trips back to a node nobody visited meanwhile into waits. Neither makes any robot
-arrive later, both are numpy passes over the plan (0.01 s on random-32-32-10 with 400 robots,
-0.1-0.3 s on warehouse with 1000), and on crowded first plans they are worth more than
-seconds of search: the LNS replans a few robots at a time with everyone else's timing fixed,
-while a tightening moves everyone at once. The interval between tightenings is counted in
-effort (deterministic); it doubles when the last one bought less per unit of work than the
-search did meanwhile and halves when it bought more.
+Tightening (robomove.mapf.tighten, before the search, again and again during it, and once at
+its end) moves every robot as early as the plan's orders allow; the LNS replans a few robots
+at a time with everyone else's timing fixed, while a tightening moves everyone at once. The
+interval between tightenings is counted in effort; it doubles when the last one bought less
+per unit of work than the search did meanwhile and halves when it bought more.
 
 Neighbourhoods (the paper's section 4.2, simplified):
 
@@ -34,25 +28,19 @@ Neighbourhoods (the paper's section 4.2, simplified):
 Which heuristic, which neighbourhood size (2 to 32 agents) and which search weight are tried
 is adapted by what has worked (adaptive LNS, the paper's section 4.3): each choice has a weight,
 is drawn in proportion to it, and its weight moves towards the gain per unit of effort it just
-bought. Effort is counted, not timed: the states the single-agent searches expanded plus the
-path steps taken back and put in, plus a constant per iteration and per heuristic list made
-(per effort rather than per agent: the cost of an iteration varies a hundredfold; counted
-rather than timed so that a seed gives the same plan whatever the load of the machine; the
-count tracks the time within a factor of two across the MovingAI maps, 270-590 thousand a
-second).
+bought. Effort is counted, not timed, so that a seed gives the same plan whatever the load of
+the machine: the states the single-agent searches expanded plus the path steps taken back and
+put in, plus a constant per iteration and per heuristic list made.
 
-The single-agent search is prioritized._sipp (the same states, intervals and conflict checks)
-under its refinement policy, with two changes that measured large on the MovingAI maps: states
-whose earliest final arrival exceeds what the neighbourhood can afford are dropped (`bound`: a
-neighbourhood that cannot win is given up at once), and the search is weighted (``ties="to_go"``,
-f = t + w * time to go, w in 1.2..2, ties by least time to go, no patience): with the exact
-heuristic, plain A* expands the whole plateau of equally good states each time a crowd delays
-the agent, which on den520d cost up to a second per agent. Its expansions are capped by an
-adaptive budget (`_Lns.search_budget`) and counted into the effort. When a replanned agent's
-old path still fits around the new paths of the agents replanned before it (`_fits`), the
-search's bound is that path's cost and the old path is its fallback: the iteration goes on
-instead of failing, and the search ends sooner (crowded warehouse plans: most iterations used to
-fail on a search run to its budget).
+The single-agent search runs under SIPP's refinement policy: states whose earliest final
+arrival exceeds what the neighbourhood can afford are dropped (`bound`: a neighbourhood that
+cannot win is given up at once), and the search is weighted (``ties="to_go"``, f = t + w *
+time to go, ties by least time to go, no patience): with the exact heuristic, plain A* expands
+the whole plateau of equally good states each time a crowd delays the agent. Its expansions
+are capped by an adaptive budget (`_Lns.search_budget`) and counted into the effort. When a
+replanned agent's old path still fits around the new paths of the agents replanned before it
+(`_fits`), the search's bound is that path's cost and the old path is its fallback: the
+iteration goes on instead of failing, and the search ends sooner.
 
 The semantics of the replanning are those of prioritized planning: agents outside the
 neighbourhood keep their paths and park at their goals forever once they arrive; a replanned
@@ -62,18 +50,13 @@ larger than that of the input.
 
 Stopping rule (`refine_plan`): at the deadline, at the lower bound (no plan can be cheaper), or
 when the search has stalled: the last W iterations lowered the sum of costs by less than
-`min_gain` (0.001) times it, where W = `stall_window(n)` = 4 n for n agents, at least 50 (or
-`stall_iterations` when given). A stall with the least delayed first (a plan above 1.5 x the
-lower bound) is followed by one more window in a random order before the search stops
-(a crowd that stalled may still move in that order). Only the deadline reads the clock (the
-search's, and whether a tightening round still fits before it), so for a given seed the plan is
-the same on any machine unless the deadline cuts the run short. Four iterations per agent
-(the agent-based neighbourhoods give every delayed agent a few turns) let the rule wait through
-the slow start of large instances (500 robots: 2000 iterations, half a minute at 70 a second)
-and the long tail of medium ones (random-32-32-10 100: stalled at 1.053 of the lower bound
-after 2.7 s, where a 200-iteration window stopped at 1.074 after 1.4 s), while a small one that
-is done stops at once: 10 robots after 50 iterations without a gain (0.01-0.03 s on the 32x32
-maps), 30 on random-32-32-10 1.107 -> 1.005 in about 0.25 s (mean of 4 seeds).
+`RefineOptions.min_gain` times it, where W = `stall_window(n)` = 4 n for n agents, at least 50
+(or `RefineOptions.stall_iterations`). Four iterations per agent give every delayed agent a few
+turns of the agent-based neighbourhoods before the rule judges. A stall with the least delayed
+first (a plan above `_NEAR` times the lower bound) is followed by one more window in a random
+order before the search stops. Only the deadline reads the clock (the search's, and whether a
+tightening round still fits before it), so for a given seed the plan is the same on any
+machine unless the deadline cuts the run short.
 """
 
 from __future__ import annotations
@@ -122,10 +105,9 @@ _ITERATION_EFFORT = 20
 # the stall window: this many iterations per agent, never fewer than _MIN_STALL
 _STALL_PER_AGENT = 4
 _MIN_STALL = 50
-# making an agent's heuristic list counts as one expansion per this many nodes (measured: on
-# den520d a list costs about as much as a hundred expansions)
+# making an agent's heuristic list counts as one expansion per this many nodes
 _H_EFFORT = 256
-# the heuristic tables of this many agents are kept as Python lists (one is 1 MB on den520d)
+# the heuristic tables of this many agents are kept as Python lists
 _H_CACHE = 64
 # the search tightens the plan again (see `tighten`) after this much effort per step of the
 # sum of costs
@@ -519,9 +501,8 @@ class _Lns:
         """Whether a neighbourhood is replanned least delayed agent first (else in a random
         order, the paper's): while the plan costs more than `_NEAR` times the lower bound and
         the search has not stalled in that order. In a crowd the least delayed mostly find
-        their old way again and the delayed ones then search around them (room-32-32-4 200
-        strict 2.64 -> 2.47 x LB); near the optimum that order gets stuck (random-32-32-10
-        200 strict from 1.425: 1.344 after 10 CPU s, random order 1.253)."""
+        their old way again and the delayed ones then search around them; near the optimum
+        that order gets stuck."""
         return not self.random_phase and self.soc > _NEAR * self.lb_sum
 
     def search_budget(self) -> int:

@@ -36,15 +36,14 @@ __all__ = ["HybridPlanner", "LacamPlanner", "PrioritizedPlanner", "solve_on_latt
 PathName = Literal["prioritized", "lacam"]
 
 # the part of the time left that hybrid gives the decoupled solver (its attempts that fail
-# mostly give up early; den520d with 1000 robots under strict rules needs 4-7 s of it at load 2)
+# mostly give up early)
 _SHARE = 0.6
 # hybrid's prioritized attempts: shortest trips first (retried while the failures fall), then
 # the order that keeps goals out of the way, retried likewise
 # (robomove.mapf.prioritized.solve_prioritized)
 ATTEMPTS = 4
-# no polishing of a prioritized solution (robomove.mapf.prioritized._polish): with the
-# shortest trips first it gained 0.4-1 % for up to a second, and the refinement that follows
-# makes up for it (random 400 std's first plan: 1.88 s with it, 0.82 s without, load 2.2)
+# no polishing of a prioritized solution (robomove.mapf.polish): the refinement that follows
+# does that work
 # hybrid refines its first plan for at most this part of the time left (the stall rule of
 # robomove.mapf.refine usually ends it much earlier)
 _REFINE_SHARE = 0.5
@@ -167,9 +166,7 @@ def _stand_aside(
 def _refine_budget(problem: Problem, deadline: float) -> float:
     """Hybrid's default refinement time for the plan of `problem`: `_REFINE_SHARE` of the
     time left, shared with the replans of the events still to come (one per distinct event
-    time after now), so that a run with many events keeps time for their first plans (the
-    review found a run of den520d with 200 robots and 8 events timing out when every plan
-    took half of what was left)."""
+    time after now), so that a run with many events keeps time for their first plans."""
     later = {e.time for e in problem.scenario.events if e.time > problem.time}
     left = max(0.0, deadline - time.monotonic())
     return _REFINE_SHARE * left / (1 + len(later))
