@@ -50,6 +50,7 @@ from robomove.mapf.reservations import INF, ReservationTable
 # expansions per step of its trip, plus this many
 PATIENCE = (2, 32)
 _CHECK_EVERY = 256  # expansions between looks at the clock
+_EXACT, _WEIGHTED, _TO_GO = 0, 1, 2  # the heap keys of the policies
 
 
 class SearchTimeout(Exception):
@@ -139,68 +140,77 @@ class _Sipp:
         self.raise_at = step if self.floor and step > 0 and not self.to_go else INF
         # the earliest arrival in the goal's last interval found so far, and its state
         self.goal_at, self.goal_key = (0, key0) if start == self.goal and end0 >= INF else (INF, -1)
-        self.expansions = 0
+        self.nv = nv
+        self.w = policy.weight
+        self.mode = _TO_GO if self.to_go else _WEIGHTED if self.weighted else _EXACT
+        # what the expansions read, unpacked at once
+        self.lists = (
+            table.busy,
+            table.parked_from,
+            table.nbr,
+            self.h,
+            self.cap,
+            self.best,
+            self.parent,
+            self.heap,
+            policy.guard,
+            table.pending,
+        )
 
     def run(self) -> list[int] | None:
         heap, best, pop, push = self.heap, self.best, heapq.heappop, heapq.heappush
-        check_at = _CHECK_EVERY
-        to_go = self.to_go
+        expand, to_go = self._expand, self.to_go
         budget, deadline = self.limits.budget, self.limits.deadline
+        check_at, expansions, raise_at, floor = _CHECK_EVERY, 0, self.raise_at, self.floor
         while heap:
             f, h, t0, v, end_v, key = pop(heap)
             if best[key] != t0:
                 continue
-            if f < self.floor and not to_go:
+            if f < floor and not to_go:
                 # keyed before the floor was last raised: it now ties with the states at the
                 # floor (the same order as re-keying the whole heap at the raise)
-                push(heap, (self.floor, h, t0, v, end_v, key))
+                push(heap, (floor, h, t0, v, end_v, key))
                 continue
             if self.goal_at <= f:
                 # "h": no state left can arrive earlier; "to_go": this is the goal's last
                 # interval (the first state popped with f >= goal_at)
-                return self._done(self.goal_key)
-            self.expansions += 1
-            if self.expansions >= self.raise_at:
+                return self._done(self.goal_key, expansions)
+            expansions += 1
+            if expansions >= raise_at:
                 # a step later than the best possible: the states on the plateau now tie with
                 # those one step above it, and go by h
-                self.raise_at += self.step
-                self.floor = max(self.floor, int(f)) + 1
-            if self.expansions >= check_at:
+                raise_at += self.step
+                floor = self.floor = max(floor, int(f)) + 1
+            if expansions >= check_at:
                 check_at += _CHECK_EVERY
                 if time.monotonic() > deadline:
                     raise SearchTimeout
-            if self.expansions > budget:
+            if expansions > budget:
                 break
-            found = self._expand(v, t0, end_v, key, f)
+            found = expand(v, t0, end_v, key, f)
             if found >= 0:
-                return self._done(found)
-        self.table.expanded += self.expansions
+                return self._done(found, expansions)
+        self.table.expanded += expansions
         return None
 
-    def _done(self, key: int) -> list[int]:
-        self.table.expanded += self.expansions
+    def _done(self, key: int, expansions: int) -> list[int]:
+        self.table.expanded += expansions
         return _unfold(self.parent, self.best, key, self.table.nv)
 
     def _expand(self, v: int, t0: int, end_v: int, key: int, f: float) -> int:
         """Queue the states reachable from (v, interval ending at end_v) reached at t0;
         returns the goal state's key when the "h" policy can end at once, else -1."""
-        table, h, cap = self.table, self.h, self.cap
-        busy, parked_from, nv = table.busy, table.parked_from, table.nv
-        best, bl = self.best, bisect.bisect_left
-        guard, pending = self.policy.guard, table.pending
+        busy, parked_from, nbr, h, cap, best, parent, heap, guard, pending = self.lists
+        floor, goal, mode, wt, nv = self.floor, self.goal, self.mode, self.w, self.nv
         lim = end_v + 1  # the latest arrival at a neighbour
         top_v = lim if end_v < cap else cap  # ... that can still meet the bound
         t1 = t0 + 1  # the earliest arrival at a neighbour
-        reach = cap - t1  # the longest trip left from a neighbour
-        for w in table.nbr[v]:
+        for w in nbr[v]:
             hw = h[w]
-            if hw < 0 or hw > reach:
+            if hw < 0 or hw > cap - t1:  # no trip left from w that meets the bound
                 continue
-            bw = busy[w]
-            pw = parked_from[w]
-            ta = t1  # earliest arrival at w
-            k = bl(bw, ta)
-            nb = len(bw)
+            bw, pw, ta = busy[w], parked_from[w], t1  # ta: the earliest arrival at w
+            k, nb = bisect.bisect_left(bw, ta), len(bw)
             top = pw - 1 if pw <= top_v else top_v  # the latest arrival (before w's parker)
             while ta <= top:
                 if k < nb and bw[k] == ta:  # w taken at ta: try its next gap
@@ -215,14 +225,30 @@ class _Sipp:
                 if old > ta:
                     tt = guard + 1 if guard and ta <= guard and w in pending else ta
                     last = end_w if end_w < lim else lim
-                    if tt == ta and k > 0 and bw[k - 1] == ta - 1:  # w was taken just before
-                        found = self._departure(v, w, tt, True, end_v, last)
-                    elif tt - 1 == end_v:  # leaving v at the end of its interval
-                        found = self._departure(v, w, tt, False, end_v, last)
+                    taken = tt == ta and k > 0 and bw[k - 1] == ta - 1  # w taken just before
+                    if taken or tt == lim:  # someone may be in the way at an interval's end
+                        found = self._departure(v, w, tt, taken, end_v, last)
                     else:
                         found = tt if tt <= last else -1
-                    if found >= 0 and found < old and self._queue(w, found, end_w, nkey, key, f):
-                        return nkey
+                    if 0 <= found < old:
+                        fw = found + hw if found + hw > floor else floor
+                        if fw <= cap:
+                            best[nkey] = found
+                            parent[nkey] = key
+                            if w == goal and end_w >= INF and found < self.goal_at:
+                                self.goal_at, self.goal_key = found, nkey
+                                if found <= f and mode != _TO_GO:  # "to_go" ends at its pop
+                                    return nkey
+                            item: tuple[float, int, int, int, int, int]
+                            if mode == _EXACT:
+                                item = (fw, hw, found, w, end_w, nkey)
+                            elif mode == _WEIGHTED:
+                                kw = found + wt * hw
+                                item = (kw if kw > floor else floor, hw, found, w, end_w, nkey)
+                            else:
+                                rem = fw - found
+                                item = (found + wt * rem, rem, found, w, end_w, nkey)
+                            heapq.heappush(heap, item)
                 if end_w >= INF:
                     break
                 ta = end_w + 1
@@ -255,34 +281,6 @@ class _Sipp:
                         continue
             return tt
         return -1
-
-    def _queue(self, w: int, found: int, end_w: int, nkey: int, key: int, f: float) -> bool:
-        """Record the arrival `found` at state `nkey` (node w) and queue it; True when the "h"
-        policy may end here (the goal's last interval, reached no later than f)."""
-        hw = self.h[w]
-        fw = found + hw
-        if fw < self.floor:
-            fw = self.floor
-        if fw > self.cap:
-            return False
-        self.best[nkey] = found
-        self.parent[nkey] = key
-        if w == self.goal and end_w >= INF and found < self.goal_at:
-            self.goal_at, self.goal_key = found, nkey
-            if found <= f and not self.to_go:  # "to_go" ends when it pops it
-                return True
-        weight = self.policy.weight
-        if self.to_go:
-            rem = fw - found
-            heapq.heappush(self.heap, (found + weight * rem, rem, found, w, end_w, nkey))
-        elif self.weighted:
-            kw = found + weight * hw
-            heapq.heappush(
-                self.heap, (kw if kw > self.floor else self.floor, hw, found, w, end_w, nkey)
-            )
-        else:
-            heapq.heappush(self.heap, (fw, hw, found, w, end_w, nkey))
-        return False
 
 
 def _unfold(parent: dict[int, int], arrival: dict[int, int], key: int, nv: int) -> list[int]:
