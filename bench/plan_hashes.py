@@ -124,8 +124,9 @@ def _row(label: str, paths: IntArray | None, extra: str = "") -> str:
     return f"{digest(paths)}  {label}{extra}"
 
 
-def movingai_lines(only: list[str], rules: list[bool]) -> list[str]:
-    """The hash lines of the MovingAI instances (`only`: map names containing one of them)."""
+def movingai_lines(only: list[str], rules: list[bool], skip: set[str]) -> list[str]:
+    """The hash lines of the MovingAI instances (`only`: map names containing one of them;
+    `skip`: "map agents rule solver" labels left out, with the refinement of a hybrid one)."""
     out: list[str] = []
     folder = movingai_dir()
     solvers: tuple[tuple[str, Callable[[GridGraph, IntArray, IntArray], MapfResult]], ...] = (
@@ -142,6 +143,8 @@ def movingai_lines(only: list[str], rules: list[bool]) -> list[str]:
                 folder, name, agents, standard_rules=standard
             )
             for solver, fn in solvers:
+                if f"{name} {agents} {rule} {solver}" in skip:
+                    continue
                 t0 = time.monotonic()
                 res = fn(graph, starts, goals)
                 print(f"  {time.monotonic() - t0:.1f} s", file=sys.stderr)
@@ -187,12 +190,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--skip-scenarios", action="store_true", help="MovingAI instances only")
     parser.add_argument("--skip-movingai", action="store_true", help="bundled scenarios only")
     parser.add_argument("--strict-only", action="store_true", help="no standard-rules runs")
+    parser.add_argument(
+        "--skip",
+        nargs="*",
+        default=[],
+        help='plans left out, as "MAP AGENTS RULE SOLVER" (e.g. "den520d 1000 strict prioritized")',
+    )
     args = parser.parse_args(argv)
     rules = [False] if args.strict_only else [False, True]
     t0 = time.monotonic()
     lines: list[str] = []
     if not args.skip_movingai:
-        lines += movingai_lines(args.only, rules)
+        lines += movingai_lines(args.only, rules, set(args.skip))
     if not args.skip_scenarios:
         lines += scenario_lines()
     total = hashlib.sha256("\n".join(lines).encode()).hexdigest()[:16]
