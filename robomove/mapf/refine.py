@@ -168,7 +168,8 @@ def _fits(table: ReservationTable, i: int, path: list[int]) -> bool:
     occ = table.occ.get
     parked = table.parked_from
     paths = table.paths
-    follow = follow_table(right_angle_follow=table.right_angle_follow)
+    right_angle_follow = table.right_angle_follow
+    follow = follow_table(right_angle_follow=right_angle_follow)
     direction = table.move_direction
     for t in range(1, len(path)):
         u, v = path[t - 1], path[t]
@@ -181,7 +182,12 @@ def _fits(table: ReservationTable, i: int, path: list[int]) -> bool:
         if j is not None and j != i:  # j leaves v as i enters it
             pj = paths[j]
             x = pj[t] if t < len(pj) else pj[-1]
-            if not follow[direction(v, x)][direction(u, v)]:
+            if x == v:
+                # j is not replanned yet (its reservation is its start): under the standard
+                # rules only its own search, later, can judge the pair; not straight on
+                if not right_angle_follow:
+                    return False
+            elif not follow[direction(v, x)][direction(u, v)]:
                 return False
         j = occ(t * nv + u)
         if j is not None and j != i:  # j enters u as i leaves it
