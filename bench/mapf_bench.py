@@ -88,7 +88,8 @@ def run_one(
     }
     if result.paths is not None:
         violations = fast_plan_violations(graph, result.paths)
-        if violations or not np.array_equal(result.paths[-1], goals):
+        arrived = np.array_equal(result.paths[-1], goals)
+        if violations or (result.status == "solved" and not arrived):
             row["status"] = f"INVALID ({len(violations)} violations)"
         row["soc"] = sum_of_costs(result.paths, goals)
         row["makespan"] = len(result.paths) - 1

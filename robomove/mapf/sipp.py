@@ -141,6 +141,7 @@ class _Sipp:
         # the earliest arrival in the goal's last interval found so far, and its state
         self.goal_at, self.goal_key = (0, key0) if start == self.goal and end0 >= INF else (INF, -1)
         self.nv = nv
+        self.occ_get, self.key, self.direction = table.occ.get, table.key, table.direction
         self.w = policy.weight
         self.mode = _TO_GO if self.to_go else _WEIGHTED if self.weighted else _EXACT
         # what the expansions read, unpacked at once
@@ -258,8 +259,10 @@ class _Sipp:
         """The earliest arrival at w from `tt` to `last` whose move v -> w keeps the rule with
         the robot leaving w (when `busy_before`: one is there a step before) and the robot
         entering v as the agent leaves it (at the end of v's interval); -1 when none."""
-        table, i = self.table, self.i
-        occ_get, paths, nv, follow = table.occ.get, table.paths, table.nv, self.follow
+        i, nv, follow, paths = self.i, self.nv, self.follow, self.table.paths
+        occ_get, key, direction = self.occ_get, self.key, self.direction
+        kw = key[w]
+        d_move = direction[kw - key[v]]  # the agent's move v -> w
         while tt <= last:
             d = tt - 1
             if busy_before:
@@ -268,7 +271,7 @@ class _Sipp:
                 if j is not None and j != i:
                     pj = paths[j]
                     nj = pj[tt] if tt < len(pj) else pj[-1]
-                    if not follow[table.move_direction(w, nj)][table.move_direction(v, w)]:
+                    if not follow[direction[key[nj] - kw]][d_move]:  # j leaves w as it enters
                         tt += 1
                         continue
             if d == end_v:
@@ -276,7 +279,7 @@ class _Sipp:
                 if f is not None and f != i:
                     pf = paths[f]
                     nf = pf[d] if d < len(pf) else pf[-1]
-                    if not follow[table.move_direction(v, w)][table.move_direction(nf, v)]:
+                    if not follow[d_move][direction[key[v] - key[nf]]]:  # f enters v behind
                         tt += 1
                         continue
             return tt
