@@ -32,13 +32,15 @@ from benchdata import ENVIRONMENT, SHIPPED, movingai_dir
 
 from robomove.benchmark import movingai
 from robomove.benchmark.figures import SPEED_CARD
-from robomove.distances import distance_table
-from robomove.graph import GridGraph, fast_plan_violations
-from robomove.planners import prioritized as prioritized_module
-from robomove.planners import refine as refine_module
-from robomove.planners.lacam import solve_lacam, sum_of_costs
-from robomove.planners.prioritized import solve_prioritized
-from robomove.planners.refine import refine_plan
+from robomove.mapf import refine as refine_module
+from robomove.mapf import sipp as sipp_module
+from robomove.mapf import tighten as tighten_module
+from robomove.mapf.conflict import fast_plan_violations
+from robomove.mapf.distances import distance_table
+from robomove.mapf.graph import GridGraph
+from robomove.mapf.lacam import solve_lacam, sum_of_costs
+from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
+from robomove.mapf.refine import RefineOptions, refine_plan
 
 
 def first_plan(
@@ -67,8 +69,7 @@ def first_plan(
             deadline=t0 + min(limit, 2.0),
             rng=np.random.default_rng(seed),
             distances=dist,
-            partial=False,
-            stop_when_stuck=True,
+            options=PrioritizedOptions(partial=False, stop_when_stuck=True),
         )
         if res.status == "solved" and res.paths is not None:
             return "prioritized", res.paths, time.monotonic() - t0
@@ -93,7 +94,8 @@ def _cpu_clock(restore: bool = False) -> Callable[[], float]:
     back. A bench-only device: the library reads time.monotonic, as it must for deadlines."""
     clock = time if restore else types.SimpleNamespace(monotonic=time.process_time)
     setattr(refine_module, "time", clock)  # noqa: B010 - the modules' `time`, swapped
-    setattr(prioritized_module, "time", clock)  # noqa: B010
+    setattr(sipp_module, "time", clock)  # noqa: B010
+    setattr(tighten_module, "time", clock)  # noqa: B010
     return time.monotonic if restore else time.process_time
 
 
@@ -135,9 +137,7 @@ def run_one(
         deadline=t1 + args.checkpoints[-1],
         rng=np.random.default_rng(args.seed),
         distances=dist,
-        min_gain=0.0,
-        check=False,
-        retiming=not args.no_retiming,
+        options=RefineOptions(min_gain=0.0, check=False, retiming=not args.no_retiming),
     )
     if args.cpu:
         _cpu_clock(restore=True)

@@ -31,7 +31,7 @@ from robomove.benchmark.records import (
 from robomove.benchmark.sweep import dask_executor, make_specs, run_sweep
 from robomove.cli import main
 from robomove.errors import RobomoveError
-from robomove.graph import GridGraph
+from robomove.mapf.graph import GridGraph
 from robomove.model import Scenario
 from robomove.trajectory import Track, Trajectory
 

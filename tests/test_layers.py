@@ -35,10 +35,6 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "robomove.planners",
             "robomove.anyangle",
             "robomove.lowerbound",
-            "robomove.graph",
-            "robomove.distances",
-            "robomove.roadmap",
-            "robomove.execute",
         ),
     ),
     ("simulation", ("robomove.simulate",)),
@@ -47,12 +43,11 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("command line", ("robomove.cli", "robomove.__main__")),
 )
 """Floors from the ground up; a module belongs to the floor of its longest matching prefix
-(``robomove.planners.paper`` is on the planners floor). robomove.graph, distances, roadmap and
-execute are planner modules wherever they live."""
+(``robomove.planners.paper`` is on the planners floor)."""
 
 ONLY: dict[str, tuple[str, ...]] = {
     "robomove.verify": ("robomove.model", "robomove.trajectory", "robomove.errors"),
-    "robomove.mapf": ("robomove.mapf", "robomove.errors"),
+    "robomove.mapf": ("robomove.mapf",),
 }
 """Narrower rules: a module under the key imports only these (and itself): the checker stays
 independent of the geometry the planners use; the discrete core knows grids, not scenarios."""

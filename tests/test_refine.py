@@ -16,12 +16,14 @@ from shipped_data import MOVINGAI
 from strategies_mapf import small_grid_graphs
 
 from robomove.benchmark import movingai
-from robomove.distances import distance_table
-from robomove.errors import PlanningError
-from robomove.graph import GridGraph, fast_plan_violations, plan_violations, step_violations
-from robomove.planners.lacam import sum_of_costs
-from robomove.planners.prioritized import _sipp, _World, solve_prioritized
-from robomove.planners.refine import (
+from robomove.mapf.conflict import fast_plan_violations, plan_violations, step_violations
+from robomove.mapf.distances import distance_table
+from robomove.mapf.errors import InvalidInstance
+from robomove.mapf.graph import GridGraph
+from robomove.mapf.lacam import sum_of_costs
+from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
+from robomove.mapf.refine import (
+    RefineOptions,
     RefineStats,
     _fits,
     _Lns,
@@ -31,6 +33,8 @@ from robomove.planners.refine import (
     tighten,
     unloop,
 )
+from robomove.mapf.reservations import ReservationTable
+from robomove.mapf.sipp import SippLimits, SippPolicy, SippQuery, sipp
 
 Case = tuple[GridGraph, np.ndarray, np.ndarray]
 
@@ -63,7 +67,7 @@ def refine(case: Case, seed: int = 0, **kw: Any) -> tuple[np.ndarray, RefineStat
         goals,
         deadline=time.monotonic() + 5.0,
         rng=np.random.default_rng(seed),
-        **kw,
+        options=RefineOptions(**kw),
     )
     return res.paths, res.stats
 
@@ -183,7 +187,14 @@ def test_the_order_is_least_delayed_first_only_far_from_the_lower_bound() -> Non
     order (`random_phase`), never at or below it."""
     g, paths, goals = _corridor_plan()
     dist = distance_table(g, goals)
-    lns = _Lns(g, paths, goals, dist, np.random.default_rng(0), 100, (1.5,))
+    lns = _Lns(
+        g,
+        paths,
+        goals,
+        dist,
+        np.random.default_rng(0),
+        RefineOptions(expansions=100, search_weights=(1.5,)),
+    )
     assert (lns.soc, lns.lb_sum) == (14, 8)
     assert lns.least_first()
     lns.soc = 13  # the rule reads the current sum of costs: above 1.5 x 8
@@ -234,9 +245,12 @@ def test_same_seed_same_plan_whatever_the_clock(case: Case, seed: int, clock: in
     machine), give the same plan, stop for the same reason after the same iterations and
     effort: only the deadline reads the clock."""
     g, paths, goals = case
-    kw: dict[str, Any] = {"rng": np.random.default_rng(seed), "max_iterations": 400}
+    kw: dict[str, Any] = {
+        "rng": np.random.default_rng(seed),
+        "options": RefineOptions(max_iterations=400),
+    }
     calm = refine_plan(g, paths, goals, deadline=time.monotonic() + 60, **kw)
-    with mock.patch("robomove.planners.refine.time", _LoadedClock(clock)):
+    with mock.patch("robomove.mapf.refine.time", _LoadedClock(clock)):
         kw["rng"] = np.random.default_rng(seed)
         loaded = refine_plan(g, paths, goals, deadline=1e9, **kw)
     assert calm.stats.stop_reason != "deadline"
@@ -256,7 +270,7 @@ def movingai_case(map_name: str, agents: int) -> tuple[Case, np.ndarray]:
         deadline=time.monotonic() + 30,
         rng=np.random.default_rng(0),
         distances=dist,
-        partial=False,
+        options=PrioritizedOptions(partial=False),
     )
     assert first.paths is not None
     return (g, first.paths, goals), dist
@@ -321,7 +335,7 @@ def test_invalid_plans_raise() -> None:
     """Two robots swap places in one step: not a plan to refine."""
     g = GridGraph.from_free(np.ones((1, 3), dtype=bool))
     paths = np.array([[0, 1], [1, 0]], dtype=np.int64)
-    with pytest.raises(PlanningError, match="not valid: step 0: swap"):
+    with pytest.raises(InvalidInstance, match="not valid: step 0: swap"):
         refine_plan(
             g, paths, paths[-1], deadline=time.monotonic() + 1, rng=np.random.default_rng(0)
         )
@@ -351,11 +365,11 @@ def test_no_agents() -> None:
 def test_malformed_plans_raise() -> None:
     g = GridGraph.from_free(np.ones((3, 3), dtype=bool))
     paths = np.array([[0, 8], [1, 8]], dtype=np.int64)
-    with pytest.raises(PlanningError, match="last row"):
+    with pytest.raises(InvalidInstance, match="last row"):
         refine_plan(
             g, paths, np.array([2, 8]), deadline=time.monotonic() + 1, rng=np.random.default_rng(0)
         )
-    with pytest.raises(PlanningError, match="must be"):
+    with pytest.raises(InvalidInstance, match="must be"):
         refine_plan(
             g,
             paths,
@@ -367,7 +381,7 @@ def test_malformed_plans_raise() -> None:
 
 def reference_arrival(g: GridGraph, others: np.ndarray, me: int, start: int, goal: int) -> int:
     """The earliest final arrival of agent `me` around the fixed paths of the others (a
-    breadth-first search over (node, step), each step checked by robomove.graph), or -1."""
+    breadth-first search over (node, step), each step checked by robomove.mapf.graph), or -1."""
     last_visit = max([t for t in range(len(others)) if goal in others[t].tolist()], default=-1)
     horizon = len(others) + g.num_nodes + 2
 
@@ -399,7 +413,7 @@ def test_refine_sipp_is_optimal_and_valid(case: Case, seed: int, weight: float) 
     g, paths, goals = case
     n = paths.shape[1]
     dist = distance_table(g, goals)
-    world = _World(g, paths[0].tolist(), set())
+    world = ReservationTable(g, paths[0].tolist(), set())
     cols = paths.T.tolist()
     for i in range(n):
         world.reserve(i, cols[i])
@@ -410,9 +424,10 @@ def test_refine_sipp_is_optimal_and_valid(case: Case, seed: int, weight: float) 
     best = reference_arrival(g, others, i, start, goal)
     h = dist[i].tolist()
     far = time.monotonic() + 60
-    # the refinement's policy of prioritized._sipp (no expansion budget)
-    refine_policy: dict[str, Any] = {"ties": "to_go", "weight": weight}
-    path = _sipp(world, i, start, goal, h, far, 1 << 62, bound=10**9, **refine_policy)
+    # the refinement's policy of robomove.mapf.sipp (no expansion budget)
+    query = SippQuery(i, start, goal, h)
+    policy = SippPolicy(ties="to_go", weight=weight)
+    path = sipp(world, query, policy, SippLimits(far, 1 << 62, 10**9))
     if best < 0:
         assert path is None
         return
@@ -425,7 +440,7 @@ def test_refine_sipp_is_optimal_and_valid(case: Case, seed: int, weight: float) 
     full = np.vstack([paths, np.repeat(paths[-1:], horizon - len(paths), axis=0)])
     full[:, i] = path + [goal] * (horizon - len(path))
     assert plan_violations(g, full) == []
-    assert _sipp(world, i, start, goal, h, far, 1 << 62, bound=best - 1, **refine_policy) is None
+    assert sipp(world, query, policy, SippLimits(far, 1 << 62, best - 1)) is None
 
 
 @st.composite
@@ -577,10 +592,10 @@ def test_unloop_lets_a_robot_stay_home() -> None:
 def test_fits_agrees_with_the_rules(case: Case, seed: int) -> None:
     """`_fits` says yes to every agent's own path around the others of a valid plan, and for a
     path changed at random (a step replaced by a neighbour or a wait) it says yes exactly when
-    the plan with that path passes robomove.graph's rules (reaching the goal for good)."""
+    the plan with that path passes robomove.mapf.graph's rules (reaching the goal for good)."""
     g, paths, goals = case
     n = paths.shape[1]
-    world = _World(g, paths[0].tolist(), set())
+    world = ReservationTable(g, paths[0].tolist(), set())
     arrive = [max(a, 0) for a in _arrivals_of(paths, goals)]
     cols = paths.T.tolist()
     for k in range(n):
@@ -628,8 +643,15 @@ def test_bulk_load_builds_the_world_reserve_would(case: Case) -> None:
     g, paths, goals = case
     n = paths.shape[1]
     dist = distance_table(g, goals)
-    lns = _Lns(g, paths, goals, dist, np.random.default_rng(0), 100, (1.5,))
-    world = _World(g, paths[0].tolist(), set())
+    lns = _Lns(
+        g,
+        paths,
+        goals,
+        dist,
+        np.random.default_rng(0),
+        RefineOptions(expansions=100, search_weights=(1.5,)),
+    )
+    world = ReservationTable(g, paths[0].tolist(), set())
     arrive = _arrivals_of(paths, goals)
     cols = paths.T.tolist()
     for i in range(n):

@@ -12,7 +12,7 @@ import numpy.typing as npt
 
 from robomove.benchmark.mapimport import scenario_free
 from robomove.benchmark.movingai import format_solution
-from robomove.graph import GridGraph
+from robomove.mapf.graph import GridGraph
 from robomove.model import Scenario
 from robomove.trajectory import Trajectory
 

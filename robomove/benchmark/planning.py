@@ -19,7 +19,7 @@ import numpy.typing as npt
 from robomove.benchmark.mapimport import scenario_cells, scenario_free
 from robomove.benchmark.records import GRID_PLANNERS, KNOWN_PLANNERS
 from robomove.errors import RobomoveError
-from robomove.graph import GridGraph
+from robomove.mapf.graph import GridGraph
 from robomove.model import PLANNERS, Scenario
 from robomove.trajectory import Track, Trajectory
 
@@ -73,7 +73,7 @@ def plan_on_grid(name: str) -> PlanFunction:
     """
 
     def run(scenario: Scenario, time_limit: float, rng: np.random.Generator) -> Attempt:
-        from robomove.roadmap import right_angle_follow_is_safe
+        from robomove.planners.roadmap import right_angle_follow_is_safe
 
         free = scenario_free(scenario)
         graph = GridGraph.from_free(
@@ -86,11 +86,11 @@ def plan_on_grid(name: str) -> PlanFunction:
         t0 = time.monotonic()
         deadline = t0 + time_limit
         if name == "grid-lacam":
-            from robomove.planners.lacam import solve_lacam
+            from robomove.mapf.lacam import solve_lacam
 
             result = solve_lacam(graph, starts, goals, deadline=deadline, rng=rng)
         else:
-            from robomove.planners.prioritized import solve_prioritized
+            from robomove.mapf.prioritized import solve_prioritized
 
             result = solve_prioritized(graph, starts, goals, deadline=deadline, rng=rng)
         seconds = time.monotonic() - t0

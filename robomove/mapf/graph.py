@@ -1,0 +1,109 @@
+"""The discrete world: a 4-connected grid graph, plans on it and a solver's result.
+
+Nodes are lattice positions where a robot's square fits; ``neighbors[v, d]`` is the node one
+pitch away in direction ``d`` (E, W, S, N; screen coordinates, S is +y) when that move is clear,
+else -1. A move is encoded by its direction, a wait by STAY. Plans are arrays of node ids, one
+row per time step (row 0 the starts). The rule between two robots' moves is
+robomove.mapf.conflict's; the graph carries which variant holds (`right_angle_follow`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+E, W, S, N = 0, 1, 2, 3
+STAY = 4  # the direction code of a wait
+DIRECTIONS: tuple[tuple[int, int], ...] = ((1, 0), (-1, 0), (0, 1), (0, -1))  # (dcol, drow)
+MapfStatus = Literal["solved", "infeasible", "timeout", "incomplete"]
+
+
+@dataclass(eq=False)
+class GridGraph:
+    """A grid graph over a (rows, cols) lattice.
+
+    `index[r, c]` is the node id of cell (c, r) or -1; `cells[v]` is (col, row) of node v;
+    `neighbors[v, d]` as in the module docstring. `right_angle_follow` says whether a robot
+    may enter a node that another robot leaves at a right angle in the same step (the rule of
+    robomove.mapf.conflict).
+    """
+
+    index: IntArray
+    cells: IntArray
+    neighbors: IntArray
+    right_angle_follow: bool = False
+    _cache: dict[str, object] = field(default_factory=dict, repr=False)
+
+    @property
+    def num_nodes(self) -> int:
+        return len(self.cells)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        rows, cols = self.index.shape
+        return (int(rows), int(cols))
+
+    @classmethod
+    def from_free(
+        cls,
+        free: BoolArray,
+        *,
+        blocked_moves: BoolArray | None = None,
+        right_angle_follow: bool = False,
+    ) -> GridGraph:
+        """Build from a (rows, cols) array of free cells, 4-connected.
+
+        `blocked_moves`, if given, is (rows, cols, 4): True where the move out of that cell in
+        that direction is not clear even though both cells are free (a thin wall between them).
+        """
+        free = np.asarray(free, dtype=bool)
+        rows, cols = free.shape
+        index = np.full((rows, cols), -1, dtype=np.int64)
+        rr, cc = np.nonzero(free)
+        index[rr, cc] = np.arange(len(rr))
+        cells = np.stack([cc, rr], axis=1).astype(np.int64)
+        neighbors = np.full((len(rr), 4), -1, dtype=np.int64)
+        for d, (dc, dr) in enumerate(DIRECTIONS):
+            nc, nr = cc + dc, rr + dr
+            inside = (nc >= 0) & (nc < cols) & (nr >= 0) & (nr < rows)
+            target = np.full(len(rr), -1, dtype=np.int64)
+            target[inside] = index[nr[inside], nc[inside]]
+            if blocked_moves is not None:
+                target[blocked_moves[rr, cc, d]] = -1
+            neighbors[:, d] = target
+        return cls(index, cells, neighbors, right_angle_follow)
+
+
+def move_direction(graph: GridGraph, u: int, v: int) -> int:
+    """The direction index of the move u -> v, or -1 for a wait (u == v) or a non-neighbour."""
+    if u == v:
+        return -1
+    hits = np.nonzero(graph.neighbors[u] == v)[0]
+    return int(hits[0]) if len(hits) else -1
+
+
+@dataclass
+class MapfResult:
+    """The outcome of a discrete solver. `paths` is (T+1, n) node ids, row 0 the starts and,
+    when solved, the last row the goals. `failed` lists agents a decoupled solver could not plan.
+    """
+
+    status: MapfStatus
+    paths: IntArray | None
+    failed: tuple[int, ...] = ()
+    message: str = ""
+    stats: dict[str, float | int | str] = field(default_factory=dict)
+
+
+def arrivals(paths: IntArray, goals: IntArray) -> IntArray:
+    """Per agent of a plan (T+1, n), the step of its final arrival at its goal: one past the
+    last step it is away from it, 0 when it never is. Their sum is the plan's sum of costs."""
+    away = np.asarray(paths) != np.asarray(goals)[None, :]
+    last_away = len(away) - 1 - np.argmax(away[::-1], axis=0)
+    return np.where(away.any(axis=0), last_away + 1, 0)
