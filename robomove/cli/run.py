@@ -215,18 +215,23 @@ def export_outputs(args: argparse.Namespace, run: Run) -> None:
             raise RobomoveError(f"{args.gif}: cannot write: {exc.strerror}") from None
 
 
+def start_run(args: argparse.Namespace) -> Run:
+    """The run the options of `add_run_arguments` ask for, through robomove.run."""
+    return run_file(
+        args.file,
+        planner=args.planner,
+        time_limit=args.time_limit,
+        horizon=args.horizon,
+        seed=args.seed,
+        refine=args.refine,
+    )
+
+
 def handle_run(args: argparse.Namespace) -> int:
     """The ``run`` handler: returns the exit code."""
 
     def go() -> int:
-        run = run_file(
-            args.file,
-            planner=args.planner,
-            time_limit=args.time_limit,
-            horizon=args.horizon,
-            seed=args.seed,
-            refine=args.refine,
-        )
+        run = start_run(args)
         export_outputs(args, run)
         if args.json:
             print(json.dumps(run.results.to_json(), indent=1))

@@ -23,7 +23,7 @@ from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 from robomove.cli._common import FPS, SCALE, NumberIn, guarded, output_path, safe_markup
-from robomove.cli.run import add_run_arguments, exit_code, run_file
+from robomove.cli.run import add_run_arguments, exit_code, start_run
 from robomove.errors import RobomoveError
 
 if TYPE_CHECKING:
@@ -67,18 +67,6 @@ def scenario_text(file: str | None) -> tuple[str, str]:
     if file is None:
         return DEFAULT_SOURCE, read_text(scenario_path())
     return read_input(file)
-
-
-def start_run(args: argparse.Namespace) -> Run:
-    """The run the options ask for, through robomove.run (as ``robomove run`` makes it)."""
-    return run_file(
-        args.file,
-        planner=args.planner,
-        time_limit=args.time_limit,
-        horizon=args.horizon,
-        seed=args.seed,
-        refine=args.refine,
-    )
 
 
 def print_summary(run: Run, console: Console) -> None:
