@@ -1,4 +1,4 @@
-"""Benchmark of `solve_prioritized` as hybrid calls it, on the MovingAI instances of issue 5.
+"""Benchmark of `solve_prioritized` as hybrid calls it, on the nine MovingAI reference instances.
 
 Prints, per instance (SPEED_CARD, scenario 1, first N agents): status, seconds
 (distance tables excluded, as hybrid computes them before), sum of costs, the lower bound,

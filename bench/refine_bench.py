@@ -1,4 +1,4 @@
-"""Benchmark of `refine_plan` (LNS) on the MovingAI instances of issue 5 (scenario 1, first N).
+"""Benchmark of `refine_plan` (LNS) on the nine MovingAI reference instances (scenario 1, first N).
 
 For each instance (SPEED_CARD): the first plan (solve_prioritized when it
 solves, else solve_lacam), its ratio of sum of costs to the lower bound, then the ratio after
