@@ -361,6 +361,7 @@ def test_bench_on_dask_local_cluster(tmp_path: Path) -> None:
         pass
 
 
+@pytest.mark.slow
 def test_process_pool_executor_directly(tmp_path: Path) -> None:
     m, _ = write_instance(tmp_path, agents=2)
     specs = make_specs([m], agents=[2], planners=["grid-lacam"], time_limit=5)

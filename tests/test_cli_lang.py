@@ -195,6 +195,7 @@ def test_fmt_bad_usage(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     assert info.value.code == 2
 
 
+@pytest.mark.slow
 def test_the_installed_command_never_shows_a_traceback(tmp_path: Path) -> None:
     f = write(tmp_path, "bad.rmv", "workspace 640 x 480\nrobot 0 (0,0 -> (20,0)\n")
     proc = subprocess.run(

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -46,6 +47,7 @@ def graphs(draw: st.DrawFn) -> GridGraph:
     return GridGraph.from_free(free, blocked_moves=blocked & draw(st.booleans()))
 
 
+@pytest.mark.slow
 @settings(max_examples=150)
 @given(graphs(), st.data())
 def test_table_matches_plain_bfs(g: GridGraph, data: st.DataObject) -> None:

@@ -354,6 +354,7 @@ def test_grammar_generated_text_parses_or_fails_cleanly(text: str) -> None:
     assert_parses_or_positioned_error(text)
 
 
+@pytest.mark.slow
 @settings(max_examples=60)
 @given(from_lark(_grammar_for_generation(), explicit=EXPLICIT))
 def test_grammar_generated_text_is_syntactically_valid(text: str) -> None:

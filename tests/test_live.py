@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -66,6 +67,7 @@ def arrivals(run: object) -> list[tuple[str, float | None]]:
     return [(r.name, r.arrived) for r in run.results.robots]  # type: ignore[attr-defined]
 
 
+@pytest.mark.slow
 def test_keys_add_two_robots_and_a_wall_and_the_recording_replays(tmp_path: Path) -> None:
     session = LiveSession(read_text(PAPER), str(PAPER))
     out = tmp_path / "live.rmv"

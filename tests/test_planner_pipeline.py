@@ -57,6 +57,7 @@ def _crowded_square() -> Scenario:
     )
 
 
+@pytest.mark.slow
 def test_crowded_plan_is_not_cut_by_the_horizon() -> None:
     # the default horizon is (7 + 2) * (60 + 60) / 20 = 54 s and LaCAM's plan with seed 0 ends
     # after it: the default horizon does not cut a finished plan (an explicit one does, and
@@ -69,6 +70,7 @@ def test_crowded_plan_is_not_cut_by_the_horizon() -> None:
     assert out.status == "solved", (out.trajectory.end_time, out.messages)
 
 
+@pytest.mark.slow
 def test_crowded_plan_is_solved_when_the_horizon_allows() -> None:
     # the same plan, given time: the planner's answer is right, only the cut is wrong
     sc = _crowded_square()
@@ -83,6 +85,7 @@ def test_crowded_plan_is_solved_when_the_horizon_allows() -> None:
     assert verify(sc, out.trajectory) == []
 
 
+@pytest.mark.slow
 def test_an_explicit_horizon_cuts_the_plan_and_says_so() -> None:
     # a horizon the user gives still cuts the run, and the messages say why
     sc = _crowded_square()
@@ -134,6 +137,7 @@ def test_pipeline_with_half_pitch_robots(generated: Generated, planner: str) -> 
     assert out.status == "solved", out.messages
 
 
+@pytest.mark.slow
 @settings(max_examples=20)
 @given(
     solvable_scenarios(max_robots=10, events="remove"),

@@ -324,6 +324,7 @@ def _around_the_others(inst: tuple[GridGraph, np.ndarray, np.ndarray]) -> _Setup
     return _Setup(graph, starts, goals, world, plans, last, h, exact)
 
 
+@pytest.mark.slow
 @settings(max_examples=60)
 @given(instances(), st.integers(1, 40))
 def test_patience_never_beats_the_exact_search_and_stays_valid(

@@ -72,6 +72,7 @@ def refine(case: Case, seed: int = 0, **kw: Any) -> tuple[np.ndarray, RefineStat
     return res.paths, res.stats
 
 
+@pytest.mark.slow
 @settings(max_examples=80)
 @given(walked_plans(), st.integers(0, 2**16))
 def test_refined_plans_are_valid_and_no_costlier(case: Case, seed: int) -> None:
@@ -238,6 +239,7 @@ def outcome(res: Any) -> tuple[list[list[int]], int, int, int, str, list[int]]:
     return res.paths.tolist(), st_.final_soc, st_.iterations, st_.effort, st_.stop_reason, costs
 
 
+@pytest.mark.slow
 @settings(max_examples=40)
 @given(walked_plans(), st.integers(0, 2**16), st.integers(0, 2**16))
 def test_same_seed_same_plan_whatever_the_clock(case: Case, seed: int, clock: int) -> None:
@@ -404,6 +406,7 @@ def reference_arrival(g: GridGraph, others: np.ndarray, me: int, start: int, goa
     return -1
 
 
+@pytest.mark.slow
 @settings(max_examples=60)
 @given(walked_plans(), st.integers(0, 2**16), st.sampled_from([1.0, 1.2, 2.0]))
 def test_refine_sipp_is_optimal_and_valid(case: Case, seed: int, weight: float) -> None:
@@ -635,6 +638,7 @@ def options_of(g: GridGraph, v: int) -> list[int]:
     return [v, *[int(w) for w in g.neighbors[v] if w >= 0]]
 
 
+@pytest.mark.slow
 @settings(max_examples=60)
 @given(st.one_of(joint_walk_plans(), walked_plans()))
 def test_bulk_load_builds_the_world_reserve_would(case: Case) -> None:

@@ -82,6 +82,7 @@ def _move_clear(
     )
 
 
+@pytest.mark.slow
 @settings(max_examples=60)
 @given(worlds())
 def test_nodes_and_moves_agree_with_the_scalar_geometry(

@@ -41,6 +41,7 @@ def trajectories(draw: st.DrawFn) -> Trajectory:
     return Trajectory(tracks, obstacles, draw(st.floats(0, 1e4)))
 
 
+@pytest.mark.slow
 @settings(max_examples=80)
 @given(trajectories())
 def test_round_trip(tr: Trajectory) -> None:

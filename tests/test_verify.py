@@ -493,6 +493,7 @@ def _geometry_pair_verdict(ma, mb, end: float) -> float | None:
 point = st.tuples(st.integers(-20, 100), st.integers(-20, 100))
 
 
+@pytest.mark.slow
 @settings(max_examples=200)
 @given(point, point, point, point)
 def test_checker_agrees_with_geometry_on_walls(p0, p1, a, b) -> None:
@@ -510,6 +511,7 @@ def test_checker_agrees_with_geometry_on_walls(p0, p1, a, b) -> None:
     )
 
 
+@pytest.mark.slow
 @settings(max_examples=200)
 @given(point, point, point, st.integers(1, 40), st.integers(1, 40))
 def test_checker_agrees_with_geometry_on_blocks(p0, p1, c, w, h) -> None:
@@ -634,6 +636,7 @@ def _all_pairs_reference(ms, end: float) -> dict[tuple[str, str], float]:
     return found
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("max_entries", [None, 5])
 @settings(max_examples=60)
 @given(ms=crowds())
