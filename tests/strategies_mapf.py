@@ -237,11 +237,19 @@ def solvable_scenarios(
 
 
 @st.composite
-def small_grid_graphs(draw: st.DrawFn, max_side: int = 7) -> GridGraph:
-    """A 2..max_side square-ish grid with random blocked cells (every third cell kept free, so
-    the graph is never empty) and either follow rule: the graphs of the discrete tests."""
-    rows = draw(st.integers(2, max_side))
-    cols = draw(st.integers(2, max_side))
+def small_grid_graphs(
+    draw: st.DrawFn,
+    max_side: int = 7,
+    *,
+    min_rows: int = 2,
+    max_rows: int | None = None,
+    max_cols: int | None = None,
+) -> GridGraph:
+    """A grid of min_rows..max_rows x 2..max_cols cells (both at most max_side by default) with
+    random blocked cells (every third cell kept free, so the graph is never empty) and either
+    follow rule: the graphs of the discrete tests."""
+    rows = draw(st.integers(min_rows, max_side if max_rows is None else max_rows))
+    cols = draw(st.integers(2, max_side if max_cols is None else max_cols))
     cells = rows * cols
     free = np.array(draw(st.lists(st.booleans(), min_size=cells, max_size=cells)))
     free = free.reshape(rows, cols) | (np.arange(cells).reshape(rows, cols) % 3 == 0)

@@ -540,20 +540,13 @@ def _feasible_by_search(graph: GridGraph, starts: list[int], goals: list[int]) -
     return False
 
 
-@st.composite
-def _random_graphs(draw: st.DrawFn, max_rows: int = 6, max_cols: int = 6) -> GridGraph:
-    """A small grid with random blocked cells (every third kept) and either follow rule."""
-    rows = draw(st.integers(1, max_rows))
-    cols = draw(st.integers(2, max_cols))
-    cells = rows * cols
-    free = np.array(draw(st.lists(st.booleans(), min_size=cells, max_size=cells)))
-    free = free.reshape(rows, cols) | (np.arange(cells).reshape(rows, cols) % 3 == 0)
-    return GridGraph.from_free(free, right_angle_follow=draw(st.booleans()))
-
-
 @pytest.mark.slow
 @settings(max_examples=150)
-@given(_random_graphs(max_rows=3, max_cols=4), st.randoms(use_true_random=False), st.integers(1, 3))
+@given(
+    small_grid_graphs(min_rows=1, max_rows=3, max_cols=4),
+    st.randoms(use_true_random=False),
+    st.integers(1, 3),
+)
 def test_lacam_is_complete_and_prioritized_honest_on_tiny_graphs(
     graph: GridGraph, rnd: random.Random, agents: int
 ) -> None:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from strategies_mapf import random_walk_plan
+from strategies_mapf import random_walk_plan, small_grid_graphs
 
 from robomove.mapf.conflict import plan_violations
 from robomove.mapf.graph import GridGraph, IntArray
@@ -34,20 +34,14 @@ def _arrivals(paths: IntArray, goals: IntArray) -> list[int]:
     return out
 
 
-@st.composite
-def _graphs(draw: st.DrawFn, max_rows: int = 6, max_cols: int = 6) -> GridGraph:
-    """A small grid with random blocked cells (every third kept) and either follow rule."""
-    rows = draw(st.integers(1, max_rows))
-    cols = draw(st.integers(2, max_cols))
-    cells = rows * cols
-    free = np.array(draw(st.lists(st.booleans(), min_size=cells, max_size=cells)))
-    free = free.reshape(rows, cols) | (np.arange(cells).reshape(rows, cols) % 3 == 0)
-    return GridGraph.from_free(free, right_angle_follow=draw(st.booleans()))
-
-
 @pytest.mark.slow
 @settings(max_examples=300)
-@given(_graphs(), st.randoms(use_true_random=False), st.integers(0, 40), st.integers(1, 14))
+@given(
+    small_grid_graphs(min_rows=1, max_rows=6, max_cols=6),
+    st.randoms(use_true_random=False),
+    st.integers(0, 40),
+    st.integers(1, 14),
+)
 def test_tightening_keeps_random_plans_valid_and_no_later(
     graph: GridGraph, rnd: random.Random, steps: int, agents: int
 ) -> None:
