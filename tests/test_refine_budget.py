@@ -22,7 +22,7 @@ import pytest
 from robomove.dsl import load
 from robomove.mapf import refine as refine_module
 from robomove.mapf.graph import GridGraph, IntArray
-from robomove.mapf.refine import RefineResult, RefineStats
+from robomove.mapf.refine import RefineOptions, RefineResult, RefineStats
 from robomove.planners import get_planner
 from robomove.planners.base import PlanResult, Problem
 from robomove.simulate import simulate
@@ -37,6 +37,7 @@ def _busy_refine(
     deadline: float,
     rng: np.random.Generator,
     distances: npt.NDArray[np.int32] | None = None,
+    options: RefineOptions | None = None,
 ) -> RefineResult:
     """A refinement that works until its deadline and finds nothing better (allowed)."""
     while time.monotonic() < deadline:

@@ -140,8 +140,9 @@ def add_refine_option(p: argparse.ArgumentParser) -> None:
         "--refine",
         type=_refine_seconds,
         metavar="S",
-        help="seconds each lattice plan may be improved for (default: hybrid up to half the "
-        "time left, stopping once it stalls; prioritized and lacam 0; paper ignores it)",
+        help="seconds each lattice plan is improved for, stopping early only at the lower "
+        "bound (default: hybrid until it stops paying, at most twice its first plan's time; "
+        "prioritized and lacam 0; paper ignores it)",
     )
 
 

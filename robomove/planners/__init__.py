@@ -11,8 +11,9 @@ def get_planner(name: str, *, refine: float | None = None) -> Planner:
     """The planner called `name` (one of robomove.model.PLANNERS).
 
     `refine` (lattice planners only) is the most seconds each plan is refined for by large
-    neighbourhood search; None: hybrid refines for up to half the time left and the others
-    not at all (robomove.planners.lattice.solve_on_lattice); 0: never. Lattice planners come
+    neighbourhood search, stopping early only at the lower bound; None: hybrid refines until
+    it stops paying and the others not at all (robomove.planners.lattice.solve_on_lattice);
+    0: never. Lattice planners come
     wrapped in robomove.anyangle.planner.AnyAnglePlanner, which applies each scenario's `motion`.
     """
     if name == "paper":

@@ -10,15 +10,17 @@ robomove.planners.base requires.
 
 `hybrid` runs the fast decoupled solver first and falls back to the complete LaCAM search for
 all robots when some robot could not be planned; ``stats["path"]`` says which answered. It then
-refines the plan by large neighbourhood search (robomove.mapf.refine) for at most half of
-the time left, stopping earlier when the refinement stalls or reaches the lower bound.
+refines the plan by large neighbourhood search (robomove.mapf.refine) until it stops paying
+(`refine_options`, `_refine_budget`): by default once a window of iterations gained less than
+0.5 %, and at the latest after twice the first plan's time; a given `refine` budget runs to its
+end or the lower bound.
 """
 
 from __future__ import annotations
 
 import time
 from collections import deque
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -30,6 +32,9 @@ from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
 from robomove.planners.base import PlanResult, Problem, Status
 from robomove.planners.execute import execute_plan
 from robomove.planners.roadmap import build_lattice
+
+if TYPE_CHECKING:
+    from robomove.mapf.refine import RefineOptions
 
 __all__ = ["HybridPlanner", "LacamPlanner", "PrioritizedPlanner", "solve_on_lattice"]
 
@@ -44,9 +49,19 @@ _SHARE = 0.6
 ATTEMPTS = 4
 # no polishing of a prioritized solution (robomove.mapf.polish): the refinement that follows
 # does that work
-# hybrid refines its first plan for at most this part of the time left (the stall rule of
-# robomove.mapf.refine usually ends it much earlier)
+# hybrid refines its first plan for at most this part of the time left, shared with the
+# replans of the events still to come
 _REFINE_SHARE = 0.5
+# hybrid's default refinement stops once the last `_STOP_PER_AGENT` iterations per agent (at
+# least `_STOP_MIN`) lowered the sum of costs by less than `_STOP_GAIN` of it (counted, so the
+# same seed gives the same plan on any machine) ...
+_STOP_GAIN = 0.005
+_STOP_PER_AGENT = 1
+_STOP_MIN = 50
+# ... and at the latest after `_REFINE_TIMES` times the seconds its first plan took (at least
+# `_REFINE_FLOOR`): a run takes no more than about three times its first plan
+_REFINE_TIMES = 2.0
+_REFINE_FLOOR = 0.5
 
 
 def _lacam(
@@ -163,13 +178,34 @@ def _stand_aside(
     return out
 
 
-def _refine_budget(problem: Problem, deadline: float) -> float:
-    """Hybrid's default refinement time for the plan of `problem`: `_REFINE_SHARE` of the
-    time left, shared with the replans of the events still to come (one per distinct event
-    time after now), so that a run with many events keeps time for their first plans."""
+def _refine_budget(problem: Problem, deadline: float, first_seconds: float) -> float:
+    """Hybrid's default refinement time for the plan of `problem`, whose first plan took
+    `first_seconds`: `_REFINE_TIMES` times that (at least `_REFINE_FLOOR`), and never more
+    than `_REFINE_SHARE` of the time left shared with the replans of the events still to come
+    (one per distinct event time after now), so that a run with many events keeps time for
+    their first plans."""
     later = {e.time for e in problem.scenario.events if e.time > problem.time}
     left = max(0.0, deadline - time.monotonic())
-    return _REFINE_SHARE * left / (1 + len(later))
+    own = max(_REFINE_FLOOR, _REFINE_TIMES * first_seconds)
+    return min(own, _REFINE_SHARE * left / (1 + len(later)))
+
+
+def refine_options(agents: int, *, forced: bool) -> RefineOptions:
+    """The refinement's stopping rule: a forced budget (`refine` given) runs to its deadline
+    or the lower bound; the default stops once the last max(`_STOP_PER_AGENT` * `agents`,
+    `_STOP_MIN`) iterations gained less than `_STOP_GAIN` of the sum of costs.
+
+    >>> refine_options(300, forced=False).stall_iterations, refine_options(3, forced=False).min_gain
+    (300, 0.005)
+    >>> refine_options(300, forced=True).min_gain
+    0.0
+    """
+    from robomove.mapf.refine import RefineOptions  # imported when used
+
+    if forced:
+        return RefineOptions(min_gain=0.0)
+    window = max(_STOP_PER_AGENT * agents, _STOP_MIN)
+    return RefineOptions(min_gain=_STOP_GAIN, stall_iterations=window)
 
 
 def _refine(
@@ -181,16 +217,20 @@ def _refine(
     rng: np.random.Generator,
     dist: npt.NDArray[np.int32] | None,
     stats: dict[str, float | int | str],
+    *,
+    forced: bool,
 ) -> IntArray:
-    """`paths` refined for at most `budget` seconds (never past `deadline`); what the
-    refinement did goes into `stats` (refine_seconds, refine_iterations, refine_stop)."""
+    """`paths` refined for at most `budget` seconds (never past `deadline`) under
+    `refine_options`; what the refinement did goes into `stats` (refine_seconds,
+    refine_iterations, refine_stop)."""
     from robomove.mapf.refine import refine_plan  # imported when used
 
     t0 = time.monotonic()
     until = min(deadline, t0 + budget)
     if until <= t0:
         return paths
-    out = refine_plan(graph, paths, goals, deadline=until, rng=rng, distances=dist)
+    options = refine_options(len(goals), forced=forced)
+    out = refine_plan(graph, paths, goals, deadline=until, rng=rng, distances=dist, options=options)
     stats["refine_seconds"] = time.monotonic() - t0
     stats["refine_iterations"] = out.stats.iterations
     stats["refine_stop"] = out.stats.stop_reason
@@ -230,9 +270,9 @@ def solve_on_lattice(
 ) -> PlanResult:
     """Plan `problem` on its lattice with `method` ("prioritized", "lacam" or "hybrid").
 
-    `refine` is the most seconds spent refining a complete plan (robomove.mapf.refine);
-    None means hybrid's share of the time left (`_refine_budget`) and none for the others; 0
-    never.
+    `refine` is the seconds spent refining a complete plan (robomove.mapf.refine), stopping
+    early only at the lower bound; None means hybrid's default rule (`refine_options`,
+    `_refine_budget`) and no refinement for the others; 0 never.
     """
     t_begin = time.monotonic()
     scenario = problem.scenario
@@ -323,9 +363,11 @@ def solve_on_lattice(
         stats["first_sum_of_costs"] = stats["sum_of_costs"]
         budget = refine
         if budget is None:
-            budget = _refine_budget(problem, deadline) if method == "hybrid" else 0.0
+            first = float(stats["first_plan_seconds"])
+            budget = _refine_budget(problem, deadline, first) if method == "hybrid" else 0.0
         if budget > 0.0 and len(states) > 1:
-            paths = _refine(graph, paths, goals, budget, deadline, rng, dist, stats)
+            forced = refine is not None
+            paths = _refine(graph, paths, goals, budget, deadline, rng, dist, stats, forced=forced)
             stats["sum_of_costs"] = sum_of_costs(paths, goals)
     stats["makespan"] = len(paths) - 1
     failed_set = set(result.failed) | set(unreachable)
