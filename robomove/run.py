@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from robomove.model import Scenario
+from robomove.progress import ProgressEvent, ProgressSink, tell
 from robomove.results import (
     Failure,
     Option,
@@ -241,12 +242,15 @@ def execute(
     horizon: float | None = None,
     load_seconds: float | None = None,
     wrap: Callable[[Planner], Planner] | None = None,
+    progress: ProgressSink | None = None,
 ) -> Run:
     """Simulate `scenario` with `planner` (default: the scenario's), check and judge it.
 
     `refine` as in robomove.planners.get_planner; `seed` seeds the run's random generator;
     `time_limit` bounds the planning seconds, `horizon` the simulated ones (docs/simulation.md);
-    `wrap`, when given, is applied to the planner before the simulation uses it.
+    `wrap`, when given, is applied to the planner before the simulation uses it. `progress`,
+    when given, receives the run's progress events (robomove.progress): the planner's, then
+    ``checking``.
     """
     from robomove.planners import get_planner
     from robomove.simulate import simulate
@@ -260,7 +264,9 @@ def execute(
         horizon=horizon,
         time_limit=time_limit,
         rng=np.random.default_rng(seed),
+        progress=progress,
     )
+    tell(progress, ProgressEvent("checking", at=outcome.trajectory.end_time))
     planner_message = None
     if outcome.planner_messages and outcome.planner_messages[-1][0] == outcome.last_plan_at:
         planner_message = outcome.planner_messages[-1]
@@ -386,6 +392,7 @@ def run_file(
     seed: int = 0,
     time_limit: float = 60.0,
     horizon: float | None = None,
+    progress: ProgressSink | None = None,
 ) -> Run:
     """`load` the file at `path` (None: the bundled paper scenario), then `execute` it."""
     t0 = time.perf_counter()
@@ -399,6 +406,7 @@ def run_file(
         time_limit=time_limit,
         horizon=horizon,
         load_seconds=time.perf_counter() - t0,
+        progress=progress,
     )
 
 

@@ -41,6 +41,7 @@ from robomove.model import (
     Wall,
 )
 from robomove.planners.base import Planner, PlanResult, Problem, RobotState, Status
+from robomove.progress import ProgressSink
 from robomove.trajectory import Interval, Track, Trajectory
 
 EPS = 1e-9
@@ -298,6 +299,7 @@ class _Run:
     ) -> None:
         self.sc = scenario
         self.planner = planner
+        self.progress: ProgressSink | None = None
         self.horizon = horizon
         # whether a plan that runs past the horizon is cut there (an explicit horizon) or kept
         # (the default one, which is only there to stop planners that never finish)
@@ -443,6 +445,7 @@ class _Run:
             walls=tuple(w for _n, w in self.walls),
             blocks=tuple(b for _n, b in self.blocks),
             horizon=self.horizon,
+            progress=self.progress,
         )
 
     def replan(self, t: float) -> bool:
@@ -540,6 +543,7 @@ def simulate(
     horizon: float | None = None,
     time_limit: float = 60.0,
     rng: np.random.Generator | None = None,
+    progress: ProgressSink | None = None,
 ) -> RunOutcome:
     """Run `scenario` through time with `planner`; never hangs.
 
@@ -549,7 +553,8 @@ def simulate(
     wall-clock seconds spent planning, over all replans together. The status is
     ``timeout`` when the time limit ended the run, ``solved`` when every robot that entered
     arrived (at its goal at the end) or was removed, otherwise the last planner's
-    ``infeasible`` if it said so, else ``incomplete``.
+    ``infeasible`` if it said so, else ``incomplete``. `progress`, when given, is handed to the
+    planner on every Problem (robomove.progress).
     """
     explicit = horizon is not None
     if horizon is None:
@@ -559,6 +564,7 @@ def simulate(
     run = _Run(
         scenario, planner, float(horizon), time.monotonic() + time_limit, rng, cut_plans=explicit
     )
+    run.progress = progress
     end = run.run()
     for tb in run.tracks.values():
         if tb.left is None and tb.end > end:

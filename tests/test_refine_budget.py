@@ -13,6 +13,7 @@ the checker reports presence violations.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +39,7 @@ def _busy_refine(
     rng: np.random.Generator,
     distances: npt.NDArray[np.int32] | None = None,
     options: RefineOptions | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> RefineResult:
     """A refinement that works until its deadline and finds nothing better (allowed)."""
     while time.monotonic() < deadline:

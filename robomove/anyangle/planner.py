@@ -33,6 +33,7 @@ from robomove.anyangle.shortcut import Shortcutter
 from robomove.lowerbound import VisibilityGraph
 from robomove.model import Block, Point, Scenario, Wall
 from robomove.planners.base import Planner, PlanResult, Problem
+from robomove.progress import ProgressEvent, tell
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -72,6 +73,7 @@ class AnyAnglePlanner:
             later = {e.time for e in problem.scenario.events if e.time > problem.time}
             budget = min(_CAP, _SHARE * max(0.0, deadline - now) / (1 + len(later)))
         until = min(deadline, now + budget)
+        tell(problem.progress, ProgressEvent("smoothing", problem.time, deadline=until))
         tracks, stats = improve_plan(problem, result.tracks, deadline=until)
         result.tracks = tracks
         result.stats.update(stats)

@@ -139,25 +139,35 @@ def run_file(
     refine: float | None = None,
 ) -> Run:
     """Load (``-``: standard input; None: the bundled paper scenario), simulate and judge one
-    scenario through robomove.run."""
+    scenario through robomove.run, showing its progress on standard error when that is a
+    terminal (robomove.cli.progress.run_progress)."""
     from robomove import run as one_run
+    from robomove.cli.progress import run_progress
 
-    if file != "-":
-        return one_run.run_file(
-            file, planner=planner, refine=refine, seed=seed, time_limit=time_limit, horizon=horizon
+    with run_progress() as progress:
+        if file != "-":
+            return one_run.run_file(
+                file,
+                planner=planner,
+                refine=refine,
+                seed=seed,
+                time_limit=time_limit,
+                horizon=horizon,
+                progress=progress,
+            )
+        t0 = time.perf_counter()
+        name, text = read_input(file)
+        return one_run.execute(
+            one_run.parse_text(text, name),
+            source=name,
+            planner=planner,
+            refine=refine,
+            seed=seed,
+            time_limit=time_limit,
+            horizon=horizon,
+            load_seconds=time.perf_counter() - t0,
+            progress=progress,
         )
-    t0 = time.perf_counter()
-    name, text = read_input(file)
-    return one_run.execute(
-        one_run.parse_text(text, name),
-        source=name,
-        planner=planner,
-        refine=refine,
-        seed=seed,
-        time_limit=time_limit,
-        horizon=horizon,
-        load_seconds=time.perf_counter() - t0,
-    )
 
 
 # --------------------------------------------------------------------------- output

@@ -64,6 +64,7 @@ from __future__ import annotations
 import bisect
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -89,7 +90,7 @@ __all__ = [
     "unloop",
 ]
 
-StopReason = Literal["deadline", "lower_bound", "stalled", "iterations", "no_agents"]
+StopReason = Literal["deadline", "lower_bound", "stalled", "iterations", "no_agents", "interrupted"]
 
 HEURISTICS: tuple[str, ...] = ("agent", "intersection", "random")
 SIZES: tuple[int, ...] = (2, 4, 8, 16, 32)
@@ -560,9 +561,16 @@ def refine_plan(
     rng: np.random.Generator,
     distances: npt.NDArray[np.int32] | None = None,
     options: RefineOptions | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> RefineResult:
     """Lower the sum of costs of a valid plan `paths` (T+1, n; last row `goals`) until
     `deadline` (a time.monotonic() value) or the stopping rule of the module docstring.
+
+    `progress`, when given, is called with the sum of costs of the current plan once the
+    search starts and after every iteration. A KeyboardInterrupt (Ctrl-C) raised during an
+    iteration, or by `progress`, ends the search with the best plan so far (stop reason
+    ``interrupted``, no final tightening); a second one while the search winds up propagates.
+    Its subclasses (a termination request) propagate at once.
 
     `distances`, if given, is ``robomove.mapf.distances.distance_table(graph, goals)``. With
     `options.check`, the input and the result are verified with
@@ -601,6 +609,7 @@ def refine_plan(
     lns = _Lns(graph, tight, goals, dist, rng, opts)
     stats.setup_seconds = time.monotonic() - t0
     run = _Refinement(lns, paths, opts, stats, (t0, deadline))
+    run.progress = progress
     return run.finish(run.search())
 
 
@@ -648,24 +657,63 @@ class _Refinement:
         self.retime_at = self.every
         self.since = (self.lns.soc, 0)  # the sum of costs and effort after the last tightening
         self.reserve = 0.0  # the seconds of the latest tightening: kept for the last one
+        self.progress: Callable[[int], None] | None = None
+        # the latest complete plan (its sum of costs and paths), restored after a Ctrl-C that
+        # cut an iteration short
+        self.best: tuple[int, dict[int, list[int]]] = (lns.soc, dict(lns.world.paths))
 
     def search(self) -> StopReason:
         """Iterations until the stopping rule; the reason it stopped."""
-        lns, stats = self.lns, self.stats
         try:
-            while True:
-                if time.monotonic() >= self.deadline - self.reserve:
-                    return "deadline"
-                if self.opts.retiming and lns.effort[0] >= self.retime_at:
-                    self._retighten()
-                reason = self._stop()
-                if reason is not None:
-                    return reason
-                self.marks.append(lns.soc)
-                self._iterate()
-                stats.iterations += 1
+            self._tell()
+            return self._loop()
         except SearchTimeout:
             return "deadline"
+        except KeyboardInterrupt as exc:
+            if type(exc) is not KeyboardInterrupt:  # a termination request: no grace
+                raise
+            self._restore_best()
+            return "interrupted"
+
+    def _loop(self) -> StopReason:
+        lns, stats = self.lns, self.stats
+        while True:
+            if time.monotonic() >= self.deadline - self.reserve:
+                return "deadline"
+            if self.opts.retiming and lns.effort[0] >= self.retime_at:
+                self._retighten()
+                self._keep()
+            reason = self._stop()
+            if reason is not None:
+                return reason
+            self.marks.append(lns.soc)
+            self._iterate()
+            stats.iterations += 1
+            self._keep()
+            self._tell()
+
+    def _tell(self) -> None:
+        if self.progress is not None:
+            self.progress(self.lns.soc)
+
+    def _keep(self) -> None:
+        """Remember the current plan as the best when it is cheaper (the paths are lists
+        that the search replaces, never changes, so a copy of the mapping keeps them)."""
+        if self.lns.soc < self.best[0]:
+            self.best = (self.lns.soc, dict(self.lns.world.paths))
+
+    def _restore_best(self) -> None:
+        """Make the latest remembered complete plan the current one (an iteration cut short
+        may have left some agents taken back)."""
+        kept = self.best[1]
+        n = self.lns.n
+        horizon = max(len(kept[i]) for i in range(n))
+        arr = np.empty((horizon, n), dtype=np.int64)
+        for k in range(n):
+            p = kept[k]
+            arr[: len(p), k] = p
+            arr[len(p) :, k] = p[-1]
+        self.lns.load(arr)
 
     def _stop(self) -> StopReason | None:
         """The reason to stop before the next iteration, or None. A stall with the least
@@ -738,7 +786,7 @@ class _Refinement:
         lns, stats, goals = self.lns, self.stats, self.goals
         out = lns.plan()
         stats.final_soc = lns.soc
-        if self.opts.retiming and stats.iterations:
+        if self.opts.retiming and stats.iterations and reason != "interrupted":
             cand = tighten(self.graph, out, goals, self.deadline)
             soc = int(sum(_arrivals(cand, goals)))
             if soc < stats.final_soc:

@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from robomove.model import Block, Point, Robot, Scenario, Wall
+from robomove.progress import ProgressSink
 
 Status = Literal["solved", "incomplete", "infeasible", "timeout"]
 
@@ -36,6 +37,7 @@ class Problem:
 
     `robots` are in priority order (higher first, then declaration order). `walls` and
     `blocks` are those present now. `horizon` is the simulated time at which the run ends.
+    `progress`, when given, receives the planner's progress events (robomove.progress).
     """
 
     scenario: Scenario
@@ -44,6 +46,8 @@ class Problem:
     walls: tuple[Wall, ...]
     blocks: tuple[Block, ...]
     horizon: float
+    # where the planner tells its progress (robomove.progress); None: nobody listens
+    progress: ProgressSink | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass

@@ -32,6 +32,7 @@ from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
 from robomove.planners.base import PlanResult, Problem, Status
 from robomove.planners.execute import execute_plan
 from robomove.planners.roadmap import build_lattice
+from robomove.progress import ProgressEvent, ProgressSink, tell
 
 if TYPE_CHECKING:
     from robomove.mapf.refine import RefineOptions
@@ -219,10 +220,12 @@ def _refine(
     stats: dict[str, float | int | str],
     *,
     forced: bool,
+    progress: _RefineProgress | None = None,
 ) -> IntArray:
     """`paths` refined for at most `budget` seconds (never past `deadline`) under
     `refine_options`; what the refinement did goes into `stats` (refine_seconds,
-    refine_iterations, refine_stop)."""
+    refine_iterations, refine_stop: ``interrupted`` after a Ctrl-C, which keeps the best plan
+    so far); `progress` hears of every iteration."""
     from robomove.mapf.refine import refine_plan  # imported when used
 
     t0 = time.monotonic()
@@ -230,11 +233,29 @@ def _refine(
     if until <= t0:
         return paths
     options = refine_options(len(goals), forced=forced)
-    out = refine_plan(graph, paths, goals, deadline=until, rng=rng, distances=dist, options=options)
+    told = None
+    if progress is not None:
+        progress.deadline = until
+        told = progress
+    out = refine_plan(
+        graph, paths, goals, deadline=until, rng=rng, distances=dist, options=options, progress=told
+    )
     stats["refine_seconds"] = time.monotonic() - t0
     stats["refine_iterations"] = out.stats.iterations
     stats["refine_stop"] = out.stats.stop_reason
     return out.paths
+
+
+class _RefineProgress:
+    """Tells `sink` the refinement's best sum of costs after every iteration."""
+
+    def __init__(self, sink: ProgressSink, at: float, lower_bound: int | None) -> None:
+        self.sink, self.at, self.lower_bound = sink, at, lower_bound
+        self.deadline: float | None = None
+
+    def __call__(self, soc: int) -> None:
+        event = ProgressEvent("refining", self.at, soc, self.lower_bound, self.deadline)
+        self.sink(event)
 
 
 def components(graph: GridGraph) -> IntArray:
@@ -281,7 +302,10 @@ def solve_on_lattice(
         return PlanResult(
             "solved", {}, stats={"path": method if method != "hybrid" else "prioritized"}
         )
+    sink = problem.progress
+    tell(sink, ProgressEvent("roadmap", problem.time, deadline=deadline))
     lattice = build_lattice(scenario, problem.walls, problem.blocks)
+    tell(sink, ProgressEvent("planning", problem.time, deadline=deadline))
     names = [st.robot.name for st in states]
     starts = np.asarray(
         [
@@ -367,7 +391,20 @@ def solve_on_lattice(
             budget = _refine_budget(problem, deadline, first) if method == "hybrid" else 0.0
         if budget > 0.0 and len(states) > 1:
             forced = refine is not None
-            paths = _refine(graph, paths, goals, budget, deadline, rng, dist, stats, forced=forced)
+            lb = stats.get("lower_bound")
+            told = None if sink is None else _RefineProgress(sink, problem.time, _int(lb))
+            paths = _refine(
+                graph,
+                paths,
+                goals,
+                budget,
+                deadline,
+                rng,
+                dist,
+                stats,
+                forced=forced,
+                progress=told,
+            )
             stats["sum_of_costs"] = sum_of_costs(paths, goals)
     stats["makespan"] = len(paths) - 1
     failed_set = set(result.failed) | set(unreachable)
@@ -407,6 +444,10 @@ def solve_on_lattice(
     )
 
 
+def _int(value: float | int | str | None) -> int | None:
+    return value if isinstance(value, int) else None
+
+
 def _status(status: str) -> Status:
     if status in ("solved", "incomplete", "infeasible", "timeout"):
         return status  # type: ignore[return-value]
@@ -437,10 +478,16 @@ class _LatticePlanner:
     def __init__(self, refine: float | None = None) -> None:
         """`refine`: the most seconds each plan is refined for (see `solve_on_lattice`)."""
         self.refine = refine
+        # set once a Ctrl-C cut a refinement short: the later plans of the run are not refined
+        self.interrupted = False
 
     def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
         """Plan every present robot from the snapshot `problem` (see the module docstring)."""
-        return solve_on_lattice(problem, self.name, deadline=deadline, rng=rng, refine=self.refine)
+        refine = 0.0 if self.interrupted else self.refine
+        out = solve_on_lattice(problem, self.name, deadline=deadline, rng=rng, refine=refine)
+        if out.stats.get("refine_stop") == "interrupted":
+            self.interrupted = True
+        return out
 
 
 class PrioritizedPlanner(_LatticePlanner):
