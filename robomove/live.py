@@ -45,6 +45,7 @@ from robomove.model import (
     Wall,
 )
 from robomove.planners.base import Planner, PlanResult, Problem
+from robomove.progress import ProgressSink
 from robomove.run import Run
 from robomove.trajectory import Trajectory
 
@@ -192,11 +193,16 @@ class ReusingPlanner:
 
 
 def execute(
-    scenario: Scenario, source: str, options: RunOptions, memory: PlanMemory | None = None
+    scenario: Scenario,
+    source: str,
+    options: RunOptions,
+    memory: PlanMemory | None = None,
+    progress: ProgressSink | None = None,
 ) -> tuple[Run, PlanMemory]:
     """One run of `scenario` through robomove.run with `options`, and the memory of its
     plans. With `memory` (the plans of an earlier run), the plans it holds are reused when
-    the planner is one of `REUSABLE_PLANNERS`."""
+    the planner is one of `REUSABLE_PLANNERS`; `progress` hears of the run's progress
+    (robomove.progress)."""
     from robomove.run import execute as run_execute
 
     record = PlanMemory()
@@ -214,6 +220,7 @@ def execute(
         time_limit=options.time_limit,
         horizon=options.horizon,
         wrap=wrap if name in REUSABLE_PLANNERS else None,
+        progress=progress,
     )
     if name not in REUSABLE_PLANNERS:
         record.planned = run.results.replans or 0
@@ -631,7 +638,8 @@ class LiveSession:
     `Run` when there is one (and sets `applied`), else None; a refused change sets `refused`
     and changes nothing. `record_text()` is the scenario with the accepted changes. With
     `background` False a replan runs in the calling thread; with `reuse` False every replan
-    plans from 0 (no `PlanMemory`).
+    plans from 0 (no `PlanMemory`). `progress` hears of the first run's progress
+    (robomove.progress).
     """
 
     def __init__(
@@ -643,6 +651,7 @@ class LiveSession:
         run: Run | None = None,
         background: bool = True,
         reuse: bool = True,
+        progress: ProgressSink | None = None,
     ) -> None:
         from robomove.run import parse_text
 
@@ -653,7 +662,8 @@ class LiveSession:
         self.reuse = reuse
         self.memory = PlanMemory()
         if run is None:
-            run, self.memory = execute(parse_text(text, source), source, self.options)
+            first = parse_text(text, source)
+            run, self.memory = execute(first, source, self.options, progress=progress)
         self.run: Run = run
         self.changes: list[Change] = []
         self.pending: Replan | None = None

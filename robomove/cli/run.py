@@ -190,6 +190,8 @@ def print_report(run: Run, console: Console) -> None:
         console.print(failures_table(res.failures))
     for m in res.messages:
         console.print(f"  {m}", markup=False, highlight=False)
+    if res.stats.get("refine_stop") == "interrupted":
+        console.print("refinement interrupted (Ctrl-C): the run kept the best plan found by then")
     if run.verified:
         console.print("checker: [green]verified[/], no violations")
     else:

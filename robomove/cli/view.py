@@ -268,8 +268,11 @@ def _cmd_play(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return exit_code(run)
+        from robomove.cli.progress import run_progress
+
         source, text = scenario_text(args.file)
-        session = LiveSession(text, source, options=run_options(args))
+        with run_progress() as progress:
+            session = LiveSession(text, source, options=run_options(args), progress=progress)
         if args.follow is not None and args.follow not in {
             r.name for r in session.scenario.all_robots()
         }:

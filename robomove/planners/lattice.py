@@ -485,8 +485,9 @@ class _LatticePlanner:
         """Plan every present robot from the snapshot `problem` (see the module docstring)."""
         refine = 0.0 if self.interrupted else self.refine
         out = solve_on_lattice(problem, self.name, deadline=deadline, rng=rng, refine=refine)
-        if out.stats.get("refine_stop") == "interrupted":
-            self.interrupted = True
+        if self.interrupted:  # the plans after the interrupt say so too (not refined)
+            out.stats["refine_stop"] = "interrupted"
+        self.interrupted = out.stats.get("refine_stop") == "interrupted"
         return out
 
 
