@@ -24,6 +24,7 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "robomove.fileio",
             "robomove.geometry",
             "robomove.trajectory",
+            "robomove.progress",
         ),
     ),
     ("language", ("robomove.dsl", "robomove.validate", "robomove.fmt")),

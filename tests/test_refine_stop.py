@@ -124,3 +124,17 @@ def test_a_window_that_gains_less_than_half_a_percent_stops(gain: float, stops: 
     the window is full; 0.6 % or 1 % per window goes on."""
     at = _iterations_until_stop(gain, window=100, cap=1000)
     assert (at == 100) if stops else (at is None)
+
+
+def test_where_the_count_ends_the_default_refinement_a_seed_gives_one_plan() -> None:
+    """Ten robots swapping sides: the default refinement ends by its stall count, not the
+    clock, so two runs with one seed hand out the same plan."""
+    from test_progress import SWAP
+
+    from robomove.dsl import parse
+    from robomove.run import execute
+
+    runs = [execute(parse(SWAP), planner="hybrid", seed=4) for _ in range(2)]
+    for run in runs:
+        assert run.results.stats["refine_stop"] in ("stalled", "lower_bound")
+    assert runs[0].results.to_json()["robots"] == runs[1].results.to_json()["robots"]
