@@ -162,3 +162,29 @@ def test_a_run_interrupted_while_refining_is_reported_with_its_plan() -> None:
     assert run.results.status == "solved" and not run.violations
     stats = run.results.stats
     assert stats["refine_stop"] == "interrupted" and stats["refine_iterations"] == 2
+
+
+def test_ctrl_c_inside_an_iteration_restores_the_last_complete_plan(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Ctrl-C while a neighbourhood is taken back and half replanned (inside a single-agent
+    search): the search hands out the plan of the last finished iteration, complete, valid and
+    as cheap as the last sum of costs told."""
+    from robomove.mapf import refine as refine_module
+
+    real = refine_module.sipp  # type: ignore[attr-defined]
+    calls = [0]
+
+    def sipp_then_ctrl_c(*args: object, **kwargs: object) -> object:
+        calls[0] += 1
+        if calls[0] == 60:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(refine_module, "sipp", sipp_then_ctrl_c)
+    seen = _CtrlC(at=10**9)
+    out, goals, g, stats = _refine(seen)
+    assert stats.stop_reason == "interrupted"  # type: ignore[attr-defined]
+    assert fast_plan_violations(g, out) == []
+    assert np.array_equal(out[-1], goals)
+    assert sum_of_costs(out, goals) == seen.seen[-1] <= seen.seen[0]
