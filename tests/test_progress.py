@@ -3,6 +3,8 @@ on a terminal, and Ctrl-C during refinement keeps the best plan found so far."""
 
 from __future__ import annotations
 
+import io
+import sys
 import time
 from pathlib import Path
 
@@ -188,3 +190,26 @@ def test_ctrl_c_inside_an_iteration_restores_the_last_complete_plan(
     assert fast_plan_violations(g, out) == []
     assert np.array_equal(out[-1], goals)
     assert sum_of_costs(out, goals) == seen.seen[-1] <= seen.seen[0]
+
+
+def test_on_a_terminal_the_line_shows_phase_best_bound_and_time_left(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """What the command line shows of an event, and that it listens only on a terminal."""
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from robomove.cli import progress as cli_progress
+
+    column = cli_progress._RunColumn()
+    bar = Progress(column, console=Console(file=io.StringIO()))
+    task = bar.add_task("run", total=None, event=None)
+    assert column.render(bar.tasks[0]).plain == "starting"
+    event = ProgressEvent("refining", 4.0, 11454, 9838, time.monotonic() + 2.0)
+    bar.update(task, event=event)
+    text = column.render(bar.tasks[0]).plain
+    assert text.startswith("refining (plan at t = 4 s) · best sum of costs 11454")
+    assert "(lower bound 9838)" in text and "s left" in text
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: False)
+    with cli_progress.run_progress() as sink:
+        assert sink is None
