@@ -54,8 +54,8 @@ ATTEMPTS = 4
 # replans of the events still to come
 _REFINE_SHARE = 0.5
 # hybrid's default refinement stops once the last `_STOP_PER_AGENT` iterations per agent (at
-# least `_STOP_MIN`) lowered the sum of costs by less than `_STOP_GAIN` of it (counted, so the
-# same seed gives the same plan on any machine) ...
+# least `_STOP_MIN`) lowered the sum of costs by less than `_STOP_GAIN` of it (counted: where
+# it ends the search, the same seed gives the same plan on any machine) ...
 _STOP_GAIN = 0.005
 _STOP_PER_AGENT = 1
 _STOP_MIN = 50
@@ -233,12 +233,17 @@ def _refine(
     if until <= t0:
         return paths
     options = refine_options(len(goals), forced=forced)
-    told = None
     if progress is not None:
         progress.deadline = until
-        told = progress
     out = refine_plan(
-        graph, paths, goals, deadline=until, rng=rng, distances=dist, options=options, progress=told
+        graph,
+        paths,
+        goals,
+        deadline=until,
+        rng=rng,
+        distances=dist,
+        options=options,
+        progress=progress,
     )
     stats["refine_seconds"] = time.monotonic() - t0
     stats["refine_iterations"] = out.stats.iterations
