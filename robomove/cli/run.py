@@ -139,25 +139,35 @@ def run_file(
     refine: float | None = None,
 ) -> Run:
     """Load (``-``: standard input; None: the bundled paper scenario), simulate and judge one
-    scenario through robomove.run."""
+    scenario through robomove.run, showing its progress on standard error when that is a
+    terminal (robomove.cli.progress.run_progress)."""
     from robomove import run as one_run
+    from robomove.cli.progress import run_progress
 
-    if file != "-":
-        return one_run.run_file(
-            file, planner=planner, refine=refine, seed=seed, time_limit=time_limit, horizon=horizon
+    with run_progress() as progress:
+        if file != "-":
+            return one_run.run_file(
+                file,
+                planner=planner,
+                refine=refine,
+                seed=seed,
+                time_limit=time_limit,
+                horizon=horizon,
+                progress=progress,
+            )
+        t0 = time.perf_counter()
+        name, text = read_input(file)
+        return one_run.execute(
+            one_run.parse_text(text, name),
+            source=name,
+            planner=planner,
+            refine=refine,
+            seed=seed,
+            time_limit=time_limit,
+            horizon=horizon,
+            load_seconds=time.perf_counter() - t0,
+            progress=progress,
         )
-    t0 = time.perf_counter()
-    name, text = read_input(file)
-    return one_run.execute(
-        one_run.parse_text(text, name),
-        source=name,
-        planner=planner,
-        refine=refine,
-        seed=seed,
-        time_limit=time_limit,
-        horizon=horizon,
-        load_seconds=time.perf_counter() - t0,
-    )
 
 
 # --------------------------------------------------------------------------- output
@@ -180,6 +190,8 @@ def print_report(run: Run, console: Console) -> None:
         console.print(failures_table(res.failures))
     for m in res.messages:
         console.print(f"  {m}", markup=False, highlight=False)
+    if res.stats.get("refine_stop") == "interrupted":
+        console.print("refinement interrupted (Ctrl-C): the run kept the best plan found by then")
     if run.verified:
         console.print("checker: [green]verified[/], no violations")
     else:
