@@ -7,7 +7,9 @@ under the per-axis speed rule replace runs of breakpoints, and the rest is taken
 wherever that is clean against the standing world and every other robot's motion. A change
 is kept only when it is clean and brings no milestone later, so completeness, infeasibility
 proofs and priorities carry over from the inner planner and no arrival gets later. Passes
-repeat while they gain and time remains.
+repeat while each brings the arrivals earlier by at least 1 % of their sum (at most four);
+the clock (a quarter of the time left, at most 8 s) ends the work only where a pass is
+slower than that.
 
 Nothing before T1 (the latest `ready` of the problem) changes: before then a robot may still
 be finishing a move the problem does not describe. Every piece handed back ends on a lattice
@@ -40,9 +42,12 @@ FloatArray = npt.NDArray[np.float64]
 __all__ = ["PIECE_STEPS", "AnyAnglePlanner", "improve_plan"]
 
 # the part of the time left (shared with the replans of events still to come) that the
-# improvement may use, and the most passes over all robots
+# improvement may use at most, and the most passes over all robots
 _SHARE = 0.25
 _PASSES = 4
+# a pass that brings the arrivals earlier by less than this part of their sum is the last:
+# a rule on the work done, not on the clock, so that a plan is the same on any machine
+_MIN_GAIN = 0.01
 # the most seconds one plan is improved for by default
 _CAP = 8.0
 # up to this many robots each one tries several ways round the obstacles
@@ -140,7 +145,7 @@ def improve_plan(
             current[i] = (nt, nxy)
             table.replace(i, nt, nxy)
         done += 1
-        if gained <= 1e-9 or time.monotonic() >= deadline:
+        if gained <= _MIN_GAIN * before or time.monotonic() >= deadline:
             break
     out = {name: current[i] for i, name in enumerate(names) if name in tracks}
     stats: dict[str, float | int | str] = {
