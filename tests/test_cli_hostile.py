@@ -99,7 +99,8 @@ def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(after: float) -> Non
 @pytest.mark.slow
 def test_sigterm_exits_143_cleanly_and_removes_temporary_files(tmp_path: Path) -> None:
     out = tmp_path / "t.json"
-    done = _run_and_signal(signal.SIGTERM, 1.0, "--trajectory", str(out))
+    # a forced refinement keeps the run busy well past the signal
+    done = _run_and_signal(signal.SIGTERM, 1.0, "--refine", "20", "--trajectory", str(out))
     assert done.returncode in (143, 0), done.stderr
     assert b"Traceback" not in done.stderr
     assert not [p for p in tmp_path.iterdir() if TEMP_MARK in p.name]
