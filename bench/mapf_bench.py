@@ -3,15 +3,18 @@ agents).
 
 Prints, per instance (robomove.benchmark.figures.SPEED_CARD): success, planning wall and CPU seconds
 (distance tables included), sum of costs, the lower bound (sum of single-agent shortest paths),
-their ratio, makespan, and the ratio of the C++ LaCAM3 first solution for reference; the load
-average before and after. Every plan is checked with
-`robomove.mapf.conflict.fast_plan_violations` before it is counted as solved.
+their ratio, makespan, and the ratio of the C++ LaCAM3 first solution for reference; CPU
+seconds as a multiple of C++ LaCAM3's first solution ("xC++", `LACAM3_CPU`); the 1-minute load
+average at the start of each row ("!" when it is at least half the cores) and before and
+after. Every plan is checked with `robomove.mapf.conflict.fast_plan_violations` before it is
+counted as solved.
 
     .venv/bin/python bench/mapf_bench.py                      # all instances, 20 s each
     .venv/bin/python bench/mapf_bench.py --only random den520d --time-limit 30
     .venv/bin/python bench/mapf_bench.py --anytime 5          # also LaCAM* refinement for 5 s
     .venv/bin/python bench/mapf_bench.py --standard-rules     # right-angle following allowed
     .venv/bin/python bench/mapf_bench.py --solver prioritized # the decoupled solver instead
+    .venv/bin/python bench/mapf_bench.py --solver hybrid lacam # hybrid's first plan beside LaCAM
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import argparse
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -29,9 +33,45 @@ from benchdata import ENVIRONMENT, SHIPPED, movingai_dir
 from robomove.benchmark import movingai
 from robomove.benchmark.figures import SPEED_CARD
 from robomove.mapf.conflict import fast_plan_violations
-from robomove.mapf.distances import lower_bound
+from robomove.mapf.distances import DistanceTimeout, distance_table, lower_bound
+from robomove.mapf.graph import GridGraph, IntArray, MapfResult
 from robomove.mapf.lacam import LacamSettings, solve_lacam, sum_of_costs
 from robomove.mapf.prioritized import solve_prioritized
+from robomove.planners.lattice import hybrid_first_plan
+
+
+def _hybrid(
+    graph: GridGraph,
+    starts: IntArray,
+    goals: IntArray,
+    *,
+    deadline: float,
+    rng: np.random.Generator,
+) -> MapfResult:
+    """Hybrid's first plan (no refinement), its distance tables included."""
+    try:
+        dist = distance_table(graph, goals, deadline=deadline)
+    except DistanceTimeout as exc:
+        return MapfResult("timeout", None, message=str(exc))
+    result, path = hybrid_first_plan(
+        graph, starts, goals, deadline=deadline, rng=rng, distances=dist
+    )
+    result.stats["path"] = path
+    return result
+
+
+# first-solution CPU seconds of C++ LaCAM3, single-threaded, standard rules, on this machine
+LACAM3_CPU: dict[tuple[str, int], float] = {
+    ("random-32-32-10", 100): 0.05,
+    ("random-32-32-10", 200): 0.15,
+    ("random-32-32-10", 400): 0.32,
+    ("room-32-32-4", 200): 0.12,
+    ("maze-32-32-2", 100): 0.06,
+    ("warehouse-10-20-10-2-1", 500): 1.29,
+    ("warehouse-10-20-10-2-1", 1000): 5.55,
+    ("den520d", 500): 4.21,
+    ("den520d", 1000): 16.7,
+}
 
 
 def run_one(
@@ -39,14 +79,20 @@ def run_one(
     map_name: str,
     agents: int,
     args: argparse.Namespace,
+    solver: str,
 ) -> dict[str, object]:
-    """Solve one instance; the returned row holds the figures of the table."""
+    """Solve one instance with `solver`; the returned row holds the figures of the table."""
     graph, starts, goals = movingai.benchmark_instance(
         bench_dir, map_name, agents, standard_rules=args.standard_rules
     )
     t0 = time.monotonic()
     c0 = time.process_time()
-    solve = solve_lacam if args.solver == "lacam" else solve_prioritized
+    solvers: dict[str, Callable[..., MapfResult]] = {
+        "lacam": solve_lacam,
+        "prioritized": solve_prioritized,
+        "hybrid": _hybrid,
+    }
+    solve = solvers[solver]
     result = solve(
         graph,
         starts,
@@ -60,6 +106,7 @@ def run_one(
         "status": result.status,
         "seconds": time.monotonic() - t0,
         "cpu": time.process_time() - c0,
+        "path": result.stats.get("path", solver),
         "lb": result.stats.get("lower_bound", movingai_lower_bound(graph, starts, goals)),
     }
     if result.paths is not None:
@@ -69,7 +116,7 @@ def run_one(
             row["status"] = f"INVALID ({len(violations)} violations)"
         row["soc"] = sum_of_costs(result.paths, goals)
         row["makespan"] = len(result.paths) - 1
-        if args.anytime > 0 and args.solver == "lacam":
+        if args.anytime > 0 and solver == "lacam":
             t1 = time.monotonic()
             refined = solve_lacam(
                 graph,
@@ -87,6 +134,39 @@ def run_one(
 def movingai_lower_bound(graph: Any, starts: np.ndarray, goals: np.ndarray) -> int:
     """The lower bound for solvers whose stats do not carry it."""
     return int(lower_bound(graph, starts, goals))
+
+
+def _line(
+    map_name: str,
+    agents: int,
+    solver: str,
+    ref: float,
+    row: dict[str, object],
+    load: float,
+    anytime: bool,
+) -> str:
+    """One row of the table; the load is the 1-minute average at the row's start, flagged
+    with "!" when other work kept at least half the cores busy."""
+    soc = row.get("soc")
+    lb = row["lb"]
+    ratio = (
+        f"{int(soc) / int(lb):.2f}"
+        if isinstance(soc, int) and isinstance(lb, int) and lb > 0
+        else "-"
+    )
+    cpu = float(row["cpu"])  # type: ignore[arg-type]
+    cpp = LACAM3_CPU.get((map_name, agents))
+    times_cpp = f"{cpu / cpp:.1f}" if cpp else "-"
+    flag = "!" if load >= (os.cpu_count() or 1) / 2 else " "
+    line = (
+        f"{map_name:<24}{agents:>7} {solver:<12}{row['status']!s:<11}{row['path']!s:<12}"
+        f"{row['seconds']:>8.2f}{cpu:>8.2f}{times_cpp:>7}"
+        f"{soc if soc is not None else '-':>8}{lb!s:>8}{ratio:>7}{ref:>7.2f}"
+        f"{row.get('makespan', '-')!s:>9}{load:>6.2f}{flag}"
+    )
+    if anytime:
+        line += f"{row.get('refined_soc', '-')!s:>9}"
+    return line
 
 
 def _load() -> str:
@@ -112,7 +192,12 @@ def main(argv: list[str] | None = None) -> int:
         "--anytime", type=float, default=0.0, help="also refine with LaCAM* for this many s"
     )
     parser.add_argument(
-        "--solver", choices=("lacam", "prioritized"), default="lacam", help="which solver"
+        "--solver",
+        nargs="+",
+        choices=("lacam", "prioritized", "hybrid"),
+        default=["lacam"],
+        help="which solvers, each instance with each in turn (hybrid: its first plan,"
+        " prioritized or LaCAM, unrefined)",
     )
     parser.add_argument(
         "--standard-rules",
@@ -121,12 +206,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     header = (
-        f"{'map':<24}{'agents':>7}  {'status':<11}{'seconds':>9}{'CPU s':>8}{'SoC':>9}{'LB':>9}"
-        f"{'SoC/LB':>8}{'LaCAM3':>8}{'makespan':>9}"
+        f"{'map':<24}{'agents':>7} {'solver':<12}{'status':<11}{'by':<12}{'seconds':>8}"
+        f"{'CPU s':>8}{'xC++':>7}{'SoC':>8}{'LB':>8}{'SoC/LB':>7}{'LaCAM3':>7}{'makespan':>9}"
+        f"{'load':>7}"
     )
     if args.anytime > 0:
         header += f"{'refined':>9}"
-    print(f"{args.solver}, {_load()}")
+    print(f"{' '.join(args.solver)}, {_load()}")
     print(header)
     print("-" * len(header))
     for map_name, agents, ref in SPEED_CARD:
@@ -134,23 +220,10 @@ def main(argv: list[str] | None = None) -> int:
             continue
         if args.max_agents is not None and agents > args.max_agents:
             continue
-        row = run_one(args.data, map_name, agents, args)
-        soc = row.get("soc")
-        lb = row["lb"]
-        ratio = (
-            f"{int(soc) / int(lb):.2f}"
-            if isinstance(soc, int) and isinstance(lb, int) and lb > 0
-            else "-"
-        )
-        line = (
-            f"{map_name:<24}{agents:>7}  {row['status']!s:<11}{row['seconds']:>9.2f}"
-            f"{row['cpu']:>8.2f}"
-            f"{soc if soc is not None else '-':>9}{lb!s:>9}{ratio:>8}{ref:>8.2f}"
-            f"{row.get('makespan', '-')!s:>9}"
-        )
-        if args.anytime > 0:
-            line += f"{row.get('refined_soc', '-')!s:>9}"
-        print(line, flush=True)
+        for solver in args.solver:
+            load = os.getloadavg()[0]
+            row = run_one(args.data, map_name, agents, args, solver)
+            print(_line(map_name, agents, solver, ref, row, load, args.anytime > 0), flush=True)
     print(_load())
     return 0
 

@@ -8,8 +8,9 @@ robots have failed while fewer than three quarters were planned (later robots fi
 more crowded, so failures that early foretell many more); or once its pace says it cannot
 finish by the deadline (`pace`: the mean time per robot so far, times the robots still to plan,
 checked from a fifth of the robots on, every twentieth; later robots cost more than earlier
-ones, so the projection errs on the side of going on). The robots not planned when a pass ends
-early count as failed.
+ones, so the projection errs on the side of going on); or once it has expanded more search
+states than `effort` (a count, so the same on every machine). The robots not planned when a
+pass ends early count as failed.
 """
 
 from __future__ import annotations
@@ -75,6 +76,7 @@ class AttemptRules:
     pace: bool = False  # end once the pace says the pass cannot finish by the deadline
     early: int = 0  # end at this many failures before three quarters are planned (0: never)
     weight: float = 1.0  # the heuristic's weight in the robots' searches
+    effort: int = 0  # end once the pass has expanded more search states than this (0: never)
 
 
 class AttemptOutcome(NamedTuple):
@@ -142,6 +144,8 @@ class _Pass:
             if now > self.deadline:
                 raise SearchTimeout
             if self.rules.pace and self._out_of_pace(now):
+                return self._ended([i, *queue])
+            if self.rules.effort and table.expanded > self.rules.effort:
                 return self._ended([i, *queue])
             path = plan_one(table, self.problem, i, self.deadline)
             if path is not None:

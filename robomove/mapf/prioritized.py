@@ -67,6 +67,7 @@ class _Options:
         self.repair = o.repair
         self.stuck = o.stop_when_stuck
         self.polish = o.polish
+        self.max_expanded = o.max_expanded
         self.t0 = time.monotonic()
 
 
@@ -92,12 +93,14 @@ class _Attempts:
         o = self.options
         first_order = o.order is None and self.fresh is not None
         early = (EARLY if first_order or o.order is not None else EARLY - 1) if o.stuck else 0
+        left = max(1, o.max_expanded - sum(self.effort)) if o.max_expanded else 0
         return AttemptRules(
             stop_early=not o.partial,
             repair=REPAIR << (self.rounds - 1) if o.repair else 0,
             pace=o.stuck,
             early=early,
             weight=_WEIGHT if first_order else 1.0,
+            effort=left,
         )
 
     def run(self, deadline: float, rng: np.random.Generator) -> MapfResult | None:
@@ -116,6 +119,8 @@ class _Attempts:
             if self.best is None or len(failed) < len(self.best[1]):
                 self.best = (self.order, failed)
             if self.options.stuck and deadline - time.monotonic() < time.monotonic() - started:
+                return None
+            if self.options.max_expanded and sum(self.effort) >= self.options.max_expanded:
                 return None
             hopeless = len(failed) >= max(2, n // 20) or len(failed) >= self.prev_failed
             if self.fresh is not None and (hopeless or _FEW * len(failed) > n):
@@ -164,6 +169,7 @@ class PrioritizedOptions:
     priorities: Sequence[int] | None = None  # robots' own priorities, higher planned first
     stop_when_stuck: bool = False  # give up early when the attempts look hopeless
     polish: float = 0.0  # seconds to polish a solved plan (0: none)
+    max_expanded: int = 0  # the most search states all attempts expand together (0: no cap)
 
 
 def _partial(problem: Problem, attempts: _Attempts, deadline: float) -> MapfResult:
@@ -240,6 +246,9 @@ def solve_prioritized(
     once its pace over the robots planned so far says it cannot finish before `deadline`.
     With `repair`, a robot that finds no path takes back the plans of a few robots in its way
     (parked on its shortest path, or about to run over its start), goes first, and replans them.
+    `max_expanded` > 0 caps the search states all attempts expand together (a count, the same
+    on every machine): an attempt ends once it has used up what the ones before it left, and
+    no attempt follows.
     `rng` shuffles the order of later retries. `distances`, if given, is
     ``robomove.mapf.distances.distance_table(graph, goals)`` computed already by the caller.
     `polish` > 0: once solved, up to that many more seconds (within `deadline`, and no more

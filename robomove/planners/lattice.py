@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -31,7 +31,15 @@ from robomove.planners.base import PlanResult, Problem, Status
 from robomove.planners.execute import execute_plan
 from robomove.planners.roadmap import build_lattice
 
-__all__ = ["HybridPlanner", "LacamPlanner", "PrioritizedPlanner", "solve_on_lattice"]
+__all__ = [
+    "HybridPlanner",
+    "LacamPlanner",
+    "Outlook",
+    "PrioritizedPlanner",
+    "hybrid_first_plan",
+    "prioritized_outlook",
+    "solve_on_lattice",
+]
 
 PathName = Literal["prioritized", "lacam"]
 
@@ -42,6 +50,14 @@ _SHARE = 0.6
 # the order that keeps goals out of the way, retried likewise
 # (robomove.mapf.prioritized.solve_prioritized)
 ATTEMPTS = 4
+# hybrid's prioritized attempts expand at most this many search states per step of the lower
+# bound together (a count: the same on every machine); a solving run on an open map needs
+# about 2, a crowded 32 x 32 map about 8; LaCAM costs about as much time as 5
+EFFORT = 10
+# hybrid tries prioritized planning only when the robots' shortest paths cross fewer goals on
+# narrow nodes than this per robot (`prioritized_outlook`): measured, about 1-2 where it solves
+# the reference instances, 3-9 where it fails
+BLOCKING = 2.5
 # no polishing of a prioritized solution (robomove.mapf.polish): the refinement that follows
 # does that work
 # hybrid refines its first plan for at most this part of the time left (the stall rule of
@@ -89,11 +105,40 @@ def _solve(
         return res, "prioritized"
     if method == "lacam":
         return _lacam(graph, starts, goals, deadline, rng), "lacam"
+    return hybrid_first_plan(
+        graph, starts, goals, deadline=deadline, rng=rng, distances=dist, priorities=priorities
+    )
+
+
+def hybrid_first_plan(
+    graph: GridGraph,
+    starts: IntArray,
+    goals: IntArray,
+    *,
+    deadline: float,
+    rng: np.random.Generator,
+    distances: npt.NDArray[np.int32] | None,
+    priorities: list[int] | None = None,
+) -> tuple[MapfResult, PathName]:
+    """Hybrid's first plan of all agents and which solver produced it (see the module
+    docstring); `distances` is ``distance_table(graph, goals)`` when known already."""
+    dist = distances
+    if dist is None:
+        try:
+            dist = distance_table(graph, goals, deadline=deadline)
+        except DistanceTimeout as exc:
+            return MapfResult("timeout", None, message=str(exc)), "prioritized"
+    outlook = prioritized_outlook(graph, starts, goals, dist)
+    if not outlook.promising:
+        res = _lacam(graph, starts, goals, deadline, rng, dist)
+        res.stats["prioritized_skipped"] = 1
+        return res, "lacam"
     # hybrid: the decoupled solver gets `ATTEMPTS` tries (each stops early when it goes badly,
     # or when its pace says it cannot finish in time; the retries end when an attempt in the
     # last order fails many robots, no fewer than the one before, or took longer than the time
-    # left) and `_SHARE` of the time left, at most half a second plus 25 ms per robot; LaCAM,
-    # much faster in a crowd but with longer plans, the rest
+    # left), at most `EFFORT` search states per step of the lower bound, and `_SHARE` of the
+    # time left, at most half a second plus 25 ms per robot; LaCAM, much faster in a crowd but
+    # with longer plans, the rest
     now = time.monotonic()
     share = min(max(0.0, deadline - now) * _SHARE, 0.5 + 0.025 * len(starts))
     first = solve_prioritized(
@@ -104,13 +149,62 @@ def _solve(
         rng=rng,
         distances=dist,
         options=PrioritizedOptions(
-            partial=False, max_attempts=ATTEMPTS, priorities=priorities, stop_when_stuck=True
+            partial=False,
+            max_attempts=ATTEMPTS,
+            priorities=priorities,
+            stop_when_stuck=True,
+            max_expanded=EFFORT * max(1, outlook.lower_bound),
         ),
     )
+    spent = time.monotonic() - now
     if first.status in ("solved", "infeasible"):
-        first.stats["prioritized_seconds"] = time.monotonic() - now
+        first.stats["prioritized_seconds"] = spent
         return first, "prioritized"
-    return _lacam(graph, starts, goals, deadline, rng, dist), "lacam"
+    res = _lacam(graph, starts, goals, deadline, rng, dist)
+    res.stats["prioritized_seconds"] = spent
+    return res, "lacam"
+
+
+class Outlook(NamedTuple):
+    """Cheap signals of whether prioritized planning will solve an instance (see
+    `prioritized_outlook`)."""
+
+    blocking: float  # crossings of goals on narrow nodes per robot
+    lower_bound: int  # the sum of the robots' shortest trips
+    promising: bool
+
+
+def prioritized_outlook(
+    graph: GridGraph, starts: IntArray, goals: IntArray, dist: npt.NDArray[np.int32]
+) -> Outlook:
+    """Whether hybrid tries prioritized planning before LaCAM, from signals that cost a few
+    array operations (one greedy shortest path per robot, robomove.mapf.distances.path_visits).
+
+    Prioritized planning parks each robot at its goal for good. A goal on a narrow node (fewer
+    than four free neighbours: a corridor, a doorway, a wall side) cannot be passed on both
+    sides, so a robot parked there blocks the robots planned after it whose shortest paths
+    cross it. `blocking` counts, per robot, the other robots' shortest paths that cross a goal
+    on a narrow node; prioritized planning is tried when it is below `BLOCKING`, otherwise
+    LaCAM plans at once.
+
+    >>> g = GridGraph.from_free(np.ones((1, 6), dtype=bool))
+    >>> d = distance_table(g, np.array([2, 5]))
+    >>> prioritized_outlook(g, np.array([0, 1]), np.array([2, 5]), d)  # b crosses a's goal
+    Outlook(blocking=0.5, lower_bound=6, promising=True)
+    >>> g = GridGraph.from_free(np.ones((1, 14), dtype=bool))  # seven in a row pass seven goals
+    >>> d = distance_table(g, np.arange(7, 14))
+    >>> prioritized_outlook(g, np.arange(7), np.arange(7, 14), d)
+    Outlook(blocking=3.0, lower_bound=49, promising=False)
+    """
+    n = len(starts)
+    if n == 0:
+        return Outlook(0.0, 0, True)
+    degree = (graph.neighbors >= 0).sum(axis=1)
+    through = path_visits(graph, starts, dist)
+    narrow = degree[goals] < 4
+    blocking = float(((through[goals] - 1) * narrow).sum()) / n
+    lb = int(dist[np.arange(n), starts].sum())
+    return Outlook(blocking, lb, blocking < BLOCKING)
 
 
 def _stand_aside(
