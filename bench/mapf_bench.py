@@ -37,6 +37,7 @@ from robomove.mapf.distances import DistanceTimeout, distance_table, lower_bound
 from robomove.mapf.graph import GridGraph, IntArray, MapfResult
 from robomove.mapf.lacam import LacamSettings, solve_lacam, sum_of_costs
 from robomove.mapf.prioritized import solve_prioritized
+from robomove.planners import lattice
 from robomove.planners.lattice import hybrid_first_plan
 
 
@@ -58,6 +59,23 @@ def _hybrid(
     )
     result.stats["path"] = path
     return result
+
+
+def _hybrid_always(
+    graph: GridGraph,
+    starts: IntArray,
+    goals: IntArray,
+    *,
+    deadline: float,
+    rng: np.random.Generator,
+) -> MapfResult:
+    """Hybrid's first plan without its outlook rule and effort cap: prioritized always first."""
+    saved = lattice.BLOCKING, lattice.EFFORT
+    lattice.BLOCKING, lattice.EFFORT = float("inf"), 0
+    try:
+        return _hybrid(graph, starts, goals, deadline=deadline, rng=rng)
+    finally:
+        lattice.BLOCKING, lattice.EFFORT = saved
 
 
 # first-solution CPU seconds of C++ LaCAM3, single-threaded, standard rules, on this machine
@@ -91,6 +109,7 @@ def run_one(
         "lacam": solve_lacam,
         "prioritized": solve_prioritized,
         "hybrid": _hybrid,
+        "hybrid-always": _hybrid_always,
     }
     solve = solvers[solver]
     result = solve(
@@ -159,7 +178,7 @@ def _line(
     times_cpp = f"{cpu / cpp:.1f}" if cpp else "-"
     flag = "!" if load >= (os.cpu_count() or 1) / 2 else " "
     line = (
-        f"{map_name:<24}{agents:>7} {solver:<12}{row['status']!s:<11}{row['path']!s:<12}"
+        f"{map_name:<24}{agents:>7} {solver:<14}{row['status']!s:<11}{row['path']!s:<12}"
         f"{row['seconds']:>8.2f}{cpu:>8.2f}{times_cpp:>7}"
         f"{soc if soc is not None else '-':>8}{lb!s:>8}{ratio:>7}{ref:>7.2f}"
         f"{row.get('makespan', '-')!s:>9}{load:>6.2f}{flag}"
@@ -194,10 +213,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--solver",
         nargs="+",
-        choices=("lacam", "prioritized", "hybrid"),
+        choices=("lacam", "prioritized", "hybrid", "hybrid-always"),
         default=["lacam"],
         help="which solvers, each instance with each in turn (hybrid: its first plan,"
-        " prioritized or LaCAM, unrefined)",
+        " prioritized or LaCAM, unrefined; hybrid-always: prioritized tried first whatever the"
+        " instance, no effort cap)",
     )
     parser.add_argument(
         "--standard-rules",
@@ -206,7 +226,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     header = (
-        f"{'map':<24}{'agents':>7} {'solver':<12}{'status':<11}{'by':<12}{'seconds':>8}"
+        f"{'map':<24}{'agents':>7} {'solver':<14}{'status':<11}{'by':<12}{'seconds':>8}"
         f"{'CPU s':>8}{'xC++':>7}{'SoC':>8}{'LB':>8}{'SoC/LB':>7}{'LaCAM3':>7}{'makespan':>9}"
         f"{'load':>7}"
     )

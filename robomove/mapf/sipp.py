@@ -157,6 +157,17 @@ class _Sipp:
             policy.guard,
             table.pending,
         )
+        self.tail = (self.goal, self.mode, self.w, nv, heapq.heappush, self._departure)
+        # what the departure checks read
+        self.rules = (
+            self.i,
+            nv,
+            self.follow,
+            table.paths,
+            self.occ_get,
+            table.key,
+            table.direction,
+        )
 
     def run(self) -> list[int] | None:
         heap, best, pop, push = self.heap, self.best, heapq.heappop, heapq.heappush
@@ -202,13 +213,15 @@ class _Sipp:
         """Queue the states reachable from (v, interval ending at end_v) reached at t0;
         returns the goal state's key when the "h" policy can end at once, else -1."""
         busy, parked_from, nbr, h, cap, best, parent, heap, guard, pending = self.lists
-        floor, goal, mode, wt, nv = self.floor, self.goal, self.mode, self.w, self.nv
+        goal, mode, wt, nv, push, departure = self.tail
+        floor = self.floor
         lim = end_v + 1  # the latest arrival at a neighbour
         top_v = lim if end_v < cap else cap  # ... that can still meet the bound
         t1 = t0 + 1  # the earliest arrival at a neighbour
+        reach = cap - t1  # the longest trip left from a neighbour that meets the bound
         for w in nbr[v]:
             hw = h[w]
-            if hw < 0 or hw > cap - t1:  # no trip left from w that meets the bound
+            if hw < 0 or hw > reach:  # no trip left from w that meets the bound
                 continue
             bw, pw, ta = busy[w], parked_from[w], t1  # ta: the earliest arrival at w
             k, nb = bisect.bisect_left(bw, ta), len(bw)
@@ -228,7 +241,7 @@ class _Sipp:
                     last = end_w if end_w < lim else lim
                     taken = tt == ta and k > 0 and bw[k - 1] == ta - 1  # w taken just before
                     if taken or tt == lim:  # someone may be in the way at an interval's end
-                        found = self._departure(v, w, tt, taken, end_v, last)
+                        found = departure(v, w, tt, taken, end_v, last)
                     else:
                         found = tt if tt <= last else -1
                     if 0 <= found < old:
@@ -240,16 +253,14 @@ class _Sipp:
                                 self.goal_at, self.goal_key = found, nkey
                                 if found <= f and mode != _TO_GO:  # "to_go" ends at its pop
                                     return nkey
-                            item: tuple[float, int, int, int, int, int]
-                            if mode == _EXACT:
-                                item = (fw, hw, found, w, end_w, nkey)
-                            elif mode == _WEIGHTED:
+                            if not mode:  # _EXACT
+                                push(heap, (fw, hw, found, w, end_w, nkey))
+                            elif mode == 1:  # _WEIGHTED
                                 kw = found + wt * hw
-                                item = (kw if kw > floor else floor, hw, found, w, end_w, nkey)
-                            else:
+                                push(heap, (kw if kw > floor else floor, hw, found, w, end_w, nkey))
+                            else:  # _TO_GO
                                 rem = fw - found
-                                item = (found + wt * rem, rem, found, w, end_w, nkey)
-                            heapq.heappush(heap, item)
+                                push(heap, (found + wt * rem, rem, found, w, end_w, nkey))
                 if end_w >= INF:
                     break
                 ta = end_w + 1
@@ -259,8 +270,7 @@ class _Sipp:
         """The earliest arrival at w from `tt` to `last` whose move v -> w keeps the rule with
         the robot leaving w (when `busy_before`: one is there a step before) and the robot
         entering v as the agent leaves it (at the end of v's interval); -1 when none."""
-        i, nv, follow, paths = self.i, self.nv, self.follow, self.table.paths
-        occ_get, key, direction = self.occ_get, self.key, self.direction
+        i, nv, follow, paths, occ_get, key, direction = self.rules
         kw = key[w]
         d_move = direction[kw - key[v]]  # the agent's move v -> w
         while tt <= last:
