@@ -82,9 +82,11 @@ def _run_spec(spec: RunSpec) -> Measurement:
     lb = lower_bounds(scenario_free(scenario), scenario_cells(scenario))
     record.lower_bound = int(lb.sum()) if np.all(lb >= 0) else None
 
-    t0 = time.monotonic()
+    record.load = os.getloadavg()[0]
+    t0, c0 = time.monotonic(), time.process_time()
     attempt = plan(scenario, spec.time_limit, rng)
     record.seconds = time.monotonic() - t0
+    record.cpu_seconds = time.process_time() - c0
     record.plan_seconds = attempt.plan_seconds
     record.message = attempt.message
     status: RunStatus = attempt.status

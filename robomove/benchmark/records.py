@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -49,6 +50,8 @@ CSV_FIELDS: tuple[str, ...] = (
     "violations",
     "message",
     "robot_fill",
+    "cpu_seconds",
+    "load",
 )
 
 
@@ -95,8 +98,10 @@ class Measurement:
     """What one run measured. Figures are None when the run did not produce them.
 
     `seconds` is the wall time of planning and building the trajectory (what a user waits for
-    a plan); `plan_seconds` is the planner's own figure; `peak_mb` is the peak resident memory
-    of the process that ran it. `solution` is Kei18's ``t:(x,y),...`` text when asked for.
+    a plan), `cpu_seconds` the CPU time of the same span (on a shared machine the figure to
+    compare); `load` is the machine's 1-minute load average when the run started
+    (`under_load`); `plan_seconds` is the planner's own figure; `peak_mb` is the peak resident
+    memory of the process that ran it. `solution` is Kei18's ``t:(x,y),...`` text when asked for.
     """
 
     map: str
@@ -119,7 +124,22 @@ class Measurement:
     violations: int | None = None
     message: str = ""
     robot_fill: float = 1.0
+    cpu_seconds: float | None = None
+    load: float | None = None
     solution: str | None = field(default=None, repr=False)
+
+    def under_load(self, cores: int | None = None) -> bool:
+        """Whether other work kept at least half of the `cores` (default: this machine's) busy
+        when the run started, so that its wall seconds overstate the planner's own.
+
+        >>> r = Measurement("m", "s", 1, "hybrid", 1.0, 0, "solved", load=1.0)
+        >>> r.under_load(2), r.under_load(4)
+        (True, False)
+        >>> Measurement("m", "s", 1, "hybrid", 1.0, 0, "error").under_load(2)  # no load known
+        False
+        """
+        n = cores if cores is not None else os.cpu_count() or 1
+        return self.load is not None and self.load >= n / 2
 
     @classmethod
     def for_spec(cls, spec: RunSpec, status: RunStatus, message: str = "") -> Measurement:
@@ -201,8 +221,9 @@ def read_records(path: str | Path) -> list[Measurement]:
                 raise ValueError(f"unknown status {status!r}")
 
             def num(name: str, row: dict[str, str] = row) -> float | None:
-                # columns added later (first_*) are absent from older files
-                v = row.get(name, "") if name.startswith("first_") else row[name]
+                # columns added later (first_*, cpu_seconds, load) are absent from older files
+                later = name.startswith("first_") or name in ("cpu_seconds", "load")
+                v = row.get(name, "") if later else row[name]
                 return float(v) if v != "" else None
 
             lb = num("lower_bound")
@@ -229,6 +250,8 @@ def read_records(path: str | Path) -> list[Measurement]:
                     violations=None if violations is None else int(violations),
                     message=row["message"],
                     robot_fill=float(row.get("robot_fill") or 1.0),
+                    cpu_seconds=num("cpu_seconds"),
+                    load=num("load"),
                 )
             )
         except (KeyError, TypeError, ValueError) as exc:

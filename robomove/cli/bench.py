@@ -346,10 +346,10 @@ def results_table(records: Sequence[Measurement]) -> object:
         table.add_column("fill", justify="right")
     table.add_column("status")
     refined = any(r.first_seconds is not None for r in records)
-    names = ["seconds", "sum of costs", "makespan", "soc/lb"]
+    names = ["seconds", "CPU s", "sum of costs", "makespan", "soc/lb"]
     if refined:  # hybrid refines its first plan: show what the first plan took and cost
         names += ["first s", "first soc/lb"]
-    for name in [*names, "peak MB"]:
+    for name in [*names, "peak MB", "load"]:
         table.add_column(name, justify="right")
     for r in records:
         cells = [r.map]
@@ -361,6 +361,7 @@ def results_table(records: Sequence[Measurement]) -> object:
             *([f"{r.robot_fill:g}"] if fills else []),
             f"[{style.get(r.status, '')}]{r.status}[/]",
             _fmt(r.seconds, 3),
+            _fmt(r.cpu_seconds, 3),
             _fmt(r.sum_of_costs, 0 if r.sum_of_costs is None or r.sum_of_costs.is_integer() else 1),
             _fmt(r.makespan, 0 if r.makespan is None or r.makespan.is_integer() else 1),
             _fmt(r.soc_over_lb, 3),
@@ -368,6 +369,8 @@ def results_table(records: Sequence[Measurement]) -> object:
         if refined:
             cells += [_fmt(r.first_seconds, 3), _fmt(r.first_soc_over_lb, 3)]
         cells.append(_fmt(r.peak_mb, 0))
+        # "!": other work kept half the cores busy when the run started (wall > CPU)
+        cells.append(_fmt(r.load, 2) + ("!" if r.under_load() else ""))
         table.add_row(*cells)
     return table
 
