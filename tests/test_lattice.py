@@ -280,3 +280,17 @@ def test_only_hybrid_refines_by_default() -> None:
         out = simulate(sc, get_planner(name), time_limit=5.0, rng=np.random.default_rng(0))
         assert out.status == "solved" and "refine_seconds" not in out.stats
         assert out.stats["sum_of_costs"] == out.stats["first_sum_of_costs"]
+
+
+def test_hybrid_goes_to_lacam_at_once_when_goals_in_a_corridor_block_the_others() -> None:
+    """Robots in a row, each bound past the others' goals in a one-cell corridor: the outlook
+    rule sends hybrid to LaCAM without a prioritized attempt, and LaCAM solves it."""
+    robots = tuple(Robot(f"r{k}", (20.0 * k, 0.0), (20.0 * (k + 7), 0.0)) for k in range(7))
+    sc = Scenario(workspace=((0, 0), (280, 0), (280, 20), (0, 20)), robots=robots)
+    states = tuple(RobotState(r, r.start, 0.0, 20.0) for r in robots)
+    pb = Problem(sc, 0.0, states, sc.walls, sc.blocks, 1e6)
+    res = get_planner("hybrid", refine=0.0).plan(
+        pb, deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
+    )
+    assert res.status == "solved"
+    assert res.stats["path"] == "lacam" and res.stats["prioritized_skipped"] == 1

@@ -390,6 +390,9 @@ def solve_on_lattice(
     else:
         result, path = _solve(method, graph, starts, goals, deadline, rng, dist, priorities)
     stats: dict[str, float | int | str] = {"path": path, "lattice_nodes": graph.num_nodes}
+    for name in ("prioritized_seconds", "prioritized_skipped"):  # how hybrid's first plan went
+        if name in result.stats:
+            stats[name] = result.stats[name]
     if dist is not None:
         stats["lower_bound"] = int(dist[np.arange(len(states)), starts].sum())
     elif "lower_bound" in result.stats:
