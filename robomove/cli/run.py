@@ -144,28 +144,23 @@ def run_file(
     from robomove import run as one_run
     from robomove.cli.progress import run_progress
 
+    t0 = time.perf_counter()
+    if file == "-":
+        source, text = read_input(file)
+        scenario = one_run.parse_text(text, source)
+    else:
+        source, scenario = one_run.load(file)
+    loaded = time.perf_counter() - t0
     with run_progress() as progress:
-        if file != "-":
-            return one_run.run_file(
-                file,
-                planner=planner,
-                refine=refine,
-                seed=seed,
-                time_limit=time_limit,
-                horizon=horizon,
-                progress=progress,
-            )
-        t0 = time.perf_counter()
-        name, text = read_input(file)
         return one_run.execute(
-            one_run.parse_text(text, name),
-            source=name,
+            scenario,
+            source=source,
             planner=planner,
             refine=refine,
             seed=seed,
             time_limit=time_limit,
             horizon=horizon,
-            load_seconds=time.perf_counter() - t0,
+            load_seconds=loaded,
             progress=progress,
         )
 
