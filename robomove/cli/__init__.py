@@ -37,7 +37,10 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
 robomove.cli that registers it (``register(subparsers)``) and its one-line help. The top-level
 help is built from this table alone, so ``robomove --help`` and ``--version`` import no
 command module (and no planner, numpy or rich); a command's module is imported only when that
-command runs. tests/test_cli_run.py checks that the lines equal what the modules register."""
+command runs. tests/test_cli_run.py checks that the lines equal what the modules register.
+A command module imports at its top only what its parser needs (argparse, robomove.cli._common,
+robomove.errors, robomove.model): `robomove COMMAND --help` and ``--version`` answer without
+the parser, the planners, numpy, rich or pillow (tests/test_cli_help.py)."""
 
 
 EXIT_BAD_INPUT = 2
@@ -77,7 +80,15 @@ def build_parser(command: str | None = None, *, every: bool = True) -> argparse.
         elif module not in done:
             done.add(module)
             importlib.import_module(f"robomove.cli.{module}").register(sub)
+    _version_everywhere(sub)
     return parser
+
+
+def _version_everywhere(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Give every registered sub-command a ``--version`` too (``robomove run --version``)."""
+    for command in sub.choices.values():
+        if command.add_help:
+            command.add_argument("--version", action="version", version=f"robomove {__version__}")
 
 
 def _command_in(argv: Sequence[str]) -> str | None:

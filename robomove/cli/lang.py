@@ -10,13 +10,14 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from robomove import dsl, fmt
 from robomove.cli._common import EXIT_BAD_INPUT, EXIT_OK, EXIT_PROBLEMS, read_input, report_error
 from robomove.errors import RobomoveError, printable
 from robomove.fileio import atomic_write_text
-from robomove.model import AddBlock, AddRobot, AddWall, Scenario
+
+if TYPE_CHECKING:
+    from robomove.model import Scenario
 
 
 def register(subparsers: Any) -> None:
@@ -49,6 +50,8 @@ def _plural(n: int, word: str) -> str:
 
 def summary(s: Scenario) -> str:
     """``3 robots (1 added later), 5 walls, 1 block, 2 events``."""
+    from robomove.model import AddBlock, AddRobot, AddWall
+
     added_robots = sum(isinstance(e.action, AddRobot) for e in s.events)
     added_walls = sum(isinstance(e.action, AddWall) for e in s.events)
     added_blocks = sum(isinstance(e.action, AddBlock) for e in s.events)
@@ -85,6 +88,8 @@ def run_check(args: argparse.Namespace) -> int:
     files: list[str] = args.files
     if _stdin_twice(files) or _missing(files):
         return EXIT_BAD_INPUT
+    from robomove import dsl  # the parser (lark, numpy): imported when a file is checked
+
     code = EXIT_OK
     for name in files:
         try:
@@ -107,6 +112,8 @@ def run_fmt(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     if _missing(files):
         return EXIT_BAD_INPUT
+    from robomove import fmt  # the parser (lark, numpy): imported when a file is formatted
+
     code = EXIT_OK
     changed = 0
     for name in files:

@@ -16,8 +16,6 @@ import json
 import sys
 from typing import Any
 
-from rich.console import Console
-
 from robomove.cli._common import (
     EXIT_OK,
     EXIT_PROBLEMS,
@@ -70,6 +68,8 @@ def _run(args: argparse.Namespace) -> int:
         }
         sys.stdout.write(json.dumps(data, indent=1) + "\n")
     else:
+        from rich.console import Console
+
         console = Console(highlight=False)
         if violations:
             console.print(violations_table(violations, title=safe_markup(f"{name}: violations")))

@@ -36,6 +36,9 @@ if TYPE_CHECKING:
 DEFAULT_VIEW_FPS = 30.0
 BUSY_FPS = 10.0
 """Screens per second at most while a live change is being replanned."""
+REPORT_FORMATS: tuple[str, ...] = ("gif", "apng", "webp")
+"""The animation formats of `report --format` (robomove.render.gif.FORMATS, named here so that
+`--help` imports no renderer; tests/test_cli_help.py checks that they agree)."""
 BUSY_TICK = 0.01
 """Seconds between looks for the new plan while a live change is being replanned."""
 
@@ -314,8 +317,6 @@ def _add_speed_option(p: argparse.ArgumentParser) -> None:
 
 def register(subparsers: Any) -> None:
     """Add the `play` and `report` sub-commands."""
-    from robomove.render.gif import FORMATS
-
     play = subparsers.add_parser(
         "play",
         help="plan a scenario and watch it in the terminal",
@@ -361,7 +362,7 @@ def register(subparsers: Any) -> None:
     )
     report.add_argument(
         "--format",
-        choices=FORMATS,
+        choices=REPORT_FORMATS,
         default="gif",
         help="animation format: gif (run.gif), apng (run.apng) or webp (run.webp; smallest)",
     )
