@@ -52,7 +52,7 @@ def distance_table(
     """(len(goals), V) int32 distances to each goal; -1 where unreachable.
 
     With `deadline` (a time.monotonic() value), raises DistanceTimeout once it has passed
-    (checked at every BFS level).
+    (checked once the reverse moves are known and at every BFS level).
     """
     goals = np.asarray(goals, dtype=np.int64)
     n_goals, n_nodes = len(goals), graph.num_nodes
@@ -60,6 +60,8 @@ def distance_table(
     # goals in chunks whose table stays in cache (2M entries, 4 MB as int16), one BFS each
     chunk = max(1, min(n_goals, (1 << 21) // max(1, n_nodes)))
     rev = reverse_neighbors(graph)
+    if deadline is not None and time.monotonic() > deadline:
+        raise DistanceTimeout
     for lo in range(0, n_goals, chunk):
         out[lo : lo + chunk] = _batched_bfs(rev, n_nodes, goals[lo : lo + chunk], deadline)
     return out
@@ -132,10 +134,13 @@ def distances_from(graph: GridGraph, goal: int) -> Int32Array:
     return row
 
 
-def lower_bound(graph: GridGraph, starts: IntArray, goals: IntArray) -> int:
+def lower_bound(
+    graph: GridGraph, starts: IntArray, goals: IntArray, *, deadline: float | None = None
+) -> int:
     """Sum of single-agent shortest path lengths (the usual sum-of-costs lower bound);
-    -1 when some goal is unreachable from its start."""
-    table = distance_table(graph, goals)
+    -1 when some goal is unreachable from its start. DistanceTimeout after `deadline` (see
+    distance_table)."""
+    table = distance_table(graph, goals, deadline=deadline)
     d = table[np.arange(len(starts)), np.asarray(starts, dtype=np.int64)]
     if np.any(d < 0):
         return -1

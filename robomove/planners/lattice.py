@@ -18,6 +18,7 @@ end or the lower bound.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections import deque
 from typing import TYPE_CHECKING, Literal, NamedTuple
@@ -31,7 +32,7 @@ from robomove.mapf.graph import GridGraph, IntArray, MapfResult
 from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
 from robomove.planners.base import PlanResult, Problem, Status
 from robomove.planners.execute import execute_plan
-from robomove.planners.roadmap import build_lattice
+from robomove.planners.roadmap import LatticeTimeout, build_lattice
 from robomove.progress import ProgressEvent, ProgressSink, tell
 
 if TYPE_CHECKING:
@@ -357,10 +358,12 @@ class _RefineProgress:
         self.sink(event)
 
 
-def components(graph: GridGraph) -> IntArray:
+def components(graph: GridGraph, *, deadline: float | None = None) -> IntArray:
     """Connected-component label of every node (moves are symmetric), cached on the graph.
 
     Min-label propagation with pointer jumping, all in numpy: a few dozen passes on a large map.
+    With `deadline` (a time.monotonic() value), LatticeTimeout once it has passed (looked at
+    before every pass).
     """
     cached = graph._cache.get("components")
     if isinstance(cached, np.ndarray):
@@ -368,6 +371,8 @@ def components(graph: GridGraph) -> IntArray:
     nbr = graph.neighbors
     labels = np.arange(graph.num_nodes, dtype=np.int64)
     while True:
+        if deadline is not None and time.monotonic() > deadline:
+            raise LatticeTimeout(graph.num_nodes, "split into its connected parts")
         new = labels.copy()
         for d in range(nbr.shape[1]):
             ok = nbr[:, d] >= 0
@@ -403,7 +408,11 @@ def solve_on_lattice(
         )
     sink = problem.progress
     tell(sink, ProgressEvent("roadmap", problem.time, deadline=deadline))
-    lattice = build_lattice(scenario, problem.walls, problem.blocks)
+    try:
+        lattice = build_lattice(scenario, problem.walls, problem.blocks, deadline=deadline)
+        comp = components(lattice.graph, deadline=deadline)
+    except LatticeTimeout as exc:
+        return _timed_out(problem, str(exc), {"lattice_positions": exc.cells})
     tell(sink, ProgressEvent("planning", problem.time, deadline=deadline))
     names = [st.robot.name for st in states]
     starts = np.asarray(
@@ -441,7 +450,6 @@ def solve_on_lattice(
                 )
             seen[v] = name
     graph = lattice.graph
-    comp = components(graph)
     # a robot that cannot reach its goal even alone (a closed door, a sealed room) stays out
     # of the way: it holds its place, or steps to the nearest node nobody needs when its place
     # is another robot's goal, and the others are planned around it; the answer says it is
@@ -467,7 +475,8 @@ def solve_on_lattice(
     elif "lower_bound" in result.stats:
         stats["lower_bound"] = result.stats["lower_bound"]
     elif result.status != "timeout":  # after a timeout, another table would only overrun more
-        stats["lower_bound"] = lower_bound(graph, starts, goals)
+        with contextlib.suppress(DistanceTimeout):
+            stats["lower_bound"] = lower_bound(graph, starts, goals, deadline=deadline)
     if unreachable:
         stats["unreachable"] = len(unreachable)
     if result.paths is None:
@@ -544,6 +553,13 @@ def solve_on_lattice(
     return PlanResult(
         status, tracks, unplanned=tuple(names[i] for i in unplanned), message=message, stats=stats
     )
+
+
+def _timed_out(problem: Problem, message: str, stats: dict[str, float | int | str]) -> PlanResult:
+    """Status ``timeout`` for every robot of `problem`, before any plan: `message` says which
+    phase the time limit cut."""
+    names = tuple(st.robot.name for st in problem.robots)
+    return PlanResult("timeout", {}, unplanned=names, message=message, stats=stats)
 
 
 def _int(value: float | int | str | None) -> int | None:

@@ -20,9 +20,11 @@ same obstacles; `Lattice.anchor` does that and raises PlanningError when it cann
 from __future__ import annotations
 
 import math
+import threading
+import time
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
@@ -35,7 +37,24 @@ from robomove.model import Block, Point, Scenario, Wall
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
-__all__ = ["Lattice", "build_lattice", "right_angle_follow_is_safe"]
+__all__ = ["Lattice", "LatticeTimeout", "build_lattice", "right_angle_follow_is_safe"]
+
+# the lattices kept for reuse (the most recently used)
+_CACHE_SIZE = 16
+# the geometric predicates run over at most this many positions between looks at the clock
+_CHUNK = 1 << 18
+
+
+class LatticeTimeout(Exception):
+    """The deadline passed while the lattice was laid out (the planners turn it into status
+    ``timeout``)."""
+
+    def __init__(self, cells: int, doing: str = "laid out") -> None:
+        super().__init__(
+            f"the time limit ran out while the lattice of {cells:,} positions was {doing}; "
+            "hint: give more time (--time-limit), or make `grid` larger"
+        )
+        self.cells = cells
 
 
 def right_angle_follow_is_safe(pitch: float, size: float) -> bool:
@@ -156,28 +175,65 @@ def _fmt(p: Point) -> str:
     return f"{p[0]:g}, {p[1]:g}"
 
 
-def build_lattice(scenario: Scenario, walls: Sequence[Wall], blocks: Sequence[Block]) -> Lattice:
+def build_lattice(
+    scenario: Scenario,
+    walls: Sequence[Wall],
+    blocks: Sequence[Block],
+    *,
+    deadline: float | None = None,
+) -> Lattice:
     """The lattice of `scenario`'s workspace with these walls and blocks present.
 
     Cached per (workspace, robot size, pitch, walls, blocks): a replanning event that does not
-    change the obstacles reuses the lattice.
+    change the obstacles reuses the lattice. With `deadline` (a time.monotonic() value), raises
+    LatticeTimeout once it has passed while the lattice is laid out (looked at between steps
+    and every `_CHUNK` positions of the geometric tests; a lattice found in the cache is
+    returned whatever the time).
     """
-    return _build_cached(
+    key = (
         tuple(scenario.workspace),
         float(scenario.robot_size),
         float(scenario.grid),
         tuple(walls),
         tuple(blocks),
     )
+    with _LOCK:
+        hit = _LATTICES.get(key)
+        if hit is not None:
+            _LATTICES.move_to_end(key)
+            return hit
+    lattice = _build(*key, deadline=deadline)
+    with _LOCK:
+        _LATTICES[key] = lattice
+        while len(_LATTICES) > _CACHE_SIZE:
+            _LATTICES.popitem(last=False)
+    return lattice
 
 
-@lru_cache(maxsize=16)
-def _build_cached(
+_LatticeKey = tuple[tuple[Point, ...], float, float, tuple[Wall, ...], tuple[Block, ...]]
+_LATTICES: OrderedDict[_LatticeKey, Lattice] = OrderedDict()
+_LOCK = threading.Lock()
+
+
+class _Clock:
+    """Raises LatticeTimeout for a lattice of `cells` positions once `deadline` has passed."""
+
+    def __init__(self, deadline: float | None, cells: int) -> None:
+        self.deadline, self.cells = deadline, cells
+
+    def check(self) -> None:
+        if self.deadline is not None and time.monotonic() > self.deadline:
+            raise LatticeTimeout(self.cells)
+
+
+def _build(
     polygon: tuple[Point, ...],
     size: float,
     pitch: float,
     walls: tuple[Wall, ...],
     blocks: tuple[Block, ...],
+    *,
+    deadline: float | None,
 ) -> Lattice:
     segs = [(a[0], a[1], b[0], b[1]) for w in walls for a, b in w.segments()]
     segments = np.asarray(segs, dtype=np.float64).reshape(-1, 4)
@@ -207,22 +263,31 @@ def _build_cached(
     gy = (ky0 + np.arange(rows)) * pitch
     px = np.broadcast_to(gx[None, :], (rows, cols))
     py = np.broadcast_to(gy[:, None], (rows, cols))
+    clock = _Clock(deadline, rows * cols)
+    clock.check()
 
     def squares_ok(mask: BoolArray, dx: float, dy: float) -> BoolArray:
         """Among positions `mask`, those whose square shifted by (dx, dy) is in the polygon
-        and meets no oblique wall."""
+        and meets no oblique wall (`_CHUNK` positions at a time, the clock looked at in
+        between)."""
         out = mask.copy()
         if not out.any():
             return out
         pts = np.stack([px[out] + dx, py[out] + dy], axis=1)
-        ok = geometry.squares_in_polygon(pts, size, polygon)
-        if len(oblique):
-            ok &= ~geometry.squares_meet_segments(pts, size, oblique)
+        ok = np.empty(len(pts), dtype=bool)
+        for lo in range(0, len(pts), _CHUNK):
+            part = pts[lo : lo + _CHUNK]
+            good = geometry.squares_in_polygon(part, size, polygon)
+            if len(oblique):
+                good &= ~geometry.squares_meet_segments(part, size, oblique)
+            ok[lo : lo + _CHUNK] = good
+            clock.check()
         out[out] = ok
         return out
 
     raster = _Raster(solid, pitch, kx0, ky0, cols, rows)
     free = ~raster.hits(size, size) if len(solid) else np.ones((rows, cols), dtype=bool)
+    clock.check()
     free = squares_ok(free, 0.0, 0.0)
 
     blocked = np.zeros((rows, cols, 4), dtype=bool)
@@ -232,6 +297,7 @@ def _build_cached(
         clear = both.copy()
         if len(solid):
             clear &= ~raster.hits(size + dc * pitch, size + dr * pitch)
+            clock.check()
         # the end squares are already checked; squares in between cover the swept rectangle
         # (closed cover for the polygon needs steps <= size, open cover for walls < size)
         steps = max(1, math.ceil(pitch / (size / 2)))
@@ -244,6 +310,7 @@ def _build_cached(
         mirrored[dr:, dc:] = bad[: rows - dr, : cols - dc]
         blocked[:, :, direction + 1] = mirrored
 
+    clock.check()
     graph = GridGraph.from_free(
         free, blocked_moves=blocked, right_angle_follow=right_angle_follow_is_safe(pitch, size)
     )
