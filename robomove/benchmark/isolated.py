@@ -30,10 +30,12 @@ import numpy as np
 from robomove.benchmark.figures import kei18_solution, lower_bounds
 from robomove.benchmark.mapimport import scenario_cells, scenario_free
 from robomove.benchmark.planning import Attempt, resolve_planner
+from robomove.benchmark.progress_file import ProgressFile
 from robomove.benchmark.records import Measurement, RunSpec, RunStatus
 from robomove.errors import RobomoveError
 from robomove.fileio import atomic_write_text
-from robomove.model import Scenario
+from robomove.model import PLANNERS, Scenario
+from robomove.progress import ProgressEvent, tell
 
 
 def run_spec(spec: RunSpec) -> Measurement:
@@ -69,7 +71,10 @@ def run_spec(spec: RunSpec) -> Measurement:
 def _run_spec(spec: RunSpec) -> Measurement:
     from robomove.benchmark.mapimport import import_movingai
 
-    plan = resolve_planner(spec.planner)
+    # the simulator's planners tell their own phases; of the others the sweep hears
+    # "planning" and "checking"
+    sink = None if spec.progress_path is None else ProgressFile(spec.progress_path)
+    plan = resolve_planner(spec.planner, sink)
     scenario = import_movingai(
         spec.map_path,
         spec.scen_path,
@@ -84,6 +89,8 @@ def _run_spec(spec: RunSpec) -> Measurement:
 
     record.load = os.getloadavg()[0]
     t0, c0 = time.monotonic(), time.process_time()
+    if spec.planner not in PLANNERS:
+        tell(sink, ProgressEvent("planning", deadline=t0 + spec.time_limit))
     attempt = plan(scenario, spec.time_limit, rng)
     record.seconds = time.monotonic() - t0
     record.cpu_seconds = time.process_time() - c0
@@ -93,6 +100,7 @@ def _run_spec(spec: RunSpec) -> Measurement:
     if status == "solved" and record.seconds > spec.time_limit * 1.05 + 0.5:
         status, record.message = "timeout", f"solved after the time limit ({record.seconds:.1f} s)"
     if attempt.trajectory is not None and status == "solved":
+        tell(sink, ProgressEvent("checking"))
         status = _judge(spec, scenario, attempt, record)
     record.status = status
     record.message = clip(record.message)

@@ -21,6 +21,7 @@ from robomove.benchmark.records import GRID_PLANNERS, KNOWN_PLANNERS
 from robomove.errors import RobomoveError
 from robomove.mapf.graph import GridGraph
 from robomove.model import PLANNERS, Scenario
+from robomove.progress import ProgressSink
 from robomove.trajectory import Track, Trajectory
 
 IntArray = npt.NDArray[np.int64]
@@ -41,14 +42,17 @@ PlanFunction = Callable[[Scenario, float, np.random.Generator], Attempt]
 """``fn(scenario, time_limit, rng) -> Attempt``: plans an imported scenario within the limit."""
 
 
-def plan_with_simulator(name: str) -> PlanFunction:
-    """The real pipeline: robomove.simulate with planner `name` on the imported scenario."""
+def plan_with_simulator(name: str, progress: ProgressSink | None = None) -> PlanFunction:
+    """The real pipeline: robomove.simulate with planner `name` on the imported scenario;
+    `progress` hears of its phases (robomove.progress)."""
 
     def run(scenario: Scenario, time_limit: float, rng: np.random.Generator) -> Attempt:
         from robomove.planners import get_planner
         from robomove.simulate import simulate
 
-        outcome = simulate(scenario, get_planner(name), time_limit=time_limit, rng=rng)
+        outcome = simulate(
+            scenario, get_planner(name), time_limit=time_limit, rng=rng, progress=progress
+        )
         notes = [f"path {outcome.stats['path']}"] if "path" in outcome.stats else []
         if outcome.planner_messages:  # the last plan's word, then the run's last fact
             at, said = outcome.planner_messages[-1]
@@ -102,10 +106,11 @@ def plan_on_grid(name: str) -> PlanFunction:
     return run
 
 
-def resolve_planner(name: str) -> PlanFunction:
-    """The plan function for a planner name or a ``module:function`` reference."""
+def resolve_planner(name: str, progress: ProgressSink | None = None) -> PlanFunction:
+    """The plan function for a planner name or a ``module:function`` reference; `progress`
+    hears of the phases of the planners of robomove.model.PLANNERS (the others say nothing)."""
     if name in PLANNERS:
-        return plan_with_simulator(name)
+        return plan_with_simulator(name, progress)
     if name in GRID_PLANNERS:
         return plan_on_grid(name)
     if ":" in name:

@@ -75,6 +75,9 @@ class RunSpec:
     want_solution: bool = False
     memory_limit_mb: int | None = None
     robot_fill: float = 1.0
+    # a file the run keeps its latest progress in, for the sweep's display
+    # (robomove.benchmark.progress_file); None: no progress is written
+    progress_path: str | None = None
 
     @property
     def cell_size(self) -> float:

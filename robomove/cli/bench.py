@@ -10,7 +10,6 @@ from collections.abc import Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from contextlib import AbstractContextManager
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from robomove.benchmark.records import (
     KNOWN_PLANNERS,
@@ -31,9 +30,6 @@ from robomove.cli._common import (
 )
 from robomove.errors import RobomoveError
 from robomove.fileio import atomic_write_text
-
-if TYPE_CHECKING:
-    from rich.console import Console
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -222,7 +218,7 @@ def _bench(args: argparse.Namespace) -> int:
     else:
         if not args.maps:
             raise RobomoveError("give at least one MovingAI .map file (or --from-csv)")
-        records = _run(args, console)
+        records = _run(args)
     out = Console()
     if not out.is_terminal:
         out = Console(width=140)  # a file or a pipe: no need to squeeze the table
@@ -250,10 +246,9 @@ def _bench(args: argparse.Namespace) -> int:
     return EXIT_PROBLEMS if bad else EXIT_OK
 
 
-def _run(args: argparse.Namespace, console: Console) -> list[Measurement]:
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
-
+def _run(args: argparse.Namespace) -> list[Measurement]:
     from robomove.benchmark.sweep import dask_executor, make_specs, run_sweep
+    from robomove.cli.progress import bench_progress
 
     planners = [p.strip() for p in args.planners.split(",") if p.strip()]
     if not planners:
@@ -282,18 +277,8 @@ def _run(args: argparse.Namespace, console: Console) -> list[Measurement]:
         executor_cm = dask_executor(args.scheduler, workers=args.workers)
     else:
         executor_cm = _local_pool(args.workers)
-    with (
-        executor_cm as executor,
-        Progress(
-            "[progress.description]{task.description}",
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            console=console,
-            transient=False,
-        ) as progress,
-    ):
-        task = progress.add_task("bench", total=len(specs))
+    # the pool's workers are forked before the display starts its thread (`_local_pool`)
+    with executor_cm as executor, bench_progress(specs) as display:
         finished: list[Measurement] = []
 
         def done(record: Measurement) -> None:
@@ -301,13 +286,10 @@ def _run(args: argparse.Namespace, console: Console) -> list[Measurement]:
             if args.csv:  # keep what is done so far, should the sweep be interrupted
                 with _writing(args.csv):
                     write_csv(args.csv, finished)
-            progress.update(
-                task,
-                advance=1,
-                description=f"{record.scen} x{record.agents} {record.planner}: {record.status}",
-            )
+            if display is not None:
+                display.done(record)
 
-        return run_sweep(specs, executor, on_result=done)
+        return run_sweep(specs if display is None else display.specs, executor, on_result=done)
 
 
 def _local_pool(workers: int) -> ProcessPoolExecutor:
