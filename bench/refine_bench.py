@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import importlib
 import pstats
 import sys
 import time
@@ -34,13 +35,15 @@ from robomove.benchmark import movingai
 from robomove.benchmark.figures import SPEED_CARD
 from robomove.mapf import refine as refine_module
 from robomove.mapf import sipp as sipp_module
-from robomove.mapf import tighten as tighten_module
 from robomove.mapf.conflict import fast_plan_violations
 from robomove.mapf.distances import distance_table
 from robomove.mapf.graph import GridGraph
 from robomove.mapf.lacam import solve_lacam, sum_of_costs
 from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
 from robomove.mapf.refine import RefineOptions, refine_plan
+
+# the module, not the function of the same name that robomove.mapf exports
+tighten_module = importlib.import_module("robomove.mapf.tighten")
 
 
 def first_plan(
@@ -137,7 +140,13 @@ def run_one(
         deadline=t1 + args.checkpoints[-1],
         rng=np.random.default_rng(args.seed),
         distances=dist,
-        options=RefineOptions(min_gain=0.0, check=False, retiming=not args.no_retiming),
+        options=RefineOptions(
+            min_gain=0.0,
+            check=False,
+            retiming=not args.no_retiming,
+            sizes=tuple(args.sizes),
+            search_weights=tuple(args.weights),
+        ),
     )
     if args.cpu:
         _cpu_clock(restore=True)
@@ -207,6 +216,22 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--save-plans", action="store_true", help="save first plans computed into --plans"
+    )
+    parser.add_argument(
+        "--sizes",
+        type=int,
+        nargs="+",
+        default=list(RefineOptions().sizes),
+        metavar="K",
+        help="the neighbourhood sizes adapted among (default: the library's)",
+    )
+    parser.add_argument(
+        "--weights",
+        type=float,
+        nargs="+",
+        default=list(RefineOptions().search_weights),
+        metavar="W",
+        help="the search weights adapted among (default: the library's)",
     )
     parser.add_argument(
         "--standard-rules",

@@ -25,7 +25,8 @@ Neighbourhoods (the paper's section 4.2, simplified):
   together;
 - *random*: agents drawn uniformly.
 
-Which heuristic, which neighbourhood size (2 to 32 agents) and which search weight are tried
+Which heuristic, which neighbourhood size (2, 4 or 8 agents: larger ones rarely pay, as the
+replanning of many agents one by one mostly fails) and which search weight are tried
 is adapted by what has worked (adaptive LNS, the paper's section 4.3): each choice has a weight,
 is drawn in proportion to it, and its weight moves towards the gain per unit of effort it just
 bought. Effort is counted, not timed, so that a seed gives the same plan whatever the load of
@@ -93,7 +94,9 @@ __all__ = [
 StopReason = Literal["deadline", "lower_bound", "stalled", "iterations", "no_agents", "interrupted"]
 
 HEURISTICS: tuple[str, ...] = ("agent", "intersection", "random")
-SIZES: tuple[int, ...] = (2, 4, 8, 16, 32)
+# the neighbourhood sizes (16 and 32 took two thirds of the search on the 300-robot warehouse
+# floor for a fifth of its gain: docs/planners.md)
+SIZES: tuple[int, ...] = (2, 4, 8)
 # how fast the adaptive weights follow the latest gains (the paper's reaction factor)
 _REACTION = 0.1
 # no weight falls below this fraction of the largest in its group
@@ -209,6 +212,7 @@ class RefineOptions:
     min_gain: float = 0.001  # a window that gains less than this fraction is a stall (0: off)
     max_iterations: int | None = None  # stop after this many iterations (None: no limit)
     search_weights: tuple[float, ...] = (1.2, 1.5, 2.0)  # the SIPP weights adapted among
+    sizes: tuple[int, ...] = SIZES  # the neighbourhood sizes adapted among
     expansions: int = 5000  # the most states one single-agent search may expand
     check: bool = True  # verify the input and the result (fast_plan_violations)
     retiming: bool = True  # tighten before the search, during it and at its end
@@ -259,7 +263,8 @@ class _Lns:
         self.h_cache: dict[int, list[int]] = {}
         self.taboo: set[int] = set()
         self.h_weights = [1.0] * len(HEURISTICS)
-        self.s_weights = [1.0] * len(SIZES)
+        self.sizes = options.sizes
+        self.s_weights = [1.0] * len(self.sizes)
         self.w_weights = [1.0] * len(self.search_weights)
         self.lb_sum = int(sum(self.lb))
         # set when the search stalled with the least delayed first: a random order from then
@@ -765,7 +770,7 @@ class _Refinement:
         hk = lns.choose(lns.h_weights)
         sk = lns.choose(lns.s_weights)
         wk = lns.choose(lns.w_weights)
-        size = min(SIZES[sk], lns.n)
+        size = min(lns.sizes[sk], lns.n)
         effort0 = lns.effort[0]
         agents = lns.neighbourhood(HEURISTICS[hk], size)
         gain = lns.replan(agents, self.deadline, lns.search_weights[wk])
@@ -803,7 +808,7 @@ class _Refinement:
         stats.seconds = time.monotonic() - self.t0
         stats.effort = lns.effort[0]
         stats.weights = {f"h:{h}": w for h, w in zip(HEURISTICS, lns.h_weights, strict=True)}
-        stats.weights.update({f"n:{s}": w for s, w in zip(SIZES, lns.s_weights, strict=True)})
+        stats.weights.update({f"n:{s}": w for s, w in zip(lns.sizes, lns.s_weights, strict=True)})
         stats.weights.update(
             {f"w:{s}": w for s, w in zip(lns.search_weights, lns.w_weights, strict=True)}
         )
