@@ -41,7 +41,8 @@ the whole plateau of equally good states each time a crowd delays the agent. Its
 are capped by an adaptive budget (`_Lns.search_budget`) and counted into the effort. When a
 replanned agent's old path still fits around the new paths of the agents replanned before it
 (`_fits`), the search's bound is that path's cost and the old path is its fallback: the
-iteration goes on instead of failing, and the search ends sooner.
+iteration goes on instead of failing, and the search ends sooner; when that cost is the
+agent's floor (no path can be cheaper) the old path is kept without a search.
 
 The semantics of the replanning are those of prioritized planning: agents outside the
 neighbourhood keep their paths and park at their goals forever once they arrive; a replanned
@@ -493,6 +494,11 @@ class _Lns:
             keep = len(old[i]) - 1 <= bound and _fits(world, i, old[i])
             if keep:
                 bound = len(old[i]) - 1
+                if bound <= floor[i]:  # no path can beat it: no search
+                    world.reserve(i, old[i])
+                    done.append(i)
+                    new_sum += len(old[i]) - 1
+                    continue
             query = SippQuery(i, self.starts[i], self.goals[i], self.heuristic(i))
             limits = SippLimits(deadline, self.search_budget(), bound)
             before = world.expanded
