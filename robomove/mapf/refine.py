@@ -17,7 +17,8 @@ per unit of work than the search did meanwhile and halves when it bought more.
 Neighbourhoods (the paper's section 4.2, simplified):
 
 - *agent-based*: the agent with the largest delay (cost minus its shortest-path distance) that
-  is not taboo, plus the agents in its way: first those that pass its goal after it could
+  is not taboo (chosen in one of the latest `taboo_size` agent-based turns), plus the agents
+  in its way: first those that pass its goal after it could
   first be there or park on its shortest path (they force it to finish late), then those on
   that path around the time it would pass; grown from those agents' paths when too few;
 - *intersection-based*: a random node of degree three or more and the agents that pass through
@@ -122,6 +123,13 @@ _TIGHT_GAIN = 0.002
 # a neighbourhood is replanned least delayed agent first while the plan costs more than this
 # many times the lower bound, in a random order below (see `_Lns.least_first`)
 _NEAR = 1.5
+# the agent-based heuristic passes over the agents it chose in its latest `taboo_size` turns:
+# one in this many of the agents, at least `_MIN_TABOO`. On the 300-robot warehouse floor a
+# third of the gain of 12 s comes from its 10 most delayed robots and four fifths from its 30
+# most delayed: a short taboo brings the search back to them (a taboo of every delayed robot
+# visits each once before any again)
+_TABOO_SHARE = 12
+_MIN_TABOO = 4
 
 
 @dataclass
@@ -262,7 +270,9 @@ class _Lns:
             junctions if len(junctions) else np.arange(graph.num_nodes)
         ).tolist()
         self.h_cache: dict[int, list[int]] = {}
+        # the agents chosen by the latest agent-based neighbourhoods, kept from the next ones
         self.taboo: set[int] = set()
+        self.taboo_order: deque[int] = deque(maxlen=taboo_size(self.n))
         self.h_weights = [1.0] * len(HEURISTICS)
         self.sizes = options.sizes
         self.s_weights = [1.0] * len(self.sizes)
@@ -354,21 +364,30 @@ class _Lns:
                 uniq = [uniq[k] for k in pick]
             out.update(uniq)
 
+    def _make_taboo(self, agent: int) -> None:
+        """Make `agent` taboo, freeing the one made taboo longest ago when there are
+        `taboo_size` already."""
+        if len(self.taboo_order) == self.taboo_order.maxlen:
+            self.taboo.discard(self.taboo_order[0])
+        self.taboo_order.append(agent)
+        self.taboo.add(agent)
+
     def agent_based(self, size: int) -> list[int]:
-        """The most delayed agent not yet taboo and the agents in its way (see blockers)."""
+        """The most delayed agent not taboo (not among the latest `taboo_size` chosen here; the
+        most delayed of all when every delayed one is) and the agents in its way (see
+        blockers)."""
         delays = [c - b for c, b in zip(self.cost, self.lb, strict=True)]
         best, best_delay = -1, 0
         for i, d in enumerate(delays):
             if d > best_delay and i not in self.taboo:
                 best, best_delay = i, d
         if best < 0:
-            self.taboo.clear()
             for i, d in enumerate(delays):
                 if d > best_delay:
                     best, best_delay = i, d
         if best < 0:
             return self.random_agents(size)
-        self.taboo.add(best)
+        self._make_taboo(best)
         out = {best}
         self.blockers(best, out, size)
         tries = 0
@@ -552,6 +571,16 @@ class _Lns:
             arr[: len(p), k] = p
             arr[len(p) :, k] = p[-1]
         return arr
+
+
+def taboo_size(agents: int) -> int:
+    """How many of the latest agents chosen by the agent-based heuristic it passes over:
+    one in `_TABOO_SHARE` of the agents, at least `_MIN_TABOO` (never all of them).
+
+    >>> taboo_size(300), taboo_size(30), taboo_size(3)
+    (25, 4, 2)
+    """
+    return max(1, min(agents - 1, max(_MIN_TABOO, agents // _TABOO_SHARE)))
 
 
 def stall_window(agents: int, stall_iterations: int | None = None) -> int:
