@@ -30,6 +30,7 @@ from robomove.mapf.refine import (
     refine_plan,
     retime,
     stall_window,
+    taboo_size,
     tighten,
     unloop,
 )
@@ -667,3 +668,17 @@ def test_bulk_load_builds_the_world_reserve_would(case: Case) -> None:
     assert lns.world.pending == world.pending
     assert lns.cost == arrive
     assert lns.soc == sum(arrive)
+
+
+def test_the_agent_based_heuristic_comes_back_to_the_most_delayed_after_its_short_taboo() -> None:
+    """It starts from the most delayed agent not among its latest `taboo_size` choices: with
+    the delays held still, the choices cycle through the taboo_size + 1 most delayed."""
+    g, paths, goals = _random_walk_plan(seed=2, rows=12, cols=12, robots=60, steps=200)
+    lns = _Lns(g, paths, goals, distance_table(g, goals), np.random.default_rng(0), RefineOptions())
+    assert taboo_size(60) == 5
+    lns.cost = [b + (100 - i if i < 20 else 0) for i, b in enumerate(lns.lb)]
+    chosen = []
+    for _ in range(12):
+        lns.agent_based(4)
+        chosen.append(lns.taboo_order[-1] if lns.taboo_order else -1)
+    assert chosen == [0, 1, 2, 3, 4, 5, 0, 1, 2, 3, 4, 5]

@@ -89,6 +89,7 @@ __all__ = [
     "refine_plan",
     "retime",
     "stall_window",
+    "taboo_size",
     "tighten",
     "unloop",
 ]
@@ -366,7 +367,9 @@ class _Lns:
 
     def _make_taboo(self, agent: int) -> None:
         """Make `agent` taboo, freeing the one made taboo longest ago when there are
-        `taboo_size` already."""
+        `taboo_size` already (an agent taboo already keeps its place)."""
+        if agent in self.taboo:
+            return
         if len(self.taboo_order) == self.taboo_order.maxlen:
             self.taboo.discard(self.taboo_order[0])
         self.taboo_order.append(agent)
