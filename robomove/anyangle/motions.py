@@ -18,6 +18,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from robomove.anyangle.spacetime import SpaceTimeIndex
+
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 BoolArray = npt.NDArray[np.bool_]
@@ -25,9 +27,11 @@ BoolArray = npt.NDArray[np.bool_]
 DEPTH = 1e-10
 """Overlaps deeper than this fraction of the robot size count (see the module docstring)."""
 
-_SHORT = 4.0
-"""Pieces up to this many seconds long are found by their start time; longer ones always."""
-TINY = 1e-9
+_CELL = 4.0
+"""The space-time index's cells, in robot sizes."""
+_NO_ROBOT = np.zeros(0, dtype=np.int64)
+_FRESH = 0.125
+"""The part of all pieces the robots replaced lately may hold before the main index is rebuilt."""
 
 __all__ = ["DEPTH", "MotionTable", "pieces_of"]
 
@@ -56,37 +60,108 @@ def pieces_of(times: FloatArray, xy: FloatArray) -> FloatArray:
     return np.concatenate([moving, stay])
 
 
+class _Layer:
+    """The pieces and breakpoints of some robots, each in a `SpaceTimeIndex`."""
+
+    def __init__(
+        self, robots: list[int], pieces: list[FloatArray], stops: list[FloatArray], size: float
+    ) -> None:
+        self.rid = _owners(robots, pieces)
+        self.pc = np.concatenate(pieces) if pieces else np.zeros((0, 6))
+        self.stop_rid = _owners(robots, stops)
+        self.st = np.concatenate(stops) if stops else np.zeros((0, 3))
+        self.box = _boxes(self.pc)
+        dur = self.pc[:, 1] - self.pc[:, 0]
+        steps = dur[np.isfinite(dur) & (dur > 0)]
+        bucket = 2.0 * float(np.median(steps)) if len(steps) else 1.0
+        cell = _CELL * size
+        self.pieces = SpaceTimeIndex(
+            self.box, self.pc[:, 0], self.pc[:, 1], cell=cell, bucket=bucket
+        )
+        pts = self.st[:, 1:]
+        self.stops = SpaceTimeIndex(
+            np.column_stack([pts[:, 0], pts[:, 0], pts[:, 1], pts[:, 1]]),
+            self.st[:, 0],
+            self.st[:, 0],
+            cell=cell,
+            bucket=bucket,
+        )
+
+
 class MotionTable:
-    """The pieces of every robot (indexed 0..n-1), replaceable one robot at a time."""
+    """The pieces of every robot (indexed 0..n-1), replaceable one robot at a time.
+
+    The pieces and breakpoints sit in a space-time index (robomove.anyangle.spacetime), so a
+    query meets only those near it in space and time. A replaced robot's track goes into a
+    small second index of the robots replaced lately; the main one is rebuilt when that one
+    holds more than `_FRESH` of the pieces.
+    """
 
     def __init__(self, tracks: list[tuple[FloatArray, FloatArray]], size: float) -> None:
         self.size = float(size)
-        self._per_robot = [pieces_of(t, xy) for t, xy in tracks]
+        self._per_robot = [_pieces_or_none(t, xy) for t, xy in tracks]
         self._stops = [_stops_of(t, xy) for t, xy in tracks]
-        self._joined: tuple[IntArray, FloatArray] | None = None
-        self._joined_stops: tuple[IntArray, FloatArray] | None = None
-        self._long = self._short = np.zeros(0, dtype=np.int64)
-        self._short_t0 = np.zeros(0)
-        self._long_t0 = np.zeros(0)
-        self._reach = 0.0
-        self._box = np.zeros((0, 4))
+        self._stale = np.zeros(len(tracks), dtype=np.bool_)
+        self._main = self._layer(list(range(len(tracks))))
+        self._fresh: _Layer | None = None
+
+    def _layer(self, robots: list[int]) -> _Layer:
+        return _Layer(
+            robots, [self._per_robot[i] for i in robots], [self._stops[i] for i in robots],
+            self.size,
+        )  # fmt: skip
 
     def replace(self, robot: int, times: FloatArray, xy: FloatArray) -> None:
-        """Robot `robot` now follows the track (`times`, `xy`)."""
-        self._per_robot[robot] = pieces_of(times, xy)
+        """Robot `robot` now follows the track (`times`, `xy`); an empty track: it is
+        nowhere."""
+        self._per_robot[robot] = _pieces_or_none(times, xy)
         self._stops[robot] = _stops_of(times, xy)
-        self._joined = None
-        self._joined_stops = None
+        self._stale[robot] = True
+        self._fresh = None
+        fresh = sum(len(self._per_robot[i]) for i in np.flatnonzero(self._stale).tolist())
+        if fresh > _FRESH * len(self._main.pc):
+            self._stale[:] = False
+            self._main = self._layer(list(range(len(self._per_robot))))
 
-    def _all_stops(self) -> tuple[IntArray, FloatArray]:
-        if self._joined_stops is None:
-            rid = np.concatenate(
-                [np.full(len(p), i, dtype=np.int64) for i, p in enumerate(self._stops)]
-            )
-            st = np.concatenate(self._stops)
-            order = np.argsort(st[:, 0], kind="stable")
-            self._joined_stops = (rid[order], st[order])
-        return self._joined_stops
+    def _layers(self) -> list[tuple[_Layer, BoolArray | None]]:
+        """The layers to look in, each with the robots to skip there (None: none)."""
+        if not self._stale.any():
+            return [(self._main, None)]
+        if self._fresh is None:
+            self._fresh = self._layer(np.flatnonzero(self._stale).tolist())
+        return [(self._main, self._stale), (self._fresh, None)]
+
+    def _near_pieces(
+        self, robot: int, qbox: FloatArray, q_lo: FloatArray, q_hi: FloatArray
+    ) -> tuple[IntArray, FloatArray, IntArray]:
+        """(query, piece row, its robot) of other robots' pieces near each query in space
+        and time (a superset for the exact tests)."""
+        qis, rows, rids = [np.zeros(0, dtype=np.int64)], [np.zeros((0, 6))], [_NO_ROBOT]
+        for layer, skip in self._layers():
+            qi, pi = layer.pieces.pairs(qbox, q_lo, q_hi, self.size)
+            rid = layer.rid[pi]
+            keep = rid != robot
+            if skip is not None:
+                keep &= ~skip[rid]
+            qis.append(qi[keep])
+            rows.append(layer.pc[pi[keep]])
+            rids.append(rid[keep])
+        return np.concatenate(qis), np.concatenate(rows), np.concatenate(rids)
+
+    def _near_stops(self, robot: int, moves: FloatArray) -> tuple[IntArray, FloatArray, IntArray]:
+        """(move, breakpoint row, its robot) of other robots' breakpoints near each move."""
+        qis, rows, rids = [np.zeros(0, dtype=np.int64)], [np.zeros((0, 3))], [_NO_ROBOT]
+        qbox = _boxes(moves)
+        for layer, skip in self._layers():
+            qi, si = layer.stops.pairs(qbox, moves[:, 0], moves[:, 1], self.size)
+            rid = layer.stop_rid[si]
+            keep = rid != robot
+            if skip is not None:
+                keep &= ~skip[rid]
+            qis.append(qi[keep])
+            rows.append(layer.st[si[keep]])
+            rids.append(rid[keep])
+        return np.concatenate(qis), np.concatenate(rows), np.concatenate(rids)
 
     def stop_unsafe(self, robot: int, moves: FloatArray, stops: FloatArray) -> bool:
         """Whether the new motion of `robot` (its moving pieces `moves`, rows as in `meets`,
@@ -113,97 +188,74 @@ class MotionTable:
         >>> tab.stop_unsafe(1, near, np.array([[0.0, 0.0, 0.0], [2.0, 20.0, 0.0]]))
         False
         """
+        one = np.zeros(len(moves), dtype=np.int64)
+        return bool(
+            self.stops_unsafe(robot, moves, one, stops, np.zeros(len(stops), dtype=np.int64), 1)[0]
+        )
+
+    def stops_unsafe(
+        self,
+        robot: int,
+        moves: FloatArray,
+        move_of: IntArray,
+        stops: FloatArray,
+        stop_of: IntArray,
+        count: int,
+    ) -> BoolArray:
+        """`stop_unsafe` for `count` motions at once: the moves and stops of motion j are the
+        rows where `move_of` and `stop_of` are j."""
+        out = np.zeros(count, dtype=np.bool_)
+        who, _rid = self._stop_hits(robot, moves, move_of, stops, stop_of)
+        out[who] = True
+        return out
+
+    def _stop_hits(
+        self, robot: int, moves: FloatArray, move_of: IntArray, stops: FloatArray,
+        stop_of: IntArray,
+    ) -> tuple[IntArray, IntArray]:  # fmt: skip
+        """The (motion, other robot) pairs that are unsafe when an event stops everybody."""
         s = self.size * (1.0 - DEPTH)
-        rid_s, st = self._all_stops()
-        if len(moves) and len(st):
-            lo = int(np.searchsorted(st[:, 0], float(moves[:, 0].min()), side="right"))
-            hi = int(np.searchsorted(st[:, 0], float(moves[:, 1].max()), side="left"))
-            rid_s, st = rid_s[lo:hi], st[lo:hi]
-            other = rid_s != robot
+        whos, rids = [_NO_ROBOT], [_NO_ROBOT]
+        if len(moves):
+            mi, b, rid = self._near_stops(robot, moves)
+            m, who = moves[mi], move_of[mi]
             # the others' stops strictly inside one of the new moving pieces
-            inside = (
-                other[None, :]
-                & (st[None, :, 0] > moves[:, None, 0])
-                & (st[None, :, 0] < moves[:, None, 1])
-            )
-            mi, si = np.nonzero(inside)
-            if len(mi):
-                m, b = moves[mi], st[si]
-                tb = b[:, 0]
-                q = np.column_stack(
-                    [
-                        tb,
-                        m[:, 1],
-                        m[:, 2] + m[:, 4] * (tb - m[:, 0]),
-                        m[:, 3] + m[:, 5] * (tb - m[:, 0]),
-                        m[:, 4],
-                        m[:, 5],
-                    ]
-                )
-                p = np.column_stack(
-                    [tb, m[:, 1], b[:, 1], b[:, 2], np.zeros(len(tb)), np.zeros(len(tb))]
-                )
-                if bool(_overlap(q, p, s).any()):
-                    return True
-        rid, pc = self._all()
+            inside = (b[:, 0] > m[:, 0]) & (b[:, 0] < m[:, 1])
+            m, b, who, rid = m[inside], b[inside], who[inside], rid[inside]
+            tb = b[:, 0]
+            q = np.column_stack([tb, m[:, 1], _at(m, tb), m[:, 4:6]])
+            p = np.column_stack([tb, m[:, 1], b[:, 1:3], np.zeros((len(tb), 2))])
+            hit = _overlap(q, p, s)
+            whos.append(who[hit])
+            rids.append(rid[hit])
         if len(stops):
-            idx = self._during(float(stops[:, 0].min()), float(stops[:, 0].max()) + TINY)
-            rid, pc = rid[idx], pc[idx]
-            moving = (rid != robot) & np.isfinite(pc[:, 1]) & ((pc[:, 4] != 0) | (pc[:, 5] != 0))
-            inside = (
-                moving[None, :]
-                & (stops[:, None, 0] > pc[None, :, 0])
-                & (stops[:, None, 0] < pc[None, :, 1])
-            )
-            bi, pi = np.nonzero(inside)
-            if len(bi):
-                b, m = stops[bi], pc[pi]
-                tb = b[:, 0]
-                q = np.column_stack(
-                    [tb, m[:, 1], b[:, 1], b[:, 2], np.zeros(len(tb)), np.zeros(len(tb))]
-                )
-                p = np.column_stack(
-                    [
-                        tb,
-                        m[:, 1],
-                        m[:, 2] + m[:, 4] * (tb - m[:, 0]),
-                        m[:, 3] + m[:, 5] * (tb - m[:, 0]),
-                        m[:, 4],
-                        m[:, 5],
-                    ]
-                )
-                if bool(_overlap(q, p, s).any()):
-                    return True
-        return False
+            pts = stops[:, 1:]
+            qbox = np.column_stack([pts[:, 0], pts[:, 0], pts[:, 1], pts[:, 1]])
+            bi, m, rid = self._near_pieces(robot, qbox, stops[:, 0], stops[:, 0])
+            b, who = stops[bi], stop_of[bi]
+            moving = np.isfinite(m[:, 1]) & ((m[:, 4] != 0) | (m[:, 5] != 0))
+            inside = moving & (b[:, 0] > m[:, 0]) & (b[:, 0] < m[:, 1])
+            b, m, who, rid = b[inside], m[inside], who[inside], rid[inside]
+            tb = b[:, 0]
+            q = np.column_stack([tb, m[:, 1], b[:, 1:3], np.zeros((len(tb), 2))])
+            p = np.column_stack([tb, m[:, 1], _at(m, tb), m[:, 4:6]])
+            hit = _overlap(q, p, s)
+            whos.append(who[hit])
+            rids.append(rid[hit])
+        return np.concatenate(whos), np.concatenate(rids)
 
-    def _all(self) -> tuple[IntArray, FloatArray]:
-        """Every robot's pieces, sorted by start time (with `_short_end` and `_long`)."""
-        if self._joined is None:
-            rid = np.concatenate(
-                [np.full(len(p), i, dtype=np.int64) for i, p in enumerate(self._per_robot)]
-            )
-            pc = np.concatenate(self._per_robot)
-            order = np.argsort(pc[:, 0], kind="stable")
-            rid, pc = rid[order], pc[order]
-            dur = pc[:, 1] - pc[:, 0]
-            long = ~(dur <= _SHORT)
-            self._long = np.flatnonzero(long)
-            self._short = np.flatnonzero(~long)
-            self._short_t0 = pc[self._short, 0]
-            self._long_t0 = pc[self._long, 0]
-            self._reach = float(dur[self._short].max()) if len(self._short) else 0.0
-            self._box = _boxes(pc)
-            self._joined = (rid, pc)
-        return self._joined
-
-    def _during(self, a: float, b: float) -> IntArray:
-        """Indices (into `_all`) of the pieces that may share a moment with [a, b)."""
-        _rid, pc = self._all()
-        lo = int(np.searchsorted(self._short_t0, a - self._reach, side="left"))
-        hi = int(np.searchsorted(self._short_t0, b, side="left"))
-        idx = np.concatenate([self._short[lo:hi], self._long])
-        keep = (pc[idx, 0] < b) & (pc[idx, 1] > a)
-        return np.asarray(idx[keep], dtype=np.int64)
+    def conflicts(self, robot: int, times: FloatArray, xy: FloatArray) -> set[int]:
+        """The other robots the track (`times`, `xy`) of `robot` meets, or is unsafe with when
+        an event stops everybody (`meets`, `stop_unsafe`)."""
+        rows = pieces_of(times, xy)
+        _qi, met = self._meet_hits(robot, rows)
+        moves = rows[(rows[:, 4] != 0) | (rows[:, 5] != 0)]
+        stops = _stops_of(times, xy)
+        zero_m = np.zeros(len(moves), dtype=np.int64)
+        _who, unsafe = self._stop_hits(
+            robot, moves, zero_m, stops, np.zeros(len(stops), dtype=np.int64)
+        )
+        return set(met.tolist()) | set(unsafe.tolist())
 
     def meets(self, robot: int, queries: FloatArray) -> BoolArray:
         """For each query piece (rows t0, t1, x0, y0, vx, vy; t1 may be inf) of `robot`:
@@ -216,23 +268,21 @@ class MotionTable:
         >>> tab.meets(1, q).tolist()    # runs into robot 0; slides up to robot 1 (itself)
         [True, False, False]
         """
+        out = np.zeros(len(queries), dtype=np.bool_)
+        qi, _rid = self._meet_hits(robot, queries)
+        out[qi] = True
+        return out
+
+    def _meet_hits(self, robot: int, queries: FloatArray) -> tuple[IntArray, IntArray]:
+        """The (query, other robot) pairs whose squares overlap (`meets`)."""
         if not len(queries):
-            return np.zeros(0, dtype=np.bool_)
-        rid, pc = self._all()
-        qi, pi = self._pairs(queries)
-        qbox, pbox = _boxes(queries), self._box
-        s = self.size
-        keep = rid[pi] != robot
-        keep &= pbox[pi, 0] < qbox[qi, 1] + s
-        keep &= pbox[pi, 1] > qbox[qi, 0] - s
-        keep &= pbox[pi, 2] < qbox[qi, 3] + s
-        keep &= pbox[pi, 3] > qbox[qi, 2] - s
-        qi, pi = qi[keep], pi[keep]
-        q, p = queries[qi], pc[pi]
+            return _NO_ROBOT, _NO_ROBOT
+        qi, p, rid = self._near_pieces(robot, _boxes(queries), queries[:, 0], queries[:, 1])
+        q = queries[qi]
         lo = np.maximum(q[:, 0], p[:, 0])
         hi = np.minimum(q[:, 1], p[:, 1])
         keep = lo < hi
-        qi, q, p, lo, hi = qi[keep], q[keep], p[keep], lo[keep], hi[keep]
+        qi, q, p, lo, hi, rid = qi[keep], q[keep], p[keep], lo[keep], hi[keep], rid[keep]
         # boxes of both on the common window (stays have no velocity: any finite end works)
         hi_f = np.where(np.isfinite(hi), hi, lo)
         near = np.ones(len(qi), dtype=np.bool_)
@@ -244,58 +294,28 @@ class MotionTable:
             near &= (np.maximum(p_lo, p_hi) > np.minimum(q_lo, q_hi) - self.size) & (
                 np.minimum(p_lo, p_hi) < np.maximum(q_lo, q_hi) + self.size
             )
-        qi, q, p = qi[near], q[near], p[near]
-        out = np.zeros(len(queries), dtype=np.bool_)
-        if len(qi):
-            hits = _overlap(q, p, self.size * (1.0 - DEPTH))
-            out[qi[hits]] = True
-        return out
-
-    def _pairs(self, queries: FloatArray) -> tuple[IntArray, IntArray]:
-        """Candidate (query, piece) pairs: short pieces that start in each query's window
-        (less the longest short piece's duration), and every long piece; a query that lasts
-        for ever is paired only with the pieces whose boxes come near it."""
-        self._all()
-        endless = ~np.isfinite(queries[:, 1])
-        qi_f, pi_f = self._finite_pairs(np.flatnonzero(~endless), queries)
-        qis, pis = [qi_f], [pi_f]
-        box, s = self._box, self.size
-        for i in np.flatnonzero(endless).tolist():
-            x, y, a = queries[i, 2], queries[i, 3], queries[i, 0]
-            lo = int(np.searchsorted(self._short_t0, a - self._reach, side="left"))
-            idx = np.concatenate([self._short[lo:], self._long])
-            b = box[idx]
-            near = (b[:, 0] < x + s) & (b[:, 1] > x - s) & (b[:, 2] < y + s) & (b[:, 3] > y - s)
-            idx = idx[near]
-            qis.append(np.full(len(idx), i, dtype=np.int64))
-            pis.append(idx)
-        return np.concatenate(qis), np.concatenate(pis)
-
-    def _finite_pairs(self, which: IntArray, queries: FloatArray) -> tuple[IntArray, IntArray]:
-        """`_pairs` for the queries `which`, all of finite duration."""
-        if not len(which):
-            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-        q = queries[which]
-        lo = np.searchsorted(self._short_t0, q[:, 0] - self._reach, side="left")
-        hi = np.searchsorted(self._short_t0, q[:, 1], side="left")
-        qi, pos = _ranges(which, lo, hi)
-        pi = self._short[pos]
-        if len(self._long):  # long pieces that start before the query ends
-            hi_long = np.searchsorted(self._long_t0, q[:, 1], side="left")
-            qj, pos_long = _ranges(which, np.zeros_like(hi_long), hi_long)
-            qi = np.concatenate([qi, qj])
-            pi = np.concatenate([pi, self._long[pos_long]])
-        return qi.astype(np.int64), pi.astype(np.int64)
+        qi, q, p, rid = qi[near], q[near], p[near], rid[near]
+        hits = _overlap(q, p, self.size * (1.0 - DEPTH))
+        return qi[hits], rid[hits]
 
 
-def _ranges(
-    owner: IntArray, lo: npt.NDArray[np.intp], hi: npt.NDArray[np.intp]
-) -> tuple[IntArray, IntArray]:
-    """All (owner[i], j) with lo[i] <= j < hi[i], as two flat arrays."""
-    counts = np.maximum(hi - lo, 0)
-    qi = np.repeat(owner, counts)
-    starts = np.repeat(lo - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
-    return qi, (np.arange(int(counts.sum())) + starts).astype(np.int64)
+def _at(m: FloatArray, t: FloatArray) -> FloatArray:
+    """Where pieces `m` (rows as in `MotionTable.meets`) are at times `t`, as (x, y) rows."""
+    return np.column_stack([m[:, 2] + m[:, 4] * (t - m[:, 0]), m[:, 3] + m[:, 5] * (t - m[:, 0])])
+
+
+def _pieces_or_none(times: FloatArray, xy: FloatArray) -> FloatArray:
+    """`pieces_of`, or no rows for an empty track."""
+    return pieces_of(times, xy) if len(times) else np.zeros((0, 6))
+
+
+def _owners(robots: list[int], rows: list[FloatArray]) -> IntArray:
+    """Each row's robot, for rows given per robot."""
+    if not rows:
+        return np.zeros(0, dtype=np.int64)
+    return np.concatenate(
+        [np.full(len(r), i, dtype=np.int64) for i, r in zip(robots, rows, strict=True)]
+    )
 
 
 def _boxes(pc: FloatArray) -> FloatArray:

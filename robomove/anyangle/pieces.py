@@ -31,8 +31,12 @@ def on_lattice(p: FloatArray, pitch: float) -> bool:
     >>> on_lattice(np.array([40.0, 60.0]), 20), on_lattice(np.array([40.0, 65.0]), 20)
     (True, False)
     """
-    k = p / pitch
-    return bool(np.all(np.abs(k - np.floor(k + 0.5)) <= 1e-9))
+    return _on(float(p[0]), pitch) and _on(float(p[1]), pitch)
+
+
+def _on(v: float, pitch: float) -> bool:
+    k = v / pitch
+    return abs(k - math.floor(k + 0.5)) <= 1e-9
 
 
 def lattice_polyline(
@@ -48,17 +52,25 @@ def lattice_polyline(
     >>> lattice_polyline(np.array([[0.0, 0.0], [30.0, 0.0]]), 20, 2, set()) is None
     True
     """
-    out = [pts[0]]
-    for a, b in itertools.pairwise(pts):
-        if not (on_lattice(a, pitch) and on_lattice(b, pitch)):
-            ends = {(float(a[0]), float(a[1])), (float(b[0]), float(b[1]))}
-            off = {e for e in ends if not on_lattice(np.asarray(e), pitch)}
-            if not off <= allowed:
+    corners = [(float(x), float(y)) for x, y in np.asarray(pts, dtype=np.float64).tolist()]
+    out = [corners[0]]
+    for (ax, ay), (bx, by) in itertools.pairwise(corners):
+        a_on = _on(ax, pitch) and _on(ay, pitch)
+        b_on = _on(bx, pitch) and _on(by, pitch)
+        if not (a_on and b_on):
+            if (not a_on and (ax, ay) not in allowed) or (not b_on and (bx, by) not in allowed):
                 return None
-            out.append(b)
+            out.append((bx, by))
             continue
-        ka, kb = np.floor(a / pitch + 0.5), np.floor(b / pitch + 0.5)
-        n = max(1, math.ceil(float(np.abs(kb - ka).max()) / steps - 1e-9))
+        kax, kay = math.floor(ax / pitch + 0.5), math.floor(ay / pitch + 0.5)
+        kbx, kby = math.floor(bx / pitch + 0.5), math.floor(by / pitch + 0.5)
+        dx, dy = kbx - kax, kby - kay
+        n = max(1, math.ceil(max(abs(dx), abs(dy)) / steps - 1e-9))
         for j in range(1, n + 1):
-            out.append(np.floor(ka + (kb - ka) * j / n + 0.5) * pitch)
+            out.append(
+                (
+                    math.floor(kax + dx * j / n + 0.5) * pitch,
+                    math.floor(kay + dy * j / n + 0.5) * pitch,
+                )
+            )
     return np.asarray(out, dtype=np.float64).reshape(-1, 2)

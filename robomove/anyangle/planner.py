@@ -21,6 +21,7 @@ clean configuration the lattice planner can take up.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import time
 from collections.abc import Sequence
@@ -31,6 +32,7 @@ import numpy.typing as npt
 
 from robomove.anyangle.clearance import StaticWorld
 from robomove.anyangle.motions import MotionTable
+from robomove.anyangle.reuse import keep_tracks
 from robomove.anyangle.shortcut import Shortcutter
 from robomove.lowerbound import VisibilityGraph
 from robomove.model import Block, Point, Scenario, Wall
@@ -38,18 +40,18 @@ from robomove.planners.base import Planner, PlanResult, Problem
 from robomove.progress import ProgressEvent, tell
 
 FloatArray = npt.NDArray[np.float64]
+Track = tuple[FloatArray, FloatArray]
 
 __all__ = ["PIECE_STEPS", "AnyAnglePlanner", "improve_plan"]
 
-# the part of the time left (shared with the replans of events still to come) that the
-# improvement may use at most, and the most passes over all robots
-_SHARE = 0.25
+# the most passes over the robots
 _PASSES = 4
-# a pass that brings the arrivals earlier by less than this part of their sum is the last:
-# a rule on the work done, not on the clock, so that a plan is the same on any machine
+# a pass that brings the arrivals earlier by less than this part of their sum is the last
 _MIN_GAIN = 0.01
-# the most seconds one plan is improved for by default
-_CAP = 8.0
+# the work of one plan, in candidate motions checked against the other robots: at most
+# `_ROBOT_WORK` for one robot in one pass, at most `_PLAN_WORK` in all
+_ROBOT_WORK = 400
+_PLAN_WORK = 12000
 # up to this many robots each one tries several ways round the obstacles
 _FEW = 20
 PIECE_STEPS = 2
@@ -58,31 +60,55 @@ PIECE_STEPS = 2
 
 class AnyAnglePlanner:
     """Wraps a lattice planner; its name is the inner planner's. Scenarios with
-    ``motion grid`` get the inner planner's answer unchanged."""
+    ``motion grid`` get the inner planner's answer unchanged.
+
+    It remembers the tracks it handed back last: at the next plan the robots whose lattice
+    plan does not need to change keep them (robomove.anyangle.reuse). A caller that answers a
+    plan for it from a memory of earlier answers tells it with `observe`; `state_key` is what
+    that memory must match besides the problem."""
 
     def __init__(self, inner: Planner, *, budget: float | None = None) -> None:
-        """`budget`: the most seconds each plan is improved for (None: a share of the time
-        left, see `_SHARE`; 0: not at all)."""
+        """`budget`: the work each plan is improved with, as a multiple of the default count
+        (`_PLAN_WORK` candidate motions; None: 1; 0: no improvement)."""
         self.inner = inner
         self.name = inner.name
         self.budget = budget
+        self._before: dict[str, Track] = {}
 
     def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
         """The inner planner's answer with its tracks improved (module docstring)."""
         result = self.inner.plan(problem, deadline=deadline, rng=rng)
         if problem.scenario.motion == "grid" or not result.tracks or result.status == "timeout":
             return result
-        now = time.monotonic()
-        budget = self.budget
-        if budget is None:
-            later = {e.time for e in problem.scenario.events if e.time > problem.time}
-            budget = min(_CAP, _SHARE * max(0.0, deadline - now) / (1 + len(later)))
-        until = min(deadline, now + budget)
-        tell(problem.progress, ProgressEvent("smoothing", problem.time, deadline=until))
-        tracks, stats = improve_plan(problem, result.tracks, deadline=until)
-        result.tracks = tracks
+        scale = 1.0 if self.budget is None else max(0.0, self.budget)
+        tell(problem.progress, ProgressEvent("smoothing", problem.time, deadline=deadline))
+        sc = problem.scenario
+        world = StaticWorld(sc.workspace, problem.walls, problem.blocks, sc.robot_size)
+        tracks, changed = keep_tracks(problem, result.tracks, self._before, world)
+        improved, stats = improve_plan(
+            problem, tracks, deadline=deadline, work=int(scale * _PLAN_WORK), only=changed
+        )
+        stats["anyangle_kept"] = len(tracks) - len(changed)
+        result.tracks = improved
         result.stats.update(stats)
+        self.observe(problem, result)
         return result
+
+    def observe(self, problem: Problem, result: PlanResult) -> None:
+        """Remember `result` as the plan handed back for `problem`."""
+        if problem.scenario.motion != "grid" and result.status != "timeout":
+            self._before = dict(result.tracks)
+
+    def state_key(self) -> str:
+        """A digest of what the next plan depends on besides its problem and the random
+        generator: the tracks handed back last."""
+        h = hashlib.sha256()
+        for name in sorted(self._before):
+            t, xy = self._before[name]
+            h.update(name.encode())
+            h.update(np.ascontiguousarray(t, dtype=np.float64).tobytes())
+            h.update(np.ascontiguousarray(xy, dtype=np.float64).tobytes())
+        return h.hexdigest()
 
 
 def improve_plan(
@@ -91,13 +117,18 @@ def improve_plan(
     *,
     deadline: float,
     passes: int = _PASSES,
+    work: int = _PLAN_WORK,
+    only: set[str] | None = None,
 ) -> tuple[dict[str, tuple[FloatArray, FloatArray]], dict[str, float | int | str]]:
     """`tracks` (a plan for `problem`) with straight moves and earlier times where clean.
 
-    Robots missing from `tracks` stand still at their positions and are obstacles too.
-    Returns the new tracks and figures:
-    ``anyangle_seconds``, ``anyangle_passes`` and ``anyangle_gain`` (seconds of arrival
-    time saved, summed over robots).
+    Robots missing from `tracks` stand still at their positions and are obstacles too; with
+    `only`, just those robots are improved (the others are obstacles). The work is counted in
+    candidate motions checked against the others: at most `work` in all and `_ROBOT_WORK` for
+    one robot in one pass; `deadline` (the run's time limit) stops it too. Returns the new
+    tracks and figures: ``anyangle_seconds``, ``anyangle_passes``, ``anyangle_work`` (the
+    candidate motions checked) and ``anyangle_gain`` (seconds of arrival time saved, summed
+    over robots).
     """
     started = time.monotonic()
     sc = problem.scenario
@@ -129,28 +160,40 @@ def improve_plan(
     t1 = max([problem.time, *(st.ready for st in problem.robots)])
     before = _arrival_sum(current)
     done = 0
+    left = work
     for _ in range(passes):
         gained = 0.0
         for i, st in enumerate(problem.robots):
-            if time.monotonic() >= deadline:
+            if left <= 0 or time.monotonic() >= deadline:
                 break
-            if st.robot.name not in tracks:
+            name = st.robot.name
+            if name not in tracks or (only is not None and name not in only):
                 continue
             t, xy = current[i]
             old_end = _arrival(t, xy)
+            share = min(_ROBOT_WORK, left)
             nt, nxy = cutter.improve(
-                i, t, xy, speed=st.speed, t_from=t1, deadline=deadline, step_time=sc.grid / st.speed
+                i,
+                t,
+                xy,
+                speed=st.speed,
+                t_from=t1,
+                deadline=deadline,
+                work=share,
+                step_time=sc.grid / st.speed,
             )
+            left -= share - cutter.work_left
             gained += old_end - _arrival(nt, nxy)
             current[i] = (nt, nxy)
             table.replace(i, nt, nxy)
         done += 1
-        if gained <= _MIN_GAIN * before or time.monotonic() >= deadline:
+        if gained <= _MIN_GAIN * before or left <= 0 or time.monotonic() >= deadline:
             break
     out = {name: current[i] for i, name in enumerate(names) if name in tracks}
     stats: dict[str, float | int | str] = {
         "anyangle_seconds": time.monotonic() - started,
         "anyangle_passes": done,
+        "anyangle_work": work - left,
         "anyangle_gain": before - _arrival_sum(current),
     }
     return out, stats

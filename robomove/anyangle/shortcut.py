@@ -22,6 +22,7 @@ invariant's own fall-back.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -54,7 +55,6 @@ class _Sight:
 
 
 TIME_EPS = 1e-9
-_BATCH = 4
 
 
 class Shortcutter:
@@ -89,6 +89,8 @@ class Shortcutter:
         self.pitch = pitch
         self.piece_steps = piece_steps
         self.allowed: set[tuple[float, float]] = set()
+        self.work_left = 0
+        self.clear_cache: dict[tuple[float, float, float, float], bool] = {}
 
     def improve(
         self,
@@ -99,9 +101,14 @@ class Shortcutter:
         speed: float,
         t_from: float,
         deadline: float,
+        work: int,
         step_time: float = 1.0,
     ) -> tuple[FloatArray, FloatArray]:
-        """The robot's new track: unchanged before `t_from`, improved after (module doc)."""
+        """The robot's new track: unchanged before `t_from`, improved after (module doc),
+        with at most about `work` candidate motions checked against the others (the work
+        ends after the try that spends it) and nothing checked past `deadline` (the run's
+        time limit, a `time.monotonic()` value)."""
+        self.work_left = work
         cut = int(np.searchsorted(times, t_from, side="left"))
         if cut >= len(times):
             return times, xy
@@ -131,7 +138,7 @@ class Shortcutter:
         t, a, last = float(ms_t[0]), 0, len(ms_t) - 1
         routes_left = self.routes if self.graph is not None else 0
         while a < last:
-            if time.monotonic() >= deadline:
+            if self.work_left <= 0 or time.monotonic() >= deadline:
                 break
             if routes_left > 0:
                 routes_left -= 1
@@ -241,9 +248,24 @@ class Shortcutter:
         keep = np.ones(len(out), dtype=np.bool_)
         keep[1:] = np.any(out[1:] != out[:-1], axis=1)
         out = out[keep]
-        if len(out) >= 2 and not bool(self.world.clear(out[:-1], out[1:]).all()):
-            return None
-        return out
+        return out if self._clear(out) else None
+
+    def _clear(self, pts: FloatArray) -> bool:
+        """Whether every piece of the polyline `pts` is clear of the standing world; each
+        piece is judged once per shortcutter (`clear_cache`)."""
+        if len(pts) < 2:
+            return True
+        flat = pts.tolist()
+        keys = [(*a, *b) for a, b in itertools.pairwise(flat)]
+        cache = self.clear_cache
+        new = [k for k in dict.fromkeys(keys) if k not in cache]
+        if new:
+            moves = np.asarray(new, dtype=np.float64)
+            for k, ok in zip(
+                new, self.world.clear(moves[:, :2], moves[:, 2:]).tolist(), strict=True
+            ):
+                cache[k] = ok
+        return all(cache[k] for k in keys)
 
     def _route(
         self,
@@ -296,21 +318,70 @@ class Shortcutter:
         self, robot: int, options: list[_Option]
     ) -> tuple[int, list[tuple[float, tuple[float, float]]]] | None:
         """The first of `options` whose motion meets no other robot and stays safe when an
-        event stops everybody (checked against the others `_BATCH` options at a time), with
-        its timed points from the departure on."""
-        for lo in range(0, len(options), _BATCH):
-            batch = options[lo : lo + _BATCH]
-            tables = [o.rows() for o in batch]
-            group = np.repeat(np.arange(len(batch)), [len(r) for r in tables])
-            hits = self.table.meets(robot, np.concatenate(tables))
-            bad = np.zeros(len(batch), dtype=np.bool_)
-            np.logical_or.at(bad, group, hits)
-            for i in np.flatnonzero(~bad).tolist():
-                o, rows = batch[i], tables[i]
-                moves = rows[(rows[:, 4] != 0) | (rows[:, 5] != 0)]
-                if not self.table.stop_unsafe(robot, moves, o.stops()):
-                    return lo + i, o.points()
+        event stops everybody (all checked against the others at once), with its timed points
+        from the departure on. Each option checked is one unit of work."""
+        if not options:
+            return None
+        self.work_left -= len(options)
+        m = _Motions(options)
+        hits = self.table.meets(robot, m.rows)
+        bad = np.zeros(len(options), dtype=np.bool_)
+        np.logical_or.at(bad, m.row_of, hits)
+        ok = ~bad
+        if not ok.any():
+            return None
+        chosen = ok[m.row_of] & m.moving
+        keep = ok[m.stop_of]
+        unsafe = self.table.stops_unsafe(
+            robot, m.rows[chosen], m.row_of[chosen], m.stops[keep], m.stop_of[keep], len(options)
+        )
+        for i in np.flatnonzero(ok & ~unsafe).tolist():
+            return i, _points(m.times[i], options[i].pts)
         return None
+
+
+class _Motions:
+    """Candidate motions as one table: `rows` (pieces t0, t1, x0, y0, vx, vy, the waits
+    included) with the option of each (`row_of`) and whether it moves, and `stops` (the
+    breakpoints t, x, y) with theirs (`stop_of`)."""
+
+    def __init__(self, options: list[_Option]) -> None:
+        self.times = [o.dep + np.concatenate([[0.0], np.cumsum(o.dur)]) for o in options]
+        n = len(options)
+        counts = np.array([len(o.pts) for o in options], dtype=np.int64)
+        group = np.repeat(np.arange(n, dtype=np.int64), counts)
+        t_all = np.concatenate(self.times)
+        p_all = np.concatenate([o.pts for o in options])
+        d_all = np.concatenate([o.dur for o in options])
+        seg = np.flatnonzero(group[:-1] == group[1:])  # piece i -> i + 1 of one option
+        moving = d_all > 0
+        seg, dur = seg[moving], d_all[moving]
+        vel = (p_all[seg + 1] - p_all[seg]) / dur[:, None]
+        rows = [np.column_stack([t_all[seg], t_all[seg + 1], p_all[seg], vel])]
+        row_of = [group[seg]]
+        t0 = np.array([o.t for o in options])
+        dep = np.array([o.dep for o in options])
+        until = np.array([o.until for o in options])
+        first = np.cumsum(counts) - counts
+        last = first + counts - 1
+        lead = np.flatnonzero(dep > t0 + TIME_EPS)
+        end_t = t_all[last]
+        trail = np.flatnonzero(until > end_t)
+        zeros_l, zeros_t = np.zeros((len(lead), 2)), np.zeros((len(trail), 2))
+        rows.append(np.column_stack([t0[lead], dep[lead], p_all[first[lead]], zeros_l]))
+        rows.append(np.column_stack([end_t[trail], until[trail], p_all[last[trail]], zeros_t]))
+        row_of += [lead, trail]
+        self.rows = np.concatenate(rows)
+        self.row_of = np.concatenate(row_of).astype(np.int64)
+        self.moving = (self.rows[:, 4] != 0) | (self.rows[:, 5] != 0)
+        lead_stops = np.column_stack([t0[lead], p_all[first[lead]]])
+        self.stops = np.concatenate([np.column_stack([t_all, p_all]), lead_stops])
+        self.stop_of = np.concatenate([group, lead]).astype(np.int64)
+
+
+def _points(times: FloatArray, pts: FloatArray) -> list[tuple[float, tuple[float, float]]]:
+    """Timed points as plain floats."""
+    return [(tt, (x, y)) for tt, (x, y) in zip(times.tolist(), pts.tolist(), strict=True)]
 
 
 @dataclass(frozen=True)
@@ -323,37 +394,6 @@ class _Option:
     t: float
     dep: float
     until: float
-
-    def times(self) -> FloatArray:
-        return np.asarray(self.dep + np.concatenate([[0.0], np.cumsum(self.dur)]))
-
-    def rows(self) -> FloatArray:
-        """The motion as pieces (t0, t1, x0, y0, vx, vy), the waits included."""
-        times, pts, dur = self.times(), self.pts, self.dur
-        moving = dur > 0
-        vel = np.zeros((len(dur), 2))
-        vel[moving] = (pts[1:][moving] - pts[:-1][moving]) / dur[moving, None]
-        rows = np.column_stack([times[:-1], times[1:], pts[:-1], vel])[moving]
-        parts = [rows]
-        if self.dep > self.t + TIME_EPS:
-            parts.insert(0, np.array([[self.t, self.dep, *pts[0], 0.0, 0.0]]))
-        if self.until > times[-1]:
-            parts.append(np.array([[times[-1], self.until, *pts[-1], 0.0, 0.0]]))
-        return np.concatenate(parts)
-
-    def stops(self) -> FloatArray:
-        """The breakpoints (t, x, y) of the motion."""
-        out = np.column_stack([self.times(), self.pts])
-        if self.dep > self.t + TIME_EPS:
-            out = np.concatenate([[[self.t, self.pts[0, 0], self.pts[0, 1]]], out])
-        return out
-
-    def points(self) -> list[tuple[float, tuple[float, float]]]:
-        """The timed points from the departure on."""
-        return [
-            (float(tt), (float(x), float(y)))
-            for tt, (x, y) in zip(self.times(), self.pts, strict=True)
-        ]
 
 
 def _durations(pts: FloatArray, speed: float) -> FloatArray:
