@@ -123,11 +123,15 @@ def one_change(session: LiveSession, kind: str, t: float, console: Console, fps:
     a = session.applied
     assert a is not None
     plan = a.plan_seconds or 0.0
+    stats = session.run.results.stats
+    smooth = float(stats.get("anyangle_seconds", 0.0))
+    kept = stats.get("anyangle_kept", "-")
     mean_ms = 1000 * sum(frames) / len(frames) if frames else 0.0
     return (
         f"  {kind:<6} at {t:6.2f} s, screen {fps:2g}/s: shown {shown:6.3f} s"
         f" | replan wall {a.wall_seconds:6.3f} s"
-        f" cpu {a.cpu_seconds:6.3f} s | plan {plan:6.3f} s | {len(frames):3d} frames,"
+        f" cpu {a.cpu_seconds:6.3f} s | plan {plan:6.3f} s, of it smoothing {smooth:6.3f} s"
+        f" ({kept} robots kept) | {len(frames):3d} frames,"
         f" {mean_ms:5.1f} ms each | plans reused {a.plans_reused}, made {a.plans_made}"
         f" | same before: {a.same_before}"
     )

@@ -8,8 +8,10 @@ to the very time that was applied): its line is appended to the text, the whole 
 parsed and checked as ``robomove check`` would (a refused change gets check's message and
 leaves the session as it was), and the scenario is run again from time 0 through
 robomove.run.execute with the same planner, seed and limits. The planners are deterministic
-for a given problem and seed, so the new run agrees with the old one before T
-(`same_before` tests it on every replan and the session reports it). The new run is
+for a given problem, seed and memory of the plan before (the any-angle wrapper keeps the
+improved tracks of the robots a change does not touch, by a rule that reads only the plans,
+robomove.anyangle.reuse), so the new run agrees with the old one before T (`same_before`
+tests it on every replan and the session reports it). The new run is
 replayed exactly by ``robomove run`` on the recorded text (`LiveSession.record_text`).
 
 The replanning runs in a background thread (`Replan`); the caller keeps showing the old run
@@ -106,8 +108,10 @@ class RunOptions:
 
 
 REUSABLE_PLANNERS = frozenset({"prioritized", "lacam", "hybrid"})
-"""Planners whose answer depends only on the problem and the random generator's state (the
-paper's method remembers each robot's virtual path from plan to plan, so it is not one)."""
+"""Planners whose answer depends only on the problem, the random generator's state and what
+they report of their own memory (`state_key`: the any-angle wrapper's tracks handed back
+last, robomove.anyangle.reuse). The paper's method remembers each robot's virtual path from
+plan to plan without saying so, so it is not one."""
 
 
 @dataclass(frozen=True)
@@ -174,7 +178,10 @@ class ReusingPlanner:
         self.record = record
 
     def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
-        key = _problem_key(problem, rng)
+        # a planner that remembers its last answer (the any-angle wrapper) says what of it
+        # the next answer depends on, and hears of an answer taken from the memory
+        state = getattr(self.inner, "state_key", None)
+        key = (*_problem_key(problem, rng), None if state is None else state())
         known = self.memory.answers.get(key)
         if known is not None and (
             known.horizon == problem.horizon
@@ -183,6 +190,9 @@ class ReusingPlanner:
             rng.bit_generator.state = known.rng_after  # type: ignore[assignment]
             self.record.answers[key] = known
             self.record.reused += 1
+            observe = getattr(self.inner, "observe", None)
+            if observe is not None:
+                observe(problem, known.result)
             return known.result
         result = self.inner.plan(problem, deadline=deadline, rng=rng)
         self.record.planned += 1

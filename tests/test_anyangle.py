@@ -227,3 +227,115 @@ def test_generated_oblique_walls_stay_clean(case: tuple[int, int, int]) -> None:
         assert anyangle.status == "solved"
         assert _sum(sc, anyangle) <= _sum(sc, grid) + 1e-6
     assert math.isfinite(_sum(sc, anyangle))
+
+
+# --------------------------------------------------------------------------- the work
+
+
+class _FastClock:
+    """A stand-in for the time module whose clock runs `step` seconds per reading."""
+
+    def __init__(self, step: float) -> None:
+        self.now = time.monotonic()
+        self.step = step
+        self.readings = 0
+
+    def monotonic(self) -> float:
+        self.readings += 1
+        self.now += self.step
+        return self.now
+
+
+CROWD = (
+    "workspace 240 x 160\nblock (100,40) 40 x 80\n"
+    "robot a (0,0) -> (220,140)\nrobot b (220,0) -> (0,140)\nrobot c (0,140) -> (220,0)\n"
+    "robot d (220,140) -> (0,0)\nrobot e (0,60) -> (220,80)\nrobot f (220,60) -> (0,80)\n"
+)
+
+
+def test_the_plan_is_the_same_whatever_the_clock_says(monkeypatch: pytest.MonkeyPatch) -> None:
+    import robomove.anyangle.planner as planner_module
+    import robomove.anyangle.shortcut as shortcut_module
+
+    sc = parse(CROWD)
+    plain = _run(sc, "any-angle")
+    # a machine where every reading of the clock is a second later: a cap of seconds
+    # would cut the improvement after a few tries, a count of work does not
+    clock = _FastClock(1.0)
+    monkeypatch.setattr(planner_module, "time", clock)
+    monkeypatch.setattr(shortcut_module, "time", clock)
+    slow = simulate(
+        sc, get_planner("hybrid", refine=0.0), time_limit=1e7, rng=np.random.default_rng(3)
+    )
+    assert clock.readings > 20
+    assert int(plain.stats["anyangle_work"]) > 0
+    assert slow.trajectory.dumps() == plain.trajectory.dumps()
+    assert verify(sc, slow.trajectory) == []
+
+
+def test_the_work_count_ends_the_improvement_the_same_way_each_time() -> None:
+    sc = parse(CROWD)
+    problem = Problem(
+        sc, 0.0, tuple(RobotState(r, r.start, 0.0, 20.0) for r in sc.robots), (), sc.blocks, 1e6
+    )
+    inner = get_planner("hybrid", refine=0.0)
+    assert hasattr(inner, "inner")
+    lattice = inner.inner.plan(
+        problem, deadline=time.monotonic() + 20, rng=np.random.default_rng(0)
+    )
+    runs = [
+        improve_plan(problem, dict(lattice.tracks), deadline=time.monotonic() + 60, work=w)
+        for w in (3, 3, 10**6)
+    ]
+    (a, stats_a), (b, _), (_full, stats_full) = runs
+    assert all(np.array_equal(a[n][0], b[n][0]) and np.array_equal(a[n][1], b[n][1]) for n in a)
+    assert int(stats_a["anyangle_work"]) < int(stats_full["anyangle_work"])
+    assert float(stats_a["anyangle_gain"]) <= float(stats_full["anyangle_gain"])
+
+
+# --------------------------------------------------------------------------- events
+
+
+def test_at_an_event_robots_away_from_the_change_keep_their_improved_tracks() -> None:
+    sc = parse(
+        "workspace 400 x 200\n"
+        "robot a (0,0) -> (160,80)\nrobot b (0,180) -> (160,100)\nrobot c (380,0) -> (240,120)\n"
+        "at 1 add robot d (380,180) -> (300,160)\n"
+    )
+    out = _run(sc, "any-angle")
+    assert out.status == "solved" and verify(sc, out.trajectory) == []
+    assert out.last_plan_at == 1.0
+    assert int(out.stats["anyangle_kept"]) >= 2
+    # a kept track goes on as planned at 0: robot a still goes straight at full speed
+    assert out.trajectory.tracks["a"].arrival((160.0, 80.0)) == pytest.approx(8.0)
+
+
+def test_keep_tracks_gives_the_lattice_track_to_a_robot_a_kept_track_would_meet() -> None:
+    from robomove.anyangle.reuse import keep_tracks
+
+    sc = parse("workspace 200 x 100\nrobot a (0,0) -> (180,0)\nrobot b (180,60) -> (0,60)\n")
+    a, b = sc.robots
+    problem = Problem(
+        sc, 2.0, (RobotState(a, (40.0, 0.0), 2.0, 20.0), RobotState(b, (140.0, 60.0), 2.0, 20.0)),
+        (), (), 1e6,
+    )  # fmt: skip
+    before = {
+        "a": (np.array([0.0, 9.0]), np.array([[0.0, 0.0], [180.0, 0.0]])),
+        "b": (np.array([0.0, 9.0]), np.array([[180.0, 60.0], [0.0, 60.0]])),
+    }
+    # b's new lattice track arrives earlier than its old one through a's row
+    lattice = {
+        "a": (np.array([2.0, 9.0]), np.array([[40.0, 0.0], [180.0, 0.0]])),
+        "b": (
+            np.array([2.0, 3.0, 4.0, 8.5]),
+            np.array([[140.0, 60.0], [140.0, 10.0], [120.0, 10.0], [0.0, 10.0]]),
+        ),
+    }
+    world = StaticWorld(sc.workspace, (), (), 20.0)
+    plan, changed = keep_tracks(problem, lattice, before, world)
+    assert changed == {"a", "b"}  # b's old track arrives later, and a's old one meets b
+    assert all(np.array_equal(plan[n][1], lattice[n][1]) for n in plan)
+    lattice["b"] = (np.array([2.0, 9.0]), np.array([[140.0, 60.0], [0.0, 60.0]]))
+    plan, changed = keep_tracks(problem, lattice, before, world)
+    assert changed == set()
+    assert plan["a"][0].tolist() == [2.0, 9.0] and plan["a"][1][0].tolist() == [40.0, 0.0]

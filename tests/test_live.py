@@ -247,3 +247,35 @@ def test_a_recording_played_again_keeps_one_comment_over_its_changes(tmp_path: P
     assert text.count("changes made while the scenario played") == 1
     assert text.count("# replay with: robomove run FILE --seed 3") == 1
     assert text.rstrip().endswith("at 1 remove robot 1\nat 2 remove robot 0")
+
+
+OPEN = """\
+title "Live any-angle test"
+workspace 400 x 240
+robot_size 20
+speed 20
+planner hybrid
+
+robot 0 (0,0) -> (200,120)
+robot 1 (0,220) -> (200,140)
+robot 2 (380,0) -> (260,100)
+robot 3 (380,220) -> (260,200)
+"""
+
+
+def test_an_any_angle_recording_replays_the_plan_seen_with_the_kept_tracks() -> None:
+    session = session_of(OPEN, refine=0.0)
+    session.background = False
+    session.add_robot((380.0, 100.0), (300.0, 120.0), 2.0)
+    live = session.poll()
+    assert live is not None and session.applied is not None and session.applied.same_before
+    assert session.applied.plans_reused == 1
+    assert int(live.results.stats["anyangle_kept"]) >= 2  # only the robots near it replanned
+    assert live.solved and live.violations == ()
+    # the recorded file run from scratch goes through the same plans, track by track
+    replay = execute(parse_text(session.record_text(), "recorded.rmv"), refine=0.0)
+    assert arrivals(replay) == arrivals(live)
+    for name, track in replay.trajectory.tracks.items():
+        seen = live.trajectory.tracks[name]
+        assert track.times.tolist() == seen.times.tolist()
+        assert track.xy.tolist() == seen.xy.tolist()

@@ -124,6 +124,8 @@ class StaticWorld:
         self.rects: FloatArray = np.asarray([b.bounds for b in blocks], dtype=np.float64)
         self.rects = self.rects.reshape(-1, 4)
         self.size = float(size)
+        # the straight moves judged so far, (x0, y0, x1, y1) -> clear, filled by the callers
+        self.judged: dict[tuple[float, float, float, float], bool] = {}
         s = self.segments
         self._seg_box = np.stack(
             [

@@ -30,8 +30,6 @@ DEPTH = 1e-10
 _CELL = 4.0
 """The space-time index's cells, in robot sizes."""
 _NO_ROBOT = np.zeros(0, dtype=np.int64)
-_FRESH = 0.125
-"""The part of all pieces the robots replaced lately may hold before the main index is rebuilt."""
 
 __all__ = ["DEPTH", "MotionTable", "pieces_of"]
 
@@ -60,108 +58,93 @@ def pieces_of(times: FloatArray, xy: FloatArray) -> FloatArray:
     return np.concatenate([moving, stay])
 
 
-class _Layer:
-    """The pieces and breakpoints of some robots, each in a `SpaceTimeIndex`."""
+class _Rows:
+    """Rows of every robot (pieces or breakpoints) with their robot, in a `SpaceTimeIndex`;
+    a robot's rows are replaced in place, and the table is built afresh once more than half
+    of it is rows replaced."""
 
-    def __init__(
-        self, robots: list[int], pieces: list[FloatArray], stops: list[FloatArray], size: float
-    ) -> None:
-        self.rid = _owners(robots, pieces)
-        self.pc = np.concatenate(pieces) if pieces else np.zeros((0, 6))
-        self.stop_rid = _owners(robots, stops)
-        self.st = np.concatenate(stops) if stops else np.zeros((0, 3))
-        self.box = _boxes(self.pc)
-        dur = self.pc[:, 1] - self.pc[:, 0]
-        steps = dur[np.isfinite(dur) & (dur > 0)]
+    def __init__(self, per_robot: list[FloatArray], width: int, size: float) -> None:
+        self.width = width
+        self.size = size
+        self._build(per_robot)
+
+    def _build(self, per_robot: list[FloatArray]) -> None:
+        self.rows = np.concatenate(per_robot) if per_robot else np.zeros((0, self.width))
+        self.rid = _owners(list(range(len(per_robot))), per_robot)
+        self.dead = np.zeros(len(self.rows), dtype=np.bool_)
+        counts = np.array([len(r) for r in per_robot], dtype=np.int64)
+        first = np.cumsum(counts) - counts
+        self.ids = [np.arange(a, a + n, dtype=np.int64) for a, n in zip(first, counts, strict=True)]
+        live = self.rows[np.isfinite(self.rows[:, 1])] if self.width == 6 else self.rows
+        dur = live[:, 1] - live[:, 0] if self.width == 6 else np.zeros(0)
+        steps = dur[dur > 0]
         bucket = 2.0 * float(np.median(steps)) if len(steps) else 1.0
-        cell = _CELL * size
-        self.pieces = SpaceTimeIndex(
-            self.box, self.pc[:, 0], self.pc[:, 1], cell=cell, bucket=bucket
+        self.index = SpaceTimeIndex(
+            *self._spans(self.rows), cell=_CELL * self.size, bucket=max(bucket, 1e-3)
         )
-        pts = self.st[:, 1:]
-        self.stops = SpaceTimeIndex(
-            np.column_stack([pts[:, 0], pts[:, 0], pts[:, 1], pts[:, 1]]),
-            self.st[:, 0],
-            self.st[:, 0],
-            cell=cell,
-            bucket=bucket,
-        )
+
+    def _spans(self, rows: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Boxes and closed time intervals of rows."""
+        if self.width == 6:
+            return _boxes(rows), rows[:, 0], rows[:, 1]
+        pts = rows[:, 1:]
+        box = np.column_stack([pts[:, 0], pts[:, 0], pts[:, 1], pts[:, 1]])
+        return box, rows[:, 0], rows[:, 0]
+
+    def replace(self, robot: int, new: FloatArray, per_robot: list[FloatArray]) -> None:
+        """Robot `robot`'s rows are now `new` (`per_robot`: everybody's, for a rebuild)."""
+        self.dead[self.ids[robot]] = True
+        if 2 * int(self.dead.sum()) > len(self.rows):
+            self._build(per_robot)
+            return
+        self.index.remove(self.dead)
+        self.ids[robot] = self.index.add(*self._spans(new))
+        self.rows = np.concatenate([self.rows, new])
+        self.rid = np.concatenate([self.rid, np.full(len(new), robot, dtype=np.int64)])
+        self.dead = np.concatenate([self.dead, np.zeros(len(new), dtype=np.bool_)])
+
+    def near(
+        self, robot: int, qbox: FloatArray, q_lo: FloatArray, q_hi: FloatArray
+    ) -> tuple[IntArray, FloatArray, IntArray]:
+        """(query, row, its robot) of other robots' rows near each query in space and time
+        (a superset for the exact tests)."""
+        qi, ri = self.index.pairs(qbox, q_lo, q_hi, self.size)
+        rid = self.rid[ri]
+        keep = rid != robot
+        return qi[keep], self.rows[ri[keep]], rid[keep]
 
 
 class MotionTable:
     """The pieces of every robot (indexed 0..n-1), replaceable one robot at a time.
 
     The pieces and breakpoints sit in a space-time index (robomove.anyangle.spacetime), so a
-    query meets only those near it in space and time. A replaced robot's track goes into a
-    small second index of the robots replaced lately; the main one is rebuilt when that one
-    holds more than `_FRESH` of the pieces.
+    query meets only those near it in space and time.
     """
 
     def __init__(self, tracks: list[tuple[FloatArray, FloatArray]], size: float) -> None:
         self.size = float(size)
         self._per_robot = [_pieces_or_none(t, xy) for t, xy in tracks]
         self._stops = [_stops_of(t, xy) for t, xy in tracks]
-        self._stale = np.zeros(len(tracks), dtype=np.bool_)
-        self._main = self._layer(list(range(len(tracks))))
-        self._fresh: _Layer | None = None
-
-    def _layer(self, robots: list[int]) -> _Layer:
-        return _Layer(
-            robots, [self._per_robot[i] for i in robots], [self._stops[i] for i in robots],
-            self.size,
-        )  # fmt: skip
+        self._pieces = _Rows(self._per_robot, 6, self.size)
+        self._breaks = _Rows(self._stops, 3, self.size)
 
     def replace(self, robot: int, times: FloatArray, xy: FloatArray) -> None:
         """Robot `robot` now follows the track (`times`, `xy`); an empty track: it is
         nowhere."""
         self._per_robot[robot] = _pieces_or_none(times, xy)
         self._stops[robot] = _stops_of(times, xy)
-        self._stale[robot] = True
-        self._fresh = None
-        fresh = sum(len(self._per_robot[i]) for i in np.flatnonzero(self._stale).tolist())
-        if fresh > _FRESH * len(self._main.pc):
-            self._stale[:] = False
-            self._main = self._layer(list(range(len(self._per_robot))))
-
-    def _layers(self) -> list[tuple[_Layer, BoolArray | None]]:
-        """The layers to look in, each with the robots to skip there (None: none)."""
-        if not self._stale.any():
-            return [(self._main, None)]
-        if self._fresh is None:
-            self._fresh = self._layer(np.flatnonzero(self._stale).tolist())
-        return [(self._main, self._stale), (self._fresh, None)]
+        self._pieces.replace(robot, self._per_robot[robot], self._per_robot)
+        self._breaks.replace(robot, self._stops[robot], self._stops)
 
     def _near_pieces(
         self, robot: int, qbox: FloatArray, q_lo: FloatArray, q_hi: FloatArray
     ) -> tuple[IntArray, FloatArray, IntArray]:
-        """(query, piece row, its robot) of other robots' pieces near each query in space
-        and time (a superset for the exact tests)."""
-        qis, rows, rids = [np.zeros(0, dtype=np.int64)], [np.zeros((0, 6))], [_NO_ROBOT]
-        for layer, skip in self._layers():
-            qi, pi = layer.pieces.pairs(qbox, q_lo, q_hi, self.size)
-            rid = layer.rid[pi]
-            keep = rid != robot
-            if skip is not None:
-                keep &= ~skip[rid]
-            qis.append(qi[keep])
-            rows.append(layer.pc[pi[keep]])
-            rids.append(rid[keep])
-        return np.concatenate(qis), np.concatenate(rows), np.concatenate(rids)
+        """(query, piece row, its robot) of other robots' pieces near each query."""
+        return self._pieces.near(robot, qbox, q_lo, q_hi)
 
     def _near_stops(self, robot: int, moves: FloatArray) -> tuple[IntArray, FloatArray, IntArray]:
         """(move, breakpoint row, its robot) of other robots' breakpoints near each move."""
-        qis, rows, rids = [np.zeros(0, dtype=np.int64)], [np.zeros((0, 3))], [_NO_ROBOT]
-        qbox = _boxes(moves)
-        for layer, skip in self._layers():
-            qi, si = layer.stops.pairs(qbox, moves[:, 0], moves[:, 1], self.size)
-            rid = layer.stop_rid[si]
-            keep = rid != robot
-            if skip is not None:
-                keep &= ~skip[rid]
-            qis.append(qi[keep])
-            rows.append(layer.st[si[keep]])
-            rids.append(rid[keep])
-        return np.concatenate(qis), np.concatenate(rows), np.concatenate(rids)
+        return self._breaks.near(robot, _boxes(moves), moves[:, 0], moves[:, 1])
 
     def stop_unsafe(self, robot: int, moves: FloatArray, stops: FloatArray) -> bool:
         """Whether the new motion of `robot` (its moving pieces `moves`, rows as in `meets`,

@@ -49,9 +49,12 @@ _PASSES = 4
 # a pass that brings the arrivals earlier by less than this part of their sum is the last
 _MIN_GAIN = 0.01
 # the work of one plan, in candidate motions checked against the other robots: at most
-# `_ROBOT_WORK` for one robot in one pass, at most `_PLAN_WORK` in all
+# `_ROBOT_WORK` for one robot in one pass, at most `_PLAN_WORK` in all for a first plan and
+# `_EVENT_WORK` for a plan at an event (most robots keep their tracks there, see
+# robomove.anyangle.reuse, and the replan of a live change must be quick)
 _ROBOT_WORK = 400
-_PLAN_WORK = 12000
+_PLAN_WORK = 8000
+_EVENT_WORK = 1000
 # up to this many robots each one tries several ways round the obstacles
 _FEW = 20
 PIECE_STEPS = 2
@@ -78,15 +81,19 @@ class AnyAnglePlanner:
     def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
         """The inner planner's answer with its tracks improved (module docstring)."""
         result = self.inner.plan(problem, deadline=deadline, rng=rng)
-        if problem.scenario.motion == "grid" or not result.tracks or result.status == "timeout":
+        if problem.scenario.motion == "grid":
+            return result
+        if not result.tracks or result.status == "timeout":
+            self.observe(problem, result)
             return result
         scale = 1.0 if self.budget is None else max(0.0, self.budget)
         tell(problem.progress, ProgressEvent("smoothing", problem.time, deadline=deadline))
         sc = problem.scenario
-        world = StaticWorld(sc.workspace, problem.walls, problem.blocks, sc.robot_size)
+        world = _world(sc, problem.walls, problem.blocks)
         tracks, changed = keep_tracks(problem, result.tracks, self._before, world)
+        work = _EVENT_WORK if self._before else _PLAN_WORK
         improved, stats = improve_plan(
-            problem, tracks, deadline=deadline, work=int(scale * _PLAN_WORK), only=changed
+            problem, tracks, deadline=deadline, work=int(scale * work), only=changed
         )
         stats["anyangle_kept"] = len(tracks) - len(changed)
         result.tracks = improved
@@ -95,7 +102,8 @@ class AnyAnglePlanner:
         return result
 
     def observe(self, problem: Problem, result: PlanResult) -> None:
-        """Remember `result` as the plan handed back for `problem`."""
+        """Remember `result` as the plan handed back for `problem` (a plan cut by the time
+        limit ends the run, so nothing is remembered of it)."""
         if problem.scenario.motion != "grid" and result.status != "timeout":
             self._before = dict(result.tracks)
 
@@ -140,7 +148,7 @@ def improve_plan(
             current.append((np.asarray(t, dtype=np.float64), np.asarray(xy, dtype=np.float64)))
         else:
             current.append((np.array([st.ready]), np.array([st.position], dtype=np.float64)))
-    world = StaticWorld(sc.workspace, problem.walls, problem.blocks, sc.robot_size)
+    world = _world(sc, problem.walls, problem.blocks)
     table = MotionTable(current, sc.robot_size)
     graph = _graph(sc, problem.walls, problem.blocks)
     # ways round through the free space cost most; in a crowd they mostly meet someone
@@ -153,7 +161,7 @@ def improve_plan(
         piece_steps=PIECE_STEPS,
         window=40 if few else 24,
         tries=6 if few else 3,
-        routes=3 if few else 1,
+        routes=3 if few else 0 if len(problem.robots) > 100 else 1,
         vias=4 if few else 0,
         delays=(0.0, 1.0, 2.0, 4.0),
     )
@@ -197,6 +205,20 @@ def improve_plan(
         "anyangle_gain": before - _arrival_sum(current),
     }
     return out, stats
+
+
+@lru_cache(maxsize=8)
+def _world_cached(
+    polygon: tuple[Point, ...], walls: tuple[Wall, ...], blocks: tuple[Block, ...], size: float
+) -> StaticWorld:
+    return StaticWorld(polygon, walls, blocks, size)
+
+
+def _world(scenario: Scenario, walls: Sequence[Wall], blocks: Sequence[Block]) -> StaticWorld:
+    """The standing world of a problem, cached per world with the moves judged in it."""
+    return _world_cached(
+        tuple(scenario.workspace), tuple(walls), tuple(blocks), scenario.robot_size
+    )
 
 
 @lru_cache(maxsize=8)

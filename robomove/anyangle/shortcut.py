@@ -55,6 +55,8 @@ class _Sight:
 
 
 TIME_EPS = 1e-9
+# the most straight moves remembered as judged against one standing world
+_JUDGED = 1_000_000
 
 
 class Shortcutter:
@@ -90,7 +92,6 @@ class Shortcutter:
         self.piece_steps = piece_steps
         self.allowed: set[tuple[float, float]] = set()
         self.work_left = 0
-        self.clear_cache: dict[tuple[float, float, float, float], bool] = {}
 
     def improve(
         self,
@@ -223,9 +224,9 @@ class Shortcutter:
         linf = sight.linf[lo:hi][ok]
         options: list[_Option] = []
         targets: list[int] = []
-        for j in _spread(ks - a, linf + sight.togo[ks], self.tries):
-            k = int(ks[j])
-            pts = self._pieces(ms_p[[a, k]])
+        picked = [int(ks[j]) for j in _spread(ks - a, linf + sight.togo[ks], self.tries)]
+        ways = self._pieces_many([ms_p[[a, k]] for k in picked])
+        for k, pts in zip(picked, ways, strict=True):
             if pts is None:
                 continue
             dur = _durations(pts, speed)
@@ -242,30 +243,34 @@ class Shortcutter:
     def _pieces(self, pts: FloatArray) -> FloatArray | None:
         """`pts` as lattice pieces (robomove.anyangle.pieces) whose sweeps are clear of the
         standing world, or None."""
-        out = lattice_polyline(pts, self.pitch, self.piece_steps, self.allowed)
-        if out is None:
-            return None
-        keep = np.ones(len(out), dtype=np.bool_)
-        keep[1:] = np.any(out[1:] != out[:-1], axis=1)
-        out = out[keep]
-        return out if self._clear(out) else None
+        return self._pieces_many([pts])[0]
 
-    def _clear(self, pts: FloatArray) -> bool:
-        """Whether every piece of the polyline `pts` is clear of the standing world; each
-        piece is judged once per shortcutter (`clear_cache`)."""
-        if len(pts) < 2:
-            return True
-        flat = pts.tolist()
-        keys = [(*a, *b) for a, b in itertools.pairwise(flat)]
-        cache = self.clear_cache
-        new = [k for k in dict.fromkeys(keys) if k not in cache]
+    def _pieces_many(self, polylines: list[FloatArray]) -> list[FloatArray | None]:
+        """`_pieces` of each polyline, the pieces not judged before judged in one go; each
+        piece is judged once per world (`StaticWorld.judged`)."""
+        outs: list[FloatArray | None] = []
+        keys: list[list[tuple[float, float, float, float]]] = []
+        for pts in polylines:
+            out = lattice_polyline(pts, self.pitch, self.piece_steps, self.allowed)
+            if out is not None:
+                keep = np.ones(len(out), dtype=np.bool_)
+                keep[1:] = np.any(out[1:] != out[:-1], axis=1)
+                out = out[keep]
+            outs.append(out)
+            flat = [] if out is None else out.tolist()
+            keys.append([(*p, *q) for p, q in itertools.pairwise(flat)])
+        cache = self.world.judged
+        if len(cache) > _JUDGED:
+            cache.clear()
+        new = [k for k in dict.fromkeys(k for ks in keys for k in ks) if k not in cache]
         if new:
             moves = np.asarray(new, dtype=np.float64)
-            for k, ok in zip(
-                new, self.world.clear(moves[:, :2], moves[:, 2:]).tolist(), strict=True
-            ):
-                cache[k] = ok
-        return all(cache[k] for k in keys)
+            clear = self.world.clear(moves[:, :2], moves[:, 2:]).tolist()
+            cache.update(zip(new, clear, strict=True))
+        return [
+            out if out is not None and all(cache[k] for k in ks) else None
+            for out, ks in zip(outs, keys, strict=True)
+        ]
 
     def _route(
         self,

@@ -12,8 +12,6 @@ numpy: the keys are sorted once, a query is a few `searchsorted` calls.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import numpy.typing as npt
 
@@ -44,13 +42,13 @@ class SpaceTimeIndex:
     """Items (boxes over closed time intervals) on a grid of `cell` px and `bucket` s.
 
     >>> import numpy as np
-    >>> boxes = np.array([[0.0, 10.0, 0.0, 0.0], [200.0, 200.0, 0.0, 0.0]])
-    >>> idx = SpaceTimeIndex(boxes, np.array([0.0, 0.0]), np.array([1.0, np.inf]),
+    >>> boxes = np.array([[0.0, 10.0, 0.0, 0.0], [200.0, 200.0, 0.0, 0.0], [400.0, 400.0, 0, 0]])
+    >>> idx = SpaceTimeIndex(boxes, np.zeros(3), np.array([1.0, np.inf, 9.0]),
     ...                      cell=40.0, bucket=2.0)
     >>> q = np.array([[30.0, 30.0, 0.0, 0.0], [180.0, 180.0, 0.0, 0.0]])
     >>> [a.tolist() for a in idx.pairs(q, np.array([1.0, 50.0]), np.array([2.0, 51.0]), 20.0)]
     [[0, 1], [0, 1]]
-    >>> [a.tolist() for a in idx.pairs(q, np.array([2.5, 0.0]), np.array([3.0, 1.0]), 20.0)]
+    >>> [a.tolist() for a in idx.pairs(q, np.array([4.5, 0.0]), np.array([5.0, 1.0]), 20.0)]
     [[1], [1]]
     """
 
@@ -64,37 +62,85 @@ class SpaceTimeIndex:
         bucket: float,
         max_buckets: int = 8,
     ) -> None:
+        """The grid spans the first items' boxes and times; items added later and queries
+        beyond it are filed under its edge cells and buckets (which keeps every pair)."""
         self.cell = float(cell)
         self.bucket = float(bucket)
-        self.size = len(boxes)
-        n = self.size
-        if n:
-            cx0 = np.floor(boxes[:, 0] / cell).astype(np.int64)
-            cx1 = np.floor(boxes[:, 1] / cell).astype(np.int64)
-            cy0 = np.floor(boxes[:, 2] / cell).astype(np.int64)
-            cy1 = np.floor(boxes[:, 3] / cell).astype(np.int64)
-            b0 = np.floor(t_lo / bucket)
+        self.max_buckets = max_buckets
+        self.size = 0
+        if len(boxes):
             finite = np.isfinite(t_hi)
-            b1 = np.floor(np.where(finite, t_hi, t_lo) / bucket)
-            self._x0, self._x1 = int(cx0.min()), int(cx1.max())
-            self._y0, self._y1 = int(cy0.min()), int(cy1.max())
-            self._b0 = int(b0.min())
-            self._b1 = int(b1.max())
-            long = ~finite | (b1 - b0 >= max_buckets)
+            self._x0 = int(np.floor(boxes[:, 0].min() / cell))
+            self._x1 = int(np.floor(boxes[:, 1].max() / cell))
+            self._y0 = int(np.floor(boxes[:, 2].min() / cell))
+            self._y1 = int(np.floor(boxes[:, 3].max() / cell))
+            self._b0 = int(np.floor(t_lo.min() / bucket))
+            self._b1 = int(np.floor(np.where(finite, t_hi, t_lo).max() / bucket))
         else:
-            cx0 = cx1 = cy0 = cy1 = np.zeros(0, dtype=np.int64)
-            b0 = b1 = np.zeros(0)
             self._x0 = self._x1 = self._y0 = self._y1 = self._b0 = self._b1 = 0
-            long = np.zeros(0, dtype=np.bool_)
         self._ny = self._y1 - self._y0 + 1
         # one more bucket than the times span: the long items are filed under it
         self._nb = self._b1 - self._b0 + 2
         self._long_b = self._b1 + 1
-        b0i = np.where(long, self._long_b, b0).astype(np.int64)
-        b1i = np.where(long, self._long_b, b1).astype(np.int64)
-        owner, keys = self._expand(cx0, cx1, cy0, cy1, b0i, b1i)
+        self._keys = np.zeros(0, dtype=np.int64)
+        self._items = np.zeros(0, dtype=np.int64)
+        self.add(boxes, t_lo, t_hi)
+
+    def _ranges(
+        self, boxes: FloatArray, reach: float
+    ) -> tuple[IntArray, IntArray, IntArray, IntArray]:
+        """The cells (x0, x1, y0, y1, inclusive, clamped to the grid) of boxes grown by
+        `reach`."""
+        c = self.cell
+
+        def clamp(v: FloatArray, lo: int, hi: int) -> IntArray:
+            return np.clip(np.floor(v / c), lo, hi).astype(np.int64)
+
+        return (
+            clamp(boxes[:, 0] - reach, self._x0, self._x1),
+            clamp(boxes[:, 1] + reach, self._x0, self._x1),
+            clamp(boxes[:, 2] - reach, self._y0, self._y1),
+            clamp(boxes[:, 3] + reach, self._y0, self._y1),
+        )
+
+    def _buckets(self, t_lo: FloatArray, t_hi: FloatArray) -> tuple[IntArray, IntArray]:
+        """The buckets (inclusive, clamped) of closed intervals; t_hi may be inf."""
+        b = self.bucket
+        top = (self._b1 + 1) * b
+        b0 = np.clip(np.floor(np.minimum(t_lo, top) / b), self._b0, self._b1)
+        b1 = np.clip(np.floor(np.minimum(t_hi, top) / b), self._b0, self._b1)
+        return b0.astype(np.int64), b1.astype(np.int64)
+
+    def add(self, boxes: FloatArray, t_lo: FloatArray, t_hi: FloatArray) -> IntArray:
+        """File more items; their ids (numbered on from the items filed before)."""
+        ids = np.arange(self.size, self.size + len(boxes), dtype=np.int64)
+        self.size += len(boxes)
+        if not len(boxes):
+            return ids
+        cx0, cx1, cy0, cy1 = self._ranges(boxes, 0.0)
+        b0, b1 = self._buckets(t_lo, t_hi)
+        long = ~np.isfinite(t_hi) | (
+            np.floor(np.where(np.isfinite(t_hi), t_hi, t_lo) / self.bucket)
+            - np.floor(t_lo / self.bucket)
+            >= self.max_buckets
+        )
+        b0 = np.where(long, self._long_b, b0)
+        b1 = np.where(long, self._long_b, b1)
+        owner, keys = self._expand(cx0, cx1, cy0, cy1, b0, b1)
         order = np.argsort(keys, kind="stable")
-        self._keys, self._items = keys[order], owner[order]
+        keys, items = keys[order], ids[owner[order]]
+        if not len(self._keys):
+            self._keys, self._items = keys, items
+        else:
+            at = np.searchsorted(self._keys, keys, side="right")
+            self._keys = np.insert(self._keys, at, keys)
+            self._items = np.insert(self._items, at, items)
+        return ids
+
+    def remove(self, dead: npt.NDArray[np.bool_]) -> None:
+        """Forget the items whose id is marked in `dead` (a mask over every id so far)."""
+        keep = ~dead[self._items]
+        self._keys, self._items = self._keys[keep], self._items[keep]
 
     def _key(self, cx: IntArray, cy: IntArray, b: IntArray) -> IntArray:
         return np.asarray(
@@ -121,19 +167,12 @@ class SpaceTimeIndex:
         """Candidate (query, item) pairs, each once, sorted by query (module docstring);
         `q_hi` may be inf."""
         empty = np.zeros(0, dtype=np.int64)
-        if not self.size or not len(qbox):
+        if not len(self._keys) or not len(qbox):
             return empty, empty
-        r = reach + _SLACK
-        c, b = self.cell, self.bucket
-        cx0 = np.maximum(np.floor((qbox[:, 0] - r) / c), self._x0).astype(np.int64)
-        cx1 = np.minimum(np.floor((qbox[:, 1] + r) / c), self._x1).astype(np.int64)
-        cy0 = np.maximum(np.floor((qbox[:, 2] - r) / c), self._y0).astype(np.int64)
-        cy1 = np.minimum(np.floor((qbox[:, 3] + r) / c), self._y1).astype(np.int64)
-        hi = np.where(np.isfinite(q_hi), q_hi, math.inf)
-        b0 = np.maximum(np.floor(q_lo / b), self._b0)
-        b1 = np.minimum(np.floor(np.minimum(hi, (self._b1 + 1) * b) / b), self._b1)
+        cx0, cx1, cy0, cy1 = self._ranges(qbox, reach + _SLACK)
+        b0, b1 = self._buckets(q_lo, q_hi)
         long = np.zeros(len(qbox), dtype=np.int64) + self._long_b
-        o1, k1 = self._expand(cx0, cx1, cy0, cy1, b0.astype(np.int64), b1.astype(np.int64))
+        o1, k1 = self._expand(cx0, cx1, cy0, cy1, b0, b1)
         o2, k2 = self._expand(cx0, cx1, cy0, cy1, long, long)
         owner, qkeys = np.concatenate([o1, o2]), np.concatenate([k1, k2])
         lo = np.searchsorted(self._keys, qkeys, side="left").astype(np.int64)
