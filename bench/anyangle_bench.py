@@ -4,7 +4,9 @@ Runs scenarios/paper.rmv and a suite of geometric scenarios it builds (open room
 boundary lines and doorways, a polygon workspace, oblique walls, shelves, events, robots of
 two speeds) with the default planner (hybrid) under both motion models and prints, per
 scenario and model: the sum of arrival times, the makespan, the geometric lower bound
-(robomove.lowerbound) and the ratio, planning CPU and wall seconds, the checker's verdict,
+(robomove.lowerbound) and the ratio, planning CPU and wall seconds (the whole run's, and the
+any-angle improvement's: its CPU in
+the planning thread and wall seconds, summed over the plans), the checker's verdict,
 the robots' share of the free area and the machine's load. The targets: sum at most 1.10 x
 the bound under 10 % cover, at most 1.3 x up to 30 %, and never above the grid plan of the
 same scenario.
@@ -12,13 +14,17 @@ same scenario.
     .venv/bin/python bench/anyangle_bench.py                  # the whole suite
     .venv/bin/python bench/anyangle_bench.py --only shelves   # scenarios whose name has it
     .venv/bin/python bench/anyangle_bench.py --markdown       # the table as markdown
+    .venv/bin/python bench/anyangle_bench.py --baseline DIR   # and each any-angle row with
+                                                              # the checkout in DIR, in turn
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
+import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -30,6 +36,7 @@ from robomove.dsl import load, parse
 from robomove.lowerbound import lower_bound
 from robomove.model import Scenario
 from robomove.planners import get_planner
+from robomove.planners.base import Planner, PlanResult, Problem
 from robomove.results import compute_results
 from robomove.simulate import simulate
 
@@ -122,10 +129,26 @@ def _cover(sc: Scenario) -> float:
     return len(sc.all_robots()) * sc.robot_size**2 / area
 
 
+class _Figures:
+    """A planner that adds up the any-angle figures of every plan it passes on."""
+
+    def __init__(self, inner: Planner) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.wall = self.cpu = 0.0
+
+    def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
+        result = self.inner.plan(problem, deadline=deadline, rng=rng)
+        self.wall += float(result.stats.get("anyangle_seconds", 0.0))
+        self.cpu += float(result.stats.get("anyangle_cpu_seconds", 0.0))
+        return result
+
+
 def run(sc: Scenario, motion: str, time_limit: float) -> dict[str, object]:
     sc = dataclasses.replace(sc, motion_setting=motion)
+    planner = _Figures(get_planner(sc.planner))
     cpu0, wall0 = time.process_time(), time.monotonic()
-    out = simulate(sc, get_planner(sc.planner), time_limit=time_limit, rng=np.random.default_rng(0))
+    out = simulate(sc, planner, time_limit=time_limit, rng=np.random.default_rng(0))
     cpu, wall = time.process_time() - cpu0, time.monotonic() - wall0
     res = compute_results(sc, out.trajectory, status=out.status, stats=out.stats)
     return {
@@ -136,8 +159,27 @@ def run(sc: Scenario, motion: str, time_limit: float) -> dict[str, object]:
         "cpu": cpu,
         "wall": wall,
         "plan": out.plan_seconds,
-        "anyangle": float(out.stats.get("anyangle_seconds", 0.0)),
+        "anyangle": planner.wall,
+        "anyangle_cpu": planner.cpu if planner.cpu else None,
     }
+
+
+def baseline(path: str, name: str, time_limit: float) -> dict[str, object]:
+    """`run` of scenario `name` (any-angle) with the robomove and bench found under `path`
+    (another checkout, for a before/after in one sitting), in a child process."""
+    code = (
+        "import json, sys\n"
+        f"sys.path[:0] = [{path!r}, {path + '/bench'!r}]\n"
+        "import anyangle_bench as b\n"
+        f"r = b.run(b.SUITE[{name!r}](), 'any-angle', {time_limit!r})\n"
+        "print(json.dumps({k: r.get(k) for k in ('status', 'sum', 'makespan', 'verified', "
+        "'cpu', 'wall', 'anyangle', 'anyangle_cpu')}))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=path, check=True
+    )
+    out: dict[str, object] = json.loads(done.stdout.strip().splitlines()[-1])
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -145,6 +187,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", default="", help="run the scenarios whose name contains this")
     ap.add_argument("--time-limit", type=float, default=60.0, help="planning seconds per run")
     ap.add_argument("--markdown", action="store_true", help="print a markdown table")
+    ap.add_argument(
+        "--baseline",
+        default=None,
+        help="also run each scenario's any-angle row with the checkout at this path",
+    )
     args = ap.parse_args(argv)
     load = os.getloadavg()
     print(f"load average at start: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}", flush=True)
@@ -161,6 +208,8 @@ def main(argv: list[str] | None = None) -> int:
         "sum/bound",
         "cpu s",
         "wall s",
+        "smooth cpu s",
+        "smooth wall s",
         "checker",
         "load",
     )
@@ -176,9 +225,14 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.monotonic()
         lb = lower_bound(sc)
         lb_s = time.monotonic() - t0
-        for motion in ("grid", "any-angle"):
-            r = run(sc, motion, args.time_limit)
+        kinds = ["grid", "any-angle"] + (["baseline"] if args.baseline else [])
+        for motion in kinds:
+            if motion == "baseline":
+                r = baseline(args.baseline, name, args.time_limit)
+            else:
+                r = run(sc, motion, args.time_limit)
             total = r["sum"]
+            smooth_cpu = r.get("anyangle_cpu")
             ratio = f"{total / lb.value:.3f}" if isinstance(total, float) and lb.value else "-"
             row = (
                 name,
@@ -193,6 +247,8 @@ def main(argv: list[str] | None = None) -> int:
                 ratio,
                 f"{r['cpu']:.2f}",
                 f"{r['wall']:.2f}",
+                f"{smooth_cpu:.2f}" if isinstance(smooth_cpu, float) else "-",
+                f"{r['anyangle']:.2f}" if motion != "grid" else "-",
                 "clean" if r["verified"] else "VIOLATIONS",
                 f"{os.getloadavg()[0]:.1f}",
             )

@@ -245,6 +245,9 @@ class _FastClock:
         self.now += self.step
         return self.now
 
+    def thread_time(self) -> float:
+        return time.thread_time()
+
 
 CROWD = (
     "workspace 240 x 160\nblock (100,40) 40 x 80\n"

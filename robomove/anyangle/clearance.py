@@ -59,10 +59,18 @@ def swept_hits_segments(
     """
     if not len(segments) or not len(p0):
         return np.zeros(len(p0), dtype=np.bool_)
-    ax, ay = segments[None, :, 0], segments[None, :, 1]
-    ex, ey = segments[None, :, 2] - ax, segments[None, :, 3] - ay
-    d0x, d0y = p0[:, None, 0] - ax, p0[:, None, 1] - ay
-    d1x, d1y = p1[:, None, 0] - ax, p1[:, None, 1] - ay
+    hits = _segment_pair_hits(p0[:, None, :], p1[:, None, :], size, segments[None, :, :])
+    return np.asarray(hits.any(axis=1), dtype=np.bool_)
+
+
+def _segment_pair_hits(
+    p0: FloatArray, p1: FloatArray, size: float, segments: FloatArray
+) -> BoolArray:
+    """`swept_hits_segments` per pair of move and segment, the arrays broadcast together."""
+    ax, ay = segments[..., 0], segments[..., 1]
+    ex, ey = segments[..., 2] - ax, segments[..., 3] - ay
+    d0x, d0y = p0[..., 0] - ax, p0[..., 1] - ay
+    d1x, d1y = p1[..., 0] - ax, p1[..., 1] - ay
     mx, my = d1x - d0x, d1y - d0y
     one, zero = np.ones_like(d0x), np.zeros_like(d0x)
     axes = ((one, zero), (zero, one), (-my + zero, mx + zero), (-ey + zero, ex + zero))
@@ -71,7 +79,7 @@ def swept_hits_segments(
         lo, hi = _hull_projection(d0x, d0y, d1x, d1y, size, ux, uy)
         se = ux * ex + uy * ey
         free |= _separated(lo, hi, np.minimum(0.0, se), np.maximum(0.0, se), (ux != 0) | (uy != 0))
-    return np.asarray(~free.all(axis=1), dtype=np.bool_)
+    return np.asarray(~free, dtype=np.bool_)
 
 
 def swept_hits_rects(p0: FloatArray, p1: FloatArray, size: float, rects: FloatArray) -> BoolArray:
@@ -89,10 +97,16 @@ def swept_hits_rects(p0: FloatArray, p1: FloatArray, size: float, rects: FloatAr
     """
     if not len(rects) or not len(p0):
         return np.zeros(len(p0), dtype=np.bool_)
-    x0, y0 = rects[None, :, 0], rects[None, :, 1]
-    w, h = rects[None, :, 2] - x0, rects[None, :, 3] - y0
-    d0x, d0y = p0[:, None, 0] - x0, p0[:, None, 1] - y0
-    d1x, d1y = p1[:, None, 0] - x0, p1[:, None, 1] - y0
+    hits = _rect_pair_hits(p0[:, None, :], p1[:, None, :], size, rects[None, :, :])
+    return np.asarray(hits.any(axis=1), dtype=np.bool_)
+
+
+def _rect_pair_hits(p0: FloatArray, p1: FloatArray, size: float, rects: FloatArray) -> BoolArray:
+    """`swept_hits_rects` per pair of move and rectangle, the arrays broadcast together."""
+    x0, y0 = rects[..., 0], rects[..., 1]
+    w, h = rects[..., 2] - x0, rects[..., 3] - y0
+    d0x, d0y = p0[..., 0] - x0, p0[..., 1] - y0
+    d1x, d1y = p1[..., 0] - x0, p1[..., 1] - y0
     mx, my = d1x - d0x, d1y - d0y
     zero = np.zeros_like(d0x)
     free = np.zeros(d0x.shape, dtype=np.bool_) | ~((w > 0) & (h > 0))
@@ -103,7 +117,7 @@ def swept_hits_rects(p0: FloatArray, p1: FloatArray, size: float, rects: FloatAr
         plo = np.minimum(np.minimum(0.0, pa), np.minimum(pb, pc))
         phi = np.maximum(np.maximum(0.0, pa), np.maximum(pb, pc))
         free |= _separated(lo, hi, plo, phi, (ux != 0) | (uy != 0))
-    return np.asarray(~free.all(axis=1), dtype=np.bool_)
+    return np.asarray(~free, dtype=np.bool_)
 
 
 class StaticWorld:
@@ -140,7 +154,7 @@ class StaticWorld:
     def clear(self, p0: npt.ArrayLike, p1: npt.ArrayLike) -> BoolArray:
         """For each move p0[i] -> p1[i] (shape (m, 2)): whether the swept square is clean.
 
-        Only the obstacles whose boxes meet the moves' common bounding box take part.
+        Only the obstacles whose boxes meet a move's bounding box are tested against it.
 
         >>> from robomove.model import Wall
         >>> w = StaticWorld([(0, 0), (100, 0), (100, 100), (0, 100)],
@@ -153,14 +167,20 @@ class StaticWorld:
         if not len(a):
             return np.zeros(0, dtype=np.bool_)
         s = self.size
-        lo = np.minimum(a, b).min(axis=0)
-        hi = np.maximum(a, b).max(axis=0) + s
+        lo = np.minimum(a, b)
+        hi = np.maximum(a, b) + s
+        hit = np.zeros(len(a), dtype=np.bool_)
         box = self._seg_box
-        near = (box[:, 0] <= hi[0]) & (box[:, 2] >= lo[0]) & (box[:, 1] <= hi[1])
-        near &= box[:, 3] >= lo[1]
-        hit = swept_hits_segments(a, b, s, self.segments[near])
+        near = (box[None, :, 0] <= hi[:, None, 0]) & (box[None, :, 2] >= lo[:, None, 0])
+        near &= (box[None, :, 1] <= hi[:, None, 1]) & (box[None, :, 3] >= lo[:, None, 1])
+        i, j = np.nonzero(near)
+        if len(i):
+            hit[i[_segment_pair_hits(a[i], b[i], s, self.segments[j])]] = True
         r = self.rects
         if len(r):
-            near_r = (r[:, 0] < hi[0]) & (r[:, 2] > lo[0]) & (r[:, 1] < hi[1]) & (r[:, 3] > lo[1])
-            hit |= swept_hits_rects(a, b, s, r[near_r])
+            near = (r[None, :, 0] < hi[:, None, 0]) & (r[None, :, 2] > lo[:, None, 0])
+            near &= (r[None, :, 1] < hi[:, None, 1]) & (r[None, :, 3] > lo[:, None, 1])
+            i, j = np.nonzero(near)
+            if len(i):
+                hit[i[_rect_pair_hits(a[i], b[i], s, r[j])]] = True
         return np.asarray(~hit, dtype=np.bool_)

@@ -27,8 +27,10 @@ BoolArray = npt.NDArray[np.bool_]
 DEPTH = 1e-10
 """Overlaps deeper than this fraction of the robot size count (see the module docstring)."""
 
-_CELL = 4.0
+_CELL = 2.0
 """The space-time index's cells, in robot sizes."""
+_LONGEST = 4.0
+"""Pieces up to this many median pieces long are found by their start time in the index."""
 _NO_ROBOT = np.zeros(0, dtype=np.int64)
 
 __all__ = ["DEPTH", "MotionTable", "pieces_of"]
@@ -78,9 +80,9 @@ class _Rows:
         live = self.rows[np.isfinite(self.rows[:, 1])] if self.width == 6 else self.rows
         dur = live[:, 1] - live[:, 0] if self.width == 6 else np.zeros(0)
         steps = dur[dur > 0]
-        bucket = 2.0 * float(np.median(steps)) if len(steps) else 1.0
+        longest = _LONGEST * float(np.median(steps)) if len(steps) else 1.0
         self.index = SpaceTimeIndex(
-            *self._spans(self.rows), cell=_CELL * self.size, bucket=max(bucket, 1e-3)
+            *self._spans(self.rows), cell=_CELL * self.size, longest=max(longest, 1e-3)
         )
 
     def _spans(self, rows: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -197,35 +199,68 @@ class MotionTable:
         stop_of: IntArray,
     ) -> tuple[IntArray, IntArray]:  # fmt: skip
         """The (motion, other robot) pairs that are unsafe when an event stops everybody."""
-        s = self.size * (1.0 - DEPTH)
-        whos, rids = [_NO_ROBOT], [_NO_ROBOT]
-        if len(moves):
-            mi, b, rid = self._near_stops(robot, moves)
-            m, who = moves[mi], move_of[mi]
-            # the others' stops strictly inside one of the new moving pieces
-            inside = (b[:, 0] > m[:, 0]) & (b[:, 0] < m[:, 1])
-            m, b, who, rid = m[inside], b[inside], who[inside], rid[inside]
-            tb = b[:, 0]
-            q = np.column_stack([tb, m[:, 1], _at(m, tb), m[:, 4:6]])
-            p = np.column_stack([tb, m[:, 1], b[:, 1:3], np.zeros((len(tb), 2))])
-            hit = _overlap(q, p, s)
-            whos.append(who[hit])
-            rids.append(rid[hit])
-        if len(stops):
-            pts = stops[:, 1:]
-            qbox = np.column_stack([pts[:, 0], pts[:, 0], pts[:, 1], pts[:, 1]])
-            bi, m, rid = self._near_pieces(robot, qbox, stops[:, 0], stops[:, 0])
-            b, who = stops[bi], stop_of[bi]
-            moving = np.isfinite(m[:, 1]) & ((m[:, 4] != 0) | (m[:, 5] != 0))
-            inside = moving & (b[:, 0] > m[:, 0]) & (b[:, 0] < m[:, 1])
-            b, m, who, rid = b[inside], m[inside], who[inside], rid[inside]
-            tb = b[:, 0]
-            q = np.column_stack([tb, m[:, 1], b[:, 1:3], np.zeros((len(tb), 2))])
-            p = np.column_stack([tb, m[:, 1], _at(m, tb), m[:, 4:6]])
-            hit = _overlap(q, p, s)
-            whos.append(who[hit])
-            rids.append(rid[hit])
-        return np.concatenate(whos), np.concatenate(rids)
+        who_a, rid_a = self._moves_unsafe(robot, moves, move_of)
+        bi, m, rid = self._near_pieces(robot, _point_boxes(stops), stops[:, 0], stops[:, 0])
+        who_b, rid_b = self._stops_unsafe(stops, stop_of, bi, m, rid)
+        return np.concatenate([who_a, who_b]), np.concatenate([rid_a, rid_b])
+
+    def _moves_unsafe(
+        self, robot: int, moves: FloatArray, move_of: IntArray
+    ) -> tuple[IntArray, IntArray]:
+        """(motion, other robot) pairs where another robot's breakpoint falls strictly inside
+        one of the new moving pieces and the new robot, finishing its piece, meets it there."""
+        if not len(moves):
+            return _NO_ROBOT, _NO_ROBOT
+        mi, b, rid = self._near_stops(robot, moves)
+        m, who = moves[mi], move_of[mi]
+        inside = (b[:, 0] > m[:, 0]) & (b[:, 0] < m[:, 1])
+        m, b, who, rid = m[inside], b[inside], who[inside], rid[inside]
+        tb = b[:, 0]
+        q = np.column_stack([tb, m[:, 1], _at(m, tb), m[:, 4:6]])
+        p = np.column_stack([tb, m[:, 1], b[:, 1:3], np.zeros((len(tb), 2))])
+        hit = _overlap(q, p, self.size * (1.0 - DEPTH))
+        return who[hit], rid[hit]
+
+    def _stops_unsafe(
+        self, stops: FloatArray, stop_of: IntArray, bi: IntArray, m: FloatArray, rid: IntArray
+    ) -> tuple[IntArray, IntArray]:
+        """(motion, other robot) pairs where a new breakpoint (candidates: stop `bi` and the
+        other's piece `m`) falls strictly inside another robot's moving piece, which meets the
+        new robot standing there while it finishes."""
+        b, who = stops[bi], stop_of[bi]
+        moving = np.isfinite(m[:, 1]) & ((m[:, 4] != 0) | (m[:, 5] != 0))
+        inside = moving & (b[:, 0] > m[:, 0]) & (b[:, 0] < m[:, 1])
+        b, m, who, rid = b[inside], m[inside], who[inside], rid[inside]
+        tb = b[:, 0]
+        q = np.column_stack([tb, m[:, 1], b[:, 1:3], np.zeros((len(tb), 2))])
+        p = np.column_stack([tb, m[:, 1], _at(m, tb), m[:, 4:6]])
+        hit = _overlap(q, p, self.size * (1.0 - DEPTH))
+        return who[hit], rid[hit]
+
+    def judge(
+        self, robot: int, rows: FloatArray, row_of: IntArray, stops: FloatArray,
+        stop_of: IntArray, count: int,
+    ) -> tuple[BoolArray, BoolArray]:  # fmt: skip
+        """For `count` candidate motions of `robot` at once (their pieces `rows`, as in
+        `meets`, and breakpoints `stops`, of the motions `row_of` and `stop_of`): which meet
+        another robot (`meets`) and which are unsafe when an event stops everybody
+        (`stop_unsafe`). The pieces and breakpoints look up the others' pieces together."""
+        qbox = np.concatenate([_boxes(rows), _point_boxes(stops)])
+        q_lo = np.concatenate([rows[:, 0], stops[:, 0]])
+        q_hi = np.concatenate([rows[:, 1], stops[:, 0]])
+        qi, p, rid = self._near_pieces(robot, qbox, q_lo, q_hi)
+        part = qi < len(rows)
+        met, _r = self._meet_exact(rows, qi[part], p[part], rid[part])
+        meets = np.zeros(count, dtype=np.bool_)
+        meets[row_of[met]] = True
+        moving = (rows[:, 4] != 0) | (rows[:, 5] != 0)
+        who_a, _ra = self._moves_unsafe(robot, rows[moving], row_of[moving])
+        late = ~part
+        who_b, _rb = self._stops_unsafe(stops, stop_of, qi[late] - len(rows), p[late], rid[late])
+        unsafe = np.zeros(count, dtype=np.bool_)
+        unsafe[who_a] = True
+        unsafe[who_b] = True
+        return meets, unsafe
 
     def conflicts(self, robot: int, times: FloatArray, xy: FloatArray) -> set[int]:
         """The other robots the track (`times`, `xy`) of `robot` meets, or is unsafe with when
@@ -261,6 +296,12 @@ class MotionTable:
         if not len(queries):
             return _NO_ROBOT, _NO_ROBOT
         qi, p, rid = self._near_pieces(robot, _boxes(queries), queries[:, 0], queries[:, 1])
+        return self._meet_exact(queries, qi, p, rid)
+
+    def _meet_exact(
+        self, queries: FloatArray, qi: IntArray, p: FloatArray, rid: IntArray
+    ) -> tuple[IntArray, IntArray]:
+        """`_meet_hits` on the candidates (query `qi`, other's piece `p` of robot `rid`)."""
         q = queries[qi]
         lo = np.maximum(q[:, 0], p[:, 0])
         hi = np.minimum(q[:, 1], p[:, 1])
@@ -285,6 +326,11 @@ class MotionTable:
 def _at(m: FloatArray, t: FloatArray) -> FloatArray:
     """Where pieces `m` (rows as in `MotionTable.meets`) are at times `t`, as (x, y) rows."""
     return np.column_stack([m[:, 2] + m[:, 4] * (t - m[:, 0]), m[:, 3] + m[:, 5] * (t - m[:, 0])])
+
+
+def _point_boxes(stops: FloatArray) -> FloatArray:
+    """Breakpoints (t, x, y) as boxes (x, x, y, y)."""
+    return np.column_stack([stops[:, 1], stops[:, 1], stops[:, 2], stops[:, 2]])
 
 
 def _pieces_or_none(times: FloatArray, xy: FloatArray) -> FloatArray:

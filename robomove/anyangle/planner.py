@@ -42,18 +42,20 @@ from robomove.progress import ProgressEvent, tell
 FloatArray = npt.NDArray[np.float64]
 Track = tuple[FloatArray, FloatArray]
 
-__all__ = ["PIECE_STEPS", "AnyAnglePlanner", "improve_plan"]
+__all__ = ["PIECE_STEPS", "AnyAnglePlanner", "improve_plan", "plan_work"]
 
 # the most passes over the robots
 _PASSES = 4
 # a pass that brings the arrivals earlier by less than this part of their sum is the last
 _MIN_GAIN = 0.01
 # the work of one plan, in candidate motions checked against the other robots: at most
-# `_ROBOT_WORK` for one robot in one pass, at most `_PLAN_WORK` in all for a first plan and
+# `_ROBOT_WORK` for one robot in one pass; in all at most `_PLAN_WORK` for a first plan, less
+# in proportion above `_CROWD` robots (each check costs more there and gains less), and
 # `_EVENT_WORK` for a plan at an event (most robots keep their tracks there, see
 # robomove.anyangle.reuse, and the replan of a live change must be quick)
 _ROBOT_WORK = 400
-_PLAN_WORK = 8000
+_PLAN_WORK = 12000
+_CROWD = 150
 _EVENT_WORK = 1000
 # up to this many robots each one tries several ways round the obstacles
 _FEW = 20
@@ -72,7 +74,7 @@ class AnyAnglePlanner:
 
     def __init__(self, inner: Planner, *, budget: float | None = None) -> None:
         """`budget`: the work each plan is improved with, as a multiple of the default count
-        (`_PLAN_WORK` candidate motions; None: 1; 0: no improvement)."""
+        (`plan_work`, `_EVENT_WORK`; None: 1; 0: no improvement)."""
         self.inner = inner
         self.name = inner.name
         self.budget = budget
@@ -88,13 +90,17 @@ class AnyAnglePlanner:
             return result
         scale = 1.0 if self.budget is None else max(0.0, self.budget)
         tell(problem.progress, ProgressEvent("smoothing", problem.time, deadline=deadline))
+        started, started_cpu = time.monotonic(), time.thread_time()
         sc = problem.scenario
         world = _world(sc, problem.walls, problem.blocks)
         tracks, changed = keep_tracks(problem, result.tracks, self._before, world)
-        work = _EVENT_WORK if self._before else _PLAN_WORK
+        work = _EVENT_WORK if self._before else plan_work(len(problem.robots))
         improved, stats = improve_plan(
             problem, tracks, deadline=deadline, work=int(scale * work), only=changed
         )
+        # the figures cover the reuse rule too
+        stats["anyangle_seconds"] = time.monotonic() - started
+        stats["anyangle_cpu_seconds"] = time.thread_time() - started_cpu
         stats["anyangle_kept"] = len(tracks) - len(changed)
         result.tracks = improved
         result.stats.update(stats)
@@ -119,6 +125,15 @@ class AnyAnglePlanner:
         return h.hexdigest()
 
 
+def plan_work(robots: int) -> int:
+    """The work count of a first plan of `robots` robots (module constants).
+
+    >>> plan_work(40), plan_work(150), plan_work(300)
+    (12000, 12000, 6000)
+    """
+    return _PLAN_WORK if robots <= _CROWD else _PLAN_WORK * _CROWD // robots
+
+
 def improve_plan(
     problem: Problem,
     tracks: dict[str, tuple[FloatArray, FloatArray]],
@@ -134,11 +149,12 @@ def improve_plan(
     `only`, just those robots are improved (the others are obstacles). The work is counted in
     candidate motions checked against the others: at most `work` in all and `_ROBOT_WORK` for
     one robot in one pass; `deadline` (the run's time limit) stops it too. Returns the new
-    tracks and figures: ``anyangle_seconds``, ``anyangle_passes``, ``anyangle_work`` (the
+    tracks and figures: ``anyangle_seconds`` (and ``anyangle_cpu_seconds``, this thread's),
+    ``anyangle_passes``, ``anyangle_work`` (the
     candidate motions checked) and ``anyangle_gain`` (seconds of arrival time saved, summed
     over robots).
     """
-    started = time.monotonic()
+    started, started_cpu = time.monotonic(), time.thread_time()
     sc = problem.scenario
     names = [st.robot.name for st in problem.robots]
     current: list[tuple[FloatArray, FloatArray]] = []
@@ -200,6 +216,7 @@ def improve_plan(
     out = {name: current[i] for i, name in enumerate(names) if name in tracks}
     stats: dict[str, float | int | str] = {
         "anyangle_seconds": time.monotonic() - started,
+        "anyangle_cpu_seconds": time.thread_time() - started_cpu,
         "anyangle_passes": done,
         "anyangle_work": work - left,
         "anyangle_gain": before - _arrival_sum(current),

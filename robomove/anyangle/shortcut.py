@@ -329,18 +329,8 @@ class Shortcutter:
             return None
         self.work_left -= len(options)
         m = _Motions(options)
-        hits = self.table.meets(robot, m.rows)
-        bad = np.zeros(len(options), dtype=np.bool_)
-        np.logical_or.at(bad, m.row_of, hits)
-        ok = ~bad
-        if not ok.any():
-            return None
-        chosen = ok[m.row_of] & m.moving
-        keep = ok[m.stop_of]
-        unsafe = self.table.stops_unsafe(
-            robot, m.rows[chosen], m.row_of[chosen], m.stops[keep], m.stop_of[keep], len(options)
-        )
-        for i in np.flatnonzero(ok & ~unsafe).tolist():
+        bad, unsafe = self.table.judge(robot, m.rows, m.row_of, m.stops, m.stop_of, len(options))
+        for i in np.flatnonzero(~bad & ~unsafe).tolist():
             return i, _points(m.times[i], options[i].pts)
         return None
 
