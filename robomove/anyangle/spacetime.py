@@ -85,9 +85,9 @@ class SpaceTimeIndex:
         self._ny = self._y1 - self._y0 + 1
         # the keys of one cell lie in [cell * span, cell * span + span - 1)
         self._span = float(np.ceil(self._t1 - self._t0)) + 2.0
-        self._keys = np.zeros(0)
+        self._keys: npt.NDArray[np.generic] = np.zeros(0)
         self._items = np.zeros(0, dtype=np.int64)
-        self._long_keys = np.zeros(0, dtype=np.int64)
+        self._long_keys: npt.NDArray[np.generic] = np.zeros(0, dtype=np.int64)
         self._long_items = np.zeros(0, dtype=np.int64)
         self.add(boxes, t_lo, t_hi)
 
