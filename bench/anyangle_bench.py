@@ -16,6 +16,8 @@ same scenario.
     .venv/bin/python bench/anyangle_bench.py --markdown       # the table as markdown
     .venv/bin/python bench/anyangle_bench.py --baseline DIR   # and each any-angle row with
                                                               # the checkout in DIR, in turn
+    .venv/bin/python bench/anyangle_bench.py --refine 0       # lattice plans without the
+                                                              # refinement (no clock in them)
 """
 
 from __future__ import annotations
@@ -144,9 +146,11 @@ class _Figures:
         return result
 
 
-def run(sc: Scenario, motion: str, time_limit: float) -> dict[str, object]:
+def run(
+    sc: Scenario, motion: str, time_limit: float, refine: float | None = None
+) -> dict[str, object]:
     sc = dataclasses.replace(sc, motion_setting=motion)
-    planner = _Figures(get_planner(sc.planner))
+    planner = _Figures(get_planner(sc.planner, refine=refine))
     cpu0, wall0 = time.process_time(), time.monotonic()
     out = simulate(sc, planner, time_limit=time_limit, rng=np.random.default_rng(0))
     cpu, wall = time.process_time() - cpu0, time.monotonic() - wall0
@@ -164,13 +168,19 @@ def run(sc: Scenario, motion: str, time_limit: float) -> dict[str, object]:
     }
 
 
-def baseline(path: str, name: str, time_limit: float) -> dict[str, object]:
+def baseline(
+    path: str, name: str, time_limit: float, refine: float | None = None
+) -> dict[str, object]:
     """`run` of scenario `name` (any-angle) with the robomove and bench found under `path`
-    (another checkout, for a before/after in one sitting), in a child process."""
+    (another checkout, for a before/after in one sitting), in a child process; `refine` is
+    handed to its planner registry."""
     code = (
         "import json, sys\n"
         f"sys.path[:0] = [{path!r}, {path + '/bench'!r}]\n"
         "import anyangle_bench as b\n"
+        "import robomove.planners as p\n"
+        "get = p.get_planner\n"
+        f"b.get_planner = lambda name, refine=None: get(name, refine={refine!r})\n"
         f"r = b.run(b.SUITE[{name!r}](), 'any-angle', {time_limit!r})\n"
         "print(json.dumps({k: r.get(k) for k in ('status', 'sum', 'makespan', 'verified', "
         "'cpu', 'wall', 'anyangle', 'anyangle_cpu')}))\n"
@@ -191,6 +201,12 @@ def main(argv: list[str] | None = None) -> int:
         "--baseline",
         default=None,
         help="also run each scenario's any-angle row with the checkout at this path",
+    )
+    ap.add_argument(
+        "--refine",
+        type=float,
+        default=None,
+        help="the lattice planner's refinement seconds (default: its own rule; 0: none)",
     )
     args = ap.parse_args(argv)
     load = os.getloadavg()
@@ -228,9 +244,9 @@ def main(argv: list[str] | None = None) -> int:
         kinds = ["grid", "any-angle"] + (["baseline"] if args.baseline else [])
         for motion in kinds:
             if motion == "baseline":
-                r = baseline(args.baseline, name, args.time_limit)
+                r = baseline(args.baseline, name, args.time_limit, args.refine)
             else:
-                r = run(sc, motion, args.time_limit)
+                r = run(sc, motion, args.time_limit, args.refine)
             total = r["sum"]
             smooth_cpu = r.get("anyangle_cpu")
             ratio = f"{total / lb.value:.3f}" if isinstance(total, float) and lb.value else "-"

@@ -20,7 +20,10 @@ measures, from the request to the first frame drawn from the new plan:
 - ``same``: whether the new run agrees with the old one before the change's time;
 
 and at the end whether the recorded scenario, run from scratch as ``robomove run`` does,
-gives the same arrival times.
+gives the same arrival times and the same tracks (with ``motion any-angle``, the default,
+the kept tracks of robomove.anyangle.reuse included). ``plan`` also gives the part of it the
+any-angle improvement took in the last plan (``smoothing``) and how many robots kept their
+tracks there.
 
 The run options are those of ``robomove run`` (``--refine S``, ``--planner``); the default
 refinement of hybrid runs until its stall rule, so ``--refine 0`` shows the cost without it.
@@ -174,10 +177,13 @@ def bench_floor(name: str, text: str, options: RunOptions, *, reuse: bool) -> No
     same = [(r.name, r.arrived) for r in fresh.results.robots] == [
         (r.name, r.arrived) for r in verdict.results.robots
     ]
+    tracks = fresh.trajectory.dumps() == verdict.trajectory.dumps()
     print(
         f"  after the changes: {verdict.status}, checker "
         f"{'clean' if not verdict.violations else f'{len(verdict.violations)} violation(s)'}; "
-        f"the recorded file run from scratch ({fresh_s:.3f} s) gives the same arrivals: {same}"
+        f"the recorded file run from scratch ({fresh_s:.3f} s, {fresh.status}, checker "
+        f"{'clean' if not fresh.violations else 'NOT clean'}) gives the same arrivals: {same},"
+        f" the same tracks: {tracks}"
     )
 
 
