@@ -265,13 +265,20 @@ class MotionTable:
     def conflicts(self, robot: int, times: FloatArray, xy: FloatArray) -> set[int]:
         """The other robots the track (`times`, `xy`) of `robot` meets, or is unsafe with when
         an event stops everybody (`meets`, `stop_unsafe`)."""
-        rows = pieces_of(times, xy)
+        return self.conflicts_many([(times, xy)], robot=robot)
+
+    def conflicts_many(
+        self, tracks: list[tuple[FloatArray, FloatArray]], *, robot: int = -1
+    ) -> set[int]:
+        """The robots any of `tracks` meets or is unsafe with (`conflicts`), checked in one
+        go; `robot` (none by default) is left out of the answer."""
+        rows = np.concatenate([pieces_of(t, xy) for t, xy in tracks])
         _qi, met = self._meet_hits(robot, rows)
-        moves = rows[(rows[:, 4] != 0) | (rows[:, 5] != 0)]
-        stops = _stops_of(times, xy)
-        zero_m = np.zeros(len(moves), dtype=np.int64)
+        moving = (rows[:, 4] != 0) | (rows[:, 5] != 0)
+        stops = np.concatenate([_stops_of(t, xy) for t, xy in tracks])
+        zero_m = np.zeros(int(moving.sum()), dtype=np.int64)
         _who, unsafe = self._stop_hits(
-            robot, moves, zero_m, stops, np.zeros(len(stops), dtype=np.int64)
+            robot, rows[moving], zero_m, stops, np.zeros(len(stops), dtype=np.int64)
         )
         return set(met.tolist()) | set(unsafe.tolist())
 

@@ -12,10 +12,11 @@ track from its ``ready`` on when
 The others take the new lattice plan. A kept track must also be clean against every robot
 that takes the lattice plan; where one is not (it meets such a robot, or is unsafe with it
 when an event stops everybody), that kept robot takes its lattice track too, and so on until
-nothing changes (`keep_tracks`). Lattice tracks are clean among themselves and kept tracks
-were clean among themselves, so the mixed plan is clean. Only the robots that took the
-lattice plan are improved again. The rule reads only the problem, the new lattice plan and
-the plan handed back before, so a run from scratch and a replay reach the same plan.
+nothing changes (`keep_tracks`: the least such set, whatever the order of the checks).
+Lattice tracks are clean among themselves and kept tracks were clean among themselves, so
+the mixed plan is clean. Only the robots that took the lattice plan are improved again. The
+rule reads only the problem, the new lattice plan and the plan handed back before, so a run
+from scratch and a replay reach the same plan.
 """
 
 from __future__ import annotations
@@ -62,6 +63,20 @@ def arrival(times: FloatArray, xy: FloatArray) -> float:
     return float(times[int(away[-1]) + 1]) if len(away) else float(times[0])
 
 
+def _drop_blocked(candidates: dict[str, Track], world: StaticWorld) -> None:
+    """Drop the tracks whose sweep meets the standing world (all judged in one go)."""
+    names = [n for n, (t, _xy) in candidates.items() if len(t) > 1]
+    if not names:
+        return
+    p0 = np.concatenate([candidates[n][1][:-1] for n in names])
+    p1 = np.concatenate([candidates[n][1][1:] for n in names])
+    clear = world.clear(p0, p1)
+    ends = np.cumsum([len(candidates[n][1]) - 1 for n in names])
+    for name, ok in zip(names, np.split(clear, ends[:-1]), strict=True):
+        if not bool(ok.all()):
+            del candidates[name]
+
+
 def keep_tracks(
     problem: Problem,
     lattice: dict[str, Track],
@@ -83,23 +98,22 @@ def keep_tracks(
             continue
         if arrival(t, xy) > arrival(*lattice[name]) + _ON:
             continue
-        if len(t) > 1 and not bool(world.clear(xy[:-1], xy[1:]).all()):
-            continue
         candidates[name] = kept
+    _drop_blocked(candidates, world)
     names = [st.robot.name for st in problem.robots if st.robot.name in lattice]
     index = {n: i for i, n in enumerate(names)}
     never = (np.zeros(0), np.zeros((0, 2)))  # nowhere: no pieces
     table = MotionTable([candidates.get(n, never) for n in names], problem.scenario.robot_size)
     fresh = [n for n in names if n not in candidates]
     changed = set(fresh)
+    # the table holds the kept tracks only, so each round asks for all the new lattice tracks
+    # at once; the robots found take their lattice tracks and are asked for in the next
     while fresh:
-        name = fresh.pop(0)
-        for j in sorted(table.conflicts(index[name], *lattice[name])):
-            other = names[j]
-            if other in candidates:
-                del candidates[other]
-                table.replace(j, *never)
-                changed.add(other)
-                fresh.append(other)
+        found = table.conflicts_many([lattice[n] for n in fresh])
+        fresh = [names[j] for j in sorted(found) if names[j] in candidates]
+        for name in fresh:
+            del candidates[name]
+            table.replace(index[name], *never)
+        changed.update(fresh)
     plan = {n: candidates.get(n, lattice[n]) for n in names}
     return plan, changed
