@@ -342,3 +342,12 @@ def test_keep_tracks_gives_the_lattice_track_to_a_robot_a_kept_track_would_meet(
     plan, changed = keep_tracks(problem, lattice, before, world)
     assert changed == set()
     assert plan["a"][0].tolist() == [2.0, 9.0] and plan["a"][1][0].tolist() == [40.0, 0.0]
+
+
+def test_a_wrapper_used_for_a_second_run_plans_it_as_a_fresh_one() -> None:
+    sc = parse("workspace 200 x 200\nrobot a (0,0) -> (160,160)\nrobot b (160,0) -> (0,160)\n")
+    planner = get_planner("hybrid", refine=0.0)
+    runs = [simulate(sc, planner, time_limit=20.0, rng=np.random.default_rng(3)) for _ in "ab"]
+    # the plan at 0 of the second run keeps nothing of the first run's plan at 0
+    assert [int(r.stats["anyangle_kept"]) for r in runs] == [0, 0]
+    assert runs[0].trajectory.dumps() == runs[1].trajectory.dumps()

@@ -79,6 +79,8 @@ class AnyAnglePlanner:
         self.name = inner.name
         self.budget = budget
         self._before: dict[str, Track] = {}
+        # the problem the remembered tracks answered (a later one of the same run can keep them)
+        self._before_of: tuple[Scenario, float] | None = None
 
     def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
         """The inner planner's answer with its tracks improved (module docstring)."""
@@ -93,8 +95,9 @@ class AnyAnglePlanner:
         started, started_cpu = time.monotonic(), time.thread_time()
         sc = problem.scenario
         world = _world(sc, problem.walls, problem.blocks)
-        tracks, changed = keep_tracks(problem, result.tracks, self._before, world)
-        work = _EVENT_WORK if self._before else plan_work(len(problem.robots))
+        before = self._before if self._follows(problem) else {}
+        tracks, changed = keep_tracks(problem, result.tracks, before, world)
+        work = _EVENT_WORK if before else plan_work(len(problem.robots))
         improved, stats = improve_plan(
             problem, tracks, deadline=deadline, work=int(scale * work), only=changed
         )
@@ -112,11 +115,22 @@ class AnyAnglePlanner:
         limit ends the run, so nothing is remembered of it)."""
         if problem.scenario.motion != "grid" and result.status != "timeout":
             self._before = dict(result.tracks)
+            self._before_of = (problem.scenario, problem.time)
+
+    def _follows(self, problem: Problem) -> bool:
+        """Whether `problem` comes later in the run whose plan is remembered (a planner used
+        for another run, or again from the start, remembers nothing)."""
+        if self._before_of is None:
+            return False
+        scenario, at = self._before_of
+        return problem.scenario is scenario and problem.time > at
 
     def state_key(self) -> str:
         """A digest of what the next plan depends on besides its problem and the random
         generator: the tracks handed back last."""
         h = hashlib.sha256()
+        if self._before_of is not None:
+            h.update(repr(self._before_of[1]).encode())
         for name in sorted(self._before):
             t, xy = self._before[name]
             h.update(name.encode())
