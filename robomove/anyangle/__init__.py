@@ -4,7 +4,8 @@ Front door: `AnyAnglePlanner` (robomove.anyangle.planner). The parts, one concep
 clearance (swept squares against the standing world), motions (a robot's pieces against all
 other robots' pieces, and safety when an event stops everybody), pieces (straight moves cut
 into short pieces between lattice positions), shortcut (one robot's track made straighter and
-earlier), planner (the wrapper, the passes and the time budget).
+earlier), spacetime (which other robots' pieces come near a candidate), reuse (which
+robots keep their tracks at an event), planner (the wrapper, the passes and the work count).
 
 The package itself imports nothing, so that robomove.lowerbound can use its clearance module;
 import the wrapper from robomove.anyangle.planner.

@@ -7,9 +7,15 @@ under the per-axis speed rule replace runs of breakpoints, and the rest is taken
 wherever that is clean against the standing world and every other robot's motion. A change
 is kept only when it is clean and brings no milestone later, so completeness, infeasibility
 proofs and priorities carry over from the inner planner and no arrival gets later. Passes
-repeat while each brings the arrivals earlier by at least 1 % of their sum (at most four);
-the clock (a quarter of the time left, at most 8 s) ends the work only where a pass is
-slower than that.
+repeat while each brings the arrivals earlier by at least 1 % of their sum (at most four).
+The work is counted, never timed: candidate motions checked against the other robots, at
+most `_ROBOT_WORK` per robot and pass and `plan_work` (or `_EVENT_WORK` at an event) per
+plan, so a scenario and a seed give the same plan on any machine; only the run's own time
+limit (the planner's deadline) stops it earlier.
+
+At an event the robots whose earlier improved track still holds keep it and only the others
+are improved again (robomove.anyangle.reuse); the wrapper remembers the tracks it handed back
+last for that.
 
 Nothing before T1 (the latest `ready` of the problem) changes: before then a robot may still
 be finishing a move the problem does not describe. Every piece handed back ends on a lattice

@@ -16,8 +16,8 @@ The invariant: from every state, waiting at ``p_a`` until ``t_a`` and then follo
 original track is clean. It holds at the start (that is the original), each accepted try
 checks exactly the motion that replaces it, and the original piece keeps it. So every track
 built here is clean against the others, reaches every milestone no later than the original
-did, and arrives no later; stopping at any moment (a deadline) completes the track by the
-invariant's own fall-back.
+did, and arrives no later; stopping at any moment (the work count spent, or the run's
+deadline) completes the track by the invariant's own fall-back.
 """
 
 from __future__ import annotations
