@@ -62,7 +62,7 @@ _MIN_GAIN = 0.01
 _ROBOT_WORK = 400
 _PLAN_WORK = 12000
 _CROWD = 150
-_EVENT_WORK = 600
+_EVENT_WORK = 300
 # up to this many robots each one tries several ways round the obstacles
 _FEW = 20
 PIECE_STEPS = 2
