@@ -173,26 +173,11 @@ class MotionTable:
         >>> tab.stop_unsafe(1, near, np.array([[0.0, 0.0, 0.0], [2.0, 20.0, 0.0]]))
         False
         """
-        one = np.zeros(len(moves), dtype=np.int64)
-        return bool(
-            self.stops_unsafe(robot, moves, one, stops, np.zeros(len(stops), dtype=np.int64), 1)[0]
-        )
-
-    def stops_unsafe(
-        self,
-        robot: int,
-        moves: FloatArray,
-        move_of: IntArray,
-        stops: FloatArray,
-        stop_of: IntArray,
-        count: int,
-    ) -> BoolArray:
-        """`stop_unsafe` for `count` motions at once: the moves and stops of motion j are the
-        rows where `move_of` and `stop_of` are j."""
-        out = np.zeros(count, dtype=np.bool_)
-        who, _rid = self._stop_hits(robot, moves, move_of, stops, stop_of)
-        out[who] = True
-        return out
+        who, _rid = self._stop_hits(
+            robot, moves, np.zeros(len(moves), dtype=np.int64), stops,
+            np.zeros(len(stops), dtype=np.int64),
+        )  # fmt: skip
+        return bool(len(who))
 
     def _stop_hits(
         self, robot: int, moves: FloatArray, move_of: IntArray, stops: FloatArray,
