@@ -20,7 +20,10 @@ measures, from the request to the first frame drawn from the new plan:
 - ``same``: whether the new run agrees with the old one before the change's time;
 
 and at the end whether the recorded scenario, run from scratch as ``robomove run`` does,
-gives the same arrival times.
+gives the same arrival times and the same tracks (with ``motion any-angle``, the default,
+the kept tracks of robomove.anyangle.reuse included). ``plan`` also gives the part of it the
+any-angle improvement took in the last plan (``smoothing``) and how many robots kept their
+tracks there.
 
 The run options are those of ``robomove run`` (``--refine S``, ``--planner``); the default
 refinement of hybrid runs until its stall rule, so ``--refine 0`` shows the cost without it.
@@ -123,11 +126,15 @@ def one_change(session: LiveSession, kind: str, t: float, console: Console, fps:
     a = session.applied
     assert a is not None
     plan = a.plan_seconds or 0.0
+    stats = session.run.results.stats
+    smooth = float(stats.get("anyangle_seconds", 0.0))
+    kept = stats.get("anyangle_kept", "-")
     mean_ms = 1000 * sum(frames) / len(frames) if frames else 0.0
     return (
         f"  {kind:<6} at {t:6.2f} s, screen {fps:2g}/s: shown {shown:6.3f} s"
         f" | replan wall {a.wall_seconds:6.3f} s"
-        f" cpu {a.cpu_seconds:6.3f} s | plan {plan:6.3f} s | {len(frames):3d} frames,"
+        f" cpu {a.cpu_seconds:6.3f} s | plan {plan:6.3f} s, of it smoothing {smooth:6.3f} s"
+        f" ({kept} robots kept) | {len(frames):3d} frames,"
         f" {mean_ms:5.1f} ms each | plans reused {a.plans_reused}, made {a.plans_made}"
         f" | same before: {a.same_before}"
     )
@@ -170,10 +177,13 @@ def bench_floor(name: str, text: str, options: RunOptions, *, reuse: bool) -> No
     same = [(r.name, r.arrived) for r in fresh.results.robots] == [
         (r.name, r.arrived) for r in verdict.results.robots
     ]
+    tracks = fresh.trajectory.dumps() == verdict.trajectory.dumps()
     print(
         f"  after the changes: {verdict.status}, checker "
         f"{'clean' if not verdict.violations else f'{len(verdict.violations)} violation(s)'}; "
-        f"the recorded file run from scratch ({fresh_s:.3f} s) gives the same arrivals: {same}"
+        f"the recorded file run from scratch ({fresh_s:.3f} s, {fresh.status}, checker "
+        f"{'clean' if not fresh.violations else 'NOT clean'}) gives the same arrivals: {same},"
+        f" the same tracks: {tracks}"
     )
 
 

@@ -18,6 +18,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from robomove.anyangle.spacetime import SpaceTimeIndex
+
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 BoolArray = npt.NDArray[np.bool_]
@@ -25,9 +27,11 @@ BoolArray = npt.NDArray[np.bool_]
 DEPTH = 1e-10
 """Overlaps deeper than this fraction of the robot size count (see the module docstring)."""
 
-_SHORT = 4.0
-"""Pieces up to this many seconds long are found by their start time; longer ones always."""
-TINY = 1e-9
+_CELL = 2.0
+"""The space-time index's cells, in robot sizes."""
+_LONGEST = 4.0
+"""Pieces up to this many median pieces long are found by their start time in the index."""
+_NO_ROBOT = np.zeros(0, dtype=np.int64)
 
 __all__ = ["DEPTH", "MotionTable", "pieces_of"]
 
@@ -56,37 +60,93 @@ def pieces_of(times: FloatArray, xy: FloatArray) -> FloatArray:
     return np.concatenate([moving, stay])
 
 
+class _Rows:
+    """Rows of every robot (pieces or breakpoints) with their robot, in a `SpaceTimeIndex`;
+    a robot's rows are replaced in place, and the table is built afresh once more than half
+    of it is rows replaced."""
+
+    def __init__(self, per_robot: list[FloatArray], width: int, size: float) -> None:
+        self.width = width
+        self.size = size
+        self._build(per_robot)
+
+    def _build(self, per_robot: list[FloatArray]) -> None:
+        self.rows = np.concatenate(per_robot) if per_robot else np.zeros((0, self.width))
+        self.rid = _owners(list(range(len(per_robot))), per_robot)
+        self.dead = np.zeros(len(self.rows), dtype=np.bool_)
+        counts = np.array([len(r) for r in per_robot], dtype=np.int64)
+        first = np.cumsum(counts) - counts
+        self.ids = [np.arange(a, a + n, dtype=np.int64) for a, n in zip(first, counts, strict=True)]
+        live = self.rows[np.isfinite(self.rows[:, 1])] if self.width == 6 else self.rows
+        dur = live[:, 1] - live[:, 0] if self.width == 6 else np.zeros(0)
+        steps = dur[dur > 0]
+        longest = _LONGEST * float(np.median(steps)) if len(steps) else 1.0
+        self.index = SpaceTimeIndex(
+            *self._spans(self.rows), cell=_CELL * self.size, longest=max(longest, 1e-3)
+        )
+
+    def _spans(self, rows: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Boxes and closed time intervals of rows."""
+        if self.width == 6:
+            return _boxes(rows), rows[:, 0], rows[:, 1]
+        pts = rows[:, 1:]
+        box = np.column_stack([pts[:, 0], pts[:, 0], pts[:, 1], pts[:, 1]])
+        return box, rows[:, 0], rows[:, 0]
+
+    def replace(self, robot: int, new: FloatArray, per_robot: list[FloatArray]) -> None:
+        """Robot `robot`'s rows are now `new` (`per_robot`: everybody's, for a rebuild)."""
+        self.dead[self.ids[robot]] = True
+        if 2 * int(self.dead.sum()) > len(self.rows):
+            self._build(per_robot)
+            return
+        self.index.remove(self.dead)
+        self.ids[robot] = self.index.add(*self._spans(new))
+        self.rows = np.concatenate([self.rows, new])
+        self.rid = np.concatenate([self.rid, np.full(len(new), robot, dtype=np.int64)])
+        self.dead = np.concatenate([self.dead, np.zeros(len(new), dtype=np.bool_)])
+
+    def near(
+        self, robot: int, qbox: FloatArray, q_lo: FloatArray, q_hi: FloatArray
+    ) -> tuple[IntArray, FloatArray, IntArray]:
+        """(query, row, its robot) of other robots' rows near each query in space and time
+        (a superset for the exact tests)."""
+        qi, ri = self.index.pairs(qbox, q_lo, q_hi, self.size)
+        rid = self.rid[ri]
+        keep = rid != robot
+        return qi[keep], self.rows[ri[keep]], rid[keep]
+
+
 class MotionTable:
-    """The pieces of every robot (indexed 0..n-1), replaceable one robot at a time."""
+    """The pieces of every robot (indexed 0..n-1), replaceable one robot at a time.
+
+    The pieces and breakpoints sit in a space-time index (robomove.anyangle.spacetime), so a
+    query meets only those near it in space and time.
+    """
 
     def __init__(self, tracks: list[tuple[FloatArray, FloatArray]], size: float) -> None:
         self.size = float(size)
-        self._per_robot = [pieces_of(t, xy) for t, xy in tracks]
+        self._per_robot = [_pieces_or_none(t, xy) for t, xy in tracks]
         self._stops = [_stops_of(t, xy) for t, xy in tracks]
-        self._joined: tuple[IntArray, FloatArray] | None = None
-        self._joined_stops: tuple[IntArray, FloatArray] | None = None
-        self._long = self._short = np.zeros(0, dtype=np.int64)
-        self._short_t0 = np.zeros(0)
-        self._long_t0 = np.zeros(0)
-        self._reach = 0.0
-        self._box = np.zeros((0, 4))
+        self._pieces = _Rows(self._per_robot, 6, self.size)
+        self._breaks = _Rows(self._stops, 3, self.size)
 
     def replace(self, robot: int, times: FloatArray, xy: FloatArray) -> None:
-        """Robot `robot` now follows the track (`times`, `xy`)."""
-        self._per_robot[robot] = pieces_of(times, xy)
+        """Robot `robot` now follows the track (`times`, `xy`); an empty track: it is
+        nowhere."""
+        self._per_robot[robot] = _pieces_or_none(times, xy)
         self._stops[robot] = _stops_of(times, xy)
-        self._joined = None
-        self._joined_stops = None
+        self._pieces.replace(robot, self._per_robot[robot], self._per_robot)
+        self._breaks.replace(robot, self._stops[robot], self._stops)
 
-    def _all_stops(self) -> tuple[IntArray, FloatArray]:
-        if self._joined_stops is None:
-            rid = np.concatenate(
-                [np.full(len(p), i, dtype=np.int64) for i, p in enumerate(self._stops)]
-            )
-            st = np.concatenate(self._stops)
-            order = np.argsort(st[:, 0], kind="stable")
-            self._joined_stops = (rid[order], st[order])
-        return self._joined_stops
+    def _near_pieces(
+        self, robot: int, qbox: FloatArray, q_lo: FloatArray, q_hi: FloatArray
+    ) -> tuple[IntArray, FloatArray, IntArray]:
+        """(query, piece row, its robot) of other robots' pieces near each query."""
+        return self._pieces.near(robot, qbox, q_lo, q_hi)
+
+    def _near_stops(self, robot: int, moves: FloatArray) -> tuple[IntArray, FloatArray, IntArray]:
+        """(move, breakpoint row, its robot) of other robots' breakpoints near each move."""
+        return self._breaks.near(robot, _boxes(moves), moves[:, 0], moves[:, 1])
 
     def stop_unsafe(self, robot: int, moves: FloatArray, stops: FloatArray) -> bool:
         """Whether the new motion of `robot` (its moving pieces `moves`, rows as in `meets`,
@@ -113,97 +173,99 @@ class MotionTable:
         >>> tab.stop_unsafe(1, near, np.array([[0.0, 0.0, 0.0], [2.0, 20.0, 0.0]]))
         False
         """
-        s = self.size * (1.0 - DEPTH)
-        rid_s, st = self._all_stops()
-        if len(moves) and len(st):
-            lo = int(np.searchsorted(st[:, 0], float(moves[:, 0].min()), side="right"))
-            hi = int(np.searchsorted(st[:, 0], float(moves[:, 1].max()), side="left"))
-            rid_s, st = rid_s[lo:hi], st[lo:hi]
-            other = rid_s != robot
-            # the others' stops strictly inside one of the new moving pieces
-            inside = (
-                other[None, :]
-                & (st[None, :, 0] > moves[:, None, 0])
-                & (st[None, :, 0] < moves[:, None, 1])
-            )
-            mi, si = np.nonzero(inside)
-            if len(mi):
-                m, b = moves[mi], st[si]
-                tb = b[:, 0]
-                q = np.column_stack(
-                    [
-                        tb,
-                        m[:, 1],
-                        m[:, 2] + m[:, 4] * (tb - m[:, 0]),
-                        m[:, 3] + m[:, 5] * (tb - m[:, 0]),
-                        m[:, 4],
-                        m[:, 5],
-                    ]
-                )
-                p = np.column_stack(
-                    [tb, m[:, 1], b[:, 1], b[:, 2], np.zeros(len(tb)), np.zeros(len(tb))]
-                )
-                if bool(_overlap(q, p, s).any()):
-                    return True
-        rid, pc = self._all()
-        if len(stops):
-            idx = self._during(float(stops[:, 0].min()), float(stops[:, 0].max()) + TINY)
-            rid, pc = rid[idx], pc[idx]
-            moving = (rid != robot) & np.isfinite(pc[:, 1]) & ((pc[:, 4] != 0) | (pc[:, 5] != 0))
-            inside = (
-                moving[None, :]
-                & (stops[:, None, 0] > pc[None, :, 0])
-                & (stops[:, None, 0] < pc[None, :, 1])
-            )
-            bi, pi = np.nonzero(inside)
-            if len(bi):
-                b, m = stops[bi], pc[pi]
-                tb = b[:, 0]
-                q = np.column_stack(
-                    [tb, m[:, 1], b[:, 1], b[:, 2], np.zeros(len(tb)), np.zeros(len(tb))]
-                )
-                p = np.column_stack(
-                    [
-                        tb,
-                        m[:, 1],
-                        m[:, 2] + m[:, 4] * (tb - m[:, 0]),
-                        m[:, 3] + m[:, 5] * (tb - m[:, 0]),
-                        m[:, 4],
-                        m[:, 5],
-                    ]
-                )
-                if bool(_overlap(q, p, s).any()):
-                    return True
-        return False
+        who, _rid = self._stop_hits(
+            robot, moves, np.zeros(len(moves), dtype=np.int64), stops,
+            np.zeros(len(stops), dtype=np.int64),
+        )  # fmt: skip
+        return bool(len(who))
 
-    def _all(self) -> tuple[IntArray, FloatArray]:
-        """Every robot's pieces, sorted by start time (with `_short_end` and `_long`)."""
-        if self._joined is None:
-            rid = np.concatenate(
-                [np.full(len(p), i, dtype=np.int64) for i, p in enumerate(self._per_robot)]
-            )
-            pc = np.concatenate(self._per_robot)
-            order = np.argsort(pc[:, 0], kind="stable")
-            rid, pc = rid[order], pc[order]
-            dur = pc[:, 1] - pc[:, 0]
-            long = ~(dur <= _SHORT)
-            self._long = np.flatnonzero(long)
-            self._short = np.flatnonzero(~long)
-            self._short_t0 = pc[self._short, 0]
-            self._long_t0 = pc[self._long, 0]
-            self._reach = float(dur[self._short].max()) if len(self._short) else 0.0
-            self._box = _boxes(pc)
-            self._joined = (rid, pc)
-        return self._joined
+    def _stop_hits(
+        self, robot: int, moves: FloatArray, move_of: IntArray, stops: FloatArray,
+        stop_of: IntArray,
+    ) -> tuple[IntArray, IntArray]:  # fmt: skip
+        """The (motion, other robot) pairs that are unsafe when an event stops everybody."""
+        who_a, rid_a = self._moves_unsafe(robot, moves, move_of)
+        bi, m, rid = self._near_pieces(robot, _point_boxes(stops), stops[:, 0], stops[:, 0])
+        who_b, rid_b = self._stops_unsafe(stops, stop_of, bi, m, rid)
+        return np.concatenate([who_a, who_b]), np.concatenate([rid_a, rid_b])
 
-    def _during(self, a: float, b: float) -> IntArray:
-        """Indices (into `_all`) of the pieces that may share a moment with [a, b)."""
-        _rid, pc = self._all()
-        lo = int(np.searchsorted(self._short_t0, a - self._reach, side="left"))
-        hi = int(np.searchsorted(self._short_t0, b, side="left"))
-        idx = np.concatenate([self._short[lo:hi], self._long])
-        keep = (pc[idx, 0] < b) & (pc[idx, 1] > a)
-        return np.asarray(idx[keep], dtype=np.int64)
+    def _moves_unsafe(
+        self, robot: int, moves: FloatArray, move_of: IntArray
+    ) -> tuple[IntArray, IntArray]:
+        """(motion, other robot) pairs where another robot's breakpoint falls strictly inside
+        one of the new moving pieces and the new robot, finishing its piece, meets it there."""
+        if not len(moves):
+            return _NO_ROBOT, _NO_ROBOT
+        mi, b, rid = self._near_stops(robot, moves)
+        m, who = moves[mi], move_of[mi]
+        inside = (b[:, 0] > m[:, 0]) & (b[:, 0] < m[:, 1])
+        m, b, who, rid = m[inside], b[inside], who[inside], rid[inside]
+        tb = b[:, 0]
+        q = np.column_stack([tb, m[:, 1], _at(m, tb), m[:, 4:6]])
+        p = np.column_stack([tb, m[:, 1], b[:, 1:3], np.zeros((len(tb), 2))])
+        hit = _overlap(q, p, self.size * (1.0 - DEPTH))
+        return who[hit], rid[hit]
+
+    def _stops_unsafe(
+        self, stops: FloatArray, stop_of: IntArray, bi: IntArray, m: FloatArray, rid: IntArray
+    ) -> tuple[IntArray, IntArray]:
+        """(motion, other robot) pairs where a new breakpoint (candidates: stop `bi` and the
+        other's piece `m`) falls strictly inside another robot's moving piece, which meets the
+        new robot standing there while it finishes."""
+        b, who = stops[bi], stop_of[bi]
+        moving = np.isfinite(m[:, 1]) & ((m[:, 4] != 0) | (m[:, 5] != 0))
+        inside = moving & (b[:, 0] > m[:, 0]) & (b[:, 0] < m[:, 1])
+        b, m, who, rid = b[inside], m[inside], who[inside], rid[inside]
+        tb = b[:, 0]
+        q = np.column_stack([tb, m[:, 1], b[:, 1:3], np.zeros((len(tb), 2))])
+        p = np.column_stack([tb, m[:, 1], _at(m, tb), m[:, 4:6]])
+        hit = _overlap(q, p, self.size * (1.0 - DEPTH))
+        return who[hit], rid[hit]
+
+    def judge(
+        self, robot: int, rows: FloatArray, row_of: IntArray, stops: FloatArray,
+        stop_of: IntArray, count: int,
+    ) -> tuple[BoolArray, BoolArray]:  # fmt: skip
+        """For `count` candidate motions of `robot` at once (their pieces `rows`, as in
+        `meets`, and breakpoints `stops`, of the motions `row_of` and `stop_of`): which meet
+        another robot (`meets`) and which are unsafe when an event stops everybody
+        (`stop_unsafe`). The pieces and breakpoints look up the others' pieces together."""
+        qbox = np.concatenate([_boxes(rows), _point_boxes(stops)])
+        q_lo = np.concatenate([rows[:, 0], stops[:, 0]])
+        q_hi = np.concatenate([rows[:, 1], stops[:, 0]])
+        qi, p, rid = self._near_pieces(robot, qbox, q_lo, q_hi)
+        part = qi < len(rows)
+        met, _r = self._meet_exact(rows, qi[part], p[part], rid[part])
+        meets = np.zeros(count, dtype=np.bool_)
+        meets[row_of[met]] = True
+        moving = (rows[:, 4] != 0) | (rows[:, 5] != 0)
+        who_a, _ra = self._moves_unsafe(robot, rows[moving], row_of[moving])
+        late = ~part
+        who_b, _rb = self._stops_unsafe(stops, stop_of, qi[late] - len(rows), p[late], rid[late])
+        unsafe = np.zeros(count, dtype=np.bool_)
+        unsafe[who_a] = True
+        unsafe[who_b] = True
+        return meets, unsafe
+
+    def conflicts(self, robot: int, times: FloatArray, xy: FloatArray) -> set[int]:
+        """The other robots the track (`times`, `xy`) of `robot` meets, or is unsafe with when
+        an event stops everybody (`meets`, `stop_unsafe`)."""
+        return self.conflicts_many([(times, xy)], robot=robot)
+
+    def conflicts_many(
+        self, tracks: list[tuple[FloatArray, FloatArray]], *, robot: int = -1
+    ) -> set[int]:
+        """The robots any of `tracks` meets or is unsafe with (`conflicts`), checked in one
+        go; `robot` (none by default) is left out of the answer."""
+        rows = np.concatenate([pieces_of(t, xy) for t, xy in tracks])
+        _qi, met = self._meet_hits(robot, rows)
+        moving = (rows[:, 4] != 0) | (rows[:, 5] != 0)
+        stops = np.concatenate([_stops_of(t, xy) for t, xy in tracks])
+        zero_m = np.zeros(int(moving.sum()), dtype=np.int64)
+        _who, unsafe = self._stop_hits(
+            robot, rows[moving], zero_m, stops, np.zeros(len(stops), dtype=np.int64)
+        )
+        return set(met.tolist()) | set(unsafe.tolist())
 
     def meets(self, robot: int, queries: FloatArray) -> BoolArray:
         """For each query piece (rows t0, t1, x0, y0, vx, vy; t1 may be inf) of `robot`:
@@ -216,23 +278,27 @@ class MotionTable:
         >>> tab.meets(1, q).tolist()    # runs into robot 0; slides up to robot 1 (itself)
         [True, False, False]
         """
+        out = np.zeros(len(queries), dtype=np.bool_)
+        qi, _rid = self._meet_hits(robot, queries)
+        out[qi] = True
+        return out
+
+    def _meet_hits(self, robot: int, queries: FloatArray) -> tuple[IntArray, IntArray]:
+        """The (query, other robot) pairs whose squares overlap (`meets`)."""
         if not len(queries):
-            return np.zeros(0, dtype=np.bool_)
-        rid, pc = self._all()
-        qi, pi = self._pairs(queries)
-        qbox, pbox = _boxes(queries), self._box
-        s = self.size
-        keep = rid[pi] != robot
-        keep &= pbox[pi, 0] < qbox[qi, 1] + s
-        keep &= pbox[pi, 1] > qbox[qi, 0] - s
-        keep &= pbox[pi, 2] < qbox[qi, 3] + s
-        keep &= pbox[pi, 3] > qbox[qi, 2] - s
-        qi, pi = qi[keep], pi[keep]
-        q, p = queries[qi], pc[pi]
+            return _NO_ROBOT, _NO_ROBOT
+        qi, p, rid = self._near_pieces(robot, _boxes(queries), queries[:, 0], queries[:, 1])
+        return self._meet_exact(queries, qi, p, rid)
+
+    def _meet_exact(
+        self, queries: FloatArray, qi: IntArray, p: FloatArray, rid: IntArray
+    ) -> tuple[IntArray, IntArray]:
+        """`_meet_hits` on the candidates (query `qi`, other's piece `p` of robot `rid`)."""
+        q = queries[qi]
         lo = np.maximum(q[:, 0], p[:, 0])
         hi = np.minimum(q[:, 1], p[:, 1])
         keep = lo < hi
-        qi, q, p, lo, hi = qi[keep], q[keep], p[keep], lo[keep], hi[keep]
+        qi, q, p, lo, hi, rid = qi[keep], q[keep], p[keep], lo[keep], hi[keep], rid[keep]
         # boxes of both on the common window (stays have no velocity: any finite end works)
         hi_f = np.where(np.isfinite(hi), hi, lo)
         near = np.ones(len(qi), dtype=np.bool_)
@@ -244,58 +310,33 @@ class MotionTable:
             near &= (np.maximum(p_lo, p_hi) > np.minimum(q_lo, q_hi) - self.size) & (
                 np.minimum(p_lo, p_hi) < np.maximum(q_lo, q_hi) + self.size
             )
-        qi, q, p = qi[near], q[near], p[near]
-        out = np.zeros(len(queries), dtype=np.bool_)
-        if len(qi):
-            hits = _overlap(q, p, self.size * (1.0 - DEPTH))
-            out[qi[hits]] = True
-        return out
-
-    def _pairs(self, queries: FloatArray) -> tuple[IntArray, IntArray]:
-        """Candidate (query, piece) pairs: short pieces that start in each query's window
-        (less the longest short piece's duration), and every long piece; a query that lasts
-        for ever is paired only with the pieces whose boxes come near it."""
-        self._all()
-        endless = ~np.isfinite(queries[:, 1])
-        qi_f, pi_f = self._finite_pairs(np.flatnonzero(~endless), queries)
-        qis, pis = [qi_f], [pi_f]
-        box, s = self._box, self.size
-        for i in np.flatnonzero(endless).tolist():
-            x, y, a = queries[i, 2], queries[i, 3], queries[i, 0]
-            lo = int(np.searchsorted(self._short_t0, a - self._reach, side="left"))
-            idx = np.concatenate([self._short[lo:], self._long])
-            b = box[idx]
-            near = (b[:, 0] < x + s) & (b[:, 1] > x - s) & (b[:, 2] < y + s) & (b[:, 3] > y - s)
-            idx = idx[near]
-            qis.append(np.full(len(idx), i, dtype=np.int64))
-            pis.append(idx)
-        return np.concatenate(qis), np.concatenate(pis)
-
-    def _finite_pairs(self, which: IntArray, queries: FloatArray) -> tuple[IntArray, IntArray]:
-        """`_pairs` for the queries `which`, all of finite duration."""
-        if not len(which):
-            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-        q = queries[which]
-        lo = np.searchsorted(self._short_t0, q[:, 0] - self._reach, side="left")
-        hi = np.searchsorted(self._short_t0, q[:, 1], side="left")
-        qi, pos = _ranges(which, lo, hi)
-        pi = self._short[pos]
-        if len(self._long):  # long pieces that start before the query ends
-            hi_long = np.searchsorted(self._long_t0, q[:, 1], side="left")
-            qj, pos_long = _ranges(which, np.zeros_like(hi_long), hi_long)
-            qi = np.concatenate([qi, qj])
-            pi = np.concatenate([pi, self._long[pos_long]])
-        return qi.astype(np.int64), pi.astype(np.int64)
+        qi, q, p, rid = qi[near], q[near], p[near], rid[near]
+        hits = _overlap(q, p, self.size * (1.0 - DEPTH))
+        return qi[hits], rid[hits]
 
 
-def _ranges(
-    owner: IntArray, lo: npt.NDArray[np.intp], hi: npt.NDArray[np.intp]
-) -> tuple[IntArray, IntArray]:
-    """All (owner[i], j) with lo[i] <= j < hi[i], as two flat arrays."""
-    counts = np.maximum(hi - lo, 0)
-    qi = np.repeat(owner, counts)
-    starts = np.repeat(lo - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
-    return qi, (np.arange(int(counts.sum())) + starts).astype(np.int64)
+def _at(m: FloatArray, t: FloatArray) -> FloatArray:
+    """Where pieces `m` (rows as in `MotionTable.meets`) are at times `t`, as (x, y) rows."""
+    return np.column_stack([m[:, 2] + m[:, 4] * (t - m[:, 0]), m[:, 3] + m[:, 5] * (t - m[:, 0])])
+
+
+def _point_boxes(stops: FloatArray) -> FloatArray:
+    """Breakpoints (t, x, y) as boxes (x, x, y, y)."""
+    return np.column_stack([stops[:, 1], stops[:, 1], stops[:, 2], stops[:, 2]])
+
+
+def _pieces_or_none(times: FloatArray, xy: FloatArray) -> FloatArray:
+    """`pieces_of`, or no rows for an empty track."""
+    return pieces_of(times, xy) if len(times) else np.zeros((0, 6))
+
+
+def _owners(robots: list[int], rows: list[FloatArray]) -> IntArray:
+    """Each row's robot, for rows given per robot."""
+    if not rows:
+        return np.zeros(0, dtype=np.int64)
+    return np.concatenate(
+        [np.full(len(r), i, dtype=np.int64) for i, r in zip(robots, rows, strict=True)]
+    )
 
 
 def _boxes(pc: FloatArray) -> FloatArray:
