@@ -14,7 +14,9 @@ def get_planner(name: str, *, refine: float | None = None) -> Planner:
     neighbourhood search, stopping early only at the lower bound; None: hybrid refines until
     it stops paying and the others not at all (robomove.planners.lattice.solve_on_lattice);
     0: never. Lattice planners come
-    wrapped in robomove.anyangle.planner.AnyAnglePlanner, which applies each scenario's `motion`.
+    wrapped in robomove.anyangle.planner.AnyAnglePlanner, which applies each scenario's `motion`,
+    around robomove.planners.diagonal.DiagonalFirst, which tries an 8-connected plan first for
+    ``motion any-angle`` scenarios.
     """
     if name == "paper":
         from robomove.planners.paper import PaperPlanner
@@ -29,6 +31,7 @@ def get_planner(name: str, *, refine: float | None = None) -> Planner:
             "hybrid": lattice.HybridPlanner,
         }[name]
         from robomove.anyangle.planner import AnyAnglePlanner
+        from robomove.planners.diagonal import DiagonalFirst
 
-        return AnyAnglePlanner(cls(refine=refine))
+        return AnyAnglePlanner(DiagonalFirst(cls(refine=refine)))
     raise RobomoveError(f"unknown planner {name!r}; choose one of {', '.join(PLANNERS)}")

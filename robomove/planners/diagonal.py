@@ -1,0 +1,221 @@
+"""`DiagonalFirst`: a plan on the 8-connected lattice first, the wrapped 4-connected planner's
+when that fails or is not better.
+
+For ``motion any-angle`` scenarios the lattice of the problem (robomove.planners.roadmap) gets
+its diagonal moves (robomove.mapf.octile) and the robots are planned one after another in
+priority order on it (robomove.mapf.octile_prioritized, under the exact step rule of
+robomove.mapf.octile_conflict), timed synchronously by robomove.planners.execute. That plan is
+taken only when it solves and its sum of arrival times is below the wrapped planner's:
+
+- when it is below even the least the 4-connected plan could reach (every robot waits for the
+  latest `ready`, then walks its 4-connected shortest path at its speed), the wrapped planner
+  is not run at all;
+- otherwise the wrapped planner plans too and the lower sum wins (ties: the wrapped planner).
+
+So the answer is never worse than the wrapped planner's, and complete whenever it is. The
+attempt is skipped (the wrapped planner answers alone) for robots of different speeds (the
+steps are synchronous), goals off the lattice (their last legs are timed for 4-connected
+plans only), starts the lattice cannot join, and unreachable goals (the wrapped planner
+proves those). ``motion grid`` scenarios get the wrapped planner's answer unchanged.
+`stats["diagonal"]` says what happened ("taken", "taken, grid skipped", "worse", or why it
+was skipped or failed).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import numpy.typing as npt
+
+from robomove.errors import PlanningError
+from robomove.mapf.distances import DistanceTimeout, distance_table
+from robomove.mapf.graph import GridGraph
+from robomove.mapf.octile import octile_graph
+from robomove.mapf.octile_conflict import ratio_of
+from robomove.mapf.octile_prioritized import solve_octile_prioritized
+from robomove.planners.base import Planner, PlanResult, Problem
+from robomove.planners.execute import execute_plan
+from robomove.planners.roadmap import Lattice, build_lattice
+
+FloatArray = npt.NDArray[np.float64]
+Tracks = dict[str, tuple[FloatArray, FloatArray]]
+
+__all__ = ["DiagonalFirst", "arrival_sum", "plan_diagonal"]
+
+# the part of the time left (shared with the replans of events still to come) that the
+# diagonal attempt may use, and its most seconds: a base plus a share per robot, capped
+_SHARE = 0.2
+_BASE, _PER_ROBOT, _CAP = 0.25, 0.02, 6.0
+
+
+class DiagonalFirst:
+    """Wraps a 4-connected lattice planner; its name is the inner planner's (module
+    docstring)."""
+
+    def __init__(self, inner: Planner, *, budget: float | None = None) -> None:
+        """`budget`: the most seconds of each diagonal attempt (None: `_SHARE` of the time
+        left, at most `_BASE` + `_PER_ROBOT` per robot and `_CAP`; 0: never tried)."""
+        self.inner = inner
+        self.name = inner.name
+        self.budget = budget
+
+    def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
+        """The better of the diagonal plan and the inner planner's (module docstring)."""
+        if problem.scenario.motion == "grid" or not problem.robots:
+            return self.inner.plan(problem, deadline=deadline, rng=rng)
+        started = time.monotonic()
+        diagonal, why = plan_diagonal(
+            problem, deadline=min(deadline, started + self._budget(problem, deadline))
+        )
+        spent = time.monotonic() - started
+        if diagonal is None:
+            result = self.inner.plan(problem, deadline=deadline, rng=rng)
+            result.stats.update({"diagonal": why, "diagonal_seconds": spent})
+            return result
+        own = arrival_sum(problem, diagonal.tracks)
+        diagonal.stats.update({"diagonal_seconds": spent, "diagonal_sum": own})
+        floor = grid_floor(problem)
+        if floor is not None and own < floor:
+            diagonal.stats.update({"diagonal": "taken, grid skipped", "grid_floor": floor})
+            return diagonal
+        result = self.inner.plan(problem, deadline=deadline, rng=rng)
+        grid = arrival_sum(problem, result.tracks)
+        if result.status == "solved" and grid <= own:
+            result.stats.update({"diagonal": "worse", "diagonal_sum": own, "grid_sum": grid})
+            result.stats["diagonal_seconds"] = spent
+            return result
+        diagonal.stats.update({"diagonal": "taken", "grid_sum": grid})
+        return diagonal
+
+    def _budget(self, problem: Problem, deadline: float) -> float:
+        if self.budget is not None:
+            return self.budget
+        later = {e.time for e in problem.scenario.events if e.time > problem.time}
+        left = max(0.0, deadline - time.monotonic())
+        own = min(_CAP, _BASE + _PER_ROBOT * len(problem.robots))
+        return min(own, _SHARE * left / (1 + len(later)))
+
+
+def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | None, str]:
+    """The prioritized plan of `problem` on the 8-connected lattice as a solved PlanResult,
+    or None and the reason it was not made (module docstring)."""
+    states = problem.robots
+    scenario = problem.scenario
+    if len({st.speed for st in states}) > 1:
+        return None, "skipped: robots of different speeds"
+    lattice = build_lattice(scenario, problem.walls, problem.blocks)
+    ratio = ratio_of(lattice.size, lattice.pitch)
+    names = [st.robot.name for st in states]
+    try:
+        starts = [lattice.anchor(st.robot.name, st.position, "position") for st in states]
+    except PlanningError:
+        return None, "skipped: a start off the lattice"
+    goals = [lattice.node_at(st.robot.goal) for st in states]
+    if min(goals) < 0:
+        return None, "skipped: a goal off the lattice"
+    if len(set(starts)) < len(starts) or len(set(goals)) < len(goals):
+        return None, "skipped: two robots on one lattice position"
+    graph = _octile(lattice)
+    try:
+        dist = distance_table(graph, np.asarray(goals, dtype=np.int64), deadline=deadline)
+    except DistanceTimeout:
+        return None, "failed: time limit"
+    res = solve_octile_prioritized(
+        graph,
+        starts,
+        goals,
+        ratio=ratio,
+        deadline=deadline,
+        distances=dist,
+        priorities=[st.robot.priority for st in states],
+    )
+    if res.status != "solved" or res.paths is None:
+        return None, f"failed: {res.status}"
+    paths = res.paths
+    t1 = max([problem.time, *(st.ready for st in states)])
+    try:
+        run = execute_plan(
+            lattice,
+            paths,
+            start_time=t1,
+            speeds=[st.speed for st in states],
+            origins=[st.position for st in states],
+            targets=[None] * len(states),
+            names=names,
+        )
+    except PlanningError:
+        return None, "failed: a start leg"
+    tracks: Tracks = {}
+    for st, (times, xy) in zip(states, run.tracks, strict=True):
+        if st.ready < times[0]:
+            times = np.concatenate([[st.ready], times])
+            xy = np.concatenate([np.asarray([st.position], dtype=np.float64), xy])
+        tracks[st.robot.name] = (times, xy)
+    n = len(states)
+    away = paths != paths[-1][None, :]
+    stats: dict[str, float | int | str] = {
+        "path": "diagonal",
+        "lattice_nodes": graph.num_nodes,
+        "sum_of_costs": int(
+            np.where(away.any(axis=0), len(paths) - np.argmax(away[::-1], axis=0), 0).sum()
+        ),
+        "makespan": len(paths) - 1,
+        "lower_bound": int(dist[np.arange(n), np.asarray(starts)].sum()),
+    }
+    return PlanResult("solved", tracks, stats=stats), ""
+
+
+def _octile(lattice: Lattice) -> GridGraph:
+    """The lattice's graph with its diagonal moves, cached on the graph. When the pitch
+    exceeds the robot size each diagonal is also checked exactly (`Lattice.leg_clear`)."""
+    cache = lattice.graph._cache
+    cached = cache.get("octile")
+    if isinstance(cached, GridGraph):
+        return cached
+    exact = lattice.pitch > lattice.size
+
+    def clear(u: int, v: int) -> bool:
+        return lattice.leg_clear(lattice.position(u), lattice.position(v))
+
+    graph = octile_graph(lattice.graph, clear=clear if exact else None)
+    cache["octile"] = graph
+    return graph
+
+
+def grid_floor(problem: Problem) -> float | None:
+    """The least sum of arrival times any 4-connected plan of `problem` can have: each robot
+    that must move waits for the latest `ready`, then walks its 4-connected shortest path at
+    its speed; one that need not move arrives at its `ready`. None when some robot cannot be
+    placed on the lattice or reach its goal (the bound does not apply)."""
+    states = problem.robots
+    lattice = build_lattice(problem.scenario, problem.walls, problem.blocks)
+    starts = [lattice.node_at(st.position) for st in states]
+    goals = [lattice.node_at(st.robot.goal) for st in states]
+    if min(starts, default=0) < 0 or min(goals, default=0) < 0:
+        return None
+    dist = distance_table(lattice.graph, np.asarray(goals, dtype=np.int64))
+    steps = dist[np.arange(len(states)), np.asarray(starts, dtype=np.int64)]
+    if np.any(steps < 0):
+        return None
+    t1 = max([problem.time, *(st.ready for st in states)])
+    total = [
+        st.ready if k == 0 else t1 + k * lattice.pitch / st.speed
+        for st, k in zip(states, steps.tolist(), strict=True)
+    ]
+    return math.fsum(total)
+
+
+def arrival_sum(problem: Problem, tracks: Tracks) -> float:
+    """The sum over the problem's robots of the time each reaches its final point to stay (a
+    robot without a track stays where it is from its `ready` on)."""
+    out: list[float] = []
+    for st in problem.robots:
+        if st.robot.name not in tracks:
+            out.append(st.ready)
+            continue
+        times, xy = tracks[st.robot.name]
+        moved = np.flatnonzero(np.any(xy != xy[-1], axis=1))
+        out.append(float(times[int(moved[-1]) + 1]) if len(moved) else float(times[0]))
+    return math.fsum(out)
