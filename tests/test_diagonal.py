@@ -1,0 +1,186 @@
+"""The diagonal first attempt (robomove.planners.diagonal): taken where it is better, never
+worse than the 4-connected plan, its plans clean by the independent checker, through events."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+import pytest
+from hypothesis import event, given, settings
+from strategies_mapf import Generated, solvable_scenarios
+
+from robomove.dsl import parse
+from robomove.model import Scenario
+from robomove.planners import get_planner, lattice
+from robomove.planners.base import Planner, PlanResult, Problem, RobotState
+from robomove.planners.diagonal import DiagonalFirst, arrival_sum, grid_floor, plan_diagonal
+from robomove.results import compute_results
+from robomove.simulate import RunOutcome, simulate
+from robomove.verify import verify
+
+OPEN = "workspace 400 x 400\nrobot a (0,0) -> (200,200)\n"
+
+
+def _problem(sc: Scenario) -> Problem:
+    states = tuple(
+        RobotState(r, r.start, 0.0, sc.speed_of(r))
+        for r in sorted(sc.robots, key=lambda r: -r.priority)
+    )
+    return Problem(sc, 0.0, states, sc.walls, sc.blocks, horizon=1e9)
+
+
+def _run(sc: Scenario, planner: Planner) -> RunOutcome:
+    return simulate(sc, planner, time_limit=20.0, rng=np.random.default_rng(3))
+
+
+def _sum(sc: Scenario, out: RunOutcome) -> float:
+    res = compute_results(sc, out.trajectory, violations=[], status=out.status)
+    return res.sum_of_arrival_times or 0.0
+
+
+class _DiagonalOnly:
+    """The diagonal plan whenever it is made (the inner planner's otherwise), counted."""
+
+    def __init__(self, inner: Planner) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.diagonal = 0
+
+    def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
+        result, why = plan_diagonal(problem, deadline=deadline)
+        if result is None:
+            event(f"not diagonal: {why}")
+            return self.inner.plan(problem, deadline=deadline, rng=rng)
+        self.diagonal += 1
+        return result
+
+
+def test_an_obvious_diagonal_trip_gets_the_diagonal_plan() -> None:
+    sc = parse(OPEN)
+    problem = _problem(sc)
+    inner = lattice.HybridPlanner(refine=0.0)
+    out = DiagonalFirst(inner).plan(
+        problem, deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
+    )
+    grid = inner.plan(problem, deadline=time.monotonic() + 10, rng=np.random.default_rng(0))
+    assert out.status == "solved" and out.stats["path"] == "diagonal"
+    assert out.stats["diagonal"] == "taken, grid skipped"
+    # ten diagonal steps of one second against twenty straight ones
+    assert arrival_sum(problem, out.tracks) == pytest.approx(10.0)
+    assert arrival_sum(problem, grid.tracks) == pytest.approx(20.0)
+    assert grid_floor(problem) == pytest.approx(20.0)
+
+
+def test_the_default_planner_runs_an_open_room_diagonally_and_clean() -> None:
+    sc = parse(OPEN + "robot b (200,0) -> (0,200)\nrobot c (380,380) -> (100,120)\n")
+    any_angle = _run(sc, get_planner("hybrid"))
+    grid = _run(dataclasses.replace(sc, motion_setting="grid"), get_planner("hybrid"))
+    assert any_angle.status == grid.status == "solved"
+    assert verify(sc, any_angle.trajectory) == []
+    assert _sum(sc, any_angle) < _sum(sc, grid)
+    assert str(any_angle.stats["diagonal"]).startswith("taken")
+
+
+def test_grid_motion_gets_the_inner_plan_unchanged() -> None:
+    sc = parse("motion grid\n" + OPEN)
+    problem = _problem(sc)
+    wrapped = DiagonalFirst(lattice.PrioritizedPlanner())
+    out = wrapped.plan(problem, deadline=time.monotonic() + 10, rng=np.random.default_rng(0))
+    ref = lattice.PrioritizedPlanner().plan(
+        problem, deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
+    )
+    assert "diagonal" not in out.stats
+    for name, (t, xy) in ref.tracks.items():
+        assert np.array_equal(out.tracks[name][0], t) and np.array_equal(out.tracks[name][1], xy)
+
+
+def test_robots_of_different_speeds_are_left_to_the_grid_planner() -> None:
+    sc = parse(OPEN + "robot b (380,0) -> (200,180) speed 40\n")
+    out = DiagonalFirst(lattice.PrioritizedPlanner()).plan(
+        _problem(sc), deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
+    )
+    assert out.stats["path"] == "prioritized"
+    assert out.stats["diagonal"] == "skipped: robots of different speeds"
+
+
+def test_a_goal_off_the_lattice_is_left_to_the_grid_planner() -> None:
+    sc = parse("workspace 400 x 400\nrobot a (0,0) -> (205,200)\n")
+    out = DiagonalFirst(lattice.PrioritizedPlanner()).plan(
+        _problem(sc), deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
+    )
+    assert out.status == "solved" and out.stats["diagonal"] == "skipped: a goal off the lattice"
+
+
+def test_a_worse_diagonal_plan_loses_to_the_grid_plan() -> None:
+    # a corridor one robot wide: no diagonal move exists, so the two plans tie and the
+    # 4-connected one is kept
+    sc = parse("workspace 200 x 20\nrobot a (0,0) -> (180,0)\n")
+    out = DiagonalFirst(lattice.PrioritizedPlanner()).plan(
+        _problem(sc), deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
+    )
+    assert out.stats["path"] == "prioritized" and out.stats["diagonal"] == "worse"
+
+
+def test_a_robot_added_while_the_others_run_is_planned_diagonally_and_clean() -> None:
+    sc = parse(
+        OPEN
+        + "robot b (380,0) -> (0,380)\n"
+        + "at 3.5 add robot c (0,380) -> (380,0)\n"
+        + "at 5 add robot d (200,0) -> (200,380)\n"
+    )
+    planner = _DiagonalOnly(lattice.HybridPlanner(refine=0.0))
+    out = _run(sc, planner)
+    assert out.status == "solved", out.messages
+    assert verify(sc, out.trajectory, goals=True) == []
+    assert planner.diagonal == 3  # the first plan and the two replans
+
+
+def _check(generated: Generated) -> None:
+    """Diagonal plans (wherever made) are clean; the default any-angle planner arrives
+    wherever the 4-connected one does and its sum is never above it."""
+    sc = dataclasses.replace(generated.scenario, motion_setting="any-angle")
+    grid = _run(dataclasses.replace(sc, motion_setting="grid"), get_planner("hybrid", refine=0.0))
+    only = _DiagonalOnly(lattice.HybridPlanner(refine=0.0))
+    diagonal = _run(sc, only)
+    event(f"diagonal plans: {min(only.diagonal, 2)}")
+    assert verify(sc, diagonal.trajectory) == [], diagonal.messages
+    full = _run(sc, get_planner("hybrid", refine=0.0))
+    assert verify(sc, full.trajectory) == [], full.messages
+    if grid.status == "solved":
+        assert full.status == "solved", full.messages
+        if not sc.events:
+            assert _sum(sc, full) <= _sum(sc, grid) + 1e-6
+
+
+@pytest.mark.slow
+@settings(max_examples=30)
+@given(solvable_scenarios(max_robots=10, speeds=False, off_lattice=False))
+def test_generated_diagonal_plans_are_clean_and_arrive_wherever_the_grid_plan_does(
+    generated: Generated,
+) -> None:
+    _check(generated)
+
+
+@pytest.mark.slow
+@settings(max_examples=15)
+@given(solvable_scenarios(max_robots=10))
+def test_generated_plans_off_the_lattice_or_of_two_speeds_are_clean(
+    generated: Generated,
+) -> None:
+    _check(generated)
+
+
+@pytest.mark.slow
+@settings(max_examples=15)
+@given(solvable_scenarios(max_robots=8, speeds=False, off_lattice=False, events="add"))
+def test_generated_diagonal_plans_with_added_robots_are_clean(generated: Generated) -> None:
+    _check(generated)
+
+
+@pytest.mark.slow
+@settings(max_examples=15)
+@given(solvable_scenarios(max_robots=8, speeds=False, off_lattice=False, events="remove"))
+def test_generated_diagonal_plans_with_removals_are_clean(generated: Generated) -> None:
+    _check(generated)
