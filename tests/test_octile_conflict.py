@@ -20,7 +20,9 @@ from robomove.mapf.octile_conflict import footprint, plan_collisions, steps_over
 from robomove.mapf.octile_prioritized import solve_octile_prioritized
 
 RATIOS = (Fraction(1), Fraction(3, 4), Fraction(1, 2), Fraction(1, 3))
-OFFSETS = [o for o in itertools.product(range(-3, 4), repeat=2) if o != (0, 0)]
+OFFSETS: list[tuple[int, int]] = [
+    (x, y) for x in range(-3, 4) for y in range(-3, 4) if (x, y) != (0, 0)
+]
 
 
 def _four_connected_conflict(o: tuple[int, int], da: int, db: int, ratio: Fraction) -> bool:
