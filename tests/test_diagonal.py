@@ -96,13 +96,16 @@ def test_grid_motion_gets_the_inner_plan_unchanged() -> None:
         assert np.array_equal(out.tracks[name][0], t) and np.array_equal(out.tracks[name][1], xy)
 
 
-def test_robots_of_different_speeds_are_left_to_the_grid_planner() -> None:
-    sc = parse(OPEN + "robot b (380,0) -> (200,180) speed 40\n")
-    out = DiagonalFirst(lattice.PrioritizedPlanner()).plan(
-        _problem(sc), deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
-    )
-    assert out.stats["path"] == "prioritized"
-    assert out.stats["diagonal"] == "skipped: robots of different speeds"
+def test_robots_of_different_speeds_step_at_the_slowest_pace() -> None:
+    sc = parse(OPEN + "robot b (380,0) -> (300,80) speed 40\n")
+    problem = _problem(sc)
+    out, why = plan_diagonal(problem, deadline=time.monotonic() + 10)
+    assert out is not None, why
+    for name in ("a", "b"):
+        t, xy = out.tracks[name]
+        per_axis = np.max(np.abs(np.diff(xy, axis=0)), axis=1) / np.maximum(np.diff(t), 1e-12)
+        assert float(per_axis.max()) == pytest.approx(20.0)  # the slowest robot's speed
+    assert arrival_sum(problem, out.tracks) == pytest.approx(10.0 + 4.0)
 
 
 def test_a_goal_off_the_lattice_is_left_to_the_grid_planner() -> None:

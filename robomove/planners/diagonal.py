@@ -13,12 +13,13 @@ taken only when it solves and its sum of arrival times is below the wrapped plan
 - otherwise the wrapped planner plans too and the lower sum wins (ties: the wrapped planner).
 
 So the answer is never worse than the wrapped planner's, and complete whenever it is. The
-attempt is skipped (the wrapped planner answers alone) for robots of different speeds (the
-steps are synchronous), goals off the lattice (their last legs are timed for 4-connected
-plans only), starts the lattice cannot join, and unreachable goals (the wrapped planner
-proves those). ``motion grid`` scenarios get the wrapped planner's answer unchanged.
-`stats["diagonal"]` says what happened ("taken", "taken, grid skipped", "worse", or why it
-was skipped or failed).
+steps are synchronous, so robots of different speeds all step at the slowest one's pace (the
+any-angle smoothing that follows lets the faster ones catch up where it is clean). The
+attempt is skipped (the wrapped planner answers alone) for goals off the lattice (their last
+legs are timed for 4-connected plans only), starts the lattice cannot join, and goals that
+cannot be reached (the wrapped planner proves those). ``motion grid`` scenarios get the
+wrapped planner's answer unchanged. `stats["diagonal"]` says what happened ("taken", "taken,
+grid skipped", "worse", or why it was skipped or failed).
 """
 
 from __future__ import annotations
@@ -103,8 +104,8 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
     or None and the reason it was not made (module docstring)."""
     states = problem.robots
     scenario = problem.scenario
-    if len({st.speed for st in states}) > 1:
-        return None, "skipped: robots of different speeds"
+    # the steps are synchronous: robots of different speeds all step at the slowest one's
+    slowest = min(st.speed for st in states)
     lattice = build_lattice(scenario, problem.walls, problem.blocks)
     ratio = ratio_of(lattice.size, lattice.pitch)
     names = [st.robot.name for st in states]
@@ -140,7 +141,7 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
             lattice,
             paths,
             start_time=t1,
-            speeds=[st.speed for st in states],
+            speeds=[slowest] * len(states),
             origins=[st.position for st in states],
             targets=[None] * len(states),
             names=names,
