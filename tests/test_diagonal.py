@@ -15,7 +15,14 @@ from robomove.dsl import parse
 from robomove.model import Scenario
 from robomove.planners import get_planner, lattice
 from robomove.planners.base import Planner, PlanResult, Problem, RobotState
-from robomove.planners.diagonal import DiagonalFirst, arrival_sum, grid_floor, plan_diagonal
+from robomove.planners.diagonal import (
+    DiagonalFirst,
+    arrival_sum,
+    grid_floor,
+    leg_tiles,
+    plan_diagonal,
+)
+from robomove.planners.roadmap import build_lattice
 from robomove.results import compute_results
 from robomove.simulate import RunOutcome, simulate
 from robomove.verify import verify
@@ -108,12 +115,25 @@ def test_robots_of_different_speeds_step_at_the_slowest_pace() -> None:
     assert arrival_sum(problem, out.tracks) == pytest.approx(10.0 + 4.0)
 
 
-def test_a_goal_off_the_lattice_is_left_to_the_grid_planner() -> None:
-    sc = parse("workspace 400 x 400\nrobot a (0,0) -> (205,200)\n")
+def test_a_goal_off_the_lattice_is_reached_by_a_last_leg_and_clean() -> None:
+    sc = parse("workspace 400 x 400\nrobot a (0,0) -> (205,197)\nrobot b (240,200) -> (0,40)\n")
     out = DiagonalFirst(lattice.PrioritizedPlanner()).plan(
         _problem(sc), deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
     )
-    assert out.status == "solved" and out.stats["diagonal"] == "skipped: a goal off the lattice"
+    assert out.status == "solved" and out.stats["path"] == "diagonal"
+    t, xy = out.tracks["a"]
+    assert xy[-1].tolist() == [205.0, 197.0]
+    run = _run(sc, get_planner("hybrid"))
+    assert run.status == "solved" and verify(sc, run.trajectory, goals=True) == []
+
+
+def test_a_goal_leg_holds_the_tiles_it_reaches() -> None:
+    sc = parse("workspace 400 x 400\nrobot a (0,0) -> (205,197)\n")
+    lat = build_lattice(sc, sc.walls, sc.blocks)
+    node = lat.anchor("a", (205.0, 197.0), "goal")
+    held = {lat.position(v) for v in leg_tiles(lat, node, (205.0, 197.0))}
+    # the leg from (200, 200) and the square at the goal reach x in [200, 225], y in [197, 220]
+    assert held == {(200.0, 200.0), (220.0, 200.0), (200.0, 180.0), (220.0, 180.0)}
 
 
 def test_a_worse_diagonal_plan_loses_to_the_grid_plan() -> None:

@@ -4,7 +4,8 @@ space-time A* (robomove.mapf.octile_search) around the footprints of those befor
 
 The order is the robots' own priorities first (higher first), then the shortest trips first
 (robomove.mapf.orders.shortest_first on the 8-connected distances). A robot parks on its goal
-for good once no robot before it passes there any more. When a robot finds no path within its
+for good once no robot before it passes there any more (with the tiles of its last leg, when
+its goal is off the lattice). When a robot finds no path within its
 search budget the attempt ends; the next attempt plans it first among the robots of its own
 priority, so priorities are always honoured. After `attempts` attempts, or at the deadline,
 the answer is "incomplete" or "timeout" with no plan: the caller has a complete fallback.
@@ -46,11 +47,13 @@ def solve_octile_prioritized(
     deadline: float,
     distances: npt.NDArray[np.int32],
     priorities: Sequence[int] | None = None,
+    held: Sequence[tuple[int, ...]] | None = None,
     options: OctileOptions | None = None,
 ) -> MapfResult:
     """Plan the agents on the octile `graph` (robomove.mapf.octile.octile_graph) in priority
     order (module docstring); `ratio` is robot size / pitch and `distances` the 8-connected
-    ``distance_table(graph, goals)``.
+    ``distance_table(graph, goals)``. ``held[i]``, when given, are the tiles agent i holds
+    from its arrival on besides its goal (for a last leg off the lattice).
 
     Status "solved" with every path ((T+1, n) node ids, the last row the goals), else
     "incomplete" (``failed`` names the agent that found no path in the last attempt),
@@ -69,6 +72,9 @@ def solve_octile_prioritized(
     prio = [0] * n if priorities is None else [int(p) for p in priorities]
     order = shortest_first(np.asarray(s_list, dtype=np.int64), distances, prio)
     h_rows = [distances[k].tolist() for k in range(n)]
+    holds: list[tuple[int, ...]] = (
+        [()] * n if held is None else [tuple(int(v) for v in x) for x in held]
+    )
     budget = opts.effort * graph.num_nodes + 2000
     failed = -1
     for _ in range(max(1, opts.attempts)):
@@ -78,12 +84,19 @@ def solve_octile_prioritized(
         try:
             for i in order:
                 path = octile_path(
-                    table, i, s_list[i], g_list[i], h_rows[i], budget=budget, deadline=deadline
+                    table,
+                    i,
+                    s_list[i],
+                    g_list[i],
+                    h_rows[i],
+                    budget=budget,
+                    deadline=deadline,
+                    held=holds[i],
                 )
                 if path is None:
                     failed = i
                     break
-                table.reserve(i, path)
+                table.reserve(i, path, holds[i])
                 paths[i] = path
         except SearchTimeout:
             return MapfResult("timeout", None, message="time limit reached during octile planning")

@@ -13,7 +13,7 @@ from __future__ import annotations
 import heapq
 import time
 
-from robomove.mapf.footprints import FootprintTable
+from robomove.mapf.footprints import NEVER, FootprintTable
 
 __all__ = ["SearchTimeout", "octile_path"]
 
@@ -33,13 +33,14 @@ def octile_path(
     *,
     budget: int,
     deadline: float,
+    held: tuple[int, ...] = (),
 ) -> list[int] | None:
-    """Agent's path (one node per step, ending at its goal for good) around `table`'s
-    reservations, or None when the budget runs out first."""
-    if h[start] < 0:
+    """Agent's path (one node per step, ending at its goal for good, where it then holds the
+    tiles `held` too) around `table`'s reservations, or None when the budget runs out first."""
+    floor = table.floor(agent, goal, held)
+    if h[start] < 0 or floor >= NEVER:
         return None
     nv = table.nv
-    floor = table.floor(agent, goal)
     moves, blocked = table.moves, table.blocked
     seen: set[int] = {start}
     parent: dict[int, int] = {}

@@ -12,14 +12,14 @@ taken only when it solves and its sum of arrival times is below the wrapped plan
   is not run at all;
 - otherwise the wrapped planner plans too and the lower sum wins (ties: the wrapped planner).
 
-So the answer is never worse than the wrapped planner's, and complete whenever it is. The
-steps are synchronous, so robots of different speeds all step at the slowest one's pace (the
-any-angle smoothing that follows lets the faster ones catch up where it is clean). The
-attempt is skipped (the wrapped planner answers alone) for goals off the lattice (their last
-legs are timed for 4-connected plans only), starts the lattice cannot join, and goals that
-cannot be reached (the wrapped planner proves those). ``motion grid`` scenarios get the
-wrapped planner's answer unchanged. `stats["diagonal"]` says what happened ("taken", "taken,
-grid skipped", "worse", or why it was skipped or failed).
+So the answer is never worse than the wrapped planner's, and complete whenever it is. The steps
+are synchronous, so robots of different speeds all step at the slowest one's pace (the any-angle
+smoothing that follows lets the faster ones catch up where it is clean). A robot whose goal is
+off the lattice holds the tiles its last leg reaches from its arrival on (`leg_tiles`). The
+attempt is skipped (the wrapped planner answers alone) for starts or goals the lattice cannot
+join and goals that cannot be reached (the wrapped planner proves those). ``motion grid``
+scenarios get the wrapped planner's answer unchanged. `stats["diagonal"]` says what happened
+("taken", "taken, grid skipped", "worse", or why it was skipped or failed).
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from robomove.mapf.graph import GridGraph
 from robomove.mapf.octile import octile_graph
 from robomove.mapf.octile_conflict import ratio_of
 from robomove.mapf.octile_prioritized import solve_octile_prioritized
+from robomove.model import Point
 from robomove.planners.base import Planner, PlanResult, Problem
 from robomove.planners.execute import execute_plan
 from robomove.planners.roadmap import Lattice, build_lattice
@@ -43,7 +44,7 @@ from robomove.planners.roadmap import Lattice, build_lattice
 FloatArray = npt.NDArray[np.float64]
 Tracks = dict[str, tuple[FloatArray, FloatArray]]
 
-__all__ = ["DiagonalFirst", "arrival_sum", "plan_diagonal"]
+__all__ = ["DiagonalFirst", "arrival_sum", "grid_floor", "leg_tiles", "plan_diagonal"]
 
 # the part of the time left (shared with the replans of events still to come) that the
 # diagonal attempt may use, and its most seconds: a base plus a share per robot, capped
@@ -113,9 +114,14 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
         starts = [lattice.anchor(st.robot.name, st.position, "position") for st in states]
     except PlanningError:
         return None, "skipped: a start off the lattice"
-    goals = [lattice.node_at(st.robot.goal) for st in states]
-    if min(goals) < 0:
-        return None, "skipped: a goal off the lattice"
+    try:
+        goals = [lattice.anchor(st.robot.name, st.robot.goal, "goal") for st in states]
+    except PlanningError:
+        return None, "skipped: a goal the lattice cannot join"
+    targets = [None if lattice.node_at(st.robot.goal) >= 0 else st.robot.goal for st in states]
+    held = [
+        () if p is None else leg_tiles(lattice, v, p) for v, p in zip(goals, targets, strict=True)
+    ]
     if len(set(starts)) < len(starts) or len(set(goals)) < len(goals):
         return None, "skipped: two robots on one lattice position"
     graph = _octile(lattice)
@@ -131,6 +137,7 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
         deadline=deadline,
         distances=dist,
         priorities=[st.robot.priority for st in states],
+        held=held,
     )
     if res.status != "solved" or res.paths is None:
         return None, f"failed: {res.status}"
@@ -143,11 +150,13 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
             start_time=t1,
             speeds=[slowest] * len(states),
             origins=[st.position for st in states],
-            targets=[None] * len(states),
+            targets=targets,
             names=names,
         )
     except PlanningError:
         return None, "failed: a start leg"
+    if run.stuck:
+        return None, "failed: a last leg off the lattice"
     tracks: Tracks = {}
     for st, (times, xy) in zip(states, run.tracks, strict=True):
         if st.ready < times[0]:
@@ -166,6 +175,26 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
         "lower_bound": int(dist[np.arange(n), np.asarray(starts)].sum()),
     }
     return PlanResult("solved", tracks, stats=stats), ""
+
+
+def leg_tiles(lattice: Lattice, node: int, goal: Point) -> tuple[int, ...]:
+    """The nodes whose tiles (the pitch-square whose top-left corner is the node) the square
+    swept from `node` to the off-lattice `goal` reaches: what the robot holds from its arrival
+    on, so that nobody's step (robomove.mapf.octile_conflict.footprint) can meet the leg or the
+    robot standing at its goal."""
+    p, s = lattice.pitch, lattice.size
+    x0, y0 = lattice.position(node)
+    lo_x, hi_x = min(x0, goal[0]), max(x0, goal[0]) + s
+    lo_y, hi_y = min(y0, goal[1]), max(y0, goal[1]) + s
+    kx, ky = lattice.nearest_cell((x0, y0))
+    out: list[int] = []
+    for dx in range(-1, 2):
+        for dy in range(-1, 2):
+            tx, ty = (kx + dx) * p, (ky + dy) * p
+            v = lattice.node_of_cell(kx + dx, ky + dy)
+            if v >= 0 and tx < hi_x and tx + p > lo_x and ty < hi_y and ty + p > lo_y:
+                out.append(v)
+    return tuple(out)
 
 
 def _octile(lattice: Lattice) -> GridGraph:
