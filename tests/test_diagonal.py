@@ -121,7 +121,7 @@ def test_a_goal_off_the_lattice_is_reached_by_a_last_leg_and_clean() -> None:
         _problem(sc), deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
     )
     assert out.status == "solved" and out.stats["path"] == "diagonal"
-    t, xy = out.tracks["a"]
+    xy = out.tracks["a"][1]
     assert xy[-1].tolist() == [205.0, 197.0]
     run = _run(sc, get_planner("hybrid"))
     assert run.status == "solved" and verify(sc, run.trajectory, goals=True) == []
