@@ -16,15 +16,27 @@ from shipped_data import MOVINGAI
 from strategies_mapf import Generated, solvable_scenarios
 
 from robomove import validate
+from robomove.anyangle.planner import AnyAnglePlanner
 from robomove.errors import PlanningError
 from robomove.model import Block, Robot, Scenario, Wall
-from robomove.planners import get_planner
-from robomove.planners.base import Problem, RobotState
+from robomove.planners import lattice
+from robomove.planners.base import Planner, Problem, RobotState
 from robomove.resources import bundled_scenarios
 from robomove.simulate import simulate
 from robomove.verify import verify
 
 FAST = settings(max_examples=50)
+
+
+def lattice_planner(name: str, *, refine: float | None = None) -> Planner:
+    """A lattice planner in the any-angle wrapper, without the diagonal first attempt that
+    robomove.planners.get_planner puts in between (tests/test_diagonal.py covers that)."""
+    cls = {
+        "prioritized": lattice.PrioritizedPlanner,
+        "lacam": lattice.LacamPlanner,
+        "hybrid": lattice.HybridPlanner,
+    }[name]
+    return AnyAnglePlanner(cls(refine=refine))
 
 
 def _run(
@@ -33,7 +45,11 @@ def _run(
     assert validate.check(scenario) == [], validate.check(scenario)
     # a generous horizon: the property is about arriving, not about the default time bound
     out = simulate(
-        scenario, get_planner(planner), horizon=1e5, time_limit=20.0, rng=np.random.default_rng(0)
+        scenario,
+        lattice_planner(planner),
+        horizon=1e5,
+        time_limit=20.0,
+        rng=np.random.default_rng(0),
     )
     violations = [f"{v.kind} {v.subjects} at {v.time:g}" for v in verify(scenario, out.trajectory)]
     return out.status, out.not_arrived, violations, dict(out.stats)
@@ -105,7 +121,7 @@ def test_two_robots_cannot_pass_in_a_one_wide_dead_end(planner: str) -> None:
         robots=(Robot("a", (0, 0), (80, 0)), Robot("b", (80, 0), (0, 0))),
     )
     t0 = time.monotonic()
-    res = get_planner(planner).plan(
+    res = lattice_planner(planner).plan(
         _problem(sc), deadline=time.monotonic() + 30, rng=np.random.default_rng(0)
     )
     assert time.monotonic() - t0 < 10  # reported, not hung (the bound is generous on purpose)
@@ -130,7 +146,7 @@ def _sealed_room() -> Scenario:
 @pytest.mark.parametrize("planner", ["hybrid", "lacam", "prioritized"])
 def test_goal_in_a_sealed_room_is_infeasible_and_named(planner: str) -> None:
     sc = _sealed_room()
-    res = get_planner(planner).plan(
+    res = lattice_planner(planner).plan(
         _problem(sc), deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
     )
     assert res.status == "infeasible"
@@ -147,7 +163,7 @@ def test_blocked_leg_names_the_robot_and_hints() -> None:
         walls=(Wall("w", ((30, 0), (30, 100))),),
         robots=(Robot("lost", (32, 40), (100, 100)),),  # rounds to (40, 40): fine
     )
-    res = get_planner("hybrid").plan(
+    res = lattice_planner("hybrid").plan(
         _problem(sc), deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
     )
     assert res.status == "solved"
@@ -159,7 +175,7 @@ def test_blocked_leg_names_the_robot_and_hints() -> None:
     )
     assert validate.check(bad) == []
     with pytest.raises(PlanningError, match=r"robot lost: .* from its start \(49, 9\).*`grid`"):
-        get_planner("hybrid").plan(
+        lattice_planner("hybrid").plan(
             _problem(bad), deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
         )
     out_of_reach = Scenario(
@@ -168,7 +184,7 @@ def test_blocked_leg_names_the_robot_and_hints() -> None:
         robots=(Robot("lost", (100, 100), (49, 9)),),
     )
     with pytest.raises(PlanningError, match=r"robot lost: .* from its goal \(49, 9\)"):
-        get_planner("lacam").plan(
+        lattice_planner("lacam").plan(
             _problem(out_of_reach), deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
         )
 
@@ -184,7 +200,7 @@ def test_tracks_start_at_ready_and_stats_are_reported() -> None:
         RobotState(sc.robots[1], (180.0, 0.0), 2.0, 35.0),
     )
     pb = Problem(sc, 1.0, states, sc.walls, sc.blocks, 1e6)
-    res = get_planner("hybrid").plan(
+    res = lattice_planner("hybrid").plan(
         pb, deadline=time.monotonic() + 5, rng=np.random.default_rng(0)
     )
     assert res.status == "solved"
@@ -204,7 +220,7 @@ def test_every_bundled_scenario_is_checker_clean(planner: str) -> None:
 
     for path in bundled_scenarios():
         sc = load(path)
-        out = simulate(sc, get_planner(planner), time_limit=20.0, rng=np.random.default_rng(0))
+        out = simulate(sc, lattice_planner(planner), time_limit=20.0, rng=np.random.default_rng(0))
         assert verify(sc, out.trajectory) == [], path
 
 
@@ -222,7 +238,7 @@ def test_an_unreachable_goal_stays_reported_when_the_search_runs_out(
     monkeypatch.setattr(lattice, "_lacam", out_of_time)
     monkeypatch.setattr(lattice, "solve_prioritized", out_of_time)  # hybrid falls back at once
     sc = _sealed_room()
-    res = get_planner(planner).plan(
+    res = lattice_planner(planner).plan(
         _problem(sc), deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
     )
     assert res.status == "infeasible"
@@ -243,7 +259,7 @@ def test_a_block_raised_over_a_goal_makes_that_robot_infeasible_not_the_run_an_e
         "robot b (0,40) -> (180,40)\n"
         "at 2 add block k (160,160) 40 x 40\n"
     )
-    out = simulate(sc, get_planner(planner), time_limit=20, rng=np.random.default_rng(0))
+    out = simulate(sc, lattice_planner(planner), time_limit=20, rng=np.random.default_rng(0))
     assert out.status == "infeasible"
     assert "a" in out.not_arrived and "b" not in out.not_arrived
     assert verify(sc, out.trajectory) == []
@@ -277,7 +293,7 @@ def test_only_hybrid_refines_by_default() -> None:
         robots=(Robot("a", (0, 0), (180, 80)), Robot("b", (180, 0), (0, 80))),
     )
     for name in ("prioritized", "lacam"):
-        out = simulate(sc, get_planner(name), time_limit=5.0, rng=np.random.default_rng(0))
+        out = simulate(sc, lattice_planner(name), time_limit=5.0, rng=np.random.default_rng(0))
         assert out.status == "solved" and "refine_seconds" not in out.stats
         assert out.stats["sum_of_costs"] == out.stats["first_sum_of_costs"]
 
@@ -289,7 +305,7 @@ def test_hybrid_goes_to_lacam_at_once_when_goals_in_a_corridor_block_the_others(
     sc = Scenario(workspace=((0, 0), (280, 0), (280, 20), (0, 20)), robots=robots)
     states = tuple(RobotState(r, r.start, 0.0, 20.0) for r in robots)
     pb = Problem(sc, 0.0, states, sc.walls, sc.blocks, 1e6)
-    res = get_planner("hybrid", refine=0.0).plan(
+    res = lattice_planner("hybrid", refine=0.0).plan(
         pb, deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
     )
     assert res.status == "solved"

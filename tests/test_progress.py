@@ -54,15 +54,24 @@ robot b4 (280,160) -> (0,20)
 """
 
 
-def test_a_run_tells_the_phases_in_order() -> None:
+@pytest.mark.parametrize(
+    ("motion", "expected"),
+    [
+        ("grid", ["roadmap", "planning", "refining", "checking"]),
+        # the diagonal plan is below any 4-connected one: no 4-connected plan to refine
+        ("any-angle", ["roadmap", "planning", "smoothing", "checking"]),
+    ],
+)
+def test_a_run_tells_the_phases_in_order(motion: str, expected: list[str]) -> None:
     """roadmap, planning, refining (with the best sum of costs, never rising), smoothing,
     checking: each phase after the ones before it, and checking last."""
     events: list[ProgressEvent] = []
-    run = execute(parse(CROSSING), planner="hybrid", progress=events.append)
+    sc = parse(CROSSING + f"motion {motion}\n")
+    run = execute(sc, planner="hybrid", progress=events.append)
     assert run.results.status == "solved"
     phases = [e.phase for e in events]
     firsts = [p for k, p in enumerate(phases) if p not in phases[:k]]
-    assert firsts == ["roadmap", "planning", "refining", "smoothing", "checking"]
+    assert firsts == expected
     assert [PHASES.index(p) for p in phases] == sorted(PHASES.index(p) for p in phases)
     best = [e.best for e in events if e.phase == "refining"]
     assert all(b is not None for b in best)
