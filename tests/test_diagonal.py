@@ -103,16 +103,22 @@ def test_grid_motion_gets_the_inner_plan_unchanged() -> None:
         assert np.array_equal(out.tracks[name][0], t) and np.array_equal(out.tracks[name][1], xy)
 
 
-def test_robots_of_different_speeds_step_at_the_slowest_pace() -> None:
-    sc = parse(OPEN + "robot b (380,0) -> (300,80) speed 40\n")
+def test_robots_of_different_speeds_each_step_at_their_own_pace() -> None:
+    sc = parse(
+        OPEN + "robot b (380,0) -> (300,80) speed 40\nrobot c (0,380) -> (60,320) speed 25\n"
+    )
     problem = _problem(sc)
     out, why = plan_diagonal(problem, deadline=time.monotonic() + 10)
     assert out is not None, why
-    for name in ("a", "b"):
+    # one tick is 20 px at 40 px/s: a takes 2 ticks per step, b one, c (25 px/s) 2
+    expected = {"a": 20.0, "b": 40.0, "c": 20.0}
+    for name, speed in expected.items():
         t, xy = out.tracks[name]
         per_axis = np.max(np.abs(np.diff(xy, axis=0)), axis=1) / np.maximum(np.diff(t), 1e-12)
-        assert float(per_axis.max()) == pytest.approx(20.0)  # the slowest robot's speed
-    assert arrival_sum(problem, out.tracks) == pytest.approx(10.0 + 4.0)
+        assert float(per_axis.max()) == pytest.approx(speed)
+    assert arrival_sum(problem, out.tracks) == pytest.approx(10.0 + 2.0 + 3.0)
+    run = _run(sc, get_planner("hybrid"))
+    assert run.status == "solved" and verify(sc, run.trajectory, goals=True) == []
 
 
 def test_a_goal_off_the_lattice_is_reached_by_a_last_leg_and_clean() -> None:
@@ -207,3 +213,58 @@ def test_generated_diagonal_plans_with_added_robots_are_clean(generated: Generat
 @given(solvable_scenarios(max_robots=8, speeds=False, off_lattice=False, events="remove"))
 def test_generated_diagonal_plans_with_removals_are_clean(generated: Generated) -> None:
     _check(generated)
+
+
+# a robot (r10) reaches its goal node early, waits there, and would take its leg off the
+# lattice before it holds the tiles the leg reaches, into a slow robot passing below (r1)
+EARLY_LEG = """\
+workspace (0,0) (160,0) (160,120) (0,120)
+robot_size 20
+block b0 (40,100) 20 x 20
+robot r0 (85,97) -> (80,100) priority 2 speed 45
+robot r1 (40,60) -> (40,80) priority 2 speed 10
+robot r2 (120,60) -> (114,64) speed 20
+robot r3 (60,80) -> (60,80) speed 20
+robot r4 (127,1) -> (100,0) speed 45
+robot r5 (120,100) -> (120,100) priority 1 speed 20
+robot r6 (67,56) -> (60,40) priority 1 speed 10
+robot r7 (140,100) -> (100,100) priority 2 speed 10
+robot r8 (80,20) -> (60,20) speed 45
+robot r9 (60,100) -> (60,100) priority 1 speed 20
+robot r10 (13,74) -> (21,54) priority 1 speed 20
+robot r11 (100,0) -> (80,0) priority 2 speed 10
+"""
+
+# a robot standing at an off-lattice goal (r6 at (46,105)) is not where its tile's position is:
+# a diagonal past that tile that would only touch a robot on the position meets it (r2)
+OFF_GOAL = """\
+workspace (40,0) (120,0) (120,160) (0,160) (0,80) (40,80)
+robot_size 10
+grid 20
+wall w0 (20,0) -> (20,20)
+wall w1 (80,80) -> (80,100)
+wall w2 (40,140) -> (40,160)
+block b0 (40,0) 20 x 20
+block b1 (100,60) 20 x 20
+block b2 (80,140) 20 x 20
+robot r0 (100,120) -> (80,80) priority 2 speed 10
+robot r1 (40,140) -> (60,80) speed 45
+robot r2 (80,100) -> (80,40) priority 1 speed 30
+robot r3 (60,100) -> (80,20) speed 10
+robot r4 (108,86) -> (80,100) speed 30
+robot r5 (0,120) -> (0,80) speed 10
+robot r6 (22,82) -> (46,105) priority 2 speed 20
+robot r7 (40,80) -> (40,140) priority 2 speed 30
+robot r8 (40,20) -> (42,47) speed 20
+robot r9 (80,80) -> (49,85) speed 20
+robot r10 (100,20) -> (60,20) speed 45
+"""
+
+
+@pytest.mark.parametrize("text", [EARLY_LEG, OFF_GOAL], ids=["early-leg", "off-goal"])
+def test_last_legs_off_the_lattice_stay_clear_of_passing_robots(text: str) -> None:
+    sc = parse(text)
+    only = _DiagonalOnly(lattice.HybridPlanner(refine=0.0))
+    out = _run(sc, only)
+    assert only.diagonal == 1 and out.status == "solved"
+    assert verify(sc, out.trajectory, goals=True) == []

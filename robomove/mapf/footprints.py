@@ -60,7 +60,8 @@ class FootprintTable:
             out.append((WAIT, v, (v,)))
             self.moves.append(out)
         self.rule = conflict_table(ratio)
-        self.steps: dict[int, list[tuple[int, int, int]]] = {}  # t * nv + tile -> (agent, u, d)
+        # t * nv + tile -> (agent, u, d, first tick, ticks) of each reserved step there
+        self.steps: dict[int, list[tuple[int, int, int, int, int]]] = {}
         # tile -> (agent, from step, whether the agent stands on that tile: the exact rule;
         # else it holds the tile for a last leg off the lattice, and every step there conflicts)
         self.parked: dict[int, tuple[int, int, bool]] = {}
@@ -69,22 +70,36 @@ class FootprintTable:
             s: (k, guard) for k, s in enumerate(starts)
         }
 
-    def blocked(self, i: int, u: int, d: int, tiles: tuple[int, ...], t: int) -> bool:
-        """Whether agent i's step from u in direction d at step t collides with a reservation."""
+    def blocked(self, i: int, u: int, d: int, tiles: tuple[int, ...], t: int, k: int = 1) -> bool:
+        """Whether agent i's step from u in direction d over ticks t .. t + k - 1 collides with
+        a reservation.
+
+        Two steps over the same ticks move linearly over one interval: the exact rule. A wait
+        against a step of other timing: the exact rule of the whole step (the robot that
+        stands still is clear of the whole sweep, so of every part of it). Two moves of
+        different timing: a conflict whenever their footprints share a tile (conservative).
+        """
         rule, col, row, nv = self.rule, self.col, self.row, self.nv
         cu, ru = col[u], row[u]
         steps, parked, guards = self.steps, self.parked, self.guard_until
         base = d * 9
+        moving = d != WAIT
+        end = t + k - 1
         for tile in tiles:
-            entries = steps.get(t * nv + tile)
-            if entries:
-                for j, uj, dj in entries:
-                    o = ((col[uj] - cu + REACH) * _SPAN + row[uj] - ru + REACH) * 81
-                    if j != i and rule[o + base + dj]:
-                        return True
+            for tau in range(t, t + k):
+                entries = steps.get(tau * nv + tile)
+                if entries:
+                    for j, uj, dj, sj, kj in entries:
+                        if j == i:
+                            continue
+                        if moving and dj != WAIT and (sj != t or kj != k):
+                            return True
+                        o = ((col[uj] - cu + REACH) * _SPAN + row[uj] - ru + REACH) * 81
+                        if rule[o + base + dj]:
+                            return True
             o = ((col[tile] - cu + REACH) * _SPAN + row[tile] - ru + REACH) * 81 + base + WAIT
             pk = parked.get(tile)
-            if pk is not None and t >= pk[1] and pk[0] != i and (rule[o] or not pk[2]):
+            if pk is not None and end >= pk[1] and pk[0] != i and (rule[o] or not pk[2]):
                 return True
             gd = guards.get(tile)
             if gd is not None and t < gd[1] and gd[0] != i and rule[o]:
@@ -105,24 +120,36 @@ class FootprintTable:
             out = max(out, self.last[tile] + 1, guard)
         return out
 
-    def reserve(self, i: int, path: list[int], held: tuple[int, ...] = ()) -> None:
-        """Enter agent i's path (one node per step, ending on its goal for good) and the tiles
+    def reserve(self, i: int, path: list[int], held: tuple[int, ...] = (), k: int = 1) -> None:
+        """Enter agent i's path (its node at every tick, ending on its goal for good; a move
+        takes `k` ticks and shows as the start node until the tick it arrives) and the tiles
         `held` for its last leg from its arrival on; its start guard ends."""
-        steps, last, nv = self.steps, self.last, self.nv
-        for t in range(len(path) - 1):
-            u, w = path[t], path[t + 1]
-            d, tiles = self.move(i, u, w)
-            for tile in tiles:
-                steps.setdefault(t * nv + tile, []).append((i, u, d))
-                if t > last[tile]:
-                    last[tile] = t
-        self.parked[path[-1]] = (i, len(path) - 1, True)
+        moving = [False] * len(path)
+        for c in range(1, len(path)):
+            if path[c] != path[c - 1]:  # a move that arrives at tick c, begun k ticks before
+                d, tiles = self.move(i, path[c - 1], path[c])
+                self._enter(i, path[c - 1], d, tiles, c - k, k)
+                moving[c - k : c] = [True] * k
+        for tau in range(len(path) - 1):
+            if not moving[tau]:
+                self._enter(i, path[tau], WAIT, (path[tau],), tau, 1)
+        # off the lattice (`held`) the robot does not stand on its tile's position: no exact
+        # rule there, its goal tile is held like the others
+        self.parked[path[-1]] = (i, len(path) - 1, not held)
         for tile in held:
-            if tile != path[-1]:
-                self.parked[tile] = (i, len(path) - 1, False)
+            self.parked[tile] = (i, len(path) - 1, False)
         gd = self.guard_until.get(path[0])
         if gd is not None and gd[0] == i:
             del self.guard_until[path[0]]
+
+    def _enter(self, i: int, u: int, d: int, tiles: tuple[int, ...], t: int, k: int) -> None:
+        """Enter agent i's step from u in direction d over ticks t .. t + k - 1."""
+        steps, last, nv = self.steps, self.last, self.nv
+        for tau in range(t, t + k):
+            for tile in tiles:
+                steps.setdefault(tau * nv + tile, []).append((i, u, d, t, k))
+                if tau > last[tile]:
+                    last[tile] = tau
 
     def move(self, i: int, u: int, w: int) -> tuple[int, tuple[int, ...]]:
         """The direction and footprint of agent i's move u -> w (ValueError: no move)."""

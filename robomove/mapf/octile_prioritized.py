@@ -48,12 +48,15 @@ def solve_octile_prioritized(
     distances: npt.NDArray[np.int32],
     priorities: Sequence[int] | None = None,
     held: Sequence[tuple[int, ...]] | None = None,
+    ticks: Sequence[int] | None = None,
     options: OctileOptions | None = None,
 ) -> MapfResult:
     """Plan the agents on the octile `graph` (robomove.mapf.octile.octile_graph) in priority
     order (module docstring); `ratio` is robot size / pitch and `distances` the 8-connected
     ``distance_table(graph, goals)``. ``held[i]``, when given, are the tiles agent i holds
-    from its arrival on besides its goal (for a last leg off the lattice).
+    from its arrival on besides its goal (for a last leg off the lattice). ``ticks[i]``, when
+    given, is how many ticks a move of agent i takes (a wait takes one): the plan's rows are
+    then ticks, and a move shows as its start node until the tick it arrives.
 
     Status "solved" with every path ((T+1, n) node ids, the last row the goals), else
     "incomplete" (``failed`` names the agent that found no path in the last attempt),
@@ -71,14 +74,15 @@ def solve_octile_prioritized(
         return MapfResult("infeasible", None, failed=bad, message="goal unreachable")
     prio = [0] * n if priorities is None else [int(p) for p in priorities]
     order = shortest_first(np.asarray(s_list, dtype=np.int64), distances, prio)
-    h_rows = [distances[k].tolist() for k in range(n)]
+    span = [1] * n if ticks is None else [max(1, int(k)) for k in ticks]
+    h_rows = [(distances[k] * span[k]).tolist() for k in range(n)]
     holds: list[tuple[int, ...]] = (
         [()] * n if held is None else [tuple(int(v) for v in x) for x in held]
     )
     budget = opts.effort * graph.num_nodes + 2000
     failed = -1
     for _ in range(max(1, opts.attempts)):
-        table = FootprintTable(graph, ratio, s_list, opts.guard)
+        table = FootprintTable(graph, ratio, s_list, opts.guard * max(span))
         paths: dict[int, list[int]] = {}
         failed = -1
         try:
@@ -92,11 +96,12 @@ def solve_octile_prioritized(
                     budget=budget,
                     deadline=deadline,
                     held=holds[i],
+                    ticks=span[i],
                 )
                 if path is None:
                     failed = i
                     break
-                table.reserve(i, path, holds[i])
+                table.reserve(i, path, holds[i], span[i])
                 paths[i] = path
         except SearchTimeout:
             return MapfResult("timeout", None, message="time limit reached during octile planning")

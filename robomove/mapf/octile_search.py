@@ -1,16 +1,18 @@
 """Space-time A* for one robot on the 8-connected lattice around a `FootprintTable`.
 
-A state is (node, step); every move, the wait included, takes one step, so a state's cost is
-its step and the first path found to a state is as short as any (states are closed when
-generated). The heuristic is the robot's 8-connected distance to its goal; the key is
-max(step + h, floor) with ties by h, where floor is the earliest step from which the robot may
-stay at its goal for good (`FootprintTable.floor`), a bound on any arrival. The search ends at
-the goal at a step at or after the floor; `budget` caps the expansions (then None).
+A state is (node, tick); a move takes the robot's `ticks` (one, when all robots share one
+speed), a wait one tick, so a state's cost is its tick and the first path found to a state is as
+short as any (states are closed when generated). The heuristic is the robot's 8-connected
+distance to its goal; the key is max(tick + h, floor) with ties by h, where floor is the
+earliest tick from which the robot may stay at its goal for good (`FootprintTable.floor`), a
+bound on any arrival. The search ends at the goal at a tick at or after the floor; `budget` caps
+the expansions (then None).
 """
 
 from __future__ import annotations
 
 import heapq
+import itertools
 import time
 
 from robomove.mapf.footprints import NEVER, FootprintTable
@@ -34,9 +36,14 @@ def octile_path(
     budget: int,
     deadline: float,
     held: tuple[int, ...] = (),
+    ticks: int = 1,
 ) -> list[int] | None:
-    """Agent's path (one node per step, ending at its goal for good, where it then holds the
-    tiles `held` too) around `table`'s reservations, or None when the budget runs out first."""
+    """Agent's path (its node at every tick, ending at its goal for good, where it then holds
+    the tiles `held` too) around `table`'s reservations, or None when the budget runs out
+    first. Each move takes `ticks` ticks (a wait one) and shows as its start node until the
+    tick it arrives; `h` is then in ticks too. With `held` tiles the robot never waits on its
+    goal before it holds them: it arrives there for good by a move (or starts there), so the
+    last leg, taken once it is on its goal, starts no earlier than the hold."""
     floor = table.floor(agent, goal, held)
     if h[start] < 0 or floor >= NEVER:
         return None
@@ -56,12 +63,15 @@ def octile_path(
             return None
         if expansions % _CHECK_EVERY == 0 and time.monotonic() > deadline:
             raise SearchTimeout
-        nt = t + 1
         here = t * nv + v
         for d, w, tiles in moves[v]:
+            if w == v == goal and held:
+                continue  # a robot with a last leg does not wait on its goal before holding
             hw = h[w]
+            span = 1 if w == v else ticks
+            nt = t + span
             key = nt * nv + w
-            if hw < 0 or key in seen or blocked(agent, v, d, tiles, t):
+            if hw < 0 or key in seen or blocked(agent, v, d, tiles, t, span):
                 continue
             seen.add(key)
             parent[key] = here
@@ -71,10 +81,14 @@ def octile_path(
 
 
 def _unfold(parent: dict[int, int], key: int, nv: int) -> list[int]:
-    """The nodes, step by step, of the path that ends in state `key`."""
-    out = [key % nv]
-    while key in parent:
-        key = parent[key]
-        out.append(key % nv)
-    out.reverse()
+    """The nodes, tick by tick, of the path that ends in state `key` (a move shows as its
+    start node until the tick it arrives)."""
+    chain = [key]
+    while chain[-1] in parent:
+        chain.append(parent[chain[-1]])
+    chain.reverse()
+    out: list[int] = []
+    for a, b in itertools.pairwise(chain):
+        out.extend([a % nv] * (b // nv - a // nv))
+    out.append(chain[-1] % nv)
     return out

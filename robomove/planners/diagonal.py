@@ -12,9 +12,9 @@ taken only when it solves and its sum of arrival times is below the wrapped plan
   is not run at all;
 - otherwise the wrapped planner plans too and the lower sum wins (ties: the wrapped planner).
 
-So the answer is never worse than the wrapped planner's, and complete whenever it is. The steps
-are synchronous, so robots of different speeds all step at the slowest one's pace (the any-angle
-smoothing that follows lets the faster ones catch up where it is clean). A robot whose goal is
+So the answer is never worse than the wrapped planner's, and complete whenever it is. Robots of
+different speeds share one clock of ticks, each move taking a whole number of ticks
+(`tick_counts`). A robot whose goal is
 off the lattice holds the tiles its last leg reaches from its arrival on (`leg_tiles`). The
 attempt is skipped (the wrapped planner answers alone) for starts or goals the lattice cannot
 join and goals that cannot be reached (the wrapped planner proves those). ``motion grid``
@@ -37,9 +37,10 @@ from robomove.mapf.octile import octile_graph
 from robomove.mapf.octile_conflict import ratio_of
 from robomove.mapf.octile_prioritized import solve_octile_prioritized
 from robomove.model import Point
-from robomove.planners.base import Planner, PlanResult, Problem
-from robomove.planners.execute import execute_plan
+from robomove.planners.base import Planner, PlanResult, Problem, RobotState
+from robomove.planners.execute import Execution, compress, execute_plan
 from robomove.planners.roadmap import Lattice, build_lattice
+from robomove.progress import ProgressEvent, tell
 
 FloatArray = npt.NDArray[np.float64]
 Tracks = dict[str, tuple[FloatArray, FloatArray]]
@@ -50,6 +51,9 @@ __all__ = ["DiagonalFirst", "arrival_sum", "grid_floor", "leg_tiles", "plan_diag
 # diagonal attempt may use, and its most seconds: a base plus a share per robot, capped
 _SHARE = 0.2
 _BASE, _PER_ROBOT, _CAP = 0.25, 0.02, 6.0
+# robots of different speeds share a clock whose tick is one pitch at the fastest speed, at
+# most this many times the slowest (`tick_counts`)
+_SPREAD = 4
 
 
 class DiagonalFirst:
@@ -105,8 +109,8 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
     or None and the reason it was not made (module docstring)."""
     states = problem.robots
     scenario = problem.scenario
-    # the steps are synchronous: robots of different speeds all step at the slowest one's
-    slowest = min(st.speed for st in states)
+    ticks = tick_counts([st.speed for st in states])
+    tell(problem.progress, ProgressEvent("roadmap", problem.time, deadline=deadline))
     lattice = build_lattice(scenario, problem.walls, problem.blocks)
     ratio = ratio_of(lattice.size, lattice.pitch)
     names = [st.robot.name for st in states]
@@ -125,6 +129,7 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
     if len(set(starts)) < len(starts) or len(set(goals)) < len(goals):
         return None, "skipped: two robots on one lattice position"
     graph = _octile(lattice)
+    tell(problem.progress, ProgressEvent("planning", problem.time, deadline=deadline))
     try:
         dist = distance_table(graph, np.asarray(goals, dtype=np.int64), deadline=deadline)
     except DistanceTimeout:
@@ -138,21 +143,25 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
         distances=dist,
         priorities=[st.robot.priority for st in states],
         held=held,
+        ticks=ticks,
     )
     if res.status != "solved" or res.paths is None:
         return None, f"failed: {res.status}"
     paths = res.paths
     t1 = max([problem.time, *(st.ready for st in states)])
     try:
-        run = execute_plan(
-            lattice,
-            paths,
-            start_time=t1,
-            speeds=[slowest] * len(states),
-            origins=[st.position for st in states],
-            targets=targets,
-            names=names,
-        )
+        if max(ticks) == 1:
+            run = execute_plan(
+                lattice,
+                paths,
+                start_time=t1,
+                speeds=[st.speed for st in states],
+                origins=[st.position for st in states],
+                targets=targets,
+                names=names,
+            )
+        else:
+            run = _execute_ticks(lattice, paths, ticks, states, t1, targets)
     except PlanningError:
         return None, "failed: a start leg"
     if run.stuck:
@@ -175,6 +184,75 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
         "lower_bound": int(dist[np.arange(n), np.asarray(starts)].sum()),
     }
     return PlanResult("solved", tracks, stats=stats), ""
+
+
+def tick_counts(speeds: list[float]) -> list[int]:
+    """Ticks per move of each robot when robots of different speeds share one clock.
+
+    A tick lasts pitch / b, with b the fastest speed, at most `_SPREAD` times the slowest; a
+    robot of speed v takes ceil(b / v) ticks per move, so it never goes faster than v (a
+    robot faster than b, or between two multiples, goes a little slower than it could).
+
+    >>> tick_counts([20.0, 40.0, 40.0]), tick_counts([20.0, 30.0]), tick_counts([5.0, 100.0])
+    ([2, 1, 1], [2, 1], [4, 1])
+    >>> tick_counts([20.0, 20.0])
+    [1, 1]
+    """
+    base = _base_speed(speeds)
+    return [max(1, math.ceil(base / v - 1e-9)) for v in speeds]
+
+
+def _execute_ticks(
+    lattice: Lattice,
+    paths: npt.NDArray[np.int64],
+    ticks: list[int],
+    states: tuple[RobotState, ...],
+    t1: float,
+    targets: list[Point | None],
+) -> Execution:
+    """Time a plan whose rows are ticks (robots of different speeds): the start legs as
+    `execute_plan` takes them (everyone waiting until they are done), then each move of k
+    ticks linearly over those ticks, then the last leg to an off-lattice goal at once (the
+    tiles it reaches are the robot's from its arrival on)."""
+    n = len(states)
+    legs = execute_plan(
+        lattice,
+        paths[:1],
+        start_time=t1,
+        speeds=[st.speed for st in states],
+        origins=[st.position for st in states],
+        targets=[None] * n,
+        names=[st.robot.name for st in states],
+    )
+    t2 = max(legs.arrival)
+    tick = lattice.pitch / _base_speed([st.speed for st in states])
+    tracks = []
+    arrival = []
+    for i, st in enumerate(states):
+        times, xy = legs.tracks[i]
+        tb, pb = [float(x) for x in times], [tuple(map(float, p)) for p in xy]
+        col = paths[:, i].tolist()
+        for c in range(1, len(col)):
+            if col[c] != col[c - 1]:
+                t0 = t2 + (c - ticks[i]) * tick
+                if t0 > tb[-1]:
+                    tb.append(t0)
+                    pb.append(pb[-1])
+                tb.append(t2 + c * tick)
+                pb.append(lattice.position(col[c]))
+        goal = targets[i]
+        if goal is not None:
+            here = pb[-1]
+            tb.append(tb[-1] + max(abs(goal[0] - here[0]), abs(goal[1] - here[1])) / st.speed)
+            pb.append(goal)
+        tracks.append(compress(np.asarray(tb), np.asarray(pb, dtype=np.float64)))
+        arrival.append(tb[-1])
+    return Execution(tracks, arrival)
+
+
+def _base_speed(speeds: list[float]) -> float:
+    """The speed b of `tick_counts`: one pitch per tick."""
+    return min(max(speeds), _SPREAD * min(speeds))
 
 
 def leg_tiles(lattice: Lattice, node: int, goal: Point) -> tuple[int, ...]:
