@@ -5,7 +5,8 @@ three ways and prints, per scenario: the `motion grid` plan, `motion any-angle` 
 (robomove.anyangle.planner.AnyAnglePlanner round the 4-connected planner) and `motion
 any-angle` with robomove.planners.diagonal.DiagonalFirst in between (what get_planner builds):
 sum of arrival times, makespan, sum / geometric lower bound, CPU and wall seconds of the whole
-simulation, the checker's verdict, what the last plan's diagonal attempt did, and the load.
+simulation, the checker's verdict, what the last plan's diagonal attempt did and the wall
+seconds of its diagonal attempt and of its any-angle improvement, and the load.
 
     .venv/bin/python bench/diagonal_bench.py                  # the whole suite
     .venv/bin/python bench/diagonal_bench.py --only shelves   # scenarios whose name has it
@@ -62,6 +63,8 @@ def run(sc: Scenario, name: str, time_limit: float) -> dict[str, object]:
         "cpu": cpu,
         "wall": wall,
         "diagonal": str(out.stats.get("diagonal", "-")),
+        "diagonal_s": float(out.stats.get("diagonal_seconds", 0.0)),
+        "anyangle_s": float(out.stats.get("anyangle_seconds", 0.0)),
     }
 
 
@@ -86,6 +89,8 @@ def main(argv: list[str] | None = None) -> int:
         "wall s",
         "checker",
         "diagonal (last plan)",
+        "diag s",
+        "smooth s",
         "load",
     )
     if args.markdown:
@@ -115,6 +120,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"{r['wall']:.2f}",
                 "clean" if r["verified"] else "VIOLATIONS",
                 str(r["diagonal"]),
+                f"{r['diagonal_s']:.2f}",
+                f"{r['anyangle_s']:.2f}",
                 f"{os.getloadavg()[0]:.1f}",
             )
             print(("| " + " | ".join(row) + " |") if args.markdown else "  ".join(row), flush=True)
