@@ -181,7 +181,9 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
             np.where(away.any(axis=0), len(paths) - np.argmax(away[::-1], axis=0), 0).sum()
         ),
         "makespan": len(paths) - 1,
-        "lower_bound": int(dist[np.arange(n), np.asarray(starts)].sum()),
+        # the seconds of one row of the plan (a step, or a tick with robots of several speeds)
+        "step_seconds": lattice.pitch / _base_speed([st.speed for st in states]),
+        "lower_bound": int((dist[np.arange(n), np.asarray(starts)] * np.asarray(ticks)).sum()),
     }
     return PlanResult("solved", tracks, stats=stats), ""
 
