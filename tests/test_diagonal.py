@@ -268,3 +268,11 @@ def test_last_legs_off_the_lattice_stay_clear_of_passing_robots(text: str) -> No
     out = _run(sc, only)
     assert only.diagonal == 1 and out.status == "solved"
     assert verify(sc, out.trajectory, goals=True) == []
+
+
+def test_no_time_for_the_attempt_leaves_the_plan_to_the_grid_planner() -> None:
+    out = DiagonalFirst(lattice.PrioritizedPlanner(), budget=0.0).plan(
+        _problem(parse(OPEN)), deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
+    )
+    assert out.status == "solved" and out.stats["path"] == "prioritized"
+    assert out.stats["diagonal"] == "skipped: no time"

@@ -72,9 +72,11 @@ class DiagonalFirst:
         if problem.scenario.motion == "grid" or not problem.robots:
             return self.inner.plan(problem, deadline=deadline, rng=rng)
         started = time.monotonic()
-        diagonal, why = plan_diagonal(
-            problem, deadline=min(deadline, started + self._budget(problem, deadline))
-        )
+        budget = self._budget(problem, deadline)
+        if budget > 0.0:
+            diagonal, why = plan_diagonal(problem, deadline=min(deadline, started + budget))
+        else:
+            diagonal, why = None, "skipped: no time"
         spent = time.monotonic() - started
         if diagonal is None:
             result = self.inner.plan(problem, deadline=deadline, rng=rng)
@@ -117,7 +119,7 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
     try:
         starts = [lattice.anchor(st.robot.name, st.position, "position") for st in states]
     except PlanningError:
-        return None, "skipped: a start off the lattice"
+        return None, "skipped: a start the lattice cannot join"
     try:
         goals = [lattice.anchor(st.robot.name, st.robot.goal, "goal") for st in states]
     except PlanningError:
