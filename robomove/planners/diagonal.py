@@ -84,7 +84,7 @@ class DiagonalFirst:
             return result
         own = arrival_sum(problem, diagonal.tracks)
         diagonal.stats.update({"diagonal_seconds": spent, "diagonal_sum": own})
-        floor = grid_floor(problem)
+        floor = grid_floor(problem, deadline=deadline)
         if floor is not None and own < floor:
             diagonal.stats.update({"diagonal": "taken, grid skipped", "grid_floor": floor})
             return diagonal
@@ -296,18 +296,22 @@ def _octile(lattice: Lattice) -> GridGraph:
     return graph
 
 
-def grid_floor(problem: Problem) -> float | None:
+def grid_floor(problem: Problem, *, deadline: float | None = None) -> float | None:
     """The least sum of arrival times any 4-connected plan of `problem` can have: each robot
     that must move waits for the latest `ready`, then walks its 4-connected shortest path at
     its speed; one that need not move arrives at its `ready`. None when some robot cannot be
-    placed on the lattice or reach its goal (the bound does not apply)."""
+    placed on the lattice or reach its goal (the bound does not apply), or when `deadline`
+    passes while the distances are computed."""
     states = problem.robots
     lattice = build_lattice(problem.scenario, problem.walls, problem.blocks)
     starts = [lattice.node_at(st.position) for st in states]
     goals = [lattice.node_at(st.robot.goal) for st in states]
     if min(starts, default=0) < 0 or min(goals, default=0) < 0:
         return None
-    dist = distance_table(lattice.graph, np.asarray(goals, dtype=np.int64))
+    try:
+        dist = distance_table(lattice.graph, np.asarray(goals, dtype=np.int64), deadline=deadline)
+    except DistanceTimeout:
+        return None
     steps = dist[np.arange(len(states)), np.asarray(starts, dtype=np.int64)]
     if np.any(steps < 0):
         return None
