@@ -53,10 +53,11 @@ def solve_octile_prioritized(
 ) -> MapfResult:
     """Plan the agents on the octile `graph` (robomove.mapf.octile.octile_graph) in priority
     order (module docstring); `ratio` is robot size / pitch and `distances` the 8-connected
-    ``distance_table(graph, goals)``. ``held[i]``, when given, are the tiles agent i holds
-    from its arrival on besides its goal (for a last leg off the lattice). ``ticks[i]``, when
-    given, is how many ticks a move of agent i takes (a wait takes one): the plan's rows are
-    then ticks, and a move shows as its start node until the tick it arrives.
+    ``distance_table(graph, goals)``. ``held[i]``, when given and not empty, are the tiles
+    agent i holds from its arrival on, its goal's among them (for a last leg off the lattice).
+    ``ticks[i]``, when given, is how many ticks a move of agent i takes (a wait takes one):
+    the plan's rows are then ticks, and a move shows as its start node until the tick it
+    arrives.
 
     Status "solved" with every path ((T+1, n) node ids, the last row the goals), else
     "incomplete" (``failed`` names the agent that found no path in the last attempt),
