@@ -1,0 +1,159 @@
+"""The reservation table of the 8-connected lattice: which robot's step covers which tile, when.
+
+Every step of a reserved path (robomove.mapf.octile_conflict: a wait, a straight move or a
+diagonal) is entered under each tile of its footprint at its step index; a robot that has
+arrived parks on its goal tile for good (`parked`); a robot whose goal is off the lattice also
+holds, from its arrival on, every tile that its last leg and its goal square reach. Robots not
+planned yet stand on their starts for the first `guard` steps (`guard_until`), so that the
+robots planned before them do not run them over before they can step aside. A candidate step
+conflicts (`blocked`) when some entry under a tile of its footprint fails the exact rule of
+robomove.mapf.octile_conflict (the footprint is the broad phase, the table the narrow one).
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+from robomove.mapf.graph import GridGraph
+from robomove.mapf.octile import OCTILE, WAIT
+from robomove.mapf.octile_conflict import REACH, conflict_table
+
+__all__ = ["NEVER", "FootprintTable", "Move"]
+
+Move = tuple[int, int, tuple[int, ...]]
+"""A move out of a node: (direction, target node, the footprint's tiles as node ids)."""
+
+_SPAN = 2 * REACH + 1
+NEVER = 1 << 60
+"""A step after every plan: the floor of a goal that can never be held."""
+
+
+class FootprintTable:
+    """The reserved steps on an octile graph (robomove.mapf.octile.octile_graph).
+
+    `moves[v]` lists v's moves (the wait last) with their footprints; the side cells of a
+    diagonal are nodes by construction of the graph, so tiles are node ids. `last[v]` is the
+    latest step index whose footprint covers v (-1: none).
+    """
+
+    def __init__(self, graph: GridGraph, ratio: Fraction, starts: list[int], guard: int) -> None:
+        self.nv = graph.num_nodes
+        cells = graph.cells.tolist()
+        self.col: list[int] = [c for c, _ in cells]
+        self.row: list[int] = [r for _, r in cells]
+        index = graph.index
+        nbr = graph.neighbors.tolist()
+        self.moves: list[list[Move]] = []
+        for v, row in enumerate(nbr):
+            out: list[Move] = []
+            c, r = cells[v]
+            for d, w in enumerate(row):
+                if w < 0:
+                    continue
+                dc, dr = OCTILE[d]
+                tiles = (
+                    (v, w)
+                    if not (dc and dr)
+                    else (v, w, int(index[r, c + dc]), int(index[r + dr, c]))
+                )
+                out.append((d, w, tiles))
+            out.append((WAIT, v, (v,)))
+            self.moves.append(out)
+        self.rule = conflict_table(ratio)
+        # t * nv + tile -> (agent, u, d, first tick, ticks) of each reserved step there
+        self.steps: dict[int, list[tuple[int, int, int, int, int]]] = {}
+        # tile -> (agent, from step, whether the agent stands on that tile: the exact rule;
+        # else it holds the tile for a last leg off the lattice, and every step there conflicts)
+        self.parked: dict[int, tuple[int, int, bool]] = {}
+        self.last: list[int] = [-1] * self.nv
+        self.guard_until: dict[int, tuple[int, int]] = {  # start tile -> (agent, until step)
+            s: (k, guard) for k, s in enumerate(starts)
+        }
+
+    def blocked(self, i: int, u: int, d: int, tiles: tuple[int, ...], t: int, k: int = 1) -> bool:
+        """Whether agent i's step from u in direction d over ticks t .. t + k - 1 collides with
+        a reservation.
+
+        Two steps over the same ticks move linearly over one interval: the exact rule. A wait
+        against a step of other timing: the exact rule of the whole step (the robot that
+        stands still is clear of the whole sweep, so of every part of it). Two moves of
+        different timing: a conflict whenever their footprints share a tile (conservative).
+        """
+        rule, col, row, nv = self.rule, self.col, self.row, self.nv
+        cu, ru = col[u], row[u]
+        steps, parked, guards = self.steps, self.parked, self.guard_until
+        base = d * 9
+        moving = d != WAIT
+        end = t + k - 1
+        for tile in tiles:
+            for tau in range(t, t + k):
+                entries = steps.get(tau * nv + tile)
+                if entries:
+                    for j, uj, dj, sj, kj in entries:
+                        if j == i:
+                            continue
+                        if moving and dj != WAIT and (sj != t or kj != k):
+                            return True
+                        o = ((col[uj] - cu + REACH) * _SPAN + row[uj] - ru + REACH) * 81
+                        if rule[o + base + dj]:
+                            return True
+            o = ((col[tile] - cu + REACH) * _SPAN + row[tile] - ru + REACH) * 81 + base + WAIT
+            pk = parked.get(tile)
+            if pk is not None and end >= pk[1] and pk[0] != i and (rule[o] or not pk[2]):
+                return True
+            gd = guards.get(tile)
+            if gd is not None and t < gd[1] and gd[0] != i and rule[o]:
+                return True
+        return False
+
+    def floor(self, i: int, goal: int, held: tuple[int, ...] = ()) -> int:
+        """The earliest step from which agent i may stay at `goal` (and hold the tiles
+        `held`) for good: after every reserved step that covers one of them, and after the
+        guard of a robot not planned yet there; `NEVER` when another robot holds one."""
+        out = 0
+        for tile in (goal, *held):
+            pk = self.parked.get(tile)
+            if pk is not None and pk[0] != i:
+                return NEVER
+            gd = self.guard_until.get(tile)
+            guard = gd[1] if gd is not None and gd[0] != i else 0
+            out = max(out, self.last[tile] + 1, guard)
+        return out
+
+    def reserve(self, i: int, path: list[int], held: tuple[int, ...] = (), k: int = 1) -> None:
+        """Enter agent i's path (its node at every tick, ending on its goal for good; a move
+        takes `k` ticks and shows as the start node until the tick it arrives) and the tiles
+        `held` for its last leg from its arrival on; its start guard ends."""
+        moving = [False] * len(path)
+        for c in range(1, len(path)):
+            if path[c] != path[c - 1]:  # a move that arrives at tick c, begun k ticks before
+                d, tiles = self.move(i, path[c - 1], path[c])
+                self._enter(i, path[c - 1], d, tiles, c - k, k)
+                moving[c - k : c] = [True] * k
+        for tau in range(len(path) - 1):
+            if not moving[tau]:
+                self._enter(i, path[tau], WAIT, (path[tau],), tau, 1)
+        # off the lattice (`held`) the robot does not stand on its tile's position: no exact
+        # rule there, its goal tile is held like the others
+        self.parked[path[-1]] = (i, len(path) - 1, not held)
+        for tile in held:
+            self.parked[tile] = (i, len(path) - 1, False)
+        gd = self.guard_until.get(path[0])
+        if gd is not None and gd[0] == i:
+            del self.guard_until[path[0]]
+
+    def _enter(self, i: int, u: int, d: int, tiles: tuple[int, ...], t: int, k: int) -> None:
+        """Enter agent i's step from u in direction d over ticks t .. t + k - 1."""
+        steps, last, nv = self.steps, self.last, self.nv
+        for tau in range(t, t + k):
+            for tile in tiles:
+                steps.setdefault(tau * nv + tile, []).append((i, u, d, t, k))
+                if tau > last[tile]:
+                    last[tile] = tau
+
+    def move(self, i: int, u: int, w: int) -> tuple[int, tuple[int, ...]]:
+        """The direction and footprint of agent i's move u -> w (ValueError: no move)."""
+        for d, target, tiles in self.moves[u]:
+            if target == w:
+                return d, tiles
+        raise ValueError(f"agent {i}: {u} -> {w} is no move of the octile graph")

@@ -1,0 +1,94 @@
+"""Space-time A* for one robot on the 8-connected lattice around a `FootprintTable`.
+
+A state is (node, tick); a move takes the robot's `ticks` (one, when all robots share one
+speed), a wait one tick, so a state's cost is its tick and the first path found to a state is as
+short as any (states are closed when generated). The heuristic is the robot's 8-connected
+distance to its goal; the key is max(tick + h, floor) with ties by h, where floor is the
+earliest tick from which the robot may stay at its goal for good (`FootprintTable.floor`), a
+bound on any arrival. The search ends at the goal at a tick at or after the floor; `budget` caps
+the expansions (then None).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+
+from robomove.mapf.footprints import NEVER, FootprintTable
+
+__all__ = ["SearchTimeout", "octile_path"]
+
+_CHECK_EVERY = 512  # expansions between looks at the clock
+
+
+class SearchTimeout(Exception):
+    """The deadline passed during a search."""
+
+
+def octile_path(
+    table: FootprintTable,
+    agent: int,
+    start: int,
+    goal: int,
+    h: list[int],
+    *,
+    budget: int,
+    deadline: float,
+    held: tuple[int, ...] = (),
+    ticks: int = 1,
+) -> list[int] | None:
+    """Agent's path (its node at every tick, ending at its goal for good, where it then holds
+    the tiles `held` too) around `table`'s reservations, or None when the budget runs out
+    first. Each move takes `ticks` ticks (a wait one) and shows as its start node until the
+    tick it arrives; `h` is then in ticks too. With `held` tiles the robot never waits on its
+    goal before it holds them: it arrives there for good by a move (or starts there), so the
+    last leg, taken once it is on its goal, starts no earlier than the hold."""
+    floor = table.floor(agent, goal, held)
+    if h[start] < 0 or floor >= NEVER:
+        return None
+    nv = table.nv
+    moves, blocked = table.moves, table.blocked
+    seen: set[int] = {start}
+    parent: dict[int, int] = {}
+    heap: list[tuple[int, int, int, int]] = [(max(h[start], floor), h[start], 0, start)]
+    push, pop = heapq.heappush, heapq.heappop
+    expansions = 0
+    while heap:
+        _f, _h, t, v = pop(heap)
+        if v == goal and t >= floor:
+            return _unfold(parent, t * nv + v, nv)
+        expansions += 1
+        if expansions > budget:
+            return None
+        if expansions % _CHECK_EVERY == 0 and time.monotonic() > deadline:
+            raise SearchTimeout
+        here = t * nv + v
+        for d, w, tiles in moves[v]:
+            if w == v == goal and held:
+                continue  # a robot with a last leg does not wait on its goal before holding
+            hw = h[w]
+            span = 1 if w == v else ticks
+            nt = t + span
+            key = nt * nv + w
+            if hw < 0 or key in seen or blocked(agent, v, d, tiles, t, span):
+                continue
+            seen.add(key)
+            parent[key] = here
+            f = nt + hw
+            push(heap, (f if f > floor else floor, hw, nt, w))
+    return None
+
+
+def _unfold(parent: dict[int, int], key: int, nv: int) -> list[int]:
+    """The nodes, tick by tick, of the path that ends in state `key` (a move shows as its
+    start node until the tick it arrives)."""
+    chain = [key]
+    while chain[-1] in parent:
+        chain.append(parent[chain[-1]])
+    chain.reverse()
+    out: list[int] = []
+    for a, b in itertools.pairwise(chain):
+        out.extend([a % nv] * (b // nv - a // nv))
+    out.append(chain[-1] % nv)
+    return out

@@ -1,0 +1,337 @@
+"""`DiagonalFirst`: a plan on the 8-connected lattice first, the wrapped 4-connected planner's
+when that fails or is not better.
+
+For ``motion any-angle`` scenarios the lattice of the problem (robomove.planners.roadmap) gets
+its diagonal moves (robomove.mapf.octile) and the robots are planned one after another in
+priority order on it (robomove.mapf.octile_prioritized, under the exact step rule of
+robomove.mapf.octile_conflict), timed synchronously by robomove.planners.execute. That plan is
+taken only when it solves and its sum of arrival times is below the wrapped planner's:
+
+- when it is below even the least the 4-connected plan could reach (every robot waits for the
+  latest `ready`, then walks its 4-connected shortest path at its speed), the wrapped planner
+  is not run at all;
+- otherwise the wrapped planner plans too and the lower sum wins (ties: the wrapped planner).
+
+So the answer is never worse than the wrapped planner's, and complete whenever it is. Robots of
+different speeds share one clock of ticks, each move taking a whole number of ticks
+(`tick_counts`). A robot whose goal is
+off the lattice holds the tiles its last leg reaches from its arrival on (`leg_tiles`). The
+attempt is skipped (the wrapped planner answers alone) for starts or goals the lattice cannot
+join and goals that cannot be reached (the wrapped planner proves those). ``motion grid``
+scenarios get the wrapped planner's answer unchanged. `stats["diagonal"]` says what happened
+("taken", "taken, grid skipped", "worse", or why it was skipped or failed).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import numpy.typing as npt
+
+from robomove.errors import PlanningError
+from robomove.mapf.distances import DistanceTimeout, distance_table
+from robomove.mapf.graph import GridGraph
+from robomove.mapf.octile import octile_graph
+from robomove.mapf.octile_conflict import ratio_of
+from robomove.mapf.octile_prioritized import solve_octile_prioritized
+from robomove.model import Point
+from robomove.planners.base import Planner, PlanResult, Problem, RobotState
+from robomove.planners.execute import Execution, compress, execute_plan
+from robomove.planners.roadmap import Lattice, build_lattice
+from robomove.progress import ProgressEvent, tell
+
+FloatArray = npt.NDArray[np.float64]
+Tracks = dict[str, tuple[FloatArray, FloatArray]]
+
+__all__ = ["DiagonalFirst", "arrival_sum", "grid_floor", "leg_tiles", "plan_diagonal"]
+
+# the part of the time left (shared with the replans of events still to come) that the
+# diagonal attempt may use, and its most seconds: a base plus a share per robot, capped
+_SHARE = 0.2
+_BASE, _PER_ROBOT, _CAP = 0.25, 0.02, 6.0
+# robots of different speeds share a clock whose tick is one pitch at the fastest speed, at
+# most this many times the slowest (`tick_counts`)
+_SPREAD = 4
+
+
+class DiagonalFirst:
+    """Wraps a 4-connected lattice planner; its name is the inner planner's (module
+    docstring)."""
+
+    def __init__(self, inner: Planner, *, budget: float | None = None) -> None:
+        """`budget`: the most seconds of each diagonal attempt (None: `_SHARE` of the time
+        left, at most `_BASE` + `_PER_ROBOT` per robot and `_CAP`; 0: never tried)."""
+        self.inner = inner
+        self.name = inner.name
+        self.budget = budget
+
+    def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
+        """The better of the diagonal plan and the inner planner's (module docstring)."""
+        if problem.scenario.motion == "grid" or not problem.robots:
+            return self.inner.plan(problem, deadline=deadline, rng=rng)
+        started = time.monotonic()
+        budget = self._budget(problem, deadline)
+        if budget > 0.0:
+            diagonal, why = plan_diagonal(problem, deadline=min(deadline, started + budget))
+        else:
+            diagonal, why = None, "skipped: no time"
+        spent = time.monotonic() - started
+        if diagonal is None:
+            result = self.inner.plan(problem, deadline=deadline, rng=rng)
+            result.stats.update({"diagonal": why, "diagonal_seconds": spent})
+            return result
+        own = arrival_sum(problem, diagonal.tracks)
+        diagonal.stats.update({"diagonal_seconds": spent, "diagonal_sum": own})
+        floor = grid_floor(problem, deadline=deadline)
+        if floor is not None and own < floor:
+            diagonal.stats.update({"diagonal": "taken, grid skipped", "grid_floor": floor})
+            return diagonal
+        result = self.inner.plan(problem, deadline=deadline, rng=rng)
+        grid = arrival_sum(problem, result.tracks)
+        if result.status == "solved" and grid <= own:
+            result.stats.update({"diagonal": "worse", "diagonal_sum": own, "grid_sum": grid})
+            result.stats["diagonal_seconds"] = spent
+            return result
+        diagonal.stats.update({"diagonal": "taken", "grid_sum": grid})
+        return diagonal
+
+    def _budget(self, problem: Problem, deadline: float) -> float:
+        if self.budget is not None:
+            return self.budget
+        later = {e.time for e in problem.scenario.events if e.time > problem.time}
+        left = max(0.0, deadline - time.monotonic())
+        own = min(_CAP, _BASE + _PER_ROBOT * len(problem.robots))
+        return min(own, _SHARE * left / (1 + len(later)))
+
+
+def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | None, str]:
+    """The prioritized plan of `problem` on the 8-connected lattice as a solved PlanResult,
+    or None and the reason it was not made (module docstring)."""
+    states = problem.robots
+    scenario = problem.scenario
+    ticks = tick_counts([st.speed for st in states])
+    tell(problem.progress, ProgressEvent("roadmap", problem.time, deadline=deadline))
+    lattice = build_lattice(scenario, problem.walls, problem.blocks)
+    ratio = ratio_of(lattice.size, lattice.pitch)
+    names = [st.robot.name for st in states]
+    try:
+        starts = [lattice.anchor(st.robot.name, st.position, "position") for st in states]
+    except PlanningError:
+        return None, "skipped: a start the lattice cannot join"
+    try:
+        goals = [lattice.anchor(st.robot.name, st.robot.goal, "goal") for st in states]
+    except PlanningError:
+        return None, "skipped: a goal the lattice cannot join"
+    targets = [None if lattice.node_at(st.robot.goal) >= 0 else st.robot.goal for st in states]
+    held = [
+        () if p is None else leg_tiles(lattice, v, p) for v, p in zip(goals, targets, strict=True)
+    ]
+    if len(set(starts)) < len(starts) or len(set(goals)) < len(goals):
+        return None, "skipped: two robots on one lattice position"
+    graph = _octile(lattice)
+    tell(problem.progress, ProgressEvent("planning", problem.time, deadline=deadline))
+    try:
+        dist = distance_table(graph, np.asarray(goals, dtype=np.int64), deadline=deadline)
+    except DistanceTimeout:
+        return None, "failed: time limit"
+    res = solve_octile_prioritized(
+        graph,
+        starts,
+        goals,
+        ratio=ratio,
+        deadline=deadline,
+        distances=dist,
+        priorities=[st.robot.priority for st in states],
+        held=held,
+        ticks=ticks,
+    )
+    if res.status != "solved" or res.paths is None:
+        return None, f"failed: {res.status}"
+    paths = res.paths
+    t1 = max([problem.time, *(st.ready for st in states)])
+    try:
+        if max(ticks) == 1:
+            run = execute_plan(
+                lattice,
+                paths,
+                start_time=t1,
+                speeds=[st.speed for st in states],
+                origins=[st.position for st in states],
+                targets=targets,
+                names=names,
+            )
+        else:
+            run = _execute_ticks(lattice, paths, ticks, states, t1, targets)
+    except PlanningError:
+        return None, "failed: a start leg"
+    if run.stuck:
+        return None, "failed: a last leg off the lattice"
+    tracks: Tracks = {}
+    for st, (times, xy) in zip(states, run.tracks, strict=True):
+        if st.ready < times[0]:
+            times = np.concatenate([[st.ready], times])
+            xy = np.concatenate([np.asarray([st.position], dtype=np.float64), xy])
+        tracks[st.robot.name] = (times, xy)
+    n = len(states)
+    away = paths != paths[-1][None, :]
+    stats: dict[str, float | int | str] = {
+        "path": "diagonal",
+        "lattice_nodes": graph.num_nodes,
+        "sum_of_costs": int(
+            np.where(away.any(axis=0), len(paths) - np.argmax(away[::-1], axis=0), 0).sum()
+        ),
+        "makespan": len(paths) - 1,
+        # the seconds of one row of the plan (a step, or a tick with robots of several speeds)
+        "step_seconds": lattice.pitch / _base_speed([st.speed for st in states]),
+        "lower_bound": int((dist[np.arange(n), np.asarray(starts)] * np.asarray(ticks)).sum()),
+    }
+    return PlanResult("solved", tracks, stats=stats), ""
+
+
+def tick_counts(speeds: list[float]) -> list[int]:
+    """Ticks per move of each robot when robots of different speeds share one clock.
+
+    A tick lasts pitch / b, with b the fastest speed, at most `_SPREAD` times the slowest; a
+    robot of speed v takes ceil(b / v) ticks per move, so it never goes faster than v (a
+    robot faster than b, or between two multiples, goes a little slower than it could).
+
+    >>> tick_counts([20.0, 40.0, 40.0]), tick_counts([20.0, 30.0]), tick_counts([5.0, 100.0])
+    ([2, 1, 1], [2, 1], [4, 1])
+    >>> tick_counts([20.0, 20.0])
+    [1, 1]
+    """
+    base = _base_speed(speeds)
+    return [max(1, math.ceil(base / v - 1e-9)) for v in speeds]
+
+
+def _execute_ticks(
+    lattice: Lattice,
+    paths: npt.NDArray[np.int64],
+    ticks: list[int],
+    states: tuple[RobotState, ...],
+    t1: float,
+    targets: list[Point | None],
+) -> Execution:
+    """Time a plan whose rows are ticks (robots of different speeds): the start legs as
+    `execute_plan` takes them (everyone waiting until they are done), then each move of k
+    ticks linearly over those ticks, then the last leg to an off-lattice goal at once (the
+    tiles it reaches are the robot's from its arrival on)."""
+    n = len(states)
+    legs = execute_plan(
+        lattice,
+        paths[:1],
+        start_time=t1,
+        speeds=[st.speed for st in states],
+        origins=[st.position for st in states],
+        targets=[None] * n,
+        names=[st.robot.name for st in states],
+    )
+    t2 = max(legs.arrival)
+    tick = lattice.pitch / _base_speed([st.speed for st in states])
+    tracks = []
+    arrival = []
+    for i, st in enumerate(states):
+        times, xy = legs.tracks[i]
+        tb, pb = [float(x) for x in times], [tuple(map(float, p)) for p in xy]
+        col = paths[:, i].tolist()
+        for c in range(1, len(col)):
+            if col[c] != col[c - 1]:
+                t0 = t2 + (c - ticks[i]) * tick
+                if t0 > tb[-1]:
+                    tb.append(t0)
+                    pb.append(pb[-1])
+                tb.append(t2 + c * tick)
+                pb.append(lattice.position(col[c]))
+        goal = targets[i]
+        if goal is not None:
+            here = pb[-1]
+            tb.append(tb[-1] + max(abs(goal[0] - here[0]), abs(goal[1] - here[1])) / st.speed)
+            pb.append(goal)
+        tracks.append(compress(np.asarray(tb), np.asarray(pb, dtype=np.float64)))
+        arrival.append(tb[-1])
+    return Execution(tracks, arrival)
+
+
+def _base_speed(speeds: list[float]) -> float:
+    """The speed b of `tick_counts`: one pitch per tick."""
+    return min(max(speeds), _SPREAD * min(speeds))
+
+
+def leg_tiles(lattice: Lattice, node: int, goal: Point) -> tuple[int, ...]:
+    """The nodes whose tiles (the pitch-square whose top-left corner is the node) the square
+    swept from `node` to the off-lattice `goal` reaches: what the robot holds from its arrival
+    on, so that nobody's step (robomove.mapf.octile_conflict.footprint) can meet the leg or the
+    robot standing at its goal."""
+    p, s = lattice.pitch, lattice.size
+    x0, y0 = lattice.position(node)
+    lo_x, hi_x = min(x0, goal[0]), max(x0, goal[0]) + s
+    lo_y, hi_y = min(y0, goal[1]), max(y0, goal[1]) + s
+    kx, ky = lattice.nearest_cell((x0, y0))
+    out: list[int] = []
+    for dx in range(-1, 2):
+        for dy in range(-1, 2):
+            tx, ty = (kx + dx) * p, (ky + dy) * p
+            v = lattice.node_of_cell(kx + dx, ky + dy)
+            if v >= 0 and tx < hi_x and tx + p > lo_x and ty < hi_y and ty + p > lo_y:
+                out.append(v)
+    return tuple(out)
+
+
+def _octile(lattice: Lattice) -> GridGraph:
+    """The lattice's graph with its diagonal moves, cached on the graph. When the pitch
+    exceeds the robot size each diagonal is also checked exactly (`Lattice.leg_clear`)."""
+    cache = lattice.graph._cache
+    cached = cache.get("octile")
+    if isinstance(cached, GridGraph):
+        return cached
+    exact = lattice.pitch > lattice.size
+
+    def clear(u: int, v: int) -> bool:
+        return lattice.leg_clear(lattice.position(u), lattice.position(v))
+
+    graph = octile_graph(lattice.graph, clear=clear if exact else None)
+    cache["octile"] = graph
+    return graph
+
+
+def grid_floor(problem: Problem, *, deadline: float | None = None) -> float | None:
+    """The least sum of arrival times any 4-connected plan of `problem` can have: each robot
+    that must move waits for the latest `ready`, then walks its 4-connected shortest path at
+    its speed; one that need not move arrives at its `ready`. None when some robot cannot be
+    placed on the lattice or reach its goal (the bound does not apply), or when `deadline`
+    passes while the distances are computed."""
+    states = problem.robots
+    lattice = build_lattice(problem.scenario, problem.walls, problem.blocks)
+    starts = [lattice.node_at(st.position) for st in states]
+    goals = [lattice.node_at(st.robot.goal) for st in states]
+    if min(starts, default=0) < 0 or min(goals, default=0) < 0:
+        return None
+    try:
+        dist = distance_table(lattice.graph, np.asarray(goals, dtype=np.int64), deadline=deadline)
+    except DistanceTimeout:
+        return None
+    steps = dist[np.arange(len(states)), np.asarray(starts, dtype=np.int64)]
+    if np.any(steps < 0):
+        return None
+    t1 = max([problem.time, *(st.ready for st in states)])
+    total = [
+        st.ready if k == 0 else t1 + k * lattice.pitch / st.speed
+        for st, k in zip(states, steps.tolist(), strict=True)
+    ]
+    return math.fsum(total)
+
+
+def arrival_sum(problem: Problem, tracks: Tracks) -> float:
+    """The sum over the problem's robots of the time each reaches its final point to stay (a
+    robot without a track stays where it is from its `ready` on)."""
+    out: list[float] = []
+    for st in problem.robots:
+        if st.robot.name not in tracks:
+            out.append(st.ready)
+            continue
+        times, xy = tracks[st.robot.name]
+        moved = np.flatnonzero(np.any(xy != xy[-1], axis=1))
+        out.append(float(times[int(moved[-1]) + 1]) if len(moved) else float(times[0]))
+    return math.fsum(out)
