@@ -261,18 +261,29 @@ CROWD = (
 def test_the_plan_is_the_same_whatever_the_clock_says(monkeypatch: pytest.MonkeyPatch) -> None:
     import robomove.anyangle.planner as planner_module
     import robomove.anyangle.shortcut as shortcut_module
+    import robomove.mapf.octile_prioritized as octile_module
+    import robomove.mapf.octile_search as search_module
+    import robomove.planners.diagonal as diagonal_module
 
     sc = parse(CROWD)
     plain = _run(sc, "any-angle")
     # a machine where every reading of the clock is a second later: a cap of seconds
-    # would cut the improvement after a few tries, a count of work does not
+    # would cut the diagonal attempt or the improvement after a few tries, a count of work
+    # does not
     clock = _FastClock(1.0)
-    monkeypatch.setattr(planner_module, "time", clock)
-    monkeypatch.setattr(shortcut_module, "time", clock)
+    for module in (
+        planner_module,
+        shortcut_module,
+        diagonal_module,
+        octile_module,
+        search_module,
+    ):
+        monkeypatch.setattr(module, "time", clock)
     slow = simulate(
         sc, get_planner("hybrid", refine=0.0), time_limit=1e7, rng=np.random.default_rng(3)
     )
-    assert clock.readings > 20
+    # the clock ran on further than any cap of seconds a default plan could have had
+    assert clock.readings > 10
     assert int(plain.stats["anyangle_work"]) > 0
     assert slow.trajectory.dumps() == plain.trajectory.dumps()
     assert verify(sc, slow.trajectory) == []

@@ -276,3 +276,31 @@ def test_no_time_for_the_attempt_leaves_the_plan_to_the_grid_planner() -> None:
     )
     assert out.status == "solved" and out.stats["path"] == "prioritized"
     assert out.stats["diagonal"] == "skipped: no time"
+
+
+def test_the_attempt_ends_when_its_count_of_work_is_spent() -> None:
+    from fractions import Fraction
+
+    from robomove.mapf.distances import distance_table
+    from robomove.mapf.octile import octile_graph
+    from robomove.mapf.octile_prioritized import OctileOptions, solve_octile_prioritized
+
+    lat = build_lattice(parse(OPEN), (), ())
+    graph = octile_graph(lat.graph)
+    start, goal = lat.node_at((0.0, 0.0)), lat.node_at((200.0, 200.0))
+    dist = distance_table(graph, np.asarray([goal], dtype=np.int64))
+
+    def solve(work: int) -> str:
+        return solve_octile_prioritized(
+            graph,
+            [start],
+            [goal],
+            ratio=Fraction(1),
+            deadline=time.monotonic() + 10,
+            distances=dist,
+            options=OctileOptions(work=work),
+        ).status
+
+    # the trip is 10 diagonal steps: one unit of work is 10 + 10 expansions, enough for it
+    assert solve(1) == "solved"
+    assert solve(0) == "incomplete"

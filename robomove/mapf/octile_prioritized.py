@@ -9,6 +9,8 @@ its goal is off the lattice). When a robot finds no path within its
 search budget the attempt ends; the next attempt plans it first among the robots of its own
 priority, so priorities are always honoured. After `attempts` attempts, or at the deadline,
 the answer is "incomplete" or "timeout" with no plan: the caller has a complete fallback.
+All the searches of all attempts share one count of expansions (`OctileOptions.work`), so the
+attempt ends at the same point on any machine; the deadline is only the run's time limit.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import numpy.typing as npt
 
 from robomove.mapf.footprints import FootprintTable
 from robomove.mapf.graph import GridGraph, IntArray, MapfResult
-from robomove.mapf.octile_search import SearchTimeout, octile_path
+from robomove.mapf.octile_search import SearchTimeout, Work, octile_path
 from robomove.mapf.orders import shortest_first
 
 __all__ = ["OctileOptions", "solve_octile_prioritized"]
@@ -36,6 +38,7 @@ class OctileOptions:
     attempts: int = 3  # orders tried before giving up
     guard: int = 3  # steps for which the starts of robots not planned yet stay closed
     effort: int = 4  # each search expands at most effort * nodes + 2000 states
+    work: int = 40  # all searches expand at most work * (the agents' summed distances + 10 n)
 
 
 def solve_octile_prioritized(
@@ -81,6 +84,7 @@ def solve_octile_prioritized(
         [()] * n if held is None else [tuple(int(v) for v in x) for x in held]
     )
     budget = opts.effort * graph.num_nodes + 2000
+    work = Work(opts.work * (int(np.sum(d0 * np.asarray(span))) + 10 * n))
     failed = -1
     for _ in range(max(1, opts.attempts)):
         table = FootprintTable(graph, ratio, s_list, opts.guard * max(span))
@@ -98,6 +102,7 @@ def solve_octile_prioritized(
                     deadline=deadline,
                     held=holds[i],
                     ticks=span[i],
+                    work=work,
                 )
                 if path is None:
                     failed = i
@@ -108,7 +113,7 @@ def solve_octile_prioritized(
             return MapfResult("timeout", None, message="time limit reached during octile planning")
         if failed < 0:
             return MapfResult("solved", _array(paths, n))
-        if time.monotonic() > deadline:
+        if work.left <= 0 or time.monotonic() > deadline:
             break
         # the failed robot goes first among those of its own priority
         rest = [a for a in order if a != failed]

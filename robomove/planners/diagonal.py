@@ -48,9 +48,9 @@ Tracks = dict[str, tuple[FloatArray, FloatArray]]
 __all__ = ["DiagonalFirst", "arrival_sum", "grid_floor", "leg_tiles", "plan_diagonal"]
 
 # the part of the time left (shared with the replans of events still to come) that the
-# diagonal attempt may use, and its most seconds: a base plus a share per robot, capped
+# diagonal attempt may use: only a short time limit binds, the attempt's own end is a count of
+# work (robomove.mapf.octile_prioritized.OctileOptions.work), the same on any machine
 _SHARE = 0.2
-_BASE, _PER_ROBOT, _CAP = 0.25, 0.02, 6.0
 # robots of different speeds share a clock whose tick is one pitch at the fastest speed, at
 # most this many times the slowest (`tick_counts`)
 _SPREAD = 4
@@ -62,7 +62,7 @@ class DiagonalFirst:
 
     def __init__(self, inner: Planner, *, budget: float | None = None) -> None:
         """`budget`: the most seconds of each diagonal attempt (None: `_SHARE` of the time
-        left, at most `_BASE` + `_PER_ROBOT` per robot and `_CAP`; 0: never tried)."""
+        left; 0: never tried)."""
         self.inner = inner
         self.name = inner.name
         self.budget = budget
@@ -102,8 +102,7 @@ class DiagonalFirst:
             return self.budget
         later = {e.time for e in problem.scenario.events if e.time > problem.time}
         left = max(0.0, deadline - time.monotonic())
-        own = min(_CAP, _BASE + _PER_ROBOT * len(problem.robots))
-        return min(own, _SHARE * left / (1 + len(later)))
+        return _SHARE * left / (1 + len(later))
 
 
 def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | None, str]:
