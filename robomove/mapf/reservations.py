@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import bisect
 
+from robomove.mapf.conflict import follow_table
 from robomove.mapf.graph import GridGraph
 
 INF = 1 << 60  # a step after every plan: "never"
@@ -22,7 +23,7 @@ class ReservationTable:
     parks at v (INF: none); `pending` the starts of the robots not planned yet; `expanded`
     counts the search states expanded in this table (a measure of effort); ``key[v]`` is
     ``row * (cols + 1) + col``, so that ``key[w] - key[v]`` names the direction of a move
-    (`move_direction`)."""
+    (`move_direction`); `follow` is the conflict rule's `follow_table` for the graph's rule."""
 
     def __init__(self, graph: GridGraph, starts: list[int], static: set[int]) -> None:
         self.nv = graph.num_nodes
@@ -32,6 +33,7 @@ class ReservationTable:
         # direction of a move by its key difference (E, W, S, N, and 0 for a wait: STAY)
         self.direction: dict[int, int] = {1: 0, -1: 1, cols: 2, -cols: 3, 0: 4}
         self.right_angle_follow = bool(graph.right_angle_follow)
+        self.follow = follow_table(right_angle_follow=self.right_angle_follow)
         self.occ: dict[int, int] = {}
         self.paths: dict[int, list[int]] = {}
         self.parked_from: list[int] = [INF] * self.nv

@@ -43,7 +43,6 @@ import time
 from dataclasses import dataclass
 from typing import Literal
 
-from robomove.mapf.conflict import follow_table
 from robomove.mapf.reservations import INF, ReservationTable
 
 # a search waiting for its goal to clear gives up one step of optimality after this many
@@ -113,13 +112,12 @@ class _Sipp:
         self.table = table
         self.i, self.goal, self.h = query.agent, query.goal, query.h
         self.policy, self.limits = policy, limits
-        self.follow = follow_table(right_angle_follow=table.right_angle_follow)
         start, nv = query.start, table.nv
         self.floor = table.goal_floor(query.agent, query.goal)  # E of the module docstring
         self.cap = INF if limits.bound is None else limits.bound
         self.f0 = max(self.h[start], self.floor)
-        self.to_go = policy.ties == "to_go"
-        self.weighted = policy.weight != 1.0 and not self.to_go
+        to_go = policy.ties == "to_go"
+        self.mode = _TO_GO if to_go else _WEIGHTED if policy.weight != 1.0 else _EXACT
         b_start = table.busy[start]
         k0 = bisect.bisect_right(b_start, 0)
         end0 = b_start[k0] - 1 if k0 < len(b_start) else INF
@@ -129,178 +127,168 @@ class _Sipp:
         self.best: dict[int, int] = {key0: 0}
         self.parent: dict[int, int] = {}
         w, h0 = policy.weight, self.h[start]
-        first = max(w * h0, self.floor) if self.weighted else self.f0
+        first = max(w * h0, self.floor) if self.mode == _WEIGHTED else self.f0
+        # (f, tie, arrival, node, interval end, key): among equal f the state nearest the goal
+        # (tie h) or with the least time still to go (tie r)
         self.heap: list[tuple[float, int, int, int, int, int]] = [
             (w * self.f0, self.f0, 0, start, end0, key0)
-            if self.to_go
+            if to_go
             else (first, h0, 0, start, end0, key0)
         ]
         step = patience_for(h0) if policy.patience is None else policy.patience
         self.step = step
-        self.raise_at = step if self.floor and step > 0 and not self.to_go else INF
+        self.raise_at = step if self.floor and step > 0 and not to_go else INF
         # the earliest arrival in the goal's last interval found so far, and its state
         self.goal_at, self.goal_key = (0, key0) if start == self.goal and end0 >= INF else (INF, -1)
-        self.nv = nv
-        self.occ_get, self.key, self.direction = table.occ.get, table.key, table.direction
-        self.w = policy.weight
-        self.mode = _TO_GO if self.to_go else _WEIGHTED if self.weighted else _EXACT
-        # what the expansions read, unpacked at once
-        self.lists = (
-            table.busy,
-            table.parked_from,
-            table.nbr,
-            self.h,
-            self.cap,
-            self.best,
-            self.parent,
-            self.heap,
-            policy.guard,
-            table.pending,
-        )
-        self.tail = (self.goal, self.mode, self.w, nv, heapq.heappush, self._departure)
-        # what the departure checks read
-        self.rules = (
-            self.i,
-            nv,
-            self.follow,
-            table.paths,
-            self.occ_get,
-            table.key,
-            table.direction,
-        )
 
     def run(self) -> list[int] | None:
-        heap, best, pop, push = self.heap, self.best, heapq.heappop, heapq.heappush
-        expand, to_go = self._expand, self.to_go
-        budget, deadline = self.limits.budget, self.limits.deadline
-        check_at, expansions, raise_at, floor = _CHECK_EVERY, 0, self.raise_at, self.floor
+        """The search: pop the state with the least key, queue the states reachable from it.
+
+        One loop, the expansion and the checks at the ends of the intervals written into it
+        rather than called: they run once per state and once per move looked at, a search
+        expands up to `SippLimits.budget` states, and a call that binds the search's constants
+        again costs about as much as the expansion of a state with one free neighbour."""
+        table, h, goal, nv = self.table, self.h, self.goal, self.table.nv
+        busy, parked_from, nbr, pending = table.busy, table.parked_from, table.nbr, table.pending
+        heap, best, parent = self.heap, self.best, self.parent
+        pop, push, best_get, bisect_left = (
+            heapq.heappop,
+            heapq.heappush,
+            self.best.get,
+            bisect.bisect_left,
+        )
+        i, follow, paths, occ_get = self.i, table.follow, table.paths, table.occ.get
+        place, direction = table.key, table.direction
+        mode, wt, guard, cap = self.mode, self.policy.weight, self.policy.guard, self.cap
+        exact, weighted, never = mode == _EXACT, mode == _WEIGHTED, INF
+        budget, deadline, step = self.limits.budget, self.limits.deadline, self.step
+        goal_at, goal_key, floor, raise_at = self.goal_at, self.goal_key, self.floor, self.raise_at
+        # a state keyed below `low` was keyed before the floor was last raised ("h" only)
+        low = -1 if mode == _TO_GO else floor
+        check_at, expansions = _CHECK_EVERY, 0
+        event = min(raise_at, check_at, budget + 1)  # the next expansion count with a check
         while heap:
-            f, h, t0, v, end_v, key = pop(heap)
+            f, hf, t0, v, end_v, key = pop(heap)
             if best[key] != t0:
                 continue
-            if f < floor and not to_go:
-                # keyed before the floor was last raised: it now ties with the states at the
-                # floor (the same order as re-keying the whole heap at the raise)
-                push(heap, (floor, h, t0, v, end_v, key))
+            if f < low:
+                # it now ties with the states at the floor (the same order as re-keying the
+                # whole heap at the raise)
+                push(heap, (floor, hf, t0, v, end_v, key))
                 continue
-            if self.goal_at <= f:
+            if goal_at <= f:
                 # "h": no state left can arrive earlier; "to_go": this is the goal's last
                 # interval (the first state popped with f >= goal_at)
-                return self._done(self.goal_key, expansions)
+                return self._done(goal_key, expansions)
             expansions += 1
-            if expansions >= raise_at:
-                # a step later than the best possible: the states on the plateau now tie with
-                # those one step above it, and go by h
-                raise_at += self.step
-                floor = self.floor = max(floor, int(f)) + 1
-            if expansions >= check_at:
-                check_at += _CHECK_EVERY
-                if time.monotonic() > deadline:
-                    raise SearchTimeout
-            if expansions > budget:
-                break
-            found = expand(v, t0, end_v, key, f)
-            if found >= 0:
-                return self._done(found, expansions)
-        self.table.expanded += expansions
+            if expansions >= event:
+                if expansions >= raise_at:
+                    # a step later than the best possible: the states on the plateau now tie
+                    # with those one step above it, and go by h
+                    raise_at += step
+                    floor = low = max(floor, int(f)) + 1
+                if expansions >= check_at:
+                    check_at += _CHECK_EVERY
+                    if time.monotonic() > deadline:
+                        raise SearchTimeout
+                if expansions > budget:
+                    break
+                event = min(raise_at, check_at, budget + 1)
+            # the expansion of (v, the interval ending at end_v) reached at t0
+            lim = end_v + 1  # the latest arrival at a neighbour
+            top_v = lim if end_v < cap else cap  # ... that can still meet the bound
+            t1 = t0 + 1  # the earliest arrival at a neighbour
+            reach = cap - t1  # the longest trip left from a neighbour that meets the bound
+            for w in nbr[v]:
+                hw = h[w]
+                if hw < 0 or hw > reach:  # no trip left from w that meets the bound
+                    continue
+                bw, pw, ta = busy[w], parked_from[w], t1  # ta: the earliest arrival at w
+                k, nb = bisect_left(bw, ta), len(bw)
+                top = pw - 1 if pw <= top_v else top_v  # the latest arrival (before w's parker)
+                while ta <= top:
+                    if k < nb:
+                        end_w = bw[k] - 1  # the end of w's gap from ta, if w is free at ta
+                        if end_w < ta:  # w taken at ta: try its next gap
+                            ta += 1
+                            k += 1
+                            continue
+                        if end_w >= pw:  # up to w's parker
+                            end_w = pw - 1
+                    else:
+                        end_w = pw - 1 if pw < never else never
+                    nkey = k * nv + w
+                    old = best_get(nkey, never)
+                    if old > ta:
+                        tt = guard + 1 if guard and ta <= guard and w in pending else ta
+                        last = end_w if end_w < lim else lim
+                        taken = tt == ta and k > 0 and bw[k - 1] == ta - 1  # w taken just before
+                        if taken or tt == lim:
+                            # at an interval's end someone may be in the way: the earliest
+                            # arrival from tt to last whose move v -> w keeps the conflict rule
+                            found, d_move, kw = -1, direction[place[w] - place[v]], place[w]
+                            while tt <= last:
+                                if taken:  # the robot at w a step before must leave it ahead
+                                    taken = False
+                                    j = occ_get((tt - 1) * nv + w)
+                                    if j is not None and j != i:
+                                        pj = paths[j]
+                                        nj = pj[tt] if tt < len(pj) else pj[-1]
+                                        if not follow[direction[place[nj] - kw]][d_move]:
+                                            tt += 1
+                                            continue
+                                if tt == lim:  # a robot entering v as the agent leaves it
+                                    j = occ_get(tt * nv + v)
+                                    if j is not None and j != i:
+                                        pj = paths[j]
+                                        nj = pj[end_v] if end_v < len(pj) else pj[-1]
+                                        if not follow[d_move][direction[place[v] - place[nj]]]:
+                                            tt += 1
+                                            continue
+                                found = tt
+                                break
+                        else:
+                            found = tt if tt <= last else -1
+                        if 0 <= found < old:
+                            fw = found + hw
+                            if fw < floor:
+                                fw = floor
+                            if fw <= cap:
+                                best[nkey] = found
+                                parent[nkey] = key
+                                if w == goal and end_w >= never and found < goal_at:
+                                    goal_at, goal_key = found, nkey
+                                    if found <= f and mode != _TO_GO:  # "to_go" ends at its pop
+                                        return self._done(nkey, expansions)
+                                if exact:
+                                    push(heap, (fw, hw, found, w, end_w, nkey))
+                                elif weighted:
+                                    fk = found + wt * hw
+                                    push(
+                                        heap,
+                                        (fk if fk > floor else floor, hw, found, w, end_w, nkey),
+                                    )
+                                else:  # to go
+                                    rem = fw - found
+                                    push(heap, (found + wt * rem, rem, found, w, end_w, nkey))
+                    if end_w >= never:
+                        break
+                    ta = end_w + 1
+        table.expanded += expansions
         return None
 
     def _done(self, key: int, expansions: int) -> list[int]:
         self.table.expanded += expansions
         return _unfold(self.parent, self.best, key, self.table.nv)
 
-    def _expand(self, v: int, t0: int, end_v: int, key: int, f: float) -> int:
-        """Queue the states reachable from (v, interval ending at end_v) reached at t0;
-        returns the goal state's key when the "h" policy can end at once, else -1."""
-        busy, parked_from, nbr, h, cap, best, parent, heap, guard, pending = self.lists
-        goal, mode, wt, nv, push, departure = self.tail
-        floor = self.floor
-        lim = end_v + 1  # the latest arrival at a neighbour
-        top_v = lim if end_v < cap else cap  # ... that can still meet the bound
-        t1 = t0 + 1  # the earliest arrival at a neighbour
-        reach = cap - t1  # the longest trip left from a neighbour that meets the bound
-        for w in nbr[v]:
-            hw = h[w]
-            if hw < 0 or hw > reach:  # no trip left from w that meets the bound
-                continue
-            bw, pw, ta = busy[w], parked_from[w], t1  # ta: the earliest arrival at w
-            k, nb = bisect.bisect_left(bw, ta), len(bw)
-            top = pw - 1 if pw <= top_v else top_v  # the latest arrival (before w's parker)
-            while ta <= top:
-                if k < nb and bw[k] == ta:  # w taken at ta: try its next gap
-                    ta += 1
-                    k += 1
-                    continue
-                end_w = bw[k] - 1 if k < nb else INF
-                if end_w >= pw and pw < INF:
-                    end_w = pw - 1
-                nkey = k * nv + w
-                old = best.get(nkey, INF)
-                if old > ta:
-                    tt = guard + 1 if guard and ta <= guard and w in pending else ta
-                    last = end_w if end_w < lim else lim
-                    taken = tt == ta and k > 0 and bw[k - 1] == ta - 1  # w taken just before
-                    if taken or tt == lim:  # someone may be in the way at an interval's end
-                        found = departure(v, w, tt, taken, end_v, last)
-                    else:
-                        found = tt if tt <= last else -1
-                    if 0 <= found < old:
-                        fw = found + hw if found + hw > floor else floor
-                        if fw <= cap:
-                            best[nkey] = found
-                            parent[nkey] = key
-                            if w == goal and end_w >= INF and found < self.goal_at:
-                                self.goal_at, self.goal_key = found, nkey
-                                if found <= f and mode != _TO_GO:  # "to_go" ends at its pop
-                                    return nkey
-                            if not mode:  # _EXACT
-                                push(heap, (fw, hw, found, w, end_w, nkey))
-                            elif mode == 1:  # _WEIGHTED
-                                kw = found + wt * hw
-                                push(heap, (kw if kw > floor else floor, hw, found, w, end_w, nkey))
-                            else:  # _TO_GO
-                                rem = fw - found
-                                push(heap, (found + wt * rem, rem, found, w, end_w, nkey))
-                if end_w >= INF:
-                    break
-                ta = end_w + 1
-        return -1
-
-    def _departure(self, v: int, w: int, tt: int, busy_before: bool, end_v: int, last: int) -> int:
-        """The earliest arrival at w from `tt` to `last` whose move v -> w keeps the rule with
-        the robot leaving w (when `busy_before`: one is there a step before) and the robot
-        entering v as the agent leaves it (at the end of v's interval); -1 when none."""
-        i, nv, follow, paths, occ_get, key, direction = self.rules
-        kw = key[w]
-        d_move = direction[kw - key[v]]  # the agent's move v -> w
-        while tt <= last:
-            d = tt - 1
-            if busy_before:
-                busy_before = False
-                j = occ_get(d * nv + w)
-                if j is not None and j != i:
-                    pj = paths[j]
-                    nj = pj[tt] if tt < len(pj) else pj[-1]
-                    if not follow[direction[key[nj] - kw]][d_move]:  # j leaves w as it enters
-                        tt += 1
-                        continue
-            if d == end_v:
-                f = occ_get(tt * nv + v)
-                if f is not None and f != i:
-                    pf = paths[f]
-                    nf = pf[d] if d < len(pf) else pf[-1]
-                    if not follow[d_move][direction[key[v] - key[nf]]]:  # f enters v behind
-                        tt += 1
-                        continue
-            return tt
-        return -1
-
 
 def _unfold(parent: dict[int, int], arrival: dict[int, int], key: int, nv: int) -> list[int]:
     """The step-by-step path that ends in state `key` (waits spelled out)."""
     chain = [key]
-    while chain[-1] in parent:
-        chain.append(parent[chain[-1]])
+    up = parent.get(key)
+    while up is not None:
+        chain.append(up)
+        up = parent.get(up)
     chain.reverse()
     path: list[int] = []
     for a, b in itertools.pairwise(chain):
