@@ -11,10 +11,11 @@ Two measures per instance (scenario 1, the first N agents, strict rules unless t
 Each row prints CPU seconds (process time) beside wall seconds, the states expanded (``pass``)
 and a hash of the plan, so that two trees can be seen to plan alike. Every measurement runs in
 a child process of its own with ``PYTHONPATH`` naming the tree it measures: this tree, and with
-``--old DIR`` a second tree (for example the one before the discrete core was re-housed,
+``--old DIR ...`` other trees (for example the one before the discrete core was re-housed,
 ``git archive 4fb7ad0^ | tar -x -C DIR``, whose single-loop search lives in
-robomove/mapf/prioritized.py). The trees alternate: new, old, new, old, ... per instance and
-repetition, and the load average is printed beside each row.
+robomove/mapf/prioritized.py), each named by its folder's name. The trees alternate: this one,
+then each other one, again, ... per instance and repetition, and the 1-minute load average is
+printed beside each row.
 
 ``--instructions`` runs the ``pass`` children under ``valgrind --tool=callgrind`` instead and
 prints the instructions the pass executed: the count of a child that makes the pass, minus that
@@ -40,6 +41,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from statistics import median
 from typing import Any
 
 import numpy as np
@@ -78,7 +80,7 @@ class _Tree:
             self.attempt: Any = importlib.import_module("robomove.mapf.attempt")
         except ModuleNotFoundError:
             self.attempt = None
-        self.old: Any = importlib.import_module("robomove.mapf.prioritized")
+        self.prioritized: Any = importlib.import_module("robomove.mapf.prioritized")
 
     def plan_pass(self, graph: Any, starts: Any, goals: Any, dist: Any) -> tuple[list[Any], int]:
         """One pass in shortest-first order; the paths (None for a failed robot) and the
@@ -99,10 +101,10 @@ class _Tree:
             def one(i: int) -> Any:
                 return plan(table, problem, i, deadline)
         else:
-            table = self.old._World(graph, s_list, set())
+            table = self.prioritized._World(graph, s_list, set())
             table.weight = WEIGHT
             budget = 10 * graph.num_nodes + 10000
-            plan = self.old._plan_one
+            plan = self.prioritized._plan_one
 
             def one(i: int) -> Any:
                 return plan(table, i, s_list[i], g_list[i], dist, deadline, budget)
@@ -122,7 +124,7 @@ def child(kind: str, spec: str, standard: bool, skip_pass: bool) -> dict[str, An
     name, agents = spec.split(":")
     graph, starts, goals = tree.instance(movingai_dir(), name, int(agents), standard_rules=standard)
     dist = tree.distance_table(graph, goals)
-    row: dict[str, Any] = {"tree": str(Path(tree.old.__file__).parents[2])}
+    row: dict[str, Any] = {"tree": str(Path(tree.prioritized.__file__).parents[2])}
     if skip_pass:
         return row
     c0, w0 = time.process_time(), time.perf_counter()
@@ -198,8 +200,8 @@ def _load() -> str:
     return f"{os.getloadavg()[0]:.2f}"
 
 
-def _label(tree: Path, old: Path | None) -> str:
-    return "old" if old is not None and tree == old else "new"
+def _label(tree: Path) -> str:
+    return "new" if tree == ROOT else tree.name
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -209,7 +211,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--kind", nargs="*", default=["pass", "solve"], choices=["pass", "solve"])
     parser.add_argument("--repeat", type=int, default=3, help="measurements per tree")
-    parser.add_argument("--old", type=Path, help="a second tree to alternate with this one")
+    parser.add_argument(
+        "--old", type=Path, nargs="*", default=[], help="other trees to alternate with this one"
+    )
     parser.add_argument("--standard-rules", action="store_true", help="right-angle following")
     parser.add_argument("--instructions", action="store_true", help="callgrind counts (pass)")
     parser.add_argument("--child", choices=["pass", "solve"], help=argparse.SUPPRESS)
@@ -219,19 +223,20 @@ def main(argv: list[str] | None = None) -> int:
         row = child(args.child, args.instance[0], args.standard_rules, args.skip_pass)
         print(json.dumps(row))
         return 0
-    trees = [ROOT] if args.old is None else [ROOT, args.old.resolve()]
+    trees = [ROOT, *(t.resolve() for t in args.old)]
     rule = "standard" if args.standard_rules else "strict"
-    print(f"rules {rule}; trees: " + ", ".join(f"{_label(t, args.old)} {t}" for t in trees))
+    print(f"rules {rule}; trees: " + ", ".join(f"{_label(t)} {t}" for t in trees))
     if args.instructions:
         print("instance | tree | instructions of the pass | whole child | load")
         for spec in args.instance:
             for tree in trees:
                 base = instructions(tree, spec, args.standard_rules, True)
                 whole = instructions(tree, spec, args.standard_rules, False)
-                label = _label(tree, args.old)
+                label = _label(tree)
                 print(f"{spec} | {label} | {whole - base:,} | {whole:,} | {_load()}", flush=True)
         return 0
     print("instance | kind | tree | cpu s | wall s | expanded | plan | load")
+    runs: dict[tuple[str, str, str], list[tuple[float, float]]] = {}
     for spec in args.instance:
         for kind in args.kind:
             for _ in range(args.repeat):
@@ -240,10 +245,20 @@ def main(argv: list[str] | None = None) -> int:
                     row = run_child(tree, kind, spec, args.standard_rules)
                     extra = row.get("expanded", row.get("status", ""))
                     print(
-                        f"{spec} | {kind} | {_label(tree, args.old)} | {row['cpu']:.3f} | "
+                        f"{spec} | {kind} | {_label(tree)} | {row['cpu']:.3f} | "
                         f"{row['wall']:.3f} | {extra} | {row['plan']} | {load}",
                         flush=True,
                     )
+                    runs.setdefault((spec, kind, _label(tree)), []).append(
+                        (row["cpu"], row["wall"])
+                    )
+    print("\ninstance | kind | tree | cpu s min / median | wall s min / median | runs")
+    for (spec, kind, label), times in runs.items():
+        cpu, wall = sorted(t[0] for t in times), sorted(t[1] for t in times)
+        print(
+            f"{spec} | {kind} | {label} | {cpu[0]:.3f} / {median(cpu):.3f} | "
+            f"{wall[0]:.3f} / {median(wall):.3f} | {len(times)}"
+        )
     return 0
 
 

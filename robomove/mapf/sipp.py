@@ -40,8 +40,7 @@ import bisect
 import heapq
 import itertools
 import time
-from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 from robomove.mapf.reservations import INF, ReservationTable
 
@@ -56,8 +55,8 @@ class SearchTimeout(Exception):
     """The deadline passed during a search."""
 
 
-@dataclass(frozen=True)
-class SippQuery:
+# named tuples, cheap to make: every search is handed new ones
+class SippQuery(NamedTuple):
     """What to plan: agent `agent` from `start` to `goal`; ``h[v]`` its distance from v."""
 
     agent: int
@@ -66,8 +65,7 @@ class SippQuery:
     h: list[int]
 
 
-@dataclass(frozen=True)
-class SippPolicy:
+class SippPolicy(NamedTuple):
     """How the search orders its states (see the module docstring)."""
 
     ties: Literal["h", "to_go"] = "h"  # prioritized planning's policy, or the refinement's
@@ -76,8 +74,7 @@ class SippPolicy:
     patience: int | None = None  # expansions per step given up ("h"; None: patience_for)
 
 
-@dataclass(frozen=True)
-class SippLimits:
+class SippLimits(NamedTuple):
     """When the search gives up."""
 
     deadline: float  # a time.monotonic() value: SearchTimeout after it
