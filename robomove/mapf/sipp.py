@@ -141,10 +141,10 @@ class _Sipp:
     def run(self) -> list[int] | None:
         """The search: pop the state with the least key, queue the states reachable from it.
 
-        One loop, the expansion and the checks at the ends of the intervals written into it
-        rather than called: they run once per state and once per move looked at, a search
-        expands up to `SippLimits.budget` states, and a call that binds the search's constants
-        again costs about as much as the expansion of a state with one free neighbour."""
+        One loop: the expansion of a state and the checks at the ends of the intervals are
+        written into it rather than called, so that the search's constants are bound to local
+        names once per search, not once per state or move (a search expands up to
+        `SippLimits.budget` states; docs/benchmarks.md, "SIPP as one loop again")."""
         table, h, goal, nv = self.table, self.h, self.goal, self.table.nv
         busy, parked_from, nbr, pending = table.busy, table.parked_from, table.nbr, table.pending
         heap, best, parent = self.heap, self.best, self.parent
