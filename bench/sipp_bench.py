@@ -4,8 +4,8 @@ Two measures per instance (scenario 1, the first N agents, strict rules unless t
 
 - ``pass``: one pass of prioritized planning, the robots in shortest-first order, each planned
   by SIPP around the robots before it (`plan_one`: with the start guard, then without; the
-  heuristic weighted as in the first attempt) and reserved; no repair. Only the pass is timed:
-  the distance tables and the instance are made before.
+  heuristic weighted as in the first attempt, or by ``--weight``) and reserved; no repair.
+  Only the pass is timed: the distance tables and the instance are made before.
 - ``solve``: `solve_prioritized` with its default options, distance tables given.
 
 Each row prints CPU seconds (process time) beside wall seconds, the states expanded (``pass``)
@@ -20,7 +20,7 @@ printed beside each row.
 ``--instructions`` runs the ``pass`` children under ``valgrind --tool=callgrind`` instead and
 prints the instructions the pass executed: the count of a child that makes the pass, minus that
 of one that stops before it (same imports, instance and distance tables). These counts do not
-depend on the machine's load.
+depend on the machine's load (the same child counted again differs by a few million).
 
     .venv/bin/python bench/sipp_bench.py                                  # this tree alone
     .venv/bin/python bench/sipp_bench.py --old /tmp/sipp_old --repeat 5
@@ -82,9 +82,11 @@ class _Tree:
             self.attempt = None
         self.prioritized: Any = importlib.import_module("robomove.mapf.prioritized")
 
-    def plan_pass(self, graph: Any, starts: Any, goals: Any, dist: Any) -> tuple[list[Any], int]:
-        """One pass in shortest-first order; the paths (None for a failed robot) and the
-        states expanded."""
+    def plan_pass(
+        self, graph: Any, starts: Any, goals: Any, dist: Any, weight: float
+    ) -> tuple[list[Any], int]:
+        """One pass in shortest-first order, the searches' heuristic weighted by `weight`; the
+        paths (None for a failed robot) and the states expanded."""
         n = len(starts)
         length = dist[np.arange(n), starts]
         order = [int(a) for a in np.lexsort((np.arange(n), length))]
@@ -95,14 +97,14 @@ class _Tree:
             table = importlib.import_module("robomove.mapf.reservations").ReservationTable(
                 graph, s_list, set()
             )
-            table.weight = WEIGHT
+            table.weight = weight
             plan = self.attempt.plan_one
 
             def one(i: int) -> Any:
                 return plan(table, problem, i, deadline)
         else:
             table = self.prioritized._World(graph, s_list, set())
-            table.weight = WEIGHT
+            table.weight = weight
             budget = 10 * graph.num_nodes + 10000
             plan = self.prioritized._plan_one
 
@@ -118,7 +120,7 @@ class _Tree:
         return paths, int(table.expanded)
 
 
-def child(kind: str, spec: str, standard: bool, skip_pass: bool) -> dict[str, Any]:
+def child(kind: str, spec: str, standard: bool, skip_pass: bool, weight: float) -> dict[str, Any]:
     """One measurement on the tree on the import path (see the module docstring)."""
     tree = _Tree()
     name, agents = spec.split(":")
@@ -129,7 +131,7 @@ def child(kind: str, spec: str, standard: bool, skip_pass: bool) -> dict[str, An
         return row
     c0, w0 = time.process_time(), time.perf_counter()
     if kind == "pass":
-        paths, expanded = tree.plan_pass(graph, starts, goals, dist)
+        paths, expanded = tree.plan_pass(graph, starts, goals, dist, weight)
         row["expanded"] = expanded
         row["failed"] = sum(p is None for p in paths)
         row["plan"] = _digest([p or [] for p in paths])
@@ -156,15 +158,16 @@ def _env(tree: Path) -> dict[str, str]:
     return env
 
 
-def _child_args(kind: str, spec: str, standard: bool) -> list[str]:
+def _child_args(kind: str, spec: str, standard: bool, weight: float) -> list[str]:
     args = [sys.executable, str(Path(__file__).resolve()), "--child", kind, "--instance", spec]
+    args += ["--weight", repr(weight)]
     return [*args, "--standard-rules"] if standard else args
 
 
-def run_child(tree: Path, kind: str, spec: str, standard: bool) -> dict[str, Any]:
+def run_child(tree: Path, kind: str, spec: str, standard: bool, weight: float) -> dict[str, Any]:
     """One measurement in a child process on `tree`."""
     out = subprocess.run(
-        _child_args(kind, spec, standard),
+        _child_args(kind, spec, standard, weight),
         env=_env(tree),
         cwd=tempfile.gettempdir(),
         capture_output=True,
@@ -175,7 +178,7 @@ def run_child(tree: Path, kind: str, spec: str, standard: bool) -> dict[str, Any
     return row
 
 
-def instructions(tree: Path, spec: str, standard: bool, skip_pass: bool) -> int:
+def instructions(tree: Path, spec: str, standard: bool, skip_pass: bool, weight: float) -> int:
     """The instructions callgrind counts for one ``pass`` child on `tree` (or for one that
     stops before the pass)."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -183,7 +186,7 @@ def instructions(tree: Path, spec: str, standard: bool, skip_pass: bool) -> int:
             "valgrind",
             "--tool=callgrind",
             f"--callgrind-out-file={tmp}/callgrind.out",
-            *_child_args("pass", spec, standard),
+            *_child_args("pass", spec, standard, weight),
         ]
         if skip_pass:
             cmd.append("--skip-pass")
@@ -215,23 +218,29 @@ def main(argv: list[str] | None = None) -> int:
         "--old", type=Path, nargs="*", default=[], help="other trees to alternate with this one"
     )
     parser.add_argument("--standard-rules", action="store_true", help="right-angle following")
+    parser.add_argument(
+        "--weight", type=float, default=WEIGHT, help="the heuristic's weight in the pass"
+    )
     parser.add_argument("--instructions", action="store_true", help="callgrind counts (pass)")
     parser.add_argument("--child", choices=["pass", "solve"], help=argparse.SUPPRESS)
     parser.add_argument("--skip-pass", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:
-        row = child(args.child, args.instance[0], args.standard_rules, args.skip_pass)
+        row = child(args.child, args.instance[0], args.standard_rules, args.skip_pass, args.weight)
         print(json.dumps(row))
         return 0
     trees = [ROOT, *(t.resolve() for t in args.old)]
     rule = "standard" if args.standard_rules else "strict"
-    print(f"rules {rule}; trees: " + ", ".join(f"{_label(t)} {t}" for t in trees))
+    print(
+        f"rules {rule}, pass weight {args.weight}; trees: "
+        + ", ".join(f"{_label(t)} {t}" for t in trees)
+    )
     if args.instructions:
         print("instance | tree | instructions of the pass | whole child | load")
         for spec in args.instance:
             for tree in trees:
-                base = instructions(tree, spec, args.standard_rules, True)
-                whole = instructions(tree, spec, args.standard_rules, False)
+                base = instructions(tree, spec, args.standard_rules, True, args.weight)
+                whole = instructions(tree, spec, args.standard_rules, False, args.weight)
                 label = _label(tree)
                 print(f"{spec} | {label} | {whole - base:,} | {whole:,} | {_load()}", flush=True)
         return 0
@@ -242,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
             for _ in range(args.repeat):
                 for tree in trees:
                     load = _load()
-                    row = run_child(tree, kind, spec, args.standard_rules)
+                    row = run_child(tree, kind, spec, args.standard_rules, args.weight)
                     extra = row.get("expanded", row.get("status", ""))
                     print(
                         f"{spec} | {kind} | {_label(tree)} | {row['cpu']:.3f} | "
