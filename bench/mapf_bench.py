@@ -15,6 +15,7 @@ counted as solved.
     .venv/bin/python bench/mapf_bench.py --standard-rules     # right-angle following allowed
     .venv/bin/python bench/mapf_bench.py --solver prioritized # the decoupled solver instead
     .venv/bin/python bench/mapf_bench.py --solver hybrid lacam # hybrid's first plan beside LaCAM
+    .venv/bin/python bench/mapf_bench.py --large --data DIR    # the larger maps (DIR: all .scen)
 """
 
 from __future__ import annotations
@@ -89,7 +90,23 @@ LACAM3_CPU: dict[tuple[str, int], float] = {
     ("warehouse-10-20-10-2-1", 1000): 5.55,
     ("den520d", 500): 4.21,
     ("den520d", 1000): 16.7,
+    ("ost003d", 500): 7.1,
 }
+
+# the larger maps beyond SPEED_CARD (scenario 1, first N agents), run with `--large`; the
+# C++ solver's sum-of-costs ratio is not known for them (0 in the table)
+LARGE: tuple[tuple[str, int, float], ...] = (
+    ("ost003d", 500, 0.0),
+    ("ost003d", 1000, 0.0),
+    ("Berlin_1_256", 500, 0.0),
+    ("Berlin_1_256", 1000, 0.0),
+    ("Paris_1_256", 500, 0.0),
+    ("Paris_1_256", 1000, 0.0),
+    ("random-64-64-20", 500, 0.0),
+    ("room-64-64-16", 500, 0.0),
+    ("maze-128-128-2", 300, 0.0),
+    ("brc202d", 500, 0.0),
+)
 
 
 def run_one(
@@ -206,6 +223,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--only", nargs="*", default=[], help="substrings of map names to run (default: all)"
     )
+    parser.add_argument(
+        "--large",
+        action="store_true",
+        help="the larger maps (ost003d, Berlin, Paris, random-64, room-64, maze-128, brc202d)"
+        " instead of the nine reference instances",
+    )
     parser.add_argument("--max-agents", type=int, default=None, help="skip bigger instances")
     parser.add_argument(
         "--anytime", type=float, default=0.0, help="also refine with LaCAM* for this many s"
@@ -235,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{' '.join(args.solver)}, {_load()}")
     print(header)
     print("-" * len(header))
-    for map_name, agents, ref in SPEED_CARD:
+    for map_name, agents, ref in LARGE if args.large else SPEED_CARD:
         if args.only and not any(s in map_name for s in args.only):
             continue
         if args.max_agents is not None and agents > args.max_agents:

@@ -386,6 +386,7 @@ settings_drawn = st.builds(
         rounds_strict=st.integers(1, 3),
         enough=st.sampled_from([0.0, 0.5, 100.0]),
         crowded_strict=st.sampled_from([0.0, 0.5, 100.0]),
+        crowded_first=st.sampled_from([0.0, 0.5, 100.0]),
         goal_weight=st.integers(0, 10),
     ),
     restart_rate=st.sampled_from([0.0, 0.001, 0.5, 1.0]),
@@ -429,7 +430,11 @@ def _scatter(
 ) -> Scatter:
     """LaCAM3's scatter paths with detours (margin > 0), never replaced by shortest ones."""
     settings = ScatterSettings(
-        margin=margin, rounds=rounds, rounds_strict=rounds, crowded_strict=float("inf")
+        margin=margin,
+        rounds=rounds,
+        rounds_strict=rounds,
+        crowded_strict=float("inf"),
+        crowded_first=float("inf"),
     )
     inst = _instance(g, starts, goals)
     return build_scatter(inst, np.random.default_rng(seed), time.monotonic() + 30, settings)
@@ -515,6 +520,40 @@ def test_crowded_scatter_falls_back_to_shortest_paths(right_angle_follow: bool) 
         assert ("scatter_crowded" in r.stats) == expect
         assert r.status == "solved" and r.paths is not None
         assert_valid(g, r.paths, starts, goals)
+
+
+@pytest.mark.parametrize("right_angle_follow", [False, True])
+def test_first_round_gives_up_once_crowded(right_angle_follow: bool) -> None:
+    """Without right-angle following, the first round stops as soon as its meetings exceed
+    crowded_first per agent (they only grow while agents are added): the later agents get no
+    detour path and the simplified table takes over. Under the standard rules it goes on."""
+    g = GridGraph.from_free(np.ones((1, 8), dtype=bool), right_angle_follow=right_angle_follow)
+    starts, goals = [0, 1, 6, 7], [7, 6, 1, 0]  # two against two in one row: all meet
+    inst = _instance(g, starts, goals)
+    settings = ScatterSettings(margin=2, crowded_first=0.1)
+    scatter = build_scatter(inst, np.random.default_rng(0), time.monotonic() + 10, settings)
+    planned = [p for p in scatter.paths if p]
+    if right_angle_follow:
+        assert not scatter.crowded and len(planned) == 4
+        return
+    assert scatter.crowded and not scatter.detours
+    assert scatter.rounds == 1 and len(scatter.history) == 1
+    assert scatter.meetings > 0.1 * 4 and len(planned) < 4
+    assert len(scatter.keys) > 0  # the simplified scatter's table
+    wide = GridGraph.from_free(np.ones((3, 8), dtype=bool))  # the same in a 3 x 8 hall
+    row = [int(v) for v in wide.index[1]]
+    wide_starts, wide_goals = [row[0], row[1], row[6], row[7]], [row[7], row[6], row[1], row[0]]
+    r = solve_lacam(
+        wide,
+        np.array(wide_starts, dtype=np.int64),
+        np.array(wide_goals, dtype=np.int64),
+        deadline=time.monotonic() + 10,
+        rng=np.random.default_rng(0),
+        settings=LacamSettings(scatter=settings),
+    )
+    assert r.stats.get("scatter_crowded") == 1
+    assert r.status == "solved" and r.paths is not None
+    assert_valid(wide, r.paths, wide_starts, wide_goals)
 
 
 def _feasible_by_search(graph: GridGraph, starts: list[int], goals: list[int]) -> bool:

@@ -10,10 +10,11 @@ later round replans only the agents whose paths still meet others'. PIBT then tr
 next node first of all (`Scatter.detours`).
 
 With a margin of 0, or when the paths stay too entangled to be followed first of all (without
-right-angle following, more than `crowded_strict` meetings per agent), the simplified scatter
-takes their place: shortest paths only, chosen among the equally short to avoid the moves others
-make the opposite way and the goals where agents rest, preferred by PIBT only among equally
-near candidates.
+right-angle following, more than `crowded_strict` meetings per agent at the end, or more than
+`crowded_first` already during the first round, whose total only grows as agents are added),
+the simplified scatter takes their place: shortest paths only, chosen among the equally short
+to avoid the moves others make the opposite way and the goals where agents rest, preferred by
+PIBT only among equally near candidates.
 """
 
 from __future__ import annotations
@@ -39,6 +40,11 @@ class ScatterSettings:
     rounds_strict: int = 2  # ... and without it
     enough: float = 1.5  # from the second round on, stop at no more meetings per agent
     crowded_strict: float = 6.3  # without right-angle following, more per agent: shortest paths
+    # ... and more per agent already in the first round: shortest paths at once (on the
+    # reference instances the later rounds removed at most a quarter of the first round's
+    # meetings where it ended above 6.3 per agent, and the first round left at most 6.6 per
+    # agent where the scatter was kept)
+    crowded_first: float = 8.0
     goal_weight: int = 8  # the simplified scatter's cost of passing a goal, in paths through
 
 
@@ -69,7 +75,9 @@ def build_scatter(
         keys, dirs = table if table is not None else (empty, empty)
         return Scatter(keys, dirs, detours=False)
     scatter = _DetourScatter(inst, rng, settings).run(deadline)
-    if not inst.right_angle_follow and scatter.meetings > settings.crowded_strict * inst.n:
+    if not inst.right_angle_follow and (
+        scatter.crowded or scatter.meetings > settings.crowded_strict * inst.n
+    ):
         scatter.detours = False
         scatter.crowded = True
         table = shortest_scatter(inst, deadline, settings.goal_weight)
@@ -299,11 +307,15 @@ class _DetourScatter:
         history: list[int] = []
         best_paths: list[list[int]] = self.table.paths
         rounds = 0
+        # without right-angle following, the first round gives up once it is crowded
+        give_up = _BIG if self.inst.right_angle_follow else s.crowded_first * n
         while True:
             rounds += 1
             prev_total = self.total
-            expired = self._round(deadline)
+            expired = self._round(deadline, give_up if rounds == 1 else _BIG)
             history.append(self.total)
+            if self.total > give_up:
+                return self._crowded(rounds, history)
             if len(history) == 1 or self.total < min(history[:-1]):
                 best_paths = [list(p) for p in self.table.paths]
             if (
@@ -316,13 +328,15 @@ class _DetourScatter:
                 break
         return self._result(best_paths, min(history), rounds, history)
 
-    def _round(self, deadline: float) -> bool:
+    def _round(self, deadline: float, give_up: float) -> bool:
         """Replan every agent whose path meets others', in random order; True when the
-        deadline ended the round."""
+        deadline ended the round. The round also ends once the meetings exceed `give_up`."""
         for i in self.rng.permutation(self.inst.n).tolist():
             if time.monotonic() > deadline:
                 return True
             self._replan(i)
+            if self.total > give_up:
+                return False
         return False
 
     def _replan(self, i: int) -> None:
@@ -342,6 +356,14 @@ class _DetourScatter:
         path = self.search.path(i, cut)
         self.total += table.of_path(path)[1]
         table.enroll(i, path)
+
+    def _crowded(self, rounds: int, history: list[int]) -> Scatter:
+        """The scatter of a first round that gave up: no table (the simplified scatter's
+        takes its place), the paths so far."""
+        empty = np.zeros(0, dtype=np.int64)
+        paths = [list(p) for p in self.table.paths]
+        meetings, retried = self.total, self.search.retried
+        return Scatter(empty, empty, False, paths, meetings, rounds, retried, history, True)
 
     def _result(
         self, paths: list[list[int]], meetings: int, rounds: int, history: list[int]
