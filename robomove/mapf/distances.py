@@ -59,25 +59,47 @@ def distance_table(
     out = np.empty((n_goals, n_nodes), dtype=np.int32)
     # goals in chunks whose table stays in cache (2M entries, 4 MB as int16), one BFS each
     chunk = max(1, min(n_goals, (1 << 21) // max(1, n_nodes)))
-    rev = reverse_neighbors(graph)
+    moves_in = _moves_in(graph)
     for lo in range(0, n_goals, chunk):
-        out[lo : lo + chunk] = _batched_bfs(rev, n_nodes, goals[lo : lo + chunk], deadline)
+        _batched_bfs(moves_in, n_nodes, goals[lo : lo + chunk], out[lo : lo + chunk], deadline)
     return out
 
 
+def _moves_in(graph: GridGraph) -> list[IntArray]:
+    """Per direction d, ``rev[:, d]`` with a missing move pointing at the sentinel node V (one
+    past the last): the BFS reads it as a node that is always reached already."""
+    key = "moves_in"
+    cached = graph._cache.get(key)
+    if isinstance(cached, list):
+        return cached
+    rev = reverse_neighbors(graph)
+    sentinel = graph.num_nodes
+    moves = [np.where(rev[:, d] >= 0, rev[:, d], sentinel) for d in range(rev.shape[1])]
+    graph._cache[key] = moves
+    return moves
+
+
 def _batched_bfs(
-    rev: IntArray, n_nodes: int, goals: IntArray, deadline: float | None = None
-) -> Int32Array:
-    """Level-synchronous BFS from all `goals` at once over flattened (goal, node) indices."""
+    moves_in: list[IntArray],
+    n_nodes: int,
+    goals: IntArray,
+    out: Int32Array,
+    deadline: float | None = None,
+) -> None:
+    """Level-synchronous BFS from all `goals` at once over flattened (goal, node) indices,
+    written into `out` (len(goals), V)."""
     n_goals = len(goals)
+    stride = n_nodes + 1  # node V of each goal's row is the sentinel, reached from the start
     level_type = np.int16 if n_nodes < 2**15 - 1 else np.int32
-    dist = np.full(n_goals * n_nodes, UNREACHABLE, dtype=level_type)
-    # frontier as flattened indices g * V + v (kept as base = g * V and v); one pass per
-    # direction keeps it duplicate-free (within a direction the map v -> rev[v, d] is
+    dist = np.full((n_goals, stride), UNREACHABLE, dtype=level_type)
+    dist[:, n_nodes] = 0
+    flat_dist = dist.reshape(-1)
+    # frontier as flattened indices g * stride + v (kept as base = g * stride and v); one
+    # pass per direction keeps it duplicate-free (within a direction the map v -> rev[v, d] is
     # injective, and later directions see the distances that earlier ones just wrote).
-    frontier_base = np.arange(n_goals, dtype=np.int64) * n_nodes
+    frontier_base = np.arange(n_goals, dtype=np.int64) * stride
     frontier_v = goals.astype(np.int64)
-    dist[frontier_base + frontier_v] = 0
+    flat_dist[frontier_base + frontier_v] = 0
     level = 0
     while len(frontier_v):
         if deadline is not None and time.monotonic() > deadline:
@@ -85,20 +107,16 @@ def _batched_bfs(
         level += 1
         new_base: list[IntArray] = []
         new_v: list[IntArray] = []
-        for d in range(rev.shape[1]):
-            nv = rev[frontier_v, d]
-            ok = nv >= 0
-            nb = frontier_base[ok]
-            nv = nv[ok]
-            flat = nb + nv
-            fresh = dist[flat] == UNREACHABLE
-            flat = flat[fresh]
-            dist[flat] = level
-            new_base.append(nb[fresh])
+        for rev_d in moves_in:
+            nv = rev_d[frontier_v]
+            flat = frontier_base + nv
+            fresh = flat_dist[flat] == UNREACHABLE
+            flat_dist[flat[fresh]] = level
+            new_base.append(frontier_base[fresh])
             new_v.append(nv[fresh])
         frontier_base = np.concatenate(new_base)
         frontier_v = np.concatenate(new_v)
-    return dist.astype(np.int32).reshape(n_goals, n_nodes)
+    out[:] = dist[:, :n_nodes]
 
 
 def path_visits(graph: GridGraph, starts: IntArray, dist: Int32Array) -> IntArray:
