@@ -256,7 +256,9 @@ class _PathSearch:
         self.stamp += 1
         stamp, seen, pushed = self.stamp, self.seen, self.pushed
         best_key, parent, moves = self.best_key, self.parent, self.moves
-        body, came_at, move, weight = self.table.body, self.table.came, self.table.move, self.weight
+        table = self.table
+        body, paths, move, weight = table.body, table.paths, table.move, self.weight
+        strict = table.strict
         heap: list[tuple[int, int, int, int, int]] = [(0, 0, s, -1, 0)]
         best_key[s] = 0
         pushed[s] = stamp
@@ -270,7 +272,10 @@ class _PathSearch:
                 return True
             gv = -neg_g
             g1 = gv + 1
-            back, came = came_at(v, gv)
+            # `_Meetings.came`, inlined: the agents at v next step and where they come from
+            bv = body[v]
+            back = bv.get(g1) if bv else None
+            came = [paths[j][gv] for j in back] if strict and back else None
             for d, w in moves[v]:
                 if seen[w] == stamp:  # (the start is closed first)
                     continue
