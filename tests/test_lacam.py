@@ -522,6 +522,24 @@ def test_crowded_scatter_falls_back_to_shortest_paths(right_angle_follow: bool) 
         assert_valid(g, r.paths, starts, goals)
 
 
+def test_scatter_without_time_share_leaves_the_search_to_distances() -> None:
+    """A time share of 0 ends the scatter before its first path: no agent gets one, and the
+    search still solves by distances alone."""
+    g = GridGraph.from_free(np.ones((4, 6), dtype=bool))
+    starts, goals = [0, 1, 2, 3], [23, 22, 21, 20]
+    r = solve_lacam(
+        g,
+        np.array(starts, dtype=np.int64),
+        np.array(goals, dtype=np.int64),
+        deadline=time.monotonic() + 10,
+        rng=np.random.default_rng(0),
+        settings=LacamSettings(scatter=ScatterSettings(time_share=0.0)),
+    )
+    assert r.stats["scatter_rounds"] == 1 and r.stats["scatter_meetings"] == 0
+    assert r.status == "solved" and r.paths is not None
+    assert_valid(g, r.paths, starts, goals)
+
+
 @pytest.mark.parametrize("right_angle_follow", [False, True])
 def test_first_round_gives_up_once_crowded(right_angle_follow: bool) -> None:
     """Without right-angle following, the first round stops as soon as its meetings exceed

@@ -20,7 +20,7 @@ constraint fixes all agents, and the generator returns it when it is valid), so 
 complete: it ends with a plan when one exists and with "infeasible" when every configuration
 reachable from the start has been expanded with all its constraints. Before the search the
 agents' paths are spread apart (robomove.mapf.scatter) and PIBT prefers them; the scatter gets
-half the time left.
+a third of the time left (`ScatterSettings.time_share`).
 
 Configurations are hashed as the bytes of int32 arrays. Distances come from one batched BFS
 (robomove.mapf.distances).
@@ -344,11 +344,13 @@ def _unreachable(inst: Instance) -> str:
 
 
 def _scatter(search: _Search, deadline: float, stats: Stats) -> None:
-    """Spread the agents' paths before the search, in half the time left (as LaCAM3)."""
+    """Spread the agents' paths before the search, in `ScatterSettings.time_share` of the time
+    left."""
     now = time.monotonic()
     inst = search.inst
     settings = search.settings.scatter
-    scatter = build_scatter(inst, search.rng, now + (deadline - now) / 2, settings)
+    until = now + (deadline - now) * settings.time_share
+    scatter = build_scatter(inst, search.rng, until, settings)
     search.pibt.scatter = scatter
     if settings.margin > 0:
         stats["scatter_meetings"] = scatter.meetings

@@ -46,6 +46,10 @@ class ScatterSettings:
     # agent where the scatter was kept)
     crowded_first: float = 8.0
     goal_weight: int = 8  # the simplified scatter's cost of passing a goal, in paths through
+    # the scatter ends after this part of the time left at its start (LaCAM3 gives it half;
+    # here the search on the 256 x 256 maps with 1000 agents needs more of a 20 s limit under
+    # load, and a scatter cut short keeps the paths it has)
+    time_share: float = 1 / 3
 
 
 @dataclass
