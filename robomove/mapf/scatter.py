@@ -40,15 +40,12 @@ class ScatterSettings:
     rounds_strict: int = 2  # ... and without it
     enough: float = 1.5  # from the second round on, stop at no more meetings per agent
     crowded_strict: float = 6.3  # without right-angle following, more per agent: shortest paths
-    # ... and more per agent already in the first round: shortest paths at once (on the
-    # reference instances the later rounds removed at most a quarter of the first round's
-    # meetings where it ended above 6.3 per agent, and the first round left at most 6.6 per
-    # agent where the scatter was kept)
+    # ... and more per agent already in the first round: shortest paths at once (the later
+    # rounds take away too little of that to end below crowded_strict; docs/planners.md)
     crowded_first: float = 8.0
     goal_weight: int = 8  # the simplified scatter's cost of passing a goal, in paths through
     # the scatter ends after this part of the time left at its start (LaCAM3 gives it half;
-    # here the search on the 256 x 256 maps with 1000 agents needs more of a 20 s limit under
-    # load, and a scatter cut short keeps the paths it has)
+    # the search after it needs more on the largest maps; docs/planners.md)
     time_share: float = 1 / 3
 
 

@@ -51,7 +51,7 @@ PathName = Literal["prioritized", "lacam"]
 
 # the part of the time left that hybrid gives the decoupled solver (its attempts that fail
 # mostly give up early); LaCAM keeps half, which its scatter and search on a 256 x 256 map with
-# 1000 robots need under load (with 0.6 Berlin_1_256 1000 ran out of a 20 s limit at load 4.5)
+# 1000 robots need under load (docs/benchmarks.md)
 _SHARE = 0.5
 # hybrid's prioritized attempts: shortest trips first (retried while the failures fall), then
 # the order that keeps goals out of the way, retried likewise
