@@ -51,8 +51,10 @@ agent may only finish at its goal once nobody passes there any more. Costs are f
 steps (robomove.mapf.lacam.sum_of_costs), so the sum of costs of the returned plan is never
 larger than that of the input.
 
-Stopping rule (`refine_plan`): at the deadline, at the lower bound (no plan can be cheaper), or
-when the search has stalled: the last W iterations lowered the sum of costs by less than
+Stopping rule (`refine_plan`): at the deadline, at the lower bound (no plan can be cheaper), once
+the effort counted so far reaches `RefineOptions.max_effort` (looked at before each iteration,
+so the last one may overrun it), after `RefineOptions.max_iterations`, or when the search has
+stalled: the last W iterations lowered the sum of costs by less than
 `RefineOptions.min_gain` times it, where W = `stall_window(n)` = 4 n for n agents, at least 50
 (or `RefineOptions.stall_iterations`). Four iterations per agent give every delayed agent a few
 turns of the agent-based neighbourhoods before the rule judges. A stall with the least delayed
@@ -94,7 +96,9 @@ __all__ = [
     "unloop",
 ]
 
-StopReason = Literal["deadline", "lower_bound", "stalled", "iterations", "no_agents", "interrupted"]
+StopReason = Literal[
+    "deadline", "lower_bound", "stalled", "iterations", "effort", "no_agents", "interrupted"
+]
 
 HEURISTICS: tuple[str, ...] = ("agent", "intersection", "random")
 # the neighbourhood sizes (16 and 32 took two thirds of the search on the 300-robot warehouse
@@ -221,6 +225,7 @@ class RefineOptions:
     stall_iterations: int | None = None  # the stall window (None: `stall_window`'s rule)
     min_gain: float = 0.001  # a window that gains less than this fraction is a stall (0: off)
     max_iterations: int | None = None  # stop after this many iterations (None: no limit)
+    max_effort: int | None = None  # stop once the counted effort reaches this (None: no limit)
     search_weights: tuple[float, ...] = (1.2, 1.5, 2.0)  # the SIPP weights adapted among
     sizes: tuple[int, ...] = SIZES  # the neighbourhood sizes adapted among
     expansions: int = 5000  # the most states one single-agent search may expand
@@ -768,6 +773,9 @@ class _Refinement:
         cap = self.opts.max_iterations
         if cap is not None and self.stats.iterations >= cap:
             return "iterations"
+        work = self.opts.max_effort
+        if work is not None and lns.effort[0] >= work:
+            return "effort"
         marks = self.marks
         if len(marks) == self.window and marks[0] - lns.soc < self.opts.min_gain * lns.soc:
             if not lns.least_first():

@@ -12,8 +12,9 @@ robomove.planners.base requires.
 all robots when some robot could not be planned; ``stats["path"]`` says which answered. It then
 refines the plan by large neighbourhood search (robomove.mapf.refine) until it stops paying
 (`refine_options`, `_refine_budget`): by default once a window of iterations gained less than
-0.5 %, and at the latest after twice the first plan's time; a given `refine` budget runs to its
-end or the lower bound.
+0.5 % or once its counted work reaches a multiple of the first plan's sum of costs (so that a
+seed gives the same plan on any machine), a clock cap of ten times the first plan's time
+staying only as a safety; a given `refine` budget runs to its end or the lower bound.
 """
 
 from __future__ import annotations
@@ -76,10 +77,17 @@ _REFINE_SHARE = 0.5
 _STOP_GAIN = 0.005
 _STOP_PER_AGENT = 1
 _STOP_MIN = 50
-# ... and at the latest after `_REFINE_TIMES` times the seconds its first plan took (at least
-# `_REFINE_FLOOR`): a run takes no more than about three times its first plan
-_REFINE_TIMES = 2.0
-_REFINE_FLOOR = 0.5
+# ... or once its counted effort (robomove.mapf.refine: expansions plus path steps) reaches
+# `_EFFORT_PER_STEP` per step of the first plan's sum of costs, at least `_EFFORT_FLOOR`: on
+# the 300-robot warehouse floor about what twice the first plan's time buys on a quiet machine,
+# and the floor about the 0.5 s the smallest clock budget bought (docs/benchmarks.md)
+_EFFORT_PER_STEP = 12
+_EFFORT_FLOOR = 100_000
+# the clock stays a safety only: the refinement ends at the latest after `_REFINE_TIMES` times
+# the seconds its first plan took (at least `_REFINE_FLOOR`), which the count reaches first
+# unless the machine got several times slower since the first plan
+_REFINE_TIMES = 10.0
+_REFINE_FLOOR = 2.5
 
 
 def _lacam(
@@ -275,8 +283,9 @@ def _stand_aside(
 
 
 def _refine_budget(problem: Problem, deadline: float, first_seconds: float) -> float:
-    """Hybrid's default refinement time for the plan of `problem`, whose first plan took
-    `first_seconds`: `_REFINE_TIMES` times that (at least `_REFINE_FLOOR`), and never more
+    """Hybrid's default refinement time cap (a safety: the count of `refine_options` ends the
+    search first) for the plan of `problem`, whose first plan took `first_seconds`:
+    `_REFINE_TIMES` times that (at least `_REFINE_FLOOR`), and never more
     than `_REFINE_SHARE` of the time left shared with the replans of the events still to come
     (one per distinct event time after now), so that a run with many events keeps time for
     their first plans."""
@@ -286,22 +295,29 @@ def _refine_budget(problem: Problem, deadline: float, first_seconds: float) -> f
     return min(own, _REFINE_SHARE * left / (1 + len(later)))
 
 
-def refine_options(agents: int, *, forced: bool) -> RefineOptions:
+def refine_options(agents: int, *, forced: bool, first_soc: int = 0) -> RefineOptions:
     """The refinement's stopping rule: a forced budget (`refine` given) runs to its deadline
     or the lower bound; the default stops once the last max(`_STOP_PER_AGENT` * `agents`,
-    `_STOP_MIN`) iterations gained less than `_STOP_GAIN` of the sum of costs.
+    `_STOP_MIN`) iterations gained less than `_STOP_GAIN` of the sum of costs, or once its
+    effort reaches `_EFFORT_PER_STEP` times `first_soc` (the first plan's sum of costs), at
+    least `_EFFORT_FLOOR`.
 
     >>> refine_options(300, forced=False).stall_iterations, refine_options(3, forced=False).min_gain
     (300, 0.005)
-    >>> refine_options(300, forced=True).min_gain
-    0.0
+    >>> refine_options(300, forced=False, first_soc=11459).max_effort
+    137508
+    >>> refine_options(30, forced=False, first_soc=1136).max_effort
+    100000
+    >>> refine_options(300, forced=True).min_gain, refine_options(300, forced=True).max_effort
+    (0.0, None)
     """
     from robomove.mapf.refine import RefineOptions  # imported when used
 
     if forced:
         return RefineOptions(min_gain=0.0)
     window = max(_STOP_PER_AGENT * agents, _STOP_MIN)
-    return RefineOptions(min_gain=_STOP_GAIN, stall_iterations=window)
+    work = max(_EFFORT_FLOOR, _EFFORT_PER_STEP * first_soc)
+    return RefineOptions(min_gain=_STOP_GAIN, stall_iterations=window, max_effort=work)
 
 
 def _refine(
@@ -319,15 +335,18 @@ def _refine(
 ) -> IntArray:
     """`paths` refined for at most `budget` seconds (never past `deadline`) under
     `refine_options`; what the refinement did goes into `stats` (refine_seconds,
-    refine_iterations, refine_stop: ``interrupted`` after a Ctrl-C, which keeps the best plan
-    so far); `progress` hears of every iteration."""
+    refine_iterations, refine_effort, refine_stop: ``interrupted`` after a Ctrl-C, which keeps
+    the best plan so far; ``deadline`` when a clock ended it, and then refine_clock says which:
+    ``budget`` for `budget`, ``time_limit`` for `deadline`); `progress` hears of every
+    iteration."""
+    from robomove.mapf.lacam import sum_of_costs
     from robomove.mapf.refine import refine_plan  # imported when used
 
     t0 = time.monotonic()
     until = min(deadline, t0 + budget)
     if until <= t0:
         return paths
-    options = refine_options(len(goals), forced=forced)
+    options = refine_options(len(goals), forced=forced, first_soc=sum_of_costs(paths, goals))
     if progress is not None:
         progress.deadline = until
     out = refine_plan(
@@ -343,6 +362,9 @@ def _refine(
     stats["refine_seconds"] = time.monotonic() - t0
     stats["refine_iterations"] = out.stats.iterations
     stats["refine_stop"] = out.stats.stop_reason
+    stats["refine_effort"] = out.stats.effort
+    if out.stats.stop_reason == "deadline":
+        stats["refine_clock"] = "time_limit" if until >= deadline else "budget"
     return out.paths
 
 
