@@ -10,13 +10,20 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
 from robomove.mapf.graph import GridGraph
-from robomove.mapf.refine import RefineOptions, RefineStats, _Refinement, refine_plan
+from robomove.mapf.refine import (
+    RefineOptions,
+    RefineResult,
+    RefineStats,
+    _Refinement,
+    refine_plan,
+)
 from robomove.planners.lattice import refine_options
 
 
@@ -138,3 +145,124 @@ def test_where_the_count_ends_the_default_refinement_a_seed_gives_one_plan() -> 
     for run in runs:
         assert run.results.stats["refine_stop"] in ("stalled", "lower_bound")
     assert runs[0].results.to_json()["robots"] == runs[1].results.to_json()["robots"]
+
+
+def test_the_default_refinement_stops_once_its_effort_reaches_the_cap() -> None:
+    """`RefineOptions.max_effort` ends the search before the first iteration that would start
+    past it (the last one may overrun it), with the stop reason ``effort``."""
+    options = RefineOptions(min_gain=0.0, max_effort=500)
+    stats = _run(options)
+    assert stats.stop_reason == "effort"
+    assert stats.iterations > 0 and stats.effort >= 500
+
+
+def test_the_default_effort_cap_grows_with_the_first_plan() -> None:
+    """The default cap is a multiple of the first plan's sum of costs, with a floor; a forced
+    budget has none."""
+    small = refine_options(30, forced=False, first_soc=10).max_effort
+    large = refine_options(300, forced=False, first_soc=100_000).max_effort
+    assert small is not None and large is not None and small < large
+    assert large == 12 * 100_000
+    assert refine_options(30, forced=True, first_soc=100_000).max_effort is None
+
+
+class _SlowClock:
+    """time.monotonic for a machine `factor` times slower: every real second reads as
+    `factor` seconds from the moment the clock was made."""
+
+    def __init__(self, real: Callable[[], float], factor: float) -> None:
+        self.real, self.factor = real, factor
+        self.base = real()
+
+    def __call__(self) -> float:
+        return self.base + self.factor * (self.real() - self.base)
+
+
+class _TickingClock:
+    """time.monotonic that advances one second at every call (a machine that stalls between
+    any two looks at the clock)."""
+
+    def __init__(self, start: float) -> None:
+        self.now = start
+
+    def __call__(self) -> float:
+        self.now += 1.0
+        return self.now
+
+
+def _swap_run(seed: int) -> tuple[object, Mapping[str, float | int | str]]:
+    from test_progress import SWAP
+
+    from robomove.dsl import parse
+    from robomove.run import execute
+
+    run = execute(parse(SWAP), planner="hybrid", seed=seed, time_limit=1e6)
+    assert run.results.status == "solved"
+    return run.results.to_json()["robots"], run.results.stats
+
+
+def _tick_inside_refinement(monkeypatch: pytest.MonkeyPatch) -> list[float]:
+    """From now on every refinement runs on a `_TickingClock` (the first plans do not); the
+    list gets the seconds each refinement's clock advanced."""
+    from robomove.mapf import refine as refine_module
+
+    real_refine = refine_module.refine_plan
+    ticked: list[float] = []
+
+    def ticking_refine(*args: object, **kwargs: object) -> RefineResult:
+        start = time.monotonic()
+        clock = _TickingClock(start)
+        with monkeypatch.context() as m:
+            m.setattr(time, "monotonic", clock)
+            out = real_refine(*args, **kwargs)  # type: ignore[arg-type]
+        ticked.append(clock.now - start)
+        return out
+
+    monkeypatch.setattr(refine_module, "refine_plan", ticking_refine)
+    return ticked
+
+
+@pytest.mark.parametrize("clock", ["ticking", "slow"])
+@pytest.mark.parametrize("effort_floor", [3000, None])
+def test_a_default_refinement_gives_one_plan_on_any_clock(
+    monkeypatch: pytest.MonkeyPatch, effort_floor: int | None, clock: str
+) -> None:
+    """Ten robots swapping sides with the default refinement (its effort floor lowered so
+    that the count ends it after a few iterations, or as it is, where the stall window does),
+    the time limit large. The same plan, stop, iterations and effort come out on the real
+    clock and on a clock that ticks one second at every look inside the refinement (with the
+    clock cap of `_refine_budget` out of reach: only the count may decide), or on a clock ten
+    times slower for the whole run (a loaded machine: the cap as it is, which a refinement of
+    6-9 times its first plan's time here stays under)."""
+    from robomove.planners import lattice
+
+    if effort_floor is not None:
+        monkeypatch.setattr(lattice, "_EFFORT_FLOOR", effort_floor)
+    plan, stats = _swap_run(4)
+    assert stats["refine_stop"] == ("effort" if effort_floor is not None else "stalled")
+    assert int(stats["refine_iterations"]) >= 5
+    with monkeypatch.context() as m:
+        if clock == "ticking":
+            m.setattr(lattice, "_REFINE_FLOOR", 1e5)
+            ticked = _tick_inside_refinement(m)
+            other_plan, other = _swap_run(4)
+            assert ticked and min(ticked) > int(stats["refine_iterations"])
+        else:
+            m.setattr(time, "monotonic", _SlowClock(time.monotonic, 10.0))
+            other_plan, other = _swap_run(4)
+            assert float(other["refine_seconds"]) > 3 * float(stats["refine_seconds"])
+    assert other["refine_stop"] == stats["refine_stop"]
+    assert other["refine_iterations"] == stats["refine_iterations"]
+    assert other["refine_effort"] == stats["refine_effort"]
+    assert other_plan == plan
+
+
+def test_the_stats_say_when_the_clock_cap_not_the_count_ended_the_refinement(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A refinement whose clock runs far ahead of its first plan's (one second per look)
+    meets the safety cap of robomove.planners.lattice._refine_budget (2.5 s here): refine_stop
+    ``deadline``, refine_clock ``budget``, and the run is still solved."""
+    _tick_inside_refinement(monkeypatch)
+    _, stats = _swap_run(4)
+    assert stats["refine_stop"] == "deadline" and stats["refine_clock"] == "budget"
