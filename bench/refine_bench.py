@@ -14,6 +14,7 @@ stopped and at what ratio). Every refined plan is checked with fast_plan_violati
     .venv/bin/python bench/refine_bench.py --standard-rules     # right-angle following allowed
     .venv/bin/python bench/refine_bench.py --plans /tmp/plans --save-plans  # keep first plans
     .venv/bin/python bench/refine_bench.py --cpu  # checkpoints in CPU seconds (for A/B under load)
+    .venv/bin/python bench/refine_bench.py --default  # also hybrid's default refinement
 """
 
 from __future__ import annotations
@@ -40,7 +41,9 @@ from robomove.mapf.distances import distance_table
 from robomove.mapf.graph import GridGraph
 from robomove.mapf.lacam import solve_lacam, sum_of_costs
 from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
-from robomove.mapf.refine import RefineOptions, refine_plan
+from robomove.mapf.refine import RefineOptions, RefineStats, refine_plan
+from robomove.planners import lattice
+from robomove.planners.lattice import refine_options
 
 # the module, not the function of the same name that robomove.mapf exports
 tighten_module = importlib.import_module("robomove.mapf.tighten")
@@ -182,8 +185,53 @@ def run_one(
             _cpu_clock(restore=True)
         st = res.stats
         cells.append(f"rule: {st.stop_reason} at {st.seconds:.2f}s {st.final_soc / lb:.3f}")
+    if args.default:
+        cells.append(_default_rule(graph, paths, goals, dist, lb, first_s, res.stats, args))
     cells.append(f"(C++ {cpp:.2f})")
     print("  ".join(cells), flush=True)
+
+
+def _default_rule(
+    graph: GridGraph,
+    paths: np.ndarray,
+    goals: np.ndarray,
+    dist: np.ndarray,
+    lb: int,
+    first_s: float,
+    long_run: RefineStats,
+    args: argparse.Namespace,
+) -> str:
+    """Hybrid's default refinement of the first plan (robomove.planners.lattice: the stall
+    window and the effort cap of `refine_options`, the clock cap of `_REFINE_TIMES` times the
+    first plan's seconds), and what the long run had reached at twice the first plan's
+    seconds (the clock budget the default had before the effort cap)."""
+    options = refine_options(len(goals), forced=False, first_soc=sum_of_costs(paths, goals))
+    cap = max(lattice._REFINE_FLOOR, lattice._REFINE_TIMES * first_s)
+    clock = _cpu_clock() if args.cpu else time.monotonic
+    t0, c0 = clock(), time.process_time()
+    res = refine_plan(
+        graph,
+        paths,
+        goals,
+        deadline=t0 + (cap if first_s == first_s else args.checkpoints[-1]),
+        rng=np.random.default_rng(args.seed),
+        distances=dist,
+        options=options,
+    )
+    cpu = time.process_time() - c0
+    if args.cpu:
+        _cpu_clock(restore=True)
+    st = res.stats
+    text = (
+        f"default: {st.stop_reason} at {st.seconds:.2f}s ({cpu:.2f} CPU s), {st.iterations} it,"
+        f" effort {st.effort // 1000}k of {(options.max_effort or 0) // 1000}k,"
+        f" {st.final_soc / lb:.3f}"
+    )
+    if first_s == first_s:
+        two = 2 * max(first_s, 0.25)  # the clock budget before: 2 x first, at least 0.5 s
+        soc = [c for t, c in long_run.history if t <= two][-1]
+        text += f"; at 2 x first ({two:.2f}s) {soc / lb:.3f}"
+    return text
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -200,6 +248,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--first", choices=("auto", "prioritized", "lacam"), default="auto")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--stall", action="store_true", help="also run the default stop rule")
+    parser.add_argument(
+        "--default",
+        action="store_true",
+        help="also run hybrid's default refinement (stall window, effort cap, clock cap)",
+    )
     parser.add_argument(
         "--plans",
         type=Path,
