@@ -26,7 +26,8 @@ any-angle improvement took in the last plan (``smoothing``) and how many robots 
 tracks there.
 
 The run options are those of ``robomove run`` (``--refine S``, ``--planner``); the default
-refinement of hybrid runs until its stall rule, so ``--refine 0`` shows the cost without it.
+refinement of hybrid ends on its stall rule or its count of effort, so ``--refine 0`` shows the
+cost without it.
 
 Run: ``.venv/bin/python bench/live_bench.py [--refine S] [--floors paper30 warehouse300]
 [--no-reuse]`` (``--no-reuse``: every rerun plans from 0, the cost without the plan memory).

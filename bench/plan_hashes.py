@@ -11,7 +11,8 @@ same on every machine and under any load:
   (prioritized that gives up when stuck, LaCAM when it fails) and that plan refined by
   `refine_plan` for a fixed number of iterations;
 - the bundled scenarios/ through `simulate` with the lattice planners prioritized, lacam and
-  hybrid, hybrid's refinement ended by its stall rule (a budget of seconds no run reaches).
+  hybrid, hybrid's refinement with its default rule, which ends on counts (its stall rule or
+  its count of effort) under a time limit no run reaches.
 
     .venv/bin/python bench/plan_hashes.py > before.txt      # on the tree before a change
     .venv/bin/python bench/plan_hashes.py > after.txt       # after it
@@ -171,7 +172,7 @@ def scenario_lines() -> list[str]:
     for path in sorted(SCENARIOS.glob("*.rmv")):
         scenario = load(path)
         for name in ("prioritized", "lacam", "hybrid"):
-            planner = get_planner(name, refine=NEVER if name == "hybrid" else 0.0)
+            planner = get_planner(name, refine=None if name == "hybrid" else 0.0)
             run = simulate(scenario, planner, time_limit=NEVER, rng=np.random.default_rng(SEED))
             h = hashlib.sha256()
             for robot in sorted(run.trajectory.tracks):

@@ -278,7 +278,7 @@ def test_hybrid_refines_its_first_plan_and_reports_both() -> None:
     st_ = out.stats
     first, final, lb = (int(st_[k]) for k in ("first_sum_of_costs", "sum_of_costs", "lower_bound"))
     assert lb <= final < first  # 60 robots on this map: the first plan is never optimal
-    assert st_["refine_stop"] in ("stalled", "lower_bound", "deadline")
+    assert st_["refine_stop"] in ("stalled", "lower_bound", "effort", "deadline")
     assert int(st_["refine_iterations"]) > 0
     assert float(st_["first_plan_seconds"]) > 0.0 and 0.0 < float(st_["refine_seconds"]) <= 20.0
     off = simulate(sc, HybridPlanner(refine=0), time_limit=20.0, rng=np.random.default_rng(0))
