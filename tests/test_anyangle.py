@@ -326,6 +326,20 @@ def test_at_an_event_robots_away_from_the_change_keep_their_improved_tracks() ->
     assert out.trajectory.tracks["a"].arrival((160.0, 80.0)) == pytest.approx(8.0)
 
 
+def test_when_a_wall_is_gone_every_robot_is_improved_again() -> None:
+    text = (
+        "workspace 400 x 200\nwall w (200,0) -> (200,160)\n"
+        "robot a (0,0) -> (380,0)\nrobot b (0,180) -> (160,100)\nrobot c (380,180) -> (240,120)\n"
+    )
+    # the same change of robots at 1, once with the wall staying and once with it removed
+    kept = _run(parse(text + "at 1 add robot d (380,60) -> (300,100)\n"), "any-angle")
+    opened = parse(text + "at 1 add robot d (380,60) -> (300,100)\nat 1 remove wall w\n")
+    out = _run(opened, "any-angle")
+    assert int(kept.stats["anyangle_kept"]) >= 1
+    assert out.status == "solved" and verify(opened, out.trajectory) == []
+    assert out.last_plan_at == 1.0 and int(out.stats["anyangle_kept"]) == 0
+
+
 def test_keep_tracks_gives_the_lattice_track_to_a_robot_a_kept_track_would_meet() -> None:
     from robomove.anyangle.reuse import keep_tracks
 

@@ -87,6 +87,8 @@ class AnyAnglePlanner:
         self._before: dict[str, Track] = {}
         # the problem the remembered tracks answered (a later one of the same run can keep them)
         self._before_of: tuple[Scenario, float] | None = None
+        # the walls and blocks that stood then
+        self._before_world: tuple[frozenset[Wall], frozenset[Block]] = (frozenset(), frozenset())
 
     def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
         """The inner planner's answer with its tracks improved (module docstring)."""
@@ -122,14 +124,19 @@ class AnyAnglePlanner:
         if problem.scenario.motion != "grid" and result.status != "timeout":
             self._before = dict(result.tracks)
             self._before_of = (problem.scenario, problem.time)
+            self._before_world = (frozenset(problem.walls), frozenset(problem.blocks))
 
     def _follows(self, problem: Problem) -> bool:
         """Whether `problem` comes later in the run whose plan is remembered (a planner used
-        for another run, or again from the start, remembers nothing)."""
+        for another run, or again from the start, remembers nothing) in a world that did not
+        open up since: when a wall or block is gone, the tracks planned round it are no longer
+        worth keeping, and every robot is improved again."""
         if self._before_of is None:
             return False
         scenario, at = self._before_of
-        return problem.scenario is scenario and problem.time > at
+        walls, blocks = self._before_world
+        standing = walls <= set(problem.walls) and blocks <= set(problem.blocks)
+        return problem.scenario is scenario and problem.time > at and standing
 
     def state_key(self) -> str:
         """A digest of what the next plan depends on besides its problem and the random
@@ -137,6 +144,8 @@ class AnyAnglePlanner:
         h = hashlib.sha256()
         if self._before_of is not None:
             h.update(repr(self._before_of[1]).encode())
+            for obstacles in self._before_world:
+                h.update(repr(sorted(repr(o) for o in obstacles)).encode())
         for name in sorted(self._before):
             t, xy = self._before[name]
             h.update(name.encode())

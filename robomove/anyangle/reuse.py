@@ -1,8 +1,9 @@
 """Which robots keep their improved tracks from the plan before when the world changes.
 
 At an event the lattice planner plans every robot again from where it stands. The plan
-handed back before (already improved) still holds for most robots: robot r keeps its earlier
-track from its ``ready`` on when
+handed back before (already improved) still holds for most robots, unless a wall or block
+was removed meanwhile (robomove.anyangle.planner then keeps nothing): robot r keeps its
+earlier track from its ``ready`` on when
 
 - it was in the plan before and that track passes through the problem's state (its position
   at its ready time),
