@@ -123,6 +123,17 @@ class _Answer:
     result: PlanResult
     horizon: float
     latest: float
+    # what the planner's layers that remember their answers held after it (`_layers`)
+    memos: tuple[object, ...] = ()
+
+
+def _layers(planner: object) -> list[object]:
+    """The planner and the planners it wraps (its `inner`, theirs, ...), outermost first."""
+    out: list[object] = []
+    while planner is not None:
+        out.append(planner)
+        planner = getattr(planner, "inner", None)
+    return out
 
 
 def _problem_key(problem: Problem, rng: np.random.Generator) -> tuple[object, ...]:
@@ -178,10 +189,12 @@ class ReusingPlanner:
         self.record = record
 
     def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
-        # a planner that remembers its last answer (the any-angle wrapper) says what of it
-        # the next answer depends on, and hears of an answer taken from the memory
-        state = getattr(self.inner, "state_key", None)
-        key = (*_problem_key(problem, rng), None if state is None else state())
+        # the layers that remember their last answer (the any-angle wrapper, the diagonal
+        # attempt) say what of it the next answer depends on (`state_key`), and hear of an
+        # answer taken from the memory (`observe`, or `recall` of what `memo` gave)
+        layers = _layers(self.inner)
+        states = tuple(x.state_key() for x in layers if hasattr(x, "state_key"))
+        key = (*_problem_key(problem, rng), states)
         known = self.memory.answers.get(key)
         if known is not None and (
             known.horizon == problem.horizon
@@ -190,15 +203,23 @@ class ReusingPlanner:
             rng.bit_generator.state = known.rng_after  # type: ignore[assignment]
             self.record.answers[key] = known
             self.record.reused += 1
-            observe = getattr(self.inner, "observe", None)
-            if observe is not None:
-                observe(problem, known.result)
+            memos = iter(known.memos)
+            for layer in layers:
+                if hasattr(layer, "observe"):
+                    layer.observe(problem, known.result)
+                if hasattr(layer, "memo"):
+                    memo = next(memos, None)
+                    if hasattr(layer, "recall"):
+                        layer.recall(problem, memo)
             return known.result
         result = self.inner.plan(problem, deadline=deadline, rng=rng)
         self.record.planned += 1
         if PlanMemory.keeps(result):
             after = rng.bit_generator.state
-            self.record.answers[key] = _Answer(after, result, problem.horizon, _latest(result))
+            memos_after = tuple(x.memo() for x in layers if hasattr(x, "memo"))
+            self.record.answers[key] = _Answer(
+                after, result, problem.horizon, _latest(result), memos_after
+            )
         return result
 
 

@@ -60,6 +60,7 @@ def octile_path(
     held: tuple[int, ...] = (),
     ticks: int = 1,
     work: Work | None = None,
+    start_tick: int = 0,
 ) -> list[int] | None:
     """Agent's path (its node at every tick, ending at its goal for good, where it then holds
     the tiles `held` too) around `table`'s reservations, or None when the budget runs out
@@ -67,14 +68,17 @@ def octile_path(
     tick it arrives; `h` is then in ticks too. With `held` tiles the robot never waits on its
     goal before it holds them: it arrives there for good by a move (or starts there), so the
     last leg, taken once it is on its goal, starts no earlier than the hold. `work`, when
-    given, also caps the expansions and is charged with them."""
+    given, also caps the expansions and is charged with them. The robot stands at `start` at
+    tick `start_tick` (0 unless the path before it is already fixed); the path returned
+    begins there, at that tick."""
+    args = (table, agent, start, goal, h)
     if work is not None:
         budget = min(budget, work.left)
-        spent = _search(table, agent, start, goal, h, budget, deadline, held, ticks)
+        spent = _search(*args, budget, deadline, held, ticks, start_tick)
         if not work.take(spent[1]):
             return None
         return spent[0]
-    return _search(table, agent, start, goal, h, budget, deadline, held, ticks)[0]
+    return _search(*args, budget, deadline, held, ticks, start_tick)[0]
 
 
 def _search(
@@ -87,6 +91,7 @@ def _search(
     deadline: float,
     held: tuple[int, ...],
     ticks: int,
+    start_tick: int = 0,
 ) -> tuple[list[int] | None, int]:
     """`octile_path`'s search: the path (None when none was found within `budget`) and the
     states it expanded."""
@@ -95,9 +100,10 @@ def _search(
         return None, 0
     nv = table.nv
     moves, blocked = table.moves, table.blocked
-    seen: set[int] = {start}
+    t0 = start_tick
+    seen: set[int] = {t0 * nv + start}
     parent: dict[int, int] = {}
-    heap: list[tuple[int, int, int, int]] = [(max(h[start], floor), h[start], 0, start)]
+    heap: list[tuple[int, int, int, int]] = [(max(t0 + h[start], floor), h[start], t0, start)]
     push, pop = heapq.heappush, heapq.heappop
     expansions = 0
     while heap:

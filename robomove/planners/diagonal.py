@@ -24,6 +24,7 @@ scenarios get the wrapped planner's answer unchanged. `stats["diagonal"]` says w
 
 from __future__ import annotations
 
+import hashlib
 import math
 import time
 
@@ -36,8 +37,9 @@ from robomove.mapf.graph import GridGraph
 from robomove.mapf.octile import octile_graph
 from robomove.mapf.octile_conflict import ratio_of
 from robomove.mapf.octile_prioritized import solve_octile_prioritized
-from robomove.model import Point
+from robomove.model import Point, Scenario
 from robomove.planners.base import Planner, PlanResult, Problem, RobotState
+from robomove.planners.diagonal_repair import DiagonalAnswer, answer_of, repair_diagonal
 from robomove.planners.execute import Execution, compress, execute_plan
 from robomove.planners.roadmap import Lattice, build_lattice
 from robomove.progress import ProgressEvent, tell
@@ -58,7 +60,14 @@ _SPREAD = 4
 
 class DiagonalFirst:
     """Wraps a 4-connected lattice planner; its name is the inner planner's (module
-    docstring)."""
+    docstring).
+
+    It remembers its last diagonal answer that was taken: at a later plan of the same run the
+    robots whose plan still holds keep it and only the others are planned again
+    (robomove.planners.diagonal_repair), before the attempt from scratch. A caller that
+    answers a plan for it from a memory of earlier answers takes `memo()` after the plan and
+    gives it back with `recall`; `state_key` is what such a memory must match besides the
+    problem."""
 
     def __init__(self, inner: Planner, *, budget: float | None = None) -> None:
         """`budget`: the most seconds of each diagonal attempt (None: `_SHARE` of the time
@@ -66,36 +75,93 @@ class DiagonalFirst:
         self.inner = inner
         self.name = inner.name
         self.budget = budget
+        self._before: DiagonalAnswer | None = None
+        # the problem the remembered answer answered (a later one of the same run repairs it)
+        self._before_of: tuple[Scenario, float] | None = None
 
     def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
         """The better of the diagonal plan and the inner planner's (module docstring)."""
         if problem.scenario.motion == "grid" or not problem.robots:
+            self._remember(problem, None)
             return self.inner.plan(problem, deadline=deadline, rng=rng)
+        result, answer = self._plan(problem, deadline=deadline, rng=rng)
+        self._remember(problem, answer if result.stats.get("path") == "diagonal" else None)
+        return result
+
+    def _plan(
+        self, problem: Problem, *, deadline: float, rng: np.random.Generator
+    ) -> tuple[PlanResult, DiagonalAnswer | None]:
         started = time.monotonic()
         budget = self._budget(problem, deadline)
+        diagonal: PlanResult | None = None
+        answer: DiagonalAnswer | None = None
+        repair = ""
         if budget > 0.0:
-            diagonal, why = plan_diagonal(problem, deadline=min(deadline, started + budget))
+            limit = min(deadline, started + budget)
+            if self._before is not None and self._follows(problem):
+                diagonal, repair, answer = repair_diagonal(problem, self._before, deadline=limit)
+            if diagonal is None:
+                diagonal, why, answer = _plan_diagonal(problem, deadline=limit)
         else:
-            diagonal, why = None, "skipped: no time"
+            why = "skipped: no time"
         spent = time.monotonic() - started
         if diagonal is None:
             result = self.inner.plan(problem, deadline=deadline, rng=rng)
             result.stats.update({"diagonal": why, "diagonal_seconds": spent})
-            return result
+            if repair:
+                result.stats["diagonal_repair"] = repair
+            return result, None
         own = arrival_sum(problem, diagonal.tracks)
         diagonal.stats.update({"diagonal_seconds": spent, "diagonal_sum": own})
+        if repair:
+            diagonal.stats["diagonal_repair"] = repair
         floor = grid_floor(problem, deadline=deadline)
         if floor is not None and own < floor:
             diagonal.stats.update({"diagonal": "taken, grid skipped", "grid_floor": floor})
-            return diagonal
+            return diagonal, answer
         result = self.inner.plan(problem, deadline=deadline, rng=rng)
         grid = arrival_sum(problem, result.tracks)
         if result.status == "solved" and grid <= own:
             result.stats.update({"diagonal": "worse", "diagonal_sum": own, "grid_sum": grid})
             result.stats["diagonal_seconds"] = spent
-            return result
+            return result, None
         diagonal.stats.update({"diagonal": "taken", "grid_sum": grid})
-        return diagonal
+        return diagonal, answer
+
+    def _remember(self, problem: Problem, answer: DiagonalAnswer | None) -> None:
+        self._before = answer
+        self._before_of = (problem.scenario, problem.time)
+
+    def _follows(self, problem: Problem) -> bool:
+        """Whether `problem` comes later in the run whose answer is remembered."""
+        if self._before_of is None:
+            return False
+        scenario, at = self._before_of
+        return problem.scenario is scenario and problem.time > at
+
+    def memo(self) -> DiagonalAnswer | None:
+        """The answer remembered now (to give back with `recall`)."""
+        return self._before
+
+    def recall(self, problem: Problem, memo: object) -> None:
+        """Remember `memo` (a `memo()` taken after a plan of `problem`) as if that plan had
+        just been made."""
+        self._remember(problem, memo if isinstance(memo, DiagonalAnswer) else None)
+
+    def state_key(self) -> str:
+        """A digest of what the next plan depends on besides its problem and the random
+        generator: the diagonal answer remembered."""
+        h = hashlib.sha256()
+        if self._before_of is not None:
+            h.update(repr(self._before_of[1]).encode())
+        if self._before is not None:
+            h.update(repr((self._before.origin, self._before.row)).encode())
+            for name in sorted(self._before.robots):
+                plan = self._before.robots[name]
+                h.update(repr((name, plan.first, plan.cells)).encode())
+                for a in plan.track:
+                    h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+        return h.hexdigest()
 
     def _budget(self, problem: Problem, deadline: float) -> float:
         if self.budget is not None:
@@ -108,6 +174,15 @@ class DiagonalFirst:
 def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | None, str]:
     """The prioritized plan of `problem` on the 8-connected lattice as a solved PlanResult,
     or None and the reason it was not made (module docstring)."""
+    result, why, _answer = _plan_diagonal(problem, deadline=deadline)
+    return result, why
+
+
+def _plan_diagonal(
+    problem: Problem, *, deadline: float
+) -> tuple[PlanResult | None, str, DiagonalAnswer | None]:
+    """`plan_diagonal`, and the answer a later repair can start from (None: robots of several
+    speeds or off the lattice, robomove.planners.diagonal_repair)."""
     states = problem.robots
     scenario = problem.scenario
     ticks = tick_counts([st.speed for st in states])
@@ -118,23 +193,23 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
     try:
         starts = [lattice.anchor(st.robot.name, st.position, "position") for st in states]
     except PlanningError:
-        return None, "skipped: a start the lattice cannot join"
+        return None, "skipped: a start the lattice cannot join", None
     try:
         goals = [lattice.anchor(st.robot.name, st.robot.goal, "goal") for st in states]
     except PlanningError:
-        return None, "skipped: a goal the lattice cannot join"
+        return None, "skipped: a goal the lattice cannot join", None
     targets = [None if lattice.node_at(st.robot.goal) >= 0 else st.robot.goal for st in states]
     held = [
         () if p is None else leg_tiles(lattice, v, p) for v, p in zip(goals, targets, strict=True)
     ]
     if len(set(starts)) < len(starts) or len(set(goals)) < len(goals):
-        return None, "skipped: two robots on one lattice position"
+        return None, "skipped: two robots on one lattice position", None
     graph = _octile(lattice)
     tell(problem.progress, ProgressEvent("planning", problem.time, deadline=deadline))
     try:
         dist = distance_table(graph, np.asarray(goals, dtype=np.int64), deadline=deadline)
     except DistanceTimeout:
-        return None, "failed: time limit"
+        return None, "failed: time limit", None
     res = solve_octile_prioritized(
         graph,
         starts,
@@ -147,7 +222,7 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
         ticks=ticks,
     )
     if res.status != "solved" or res.paths is None:
-        return None, f"failed: {res.status}"
+        return None, f"failed: {res.status}", None
     paths = res.paths
     t1 = max([problem.time, *(st.ready for st in states)])
     try:
@@ -164,9 +239,9 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
         else:
             run = _execute_ticks(lattice, paths, ticks, states, t1, targets)
     except PlanningError:
-        return None, "failed: a start leg"
+        return None, "failed: a start leg", None
     if run.stuck:
-        return None, "failed: a last leg off the lattice"
+        return None, "failed: a last leg off the lattice", None
     tracks: Tracks = {}
     for st, (times, xy) in zip(states, run.tracks, strict=True):
         if st.ready < times[0]:
@@ -186,7 +261,10 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
         "step_seconds": lattice.pitch / _base_speed([st.speed for st in states]),
         "lower_bound": int((dist[np.arange(n), np.asarray(starts)] * np.asarray(ticks)).sum()),
     }
-    return PlanResult("solved", tracks, stats=stats), ""
+    answer = None
+    if max(ticks) == 1 and all(lattice.node_at(st.position) >= 0 for st in states):
+        answer = answer_of(lattice, names, paths, tracks, t1, float(stats["step_seconds"]))
+    return PlanResult("solved", tracks, stats=stats), "", answer
 
 
 def tick_counts(speeds: list[float]) -> list[int]:

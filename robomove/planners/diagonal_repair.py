@@ -1,0 +1,343 @@
+"""Repairing the diagonal plan at an event: keep the robots whose plan still holds, plan the
+others around them.
+
+`DiagonalFirst` (robomove.planners.diagonal) remembers its last diagonal answer as a
+`DiagonalAnswer`: the time of its row 0, the seconds of a row, and each robot's lattice cells
+row by row with its track. At a later plan of the same run (time T) robot r keeps its
+remaining plan when
+
+- it was in the answer before, every robot moves one row per move (one speed) and the row
+  lasts as long as before,
+- the problem's state of r lies on its earlier track (its position at its ``ready``, a lattice
+  position, at T or at a row's time), and
+- every cell of its remaining plan is a node of the lattice standing now, each step a move of
+  its octile graph and the last leg to an off-lattice goal clear (so it meets no wall or block
+  added meanwhile).
+
+The others (added robots, robots whose plan meets a new wall or block, robots that left the
+plan before) are replanned; so is every kept robot of lower priority than one of them, so that
+priorities stay honoured. The replanned robots stand where they are until the first row at or
+after the latest ``ready``, then are planned one after another (priorities first, then the
+shortest trips) by the space-time search of robomove.mapf.octile_search around the kept
+robots' remaining steps (robomove.mapf.footprints), under one count of work as in
+robomove.mapf.octile_prioritized. The repair gives up (the caller plans from scratch) when no
+robot keeps its plan, a state is off the rows, a replanned robot's standing meets a kept robot
+or a search finds no path.
+
+The rule reads only the problem and the answer before, so a run from scratch, where the same
+answers come one after another, reaches the same plan.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from robomove.errors import PlanningError
+from robomove.mapf.distances import DistanceTimeout, distance_table
+from robomove.mapf.footprints import FootprintTable
+from robomove.mapf.octile import WAIT
+from robomove.mapf.octile_conflict import ratio_of
+from robomove.mapf.octile_prioritized import OctileOptions
+from robomove.mapf.octile_search import SearchTimeout, Work, octile_path
+from robomove.mapf.orders import shortest_first
+from robomove.model import Point
+from robomove.planners.base import PlanResult, Problem
+from robomove.planners.execute import compress
+from robomove.planners.roadmap import Lattice, build_lattice
+
+FloatArray = npt.NDArray[np.float64]
+Track = tuple[FloatArray, FloatArray]
+Cell = tuple[int, int]
+
+__all__ = ["DiagonalAnswer", "RobotPlan", "repair_diagonal"]
+
+# how far (px, s, rows) a state may be from the earlier plan and still be on it
+_ON = 1e-6
+
+
+@dataclass(frozen=True)
+class RobotPlan:
+    """One robot's diagonal plan: its lattice cell (multiples of the pitch) at each row from
+    row `first` on, ending on its goal for good, and its track."""
+
+    first: int
+    cells: tuple[Cell, ...]
+    track: Track
+
+    def cell_at(self, row: int) -> Cell:
+        """The robot's cell at `row` (its first before, its last after the end)."""
+        k = min(max(row - self.first, 0), len(self.cells) - 1)
+        return self.cells[k]
+
+
+@dataclass(frozen=True)
+class DiagonalAnswer:
+    """A diagonal plan made with one speed for everyone: row k at ``origin + k * row``."""
+
+    origin: float
+    row: float
+    robots: dict[str, RobotPlan]
+
+
+def _row_of(answer: DiagonalAnswer, t: float) -> float:
+    return (t - answer.origin) / answer.row
+
+
+def _cells(lattice: Lattice, path: list[int]) -> tuple[Cell, ...]:
+    """The lattice multiples of `path`'s nodes, the repeats at its end dropped."""
+    end = len(path)
+    while end > 1 and path[end - 1] == path[end - 2]:
+        end -= 1
+    out = []
+    for v in path[:end]:
+        out.append(lattice.nearest_cell(lattice.position(v)))
+    return tuple(out)
+
+
+def answer_of(
+    lattice: Lattice,
+    names: list[str],
+    paths: npt.NDArray[np.int64],
+    tracks: dict[str, Track],
+    origin: float,
+    row: float,
+) -> DiagonalAnswer:
+    """The `DiagonalAnswer` of a plan whose rows `paths` start at `origin`."""
+    robots = {
+        name: RobotPlan(0, _cells(lattice, paths[:, i].tolist()), tracks[name])
+        for i, name in enumerate(names)
+    }
+    return DiagonalAnswer(origin, row, robots)
+
+
+def _position(track: Track, t: float) -> Point:
+    times, xy = track
+    return (float(np.interp(t, times, xy[:, 0])), float(np.interp(t, times, xy[:, 1])))
+
+
+def _track_from(track: Track, t: float) -> Track:
+    """The track from `t` on (t at or after its start), with a breakpoint at t."""
+    times, xy = track
+    k = int(np.searchsorted(times, t + _ON, side="right"))
+    p = np.asarray([_position(track, t)], dtype=np.float64)
+    return np.concatenate([[t], times[k:]]), np.concatenate([p, xy[k:]])
+
+
+class _Repair:
+    """The state of one repair (module docstring); `run` does it."""
+
+    def __init__(self, problem: Problem, before: DiagonalAnswer, deadline: float) -> None:
+        self.problem = problem
+        self.before = before
+        self.deadline = deadline
+        sc = problem.scenario
+        self.lattice = build_lattice(sc, problem.walls, problem.blocks)
+        from robomove.planners.diagonal import _octile
+
+        self.graph = _octile(self.lattice)
+        self.states = problem.robots
+        self.n = len(self.states)
+        # the frame: row 0 of the repair is the answer's row at or before T
+        self.k0 = math.floor(_row_of(before, problem.time) + _ON)
+        t1 = max([problem.time, *(st.ready for st in self.states)])
+        self.start = math.ceil(_row_of(before, t1) - _ON) - self.k0
+
+    def node(self, cell: Cell) -> int:
+        return self.lattice.node_of_cell(*cell)
+
+    def kept_path(self, i: int) -> list[int] | None:
+        """Robot i's remaining plan as nodes from row 0 of the frame, when it still holds."""
+        st = self.states[i]
+        plan = self.before.robots.get(st.robot.name)
+        if plan is None:
+            return None
+        ready_row = _row_of(self.before, st.ready)
+        resting = st.ready <= self.problem.time + _ON
+        if not resting and abs(ready_row - round(ready_row)) > _ON:
+            return None
+        if math.dist(_position(plan.track, st.ready), st.position) > _ON:
+            return None
+        end = max(plan.first + len(plan.cells) - 1, self.k0)
+        path = [self.node(plan.cell_at(k)) for k in range(self.k0, end + 1)]
+        if min(path) < 0:
+            return None
+        if path[-1] != self.lattice.node_at(st.robot.goal) and not self._last_leg_clear(i, path):
+            return None
+        nbr = self.graph.neighbors
+        for u, w in itertools.pairwise(path):
+            if u != w and w not in nbr[u].tolist():
+                return None
+        return path
+
+    def _last_leg_clear(self, i: int, path: list[int]) -> bool:
+        goal = self.states[i].robot.goal
+        if self.lattice.node_at(goal) >= 0:
+            return False  # a goal on the lattice the plan does not end on
+        return self.lattice.leg_clear(self.lattice.position(path[-1]), goal)
+
+    def run(self) -> tuple[PlanResult | None, str, DiagonalAnswer | None]:
+        from robomove.planners.diagonal import _base_speed, leg_tiles, tick_counts
+
+        states, lattice = self.states, self.lattice
+        speeds = [st.speed for st in states]
+        if max(tick_counts(speeds)) != 1:
+            return None, "no repair: robots of several speeds", None
+        if abs(lattice.pitch / _base_speed(speeds) - self.before.row) > _ON or self.k0 < 0:
+            return None, "no repair: the rows changed", None
+        try:
+            goals = [lattice.anchor(st.robot.name, st.robot.goal, "goal") for st in states]
+        except PlanningError:
+            return None, "no repair: a goal the lattice cannot join", None
+        here = [lattice.node_at(st.position) for st in states]
+        if min(here) < 0:
+            return None, "no repair: a robot off the lattice", None
+        targets = [None if lattice.node_at(st.robot.goal) >= 0 else st.robot.goal for st in states]
+        held = [
+            () if p is None else leg_tiles(lattice, v, p)
+            for v, p in zip(goals, targets, strict=True)
+        ]
+        kept = {i: p for i in range(self.n) if (p := self.kept_path(i)) is not None}
+        # priorities stay honoured: nobody below a replanned robot keeps its plan
+        fresh = [i for i in range(self.n) if i not in kept]
+        top = max((states[i].robot.priority for i in fresh), default=None)
+        if top is not None:
+            for i in list(kept):
+                if states[i].robot.priority < top:
+                    del kept[i]
+            fresh = [i for i in range(self.n) if i not in kept]
+        if not kept:
+            return None, "no repair: no robot keeps its plan", None
+        # a replanned robot's start stays closed to those planned before it a little longer
+        # than it stands there (as robomove.mapf.octile_prioritized guards the starts)
+        guard = self.start + OctileOptions().guard
+        table = FootprintTable(self.graph, ratio_of(lattice.size, lattice.pitch), here, guard)
+        for i, path in kept.items():
+            gd = table.guard_until.get(here[i])
+            if gd is not None and gd[0] == i:
+                del table.guard_until[here[i]]
+            table.reserve(i, path, held[i])
+        # the replanned robots stand where they are until the plan starts
+        for i in fresh:
+            for t in range(self.start):
+                if table.blocked(i, here[i], WAIT, (here[i],), t):
+                    return None, "no repair: a replanned robot stands in a kept one's way", None
+        paths = dict(kept)
+        if fresh:
+            found = self._plan(fresh, here, goals, held, table)
+            if found is None:
+                return None, "no repair: a replanned robot found no path", None
+            paths.update(found)
+        return self._result(kept, paths, targets, fresh)
+
+    def _plan(
+        self,
+        fresh: list[int],
+        here: list[int],
+        goals: list[int],
+        held: list[tuple[int, ...]],
+        table: FootprintTable,
+    ) -> dict[int, list[int]] | None:
+        """The replanned robots' paths from row 0, in priority order around the others."""
+        opts = OctileOptions()
+        try:
+            dist = distance_table(
+                self.graph, np.asarray([goals[i] for i in fresh]), deadline=self.deadline
+            )
+        except DistanceTimeout:
+            return None
+        starts = np.asarray([here[i] for i in fresh], dtype=np.int64)
+        d0 = dist[np.arange(len(fresh)), starts]
+        if np.any(d0 < 0):
+            return None
+        prio = [self.states[i].robot.priority for i in fresh]
+        order = shortest_first(starts, dist, prio)
+        work = Work(opts.work * (int(d0.sum()) + 10 * len(fresh)))
+        budget = opts.effort * self.graph.num_nodes + 2000
+        out: dict[int, list[int]] = {}
+        for k in order:
+            i = fresh[k]
+            try:
+                tail = octile_path(
+                    table,
+                    i,
+                    here[i],
+                    goals[i],
+                    dist[k].tolist(),
+                    budget=budget,
+                    deadline=self.deadline,
+                    held=held[i],
+                    work=work,
+                    start_tick=self.start,
+                )
+            except SearchTimeout:
+                return None
+            if tail is None:
+                return None
+            path = [here[i]] * self.start + tail
+            table.reserve(i, path, held[i])
+            out[i] = path
+        return out
+
+    def _result(
+        self,
+        kept: dict[int, list[int]],
+        paths: dict[int, list[int]],
+        targets: list[Point | None],
+        fresh: list[int],
+    ) -> tuple[PlanResult, str, DiagonalAnswer]:
+        before, lattice = self.before, self.lattice
+        tracks: dict[str, Track] = {}
+        robots: dict[str, RobotPlan] = {}
+        for i, st in enumerate(self.states):
+            name = st.robot.name
+            if i in kept:
+                old = before.robots[name]
+                tracks[name] = _track_from(old.track, st.ready)
+                robots[name] = RobotPlan(old.first, old.cells, old.track)
+                continue
+            track = self._timed(i, paths[i], targets[i])
+            tracks[name] = track
+            robots[name] = RobotPlan(self.k0, _cells(lattice, paths[i]), track)
+        horizon = max(len(p) for p in paths.values())
+        stats: dict[str, float | int | str] = {
+            "path": "diagonal",
+            "lattice_nodes": self.graph.num_nodes,
+            "makespan": self.k0 + horizon - 1,
+            "step_seconds": before.row,
+            "diagonal_kept": len(kept),
+            "diagonal_replanned": len(fresh),
+        }
+        answer = DiagonalAnswer(before.origin, before.row, robots)
+        return PlanResult("solved", tracks, stats=stats), "", answer
+
+    def _timed(self, i: int, path: list[int], target: Point | None) -> Track:
+        """Robot i's track from its ready: each move over its row, then the last leg."""
+        st, lattice, before = self.states[i], self.lattice, self.before
+        tb = [st.ready]
+        pb = [lattice.position(path[0])]
+        for c in range(1, len(path)):
+            if path[c] != path[c - 1]:
+                t0 = before.origin + (self.k0 + c - 1) * before.row
+                if t0 > tb[-1]:
+                    tb.append(t0)
+                    pb.append(pb[-1])
+                tb.append(t0 + before.row)
+                pb.append(lattice.position(path[c]))
+        if target is not None:
+            x, y = pb[-1]
+            tb.append(tb[-1] + max(abs(target[0] - x), abs(target[1] - y)) / st.speed)
+            pb.append(target)
+        return compress(np.asarray(tb), np.asarray(pb, dtype=np.float64))
+
+
+def repair_diagonal(
+    problem: Problem, before: DiagonalAnswer, *, deadline: float
+) -> tuple[PlanResult | None, str, DiagonalAnswer | None]:
+    """The repaired diagonal plan of `problem` after the answer `before` (module docstring),
+    with its answer to remember; or None and why no repair was made."""
+    return _Repair(problem, before, deadline).run()
