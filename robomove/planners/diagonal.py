@@ -39,7 +39,12 @@ from robomove.mapf.octile_conflict import ratio_of
 from robomove.mapf.octile_prioritized import solve_octile_prioritized
 from robomove.model import Point, Scenario
 from robomove.planners.base import Planner, PlanResult, Problem, RobotState
-from robomove.planners.diagonal_repair import DiagonalAnswer, answer_of, repair_diagonal
+from robomove.planners.diagonal_repair import (
+    DiagonalAnswer,
+    answer_from_tracks,
+    answer_of,
+    repair_diagonal,
+)
 from robomove.planners.execute import Execution, compress, execute_plan
 from robomove.planners.roadmap import Lattice, build_lattice
 from robomove.progress import ProgressEvent, tell
@@ -85,8 +90,20 @@ class DiagonalFirst:
             self._remember(problem, None)
             return self.inner.plan(problem, deadline=deadline, rng=rng)
         result, answer = self._plan(problem, deadline=deadline, rng=rng)
-        self._remember(problem, answer if result.stats.get("path") == "diagonal" else None)
+        if answer is None and result.status == "solved":
+            answer = self._answer_of(problem, result)
+        self._remember(problem, answer)
         return result
+
+    @staticmethod
+    def _answer_of(problem: Problem, result: PlanResult) -> DiagonalAnswer | None:
+        """The wrapped planner's plan as an answer a repair can start from (robots of one
+        speed only)."""
+        speeds = {st.speed for st in problem.robots}
+        if len(speeds) != 1:
+            return None
+        lattice = build_lattice(problem.scenario, problem.walls, problem.blocks)
+        return answer_from_tracks(problem, result.tracks, lattice, lattice.pitch / speeds.pop())
 
     def _plan(
         self, problem: Problem, *, deadline: float, rng: np.random.Generator

@@ -54,7 +54,7 @@ FloatArray = npt.NDArray[np.float64]
 Track = tuple[FloatArray, FloatArray]
 Cell = tuple[int, int]
 
-__all__ = ["DiagonalAnswer", "RobotPlan", "repair_diagonal"]
+__all__ = ["DiagonalAnswer", "RobotPlan", "answer_from_tracks", "answer_of", "repair_diagonal"]
 
 # how far (px, s, rows) a state may be from the earlier plan and still be on it
 _ON = 1e-6
@@ -113,6 +113,53 @@ def answer_of(
         for i, name in enumerate(names)
     }
     return DiagonalAnswer(origin, row, robots)
+
+
+def answer_from_tracks(
+    problem: Problem, tracks: dict[str, Track], lattice: Lattice, row: float
+) -> DiagonalAnswer:
+    """The answer of a plan given only as tracks (the wrapped 4-connected planner's), for the
+    robots whose track is a lattice plan in rows of `row` seconds from the latest ``ready``:
+    standing until then, every breakpoint at a row's time on a lattice position, but for a
+    last leg to an off-lattice goal. The other robots are left out (a repair replans them)."""
+    t1 = max([problem.time, *(st.ready for st in problem.robots)])
+    robots: dict[str, RobotPlan] = {}
+    for st in problem.robots:
+        track = tracks.get(st.robot.name)
+        if track is None:
+            continue
+        cells = _rows_of(track, lattice, t1, row, st.robot.goal)
+        if cells is not None:
+            robots[st.robot.name] = RobotPlan(0, cells, track)
+    return DiagonalAnswer(t1, row, robots)
+
+
+def _rows_of(
+    track: Track, lattice: Lattice, t1: float, row: float, goal: Point
+) -> tuple[Cell, ...] | None:
+    """The cells of `track` row by row from `t1` (`answer_from_tracks`), or None."""
+    times, xy = track
+    if len(times) and lattice.node_at(goal) < 0 and tuple(xy[-1]) == tuple(goal):
+        times, xy = times[:-1], xy[:-1]  # the last leg off the lattice
+    if not len(times):
+        return None
+    before = times < t1 - _ON
+    if np.any(xy[before] != xy[0]):
+        return None
+    rows = (times[~before] - t1) / row
+    if np.any(np.abs(rows - np.round(rows)) > _ON):
+        return None
+    end = round(float(rows[-1])) if len(rows) else 0
+    cells: list[Cell] = []
+    for k in range(end + 1):
+        p = _position((times, xy), t1 + k * row)
+        v = lattice.node_at(p)
+        if v < 0:
+            return None
+        cells.append(lattice.nearest_cell(lattice.position(v)))
+    while len(cells) > 1 and cells[-1] == cells[-2]:
+        cells.pop()
+    return tuple(cells)
 
 
 def _position(track: Track, t: float) -> Point:
@@ -202,30 +249,20 @@ class _Repair:
             for v, p in zip(goals, targets, strict=True)
         ]
         kept = {i: p for i in range(self.n) if (p := self.kept_path(i)) is not None}
-        # priorities stay honoured: nobody below a replanned robot keeps its plan
-        fresh = [i for i in range(self.n) if i not in kept]
-        top = max((states[i].robot.priority for i in fresh), default=None)
-        if top is not None:
-            for i in list(kept):
-                if states[i].robot.priority < top:
-                    del kept[i]
-            fresh = [i for i in range(self.n) if i not in kept]
-        if not kept:
-            return None, "no repair: no robot keeps its plan", None
-        # a replanned robot's start stays closed to those planned before it a little longer
-        # than it stands there (as robomove.mapf.octile_prioritized guards the starts)
-        guard = self.start + OctileOptions().guard
-        table = FootprintTable(self.graph, ratio_of(lattice.size, lattice.pitch), here, guard)
-        for i, path in kept.items():
-            gd = table.guard_until.get(here[i])
-            if gd is not None and gd[0] == i:
-                del table.guard_until[here[i]]
-            table.reserve(i, path, held[i])
-        # the replanned robots stand where they are until the plan starts
-        for i in fresh:
-            for t in range(self.start):
-                if table.blocked(i, here[i], WAIT, (here[i],), t):
-                    return None, "no repair: a replanned robot stands in a kept one's way", None
+        while True:
+            fresh = self._honour_priorities(kept)
+            if not kept:
+                return None, "no repair: no robot keeps its plan", None
+            table = self._table(kept, here, held)
+            # the replanned robots stand where they are until the plan starts: a kept robot
+            # whose steps meet one standing is replanned too
+            met = {j for i in fresh for j in self._standing_meets(table, i, here[i])}
+            if not met:
+                break
+            if not met <= kept.keys():
+                return None, "no repair: a replanned robot cannot stand where it is", None
+            for j in met:
+                del kept[j]
         paths = dict(kept)
         if fresh:
             found = self._plan(fresh, here, goals, held, table)
@@ -233,6 +270,47 @@ class _Repair:
                 return None, "no repair: a replanned robot found no path", None
             paths.update(found)
         return self._result(kept, paths, targets, fresh)
+
+    def _honour_priorities(self, kept: dict[int, list[int]]) -> list[int]:
+        """Drop from `kept` every robot of lower priority than one not in it; the others."""
+        fresh = [i for i in range(self.n) if i not in kept]
+        top = max((self.states[i].robot.priority for i in fresh), default=None)
+        if top is not None:
+            for i in list(kept):
+                if self.states[i].robot.priority < top:
+                    del kept[i]
+        return [i for i in range(self.n) if i not in kept]
+
+    def _table(
+        self, kept: dict[int, list[int]], here: list[int], held: list[tuple[int, ...]]
+    ) -> FootprintTable:
+        """The kept robots' remaining steps; a replanned robot's start stays closed to those
+        planned before it a little longer than it stands there (as
+        robomove.mapf.octile_prioritized guards the starts)."""
+        guard = self.start + OctileOptions().guard
+        lattice = self.lattice
+        table = FootprintTable(self.graph, ratio_of(lattice.size, lattice.pitch), here, guard)
+        for i, path in kept.items():
+            gd = table.guard_until.get(here[i])
+            if gd is not None and gd[0] == i:
+                del table.guard_until[here[i]]
+            table.reserve(i, path, held[i])
+        return table
+
+    def _standing_meets(self, table: FootprintTable, i: int, v: int) -> set[int]:
+        """The robots whose reserved steps meet robot i standing at v from row 0 until the
+        plan starts (all robots with a step over v then, when one does; -1 when what meets
+        it is no robot's step)."""
+        out: set[int] = set()
+        for t in range(self.start):
+            if table.blocked(i, v, WAIT, (v,), t):
+                found = {e[0] for e in table.steps.get(t * table.nv + v, ())}
+                pk = table.parked.get(v)
+                if pk is not None:
+                    found.add(pk[0])
+                found.discard(i)
+                out |= found or {-1}
+        return out
 
     def _plan(
         self,
