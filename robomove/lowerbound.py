@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
@@ -237,8 +238,8 @@ def lower_bound(scenario: Scenario, *, max_vertices: int = MAX_VERTICES) -> Lowe
     ('visibility', {'a': 16.0, 'b': 18.0, 'c': 6.0}, 40.0)
     """
     walls, blocks = _standing(scenario)
-    graph = VisibilityGraph(
-        scenario.workspace, walls, blocks, scenario.robot_size, max_vertices=max_vertices
+    graph, lengths = _graph_of(
+        tuple(scenario.workspace), walls, blocks, scenario.robot_size, max_vertices
     )
     method = "straight-line" if graph.too_big else "visibility"
     gone = {e.action.name for e in scenario.events if isinstance(e.action, RemoveRobot)}
@@ -250,10 +251,25 @@ def lower_bound(scenario: Scenario, *, max_vertices: int = MAX_VERTICES) -> Lowe
         if graph.too_big:
             d = max(abs(r.goal[0] - r.start[0]), abs(r.goal[1] - r.start[1]))
         else:
-            d = graph.length(r.start, r.goal)
+            d = lengths.get((r.start, r.goal), math.nan)
+            if math.isnan(d):
+                d = lengths[(r.start, r.goal)] = graph.length(r.start, r.goal)
         entry = scenario.entry_time(r.name) if r.name in added else 0.0
         per[r.name] = entry + d / scenario.speed_of(r)
     return LowerBound(math.fsum(per.values()), method, per)
+
+
+@lru_cache(maxsize=4)
+def _graph_of(
+    polygon: tuple[Point, ...],
+    walls: tuple[Wall, ...],
+    blocks: tuple[Block, ...],
+    size: float,
+    max_vertices: int,
+) -> tuple[VisibilityGraph, dict[tuple[Point, Point], float]]:
+    """The visibility graph of a world with the lengths asked of it so far: the runs of one
+    floor (a scenario replanned as it plays) share them."""
+    return VisibilityGraph(polygon, walls, blocks, size, max_vertices=max_vertices), {}
 
 
 def bound_stats(scenario: Scenario, arrived: Mapping[str, float | None]) -> dict[str, float | str]:

@@ -38,27 +38,10 @@ class FootprintTable:
 
     def __init__(self, graph: GridGraph, ratio: Fraction, starts: list[int], guard: int) -> None:
         self.nv = graph.num_nodes
-        cells = graph.cells.tolist()
+        cells = _cells_of(graph)
         self.col: list[int] = [c for c, _ in cells]
         self.row: list[int] = [r for _, r in cells]
-        index = graph.index
-        nbr = graph.neighbors.tolist()
-        self.moves: list[list[Move]] = []
-        for v, row in enumerate(nbr):
-            out: list[Move] = []
-            c, r = cells[v]
-            for d, w in enumerate(row):
-                if w < 0:
-                    continue
-                dc, dr = OCTILE[d]
-                tiles = (
-                    (v, w)
-                    if not (dc and dr)
-                    else (v, w, int(index[r, c + dc]), int(index[r + dr, c]))
-                )
-                out.append((d, w, tiles))
-            out.append((WAIT, v, (v,)))
-            self.moves.append(out)
+        self.moves: list[list[Move]] = _moves_of(graph)
         self.rule = conflict_table(ratio)
         # t * nv + tile -> (agent, u, d, first tick, ticks) of each reserved step there
         self.steps: dict[int, list[tuple[int, int, int, int, int]]] = {}
@@ -157,3 +140,38 @@ class FootprintTable:
             if target == w:
                 return d, tiles
         raise ValueError(f"agent {i}: {u} -> {w} is no move of the octile graph")
+
+
+def _cells_of(graph: GridGraph) -> list[list[int]]:
+    """The graph's cells as lists, cached on the graph."""
+    cached = graph._cache.get("cells_list")
+    if not isinstance(cached, list):
+        cached = graph.cells.tolist()
+        graph._cache["cells_list"] = cached
+    return cached
+
+
+def _moves_of(graph: GridGraph) -> list[list[Move]]:
+    """Each node's moves (the wait last) with their footprints, cached on the graph (tables
+    only read them)."""
+    cached = graph._cache.get("footprint_moves")
+    if isinstance(cached, list):
+        return cached
+    cells = _cells_of(graph)
+    index = graph.index
+    moves: list[list[Move]] = []
+    for v, row in enumerate(graph.neighbors.tolist()):
+        out: list[Move] = []
+        c, r = cells[v]
+        for d, w in enumerate(row):
+            if w < 0:
+                continue
+            dc, dr = OCTILE[d]
+            tiles = (
+                (v, w) if not (dc and dr) else (v, w, int(index[r, c + dc]), int(index[r + dr, c]))
+            )
+            out.append((d, w, tiles))
+        out.append((WAIT, v, (v,)))
+        moves.append(out)
+    graph._cache["footprint_moves"] = moves
+    return moves

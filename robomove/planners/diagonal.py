@@ -61,6 +61,8 @@ _SHARE = 0.2
 # robots of different speeds share a clock whose tick is one pitch at the fastest speed, at
 # most this many times the slowest (`tick_counts`)
 _SPREAD = 4
+# the most distances (goals x nodes) kept on a graph for the replans to come
+_ROWS_KEPT = 1 << 23
 
 
 class DiagonalFirst:
@@ -403,7 +405,7 @@ def grid_floor(problem: Problem, *, deadline: float | None = None) -> float | No
     if min(starts, default=0) < 0 or min(goals, default=0) < 0:
         return None
     try:
-        dist = distance_table(lattice.graph, np.asarray(goals, dtype=np.int64), deadline=deadline)
+        dist = goal_distances(lattice.graph, goals, deadline=deadline)
     except DistanceTimeout:
         return None
     steps = dist[np.arange(len(states)), np.asarray(starts, dtype=np.int64)]
@@ -415,6 +417,25 @@ def grid_floor(problem: Problem, *, deadline: float | None = None) -> float | No
         for st, k in zip(states, steps.tolist(), strict=True)
     ]
     return math.fsum(total)
+
+
+def goal_distances(
+    graph: GridGraph, goals: list[int], *, deadline: float | None = None
+) -> npt.NDArray[np.int32]:
+    """``distance_table(graph, goals)``, each goal's row computed once per graph (cached on
+    it, up to `_ROWS_KEPT` entries: the replans of a run ask for the same goals again)."""
+    rows = graph._cache.setdefault("goal_rows", {})
+    assert isinstance(rows, dict)
+    if (len(rows) + len(goals)) * graph.num_nodes > _ROWS_KEPT:
+        rows.clear()
+    missing = sorted({g for g in goals if g not in rows})
+    if missing:
+        table = distance_table(graph, np.asarray(missing, dtype=np.int64), deadline=deadline)
+        for g, row in zip(missing, table, strict=True):
+            rows[g] = row
+    if not goals:
+        return np.zeros((0, graph.num_nodes), dtype=np.int32)
+    return np.stack([rows[g] for g in goals])
 
 
 def arrival_sum(problem: Problem, tracks: Tracks) -> float:

@@ -38,7 +38,7 @@ import numpy as np
 import numpy.typing as npt
 
 from robomove.errors import PlanningError
-from robomove.mapf.distances import DistanceTimeout, distance_table
+from robomove.mapf.distances import DistanceTimeout
 from robomove.mapf.footprints import FootprintTable
 from robomove.mapf.octile import WAIT
 from robomove.mapf.octile_conflict import ratio_of
@@ -321,11 +321,11 @@ class _Repair:
         table: FootprintTable,
     ) -> dict[int, list[int]] | None:
         """The replanned robots' paths from row 0, in priority order around the others."""
+        from robomove.planners.diagonal import goal_distances
+
         opts = OctileOptions()
         try:
-            dist = distance_table(
-                self.graph, np.asarray([goals[i] for i in fresh]), deadline=self.deadline
-            )
+            dist = goal_distances(self.graph, [goals[i] for i in fresh], deadline=self.deadline)
         except DistanceTimeout:
             return None
         starts = np.asarray([here[i] for i in fresh], dtype=np.int64)
