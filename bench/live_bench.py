@@ -13,7 +13,8 @@ measures, from the request to the first frame drawn from the new plan:
 - ``replan``: wall and CPU seconds of the background replan (check, simulation from 0 with
   the plans before the change reused, checker, results, comparison), its CPU counted in its
   own thread;
-- ``plan``: the planner's own seconds in the new run (all its plans);
+- ``plan``: the planner's own seconds in the new run (all its plans), and the replan's CPU
+  without them (check, simulation bookkeeping, checker, results, comparison);
 - ``frames``: the screens drawn meanwhile and their mean milliseconds (the screen slows while
   the replan holds the interpreter);
 - ``plans reused, made``: plans taken from the run before, plans made anew;
@@ -23,7 +24,10 @@ and at the end whether the recorded scenario, run from scratch as ``robomove run
 gives the same arrival times and the same tracks (with ``motion any-angle``, the default,
 the kept tracks of robomove.anyangle.reuse included). ``plan`` also gives the part of it the
 any-angle improvement took in the last plan (``smoothing``) and how many robots kept their
-tracks there.
+tracks there, and what the diagonal attempt did (robomove.planners.diagonal_repair: how many
+robots kept their plan and how many were replanned, or why it planned from scratch). Each floor
+ends with its target (the worst ``shown`` against 0.1 s for paper30, 1 s for warehouse300) and
+whether the replay is exact.
 
 The run options are those of ``robomove run`` (``--refine S``, ``--planner``); the default
 refinement of hybrid runs until its stall rule, so ``--refine 0`` shows the cost without it.
@@ -94,9 +98,11 @@ def draw(view: TerminalView, t: float, console: Console) -> float:
     return time.perf_counter() - t0
 
 
-def one_change(session: LiveSession, kind: str, t: float, console: Console, fps: float) -> str:
+def one_change(
+    session: LiveSession, kind: str, t: float, console: Console, fps: float, shown_all: list[float]
+) -> str:
     """Ask for one change at playback time `t` while drawing `fps` frames a second (0: none,
-    the replan alone); the result line."""
+    the replan alone); the result line. The seconds shown are appended to `shown_all`."""
     view = view_of(session.run)
     draw(view, t, console)  # the view playing before the key press, warmed up as in play
     if kind == "robot":
@@ -125,22 +131,29 @@ def one_change(session: LiveSession, kind: str, t: float, console: Console, fps:
         time.sleep(TICK)
     a = session.applied
     assert a is not None
+    shown_all.append(shown)
     plan = a.plan_seconds or 0.0
     stats = session.run.results.stats
     smooth = float(stats.get("anyangle_seconds", 0.0))
     kept = stats.get("anyangle_kept", "-")
+    repair = (
+        f"repair kept {stats['diagonal_kept']}, replanned {stats['diagonal_replanned']}"
+        if "diagonal_kept" in stats
+        else str(stats.get("diagonal_repair", stats.get("diagonal", "-")))
+    )
     mean_ms = 1000 * sum(frames) / len(frames) if frames else 0.0
     return (
         f"  {kind:<6} at {t:6.2f} s, screen {fps:2g}/s: shown {shown:6.3f} s"
         f" | replan wall {a.wall_seconds:6.3f} s"
-        f" cpu {a.cpu_seconds:6.3f} s | plan {plan:6.3f} s, of it smoothing {smooth:6.3f} s"
-        f" ({kept} robots kept) | {len(frames):3d} frames,"
+        f" cpu {a.cpu_seconds:6.3f} s (without the planner {a.cpu_seconds - plan:6.3f} s)"
+        f" | plan {plan:6.3f} s, of it smoothing {smooth:6.3f} s"
+        f" ({kept} robots kept; diagonal: {repair}) | {len(frames):3d} frames,"
         f" {mean_ms:5.1f} ms each | plans reused {a.plans_reused}, made {a.plans_made}"
         f" | same before: {a.same_before}"
     )
 
 
-def bench_floor(name: str, text: str, options: RunOptions, *, reuse: bool) -> None:
+def bench_floor(name: str, text: str, options: RunOptions, *, reuse: bool, target: float) -> None:
     console = Console(file=io.StringIO(), width=WIDTH, height=HEIGHT, force_terminal=True)
     c0, t0 = time.process_time(), time.perf_counter()
     session = LiveSession(text, f"{name}.rmv", options=options, reuse=reuse)
@@ -156,6 +169,7 @@ def bench_floor(name: str, text: str, options: RunOptions, *, reuse: bool) -> No
         f"one screen alone {1000 * quiet:.1f} ms"
     )
     end = run.trajectory.end_time
+    shown_all: list[float] = []
     for kind, share, fps in (
         ("robot", 0.25, BUSY_FPS),
         ("block", 0.5, BUSY_FPS),
@@ -163,7 +177,7 @@ def bench_floor(name: str, text: str, options: RunOptions, *, reuse: bool) -> No
         ("robot", 0.6, FPS),
         ("robot", 0.7, 0.0),
     ):
-        print(one_change(session, kind, round(end * share, 2), console, fps), flush=True)
+        print(one_change(session, kind, round(end * share, 2), console, fps, shown_all), flush=True)
     verdict = session.run
     from robomove.run import execute, parse_text
 
@@ -185,9 +199,17 @@ def bench_floor(name: str, text: str, options: RunOptions, *, reuse: bool) -> No
         f"{'clean' if not fresh.violations else 'NOT clean'}) gives the same arrivals: {same},"
         f" the same tracks: {tracks}"
     )
+    worst = max(shown_all, default=float("nan"))
+    print(
+        f"  target: shown at most {target:g} s with {n} robots: worst {worst:.3f} s, "
+        f"{'met' if worst <= target else 'NOT met'}; "
+        f"replay {'exact' if same and tracks else 'DIFFERS'}"
+    )
 
 
 FLOORS = {"paper30": lambda: paper_floor(30), "warehouse300": lambda: warehouse_floor(300)}
+TARGETS = {"paper30": 0.1, "warehouse300": 1.0}
+"""The most seconds from a key press to the first frame of the new plan, per floor."""
 
 
 def main() -> None:
@@ -208,7 +230,7 @@ def main() -> None:
     )
     options = RunOptions(planner=args.planner, refine=args.refine)
     for name in args.floors:
-        bench_floor(name, FLOORS[name](), options, reuse=not args.no_reuse)
+        bench_floor(name, FLOORS[name](), options, reuse=not args.no_reuse, target=TARGETS[name])
 
 
 if __name__ == "__main__":
