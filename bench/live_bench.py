@@ -145,7 +145,7 @@ def one_change(
     return (
         f"  {kind:<6} at {t:6.2f} s, screen {fps:2g}/s: shown {shown:6.3f} s"
         f" | replan wall {a.wall_seconds:6.3f} s"
-        f" cpu {a.cpu_seconds:6.3f} s (without the planner {a.cpu_seconds - plan:6.3f} s)"
+        f" cpu {a.cpu_seconds:6.3f} s (wall without the planner {a.wall_seconds - plan:6.3f} s)"
         f" | plan {plan:6.3f} s, of it smoothing {smooth:6.3f} s"
         f" ({kept} robots kept; diagonal: {repair}) | {len(frames):3d} frames,"
         f" {mean_ms:5.1f} ms each | plans reused {a.plans_reused}, made {a.plans_made}"

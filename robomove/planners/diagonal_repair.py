@@ -60,10 +60,11 @@ __all__ = ["DiagonalAnswer", "RobotPlan", "answer_from_tracks", "answer_of", "re
 _ON = 1e-6
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RobotPlan:
     """One robot's diagonal plan: its lattice cell (multiples of the pitch) at each row from
-    row `first` on, ending on its goal for good, and its track."""
+    row `first` on, ending on its goal for good, and its track (a kept plan is the same
+    object in the answer after)."""
 
     first: int
     cells: tuple[Cell, ...]
@@ -376,7 +377,7 @@ class _Repair:
             if i in kept:
                 old = before.robots[name]
                 tracks[name] = _track_from(old.track, st.ready)
-                robots[name] = RobotPlan(old.first, old.cells, old.track)
+                robots[name] = old
                 continue
             track = self._timed(i, paths[i], targets[i])
             tracks[name] = track

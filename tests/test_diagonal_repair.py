@@ -1,0 +1,182 @@
+"""The diagonal plan repaired at events (robomove.planners.diagonal_repair): robots whose plan
+still holds keep it, the others are planned around them, priorities honoured, the run clean by
+the independent checker, and a recorded live session replays track by track."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import event, given, settings
+from strategies_mapf import Generated, solvable_scenarios
+
+from robomove.dsl import parse
+from robomove.live import LiveSession, RunOptions
+from robomove.model import Scenario
+from robomove.planners import get_planner, lattice
+from robomove.planners.base import PlanResult, Problem
+from robomove.planners.diagonal import DiagonalFirst
+from robomove.planners.diagonal_repair import DiagonalAnswer, RobotPlan
+from robomove.run import execute, parse_text
+from robomove.simulate import RunOutcome, simulate
+from robomove.verify import verify
+
+ROOM = """\
+workspace 400 x 400
+robot_size 20
+speed 20
+robot a (0,0) -> (200,200)
+robot b (380,0) -> (180,200)
+robot c (0,380) -> (200,180)
+robot d (380,380) -> (180,180)
+"""
+
+
+class _Watched:
+    """A `DiagonalFirst` whose answers before and after each plan are recorded."""
+
+    def __init__(self) -> None:
+        self.inner = DiagonalFirst(lattice.HybridPlanner(refine=0.0))
+        self.name = self.inner.name
+        self.steps: list[tuple[Problem, DiagonalAnswer | None, DiagonalAnswer | None]] = []
+        self.results: list[PlanResult] = []
+
+    def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
+        before = self.inner.memo()
+        result = self.inner.plan(problem, deadline=deadline, rng=rng)
+        self.steps.append((problem, before, self.inner.memo()))
+        self.results.append(result)
+        return result
+
+    def repairs(self) -> list[tuple[Problem, DiagonalAnswer, DiagonalAnswer, PlanResult]]:
+        """The plans that were repairs: problem, answer before and after, result."""
+        return [
+            (p, b, a, r)
+            for (p, b, a), r in zip(self.steps, self.results, strict=True)
+            if b is not None and a is not None and "diagonal_kept" in r.stats
+        ]
+
+
+def _kept(before: DiagonalAnswer, after: DiagonalAnswer) -> set[str]:
+    return {n for n, plan in after.robots.items() if before.robots.get(n) is plan}
+
+
+def _run(sc: Scenario, planner: object) -> RunOutcome:
+    return simulate(sc, planner, time_limit=20.0, rng=np.random.default_rng(3))  # type: ignore[arg-type]
+
+
+def _same_after(plan: RobotPlan, times: np.ndarray, xy: np.ndarray, t: float) -> bool:
+    """Whether the track (`times`, `xy`) follows `plan`'s track from `t` on."""
+    old_t, old_xy = plan.track
+    sample = np.concatenate([[t], old_t[old_t > t], times[times > t]])
+    for axis in (0, 1):
+        a = np.interp(sample, old_t, old_xy[:, axis])
+        b = np.interp(sample, times, xy[:, axis])
+        if np.abs(a - b).max() > 1e-6:
+            return False
+    return True
+
+
+def test_a_robot_added_far_away_leaves_the_others_their_plans() -> None:
+    sc = parse(ROOM + "at 3 add robot e (380,200) -> (300,200)\n")
+    watched = _Watched()
+    out = _run(sc, watched)
+    assert out.status == "solved", out.messages
+    assert verify(sc, out.trajectory, goals=True) == []
+    [(problem, before, after, result)] = watched.repairs()
+    assert problem.time == 3.0
+    assert _kept(before, after) == {"a", "b", "c", "d"}
+    assert result.stats["diagonal_replanned"] == 1
+    for name in "abcd":
+        track = out.trajectory.tracks[name]
+        assert _same_after(before.robots[name], track.times, track.xy, 3.0)
+
+
+def test_a_new_block_in_a_robots_way_replans_that_robot_only() -> None:
+    # a's diagonal runs through (100,100); the block goes there before a reaches it
+    sc = parse(ROOM + "at 1 add block nb (100,100) 20 x 20\n")
+    watched = _Watched()
+    out = _run(sc, watched)
+    assert out.status == "solved", out.messages
+    assert verify(sc, out.trajectory, goals=True) == []
+    [(_problem, before, after, _result)] = watched.repairs()
+    kept = _kept(before, after)
+    assert "a" not in kept and {"b", "d"} <= kept
+
+
+def test_a_robot_of_higher_priority_added_replans_every_robot_below_it() -> None:
+    sc = parse(
+        ROOM.replace("robot b (380,0) -> (180,200)", "robot b (380,0) -> (180,200) priority 2")
+        + "at 3 add robot e (380,200) -> (300,200) priority 1\n"
+    )
+    watched = _Watched()
+    out = _run(sc, watched)
+    assert out.status == "solved", out.messages
+    assert verify(sc, out.trajectory, goals=True) == []
+    for _problem, before, after, _result in watched.repairs():
+        assert _kept(before, after) <= {"b"}
+
+
+def _check_priorities(watched: _Watched) -> None:
+    """In every repair nobody of lower priority than a replanned robot kept its plan."""
+    for problem, before, after, _result in watched.repairs():
+        kept = _kept(before, after)
+        prio = {st.robot.name: st.robot.priority for st in problem.robots}
+        fresh = [prio[n] for n in prio if n not in kept]
+        if fresh:
+            assert all(prio[n] >= max(fresh) for n in kept)
+
+
+def _check(generated: Generated) -> None:
+    sc = dataclasses.replace(generated.scenario, motion_setting="any-angle")
+    watched = _Watched()
+    out = _run(sc, watched)
+    event(f"repairs: {min(len(watched.repairs()), 2)}")
+    assert verify(sc, out.trajectory) == [], out.messages
+    _check_priorities(watched)
+    for problem, before, after, result in watched.repairs():
+        for name in _kept(before, after):
+            st = next(s for s in problem.robots if s.robot.name == name)
+            times, xy = result.tracks[name]
+            assert _same_after(before.robots[name], times, xy, st.ready)
+    full = _run(sc, get_planner("hybrid", refine=0.0))
+    assert verify(sc, full.trajectory) == [], full.messages
+
+
+@pytest.mark.slow
+@settings(max_examples=15)
+@given(solvable_scenarios(max_robots=8, speeds=False, off_lattice=False, events="add"))
+def test_generated_repairs_with_added_robots_are_clean(generated: Generated) -> None:
+    _check(generated)
+
+
+@pytest.mark.slow
+@settings(max_examples=40)
+@given(solvable_scenarios(max_robots=8, speeds=False, off_lattice=False, events="remove"))
+def test_generated_repairs_with_removals_are_clean(generated: Generated) -> None:
+    _check(generated)
+
+
+@pytest.mark.slow
+@settings(max_examples=40)
+@given(solvable_scenarios(max_robots=8, speeds=False, events="any"))
+def test_generated_repairs_with_new_walls_and_blocks_are_clean(generated: Generated) -> None:
+    _check(generated)
+
+
+def test_a_live_session_of_two_changes_replays_track_by_track() -> None:
+    text = ROOM + "robot f (0,200) -> (380,120)\nrobot g (200,0) -> (120,380)\n"
+    session = LiveSession(text, "room.rmv", options=RunOptions(refine=0.0), background=False)
+    session.add_robot((380.0, 200.0), (300.0, 220.0), 2.0)
+    session.poll()
+    session.add_block((100.0, 300.0), (120.0, 320.0), 4.0)
+    live = session.poll()
+    assert live is not None and session.applied is not None and session.applied.same_before
+    assert session.applied.plans_reused == 2  # the plans at 0 and 2 s
+    assert live.solved and live.violations == ()
+    replay = execute(parse_text(session.record_text(), "recorded.rmv"), refine=0.0)
+    for name, track in replay.trajectory.tracks.items():
+        seen = live.trajectory.tracks[name]
+        assert track.times.tolist() == seen.times.tolist()
+        assert track.xy.tolist() == seen.xy.tolist()
