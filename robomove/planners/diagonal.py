@@ -20,6 +20,11 @@ attempt is skipped (the wrapped planner answers alone) for starts or goals the l
 join and goals that cannot be reached (the wrapped planner proves those). ``motion grid``
 scenarios get the wrapped planner's answer unchanged. `stats["diagonal"]` says what happened
 ("taken", "taken, grid skipped", "worse", or why it was skipped or failed).
+
+At a later plan of the same run the answer before is repaired first: robots whose remaining
+plan still holds keep it, the others are planned around them (robomove.planners.
+diagonal_repair); the repair goes through the same choice, and when it cannot be made the
+attempt plans every robot from scratch.
 """
 
 from __future__ import annotations
