@@ -37,8 +37,8 @@ class OctileOptions:
 
     attempts: int = 3  # orders tried before giving up
     guard: int = 3  # steps for which the starts of robots not planned yet stay closed
-    effort: int = 4  # each search expands at most effort * nodes + 2000 states
-    work: int = 40  # all searches expand at most work * (the agents' summed distances + 10 n)
+    effort: int = 16  # each search expands at most effort * nodes + 2000 states
+    work: int = 60  # all searches expand at most work * (the agents' summed distances + 10 n)
 
 
 def solve_octile_prioritized(

@@ -59,10 +59,12 @@ Tracks = dict[str, tuple[FloatArray, FloatArray]]
 
 __all__ = ["DiagonalFirst", "arrival_sum", "grid_floor", "leg_tiles", "plan_diagonal"]
 
-# the part of the time left (shared with the replans of events still to come) that the
-# diagonal attempt may use: only a short time limit binds, the attempt's own end is a count of
-# work (robomove.mapf.octile_prioritized.OctileOptions.work), the same on any machine
-_SHARE = 0.2
+# the part of the time left that the diagonal attempt may use, the rest kept for the wrapped
+# planner: only a short time limit binds, the attempt's own end is a count of work
+# (robomove.mapf.octile_prioritized.OctileOptions.work), the same on any machine; not shared
+# out among the events still to come, so that a run with more events ahead (a recording of a
+# live session, replayed) gives its first plan the same room
+_SHARE = 0.4
 # robots of different speeds share a clock whose tick is one pitch at the fastest speed, at
 # most this many times the slowest (`tick_counts`)
 _SPREAD = 4
@@ -190,9 +192,7 @@ class DiagonalFirst:
     def _budget(self, problem: Problem, deadline: float) -> float:
         if self.budget is not None:
             return self.budget
-        later = {e.time for e in problem.scenario.events if e.time > problem.time}
-        left = max(0.0, deadline - time.monotonic())
-        return _SHARE * left / (1 + len(later))
+        return _SHARE * max(0.0, deadline - time.monotonic())
 
 
 def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | None, str]:
