@@ -118,7 +118,7 @@ class _Pass:
         self.deadline = deadline
         self.rules = rules
         self.static = static
-        self.table = ReservationTable(problem.graph, problem.start_list, static)
+        self.table = ReservationTable(problem.graph, problem.start_list, static, deadline=deadline)
         self.table.weight = rules.weight
         self.failed: list[int] = []
         self.planned: list[int] = []  # in priority order

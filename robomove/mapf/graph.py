@@ -9,6 +9,8 @@ robomove.mapf.conflict's; the graph carries which variant holds (`right_angle_fo
 
 from __future__ import annotations
 
+import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -22,6 +24,50 @@ E, W, S, N = 0, 1, 2, 3
 STAY = 4  # the direction code of a wait
 DIRECTIONS: tuple[tuple[int, int], ...] = ((1, 0), (-1, 0), (0, 1), (0, -1))  # (dcol, drow)
 MapfStatus = Literal["solved", "infeasible", "timeout", "incomplete"]
+# per-node set-up (tables, Python lists for the searches) runs over at most this many nodes
+# between looks at the clock: a few milliseconds of work
+NODE_CHUNK = 1 << 16
+
+
+class GraphTimeout(Exception):
+    """The deadline passed while a per-node structure of a graph was built (the planners turn
+    it into status ``timeout``). Its text names the phase and is the answer's message."""
+
+    def __init__(self, doing: str, nodes: int) -> None:
+        super().__init__(
+            f"the time limit ran out while {doing} for {nodes:,} lattice positions; "
+            "hint: give more time (--time-limit), or make `grid` larger"
+        )
+        self.doing, self.nodes = doing, nodes
+
+
+def node_chunks(n: int, *, deadline: float | None, doing: str) -> Iterator[slice]:
+    """Slices covering ``range(n)`` in pieces of `NODE_CHUNK`; between two pieces, raises
+    GraphTimeout(`doing`, n) once `deadline` (a time.monotonic() value; None: never) has passed.
+    The first piece is never refused: a graph of one piece is set up whatever the time.
+
+    >>> [(s.start, s.stop) for s in node_chunks(NODE_CHUNK + 1, deadline=None, doing="x")]
+    [(0, 65536), (65536, 65537)]
+    >>> [(s.start, s.stop) for s in node_chunks(3, deadline=0.0, doing="x")]  # one piece
+    [(0, 3)]
+    >>> try:
+    ...     list(node_chunks(NODE_CHUNK + 1, deadline=0.0, doing="the table was set up"))
+    ... except GraphTimeout as exc:
+    ...     print(exc.doing, exc.nodes)
+    the table was set up 65537
+    """
+    for lo in range(0, n, NODE_CHUNK):
+        if lo and deadline is not None and time.monotonic() > deadline:
+            raise GraphTimeout(doing, n)
+        yield slice(lo, min(n, lo + NODE_CHUNK))
+
+
+def node_rows(table: IntArray, *, deadline: float | None, doing: str) -> list[list[int]]:
+    """``table.tolist()`` for a (V, k) per-node table, built piece by piece (`node_chunks`)."""
+    out: list[list[int]] = []
+    for part in node_chunks(len(table), deadline=deadline, doing=doing):
+        out.extend(table[part].tolist())
+    return out
 
 
 @dataclass(eq=False)
@@ -56,27 +102,34 @@ class GridGraph:
         *,
         blocked_moves: BoolArray | None = None,
         right_angle_follow: bool = False,
+        deadline: float | None = None,
     ) -> GridGraph:
         """Build from a (rows, cols) array of free cells, 4-connected.
 
         `blocked_moves`, if given, is (rows, cols, 4): True where the move out of that cell in
         that direction is not clear even though both cells are free (a thin wall between them).
+        With `deadline`, GraphTimeout once it has passed (looked at every `NODE_CHUNK` nodes).
         """
         free = np.asarray(free, dtype=bool)
         rows, cols = free.shape
         index = np.full((rows, cols), -1, dtype=np.int64)
         rr, cc = np.nonzero(free)
-        index[rr, cc] = np.arange(len(rr))
+        n = len(rr)
+        doing = "the moves between them were listed"
+        for part in node_chunks(n, deadline=deadline, doing=doing):
+            index[rr[part], cc[part]] = np.arange(part.start, part.stop)
         cells = np.stack([cc, rr], axis=1).astype(np.int64)
-        neighbors = np.full((len(rr), 4), -1, dtype=np.int64)
-        for d, (dc, dr) in enumerate(DIRECTIONS):
-            nc, nr = cc + dc, rr + dr
-            inside = (nc >= 0) & (nc < cols) & (nr >= 0) & (nr < rows)
-            target = np.full(len(rr), -1, dtype=np.int64)
-            target[inside] = index[nr[inside], nc[inside]]
-            if blocked_moves is not None:
-                target[blocked_moves[rr, cc, d]] = -1
-            neighbors[:, d] = target
+        neighbors = np.full((n, 4), -1, dtype=np.int64)
+        for part in node_chunks(n, deadline=deadline, doing=doing):
+            r, c = rr[part], cc[part]
+            for d, (dc, dr) in enumerate(DIRECTIONS):
+                nc, nr = c + dc, r + dr
+                inside = (nc >= 0) & (nc < cols) & (nr >= 0) & (nr < rows)
+                target = np.full(len(r), -1, dtype=np.int64)
+                target[inside] = index[nr[inside], nc[inside]]
+                if blocked_moves is not None:
+                    target[blocked_moves[r, c, d]] = -1
+                neighbors[part, d] = target
         return cls(index, cells, neighbors, right_angle_follow)
 
 

@@ -38,7 +38,7 @@ import numpy.typing as npt
 from robomove.mapf.conflict import follow_table
 from robomove.mapf.distances import DistanceTimeout, distance_table
 from robomove.mapf.errors import InvalidInstance
-from robomove.mapf.graph import GridGraph, IntArray, MapfResult, arrivals
+from robomove.mapf.graph import GraphTimeout, GridGraph, IntArray, MapfResult, arrivals
 from robomove.mapf.instance import Instance
 from robomove.mapf.pibt import Constraint, Pibt
 from robomove.mapf.scatter import ScatterSettings, build_scatter
@@ -422,13 +422,16 @@ def solve_lacam(
         except DistanceTimeout as exc:
             return MapfResult("timeout", None, message=str(exc), stats=stats)
     stats["distance_seconds"] = time.monotonic() - t_start
-    inst = Instance(graph, starts, goals, dist)
+    try:
+        inst = Instance(graph, starts, goals, dist, deadline=deadline)
+        search = _Search(inst, rng, LacamSettings() if settings is None else settings)
+    except GraphTimeout as exc:  # the per-node set-up of a large graph outlasted the deadline
+        return MapfResult("timeout", None, message=str(exc), stats=stats)
     unreachable = _unreachable(inst)
     if unreachable:
         return MapfResult("infeasible", None, message=unreachable, stats=stats)
     stats["lower_bound"] = int(dist[np.arange(n), starts].sum())
-    opts = LacamSettings() if settings is None else settings
-    search = _Search(inst, rng, opts)
+    opts = search.settings
     _scatter(search, deadline, stats)
     stats["scatter_seconds"] = time.monotonic() - t_start - float(stats["distance_seconds"])
     out = search.run(deadline, opts.anytime, t_start)

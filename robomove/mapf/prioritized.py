@@ -40,7 +40,7 @@ from robomove.mapf.attempt import (
     attempt,
 )
 from robomove.mapf.distances import DistanceTimeout, distance_table
-from robomove.mapf.graph import GridGraph, IntArray, MapfResult
+from robomove.mapf.graph import GraphTimeout, GridGraph, IntArray, MapfResult
 from robomove.mapf.orders import default_order, shortest_first
 from robomove.mapf.polish import POLISH_EFFORT, PolishLimits, polish_plan
 from robomove.mapf.sipp import SearchTimeout
@@ -288,6 +288,8 @@ def solve_prioritized(
         return solved if solved is not None else _partial(problem, attempts, deadline)
     except SearchTimeout:
         return MapfResult("timeout", None, message="time limit reached during prioritized planning")
+    except GraphTimeout as exc:
+        return MapfResult("timeout", None, message=str(exc))
 
 
 def _result(

@@ -79,7 +79,7 @@ import numpy.typing as npt
 from robomove.mapf.conflict import fast_plan_violations, follow_table
 from robomove.mapf.distances import DistanceTimeout, distance_table
 from robomove.mapf.errors import InvalidInstance
-from robomove.mapf.graph import GridGraph, IntArray, arrivals
+from robomove.mapf.graph import GraphTimeout, GridGraph, IntArray, arrivals
 from robomove.mapf.reservations import INF, ReservationTable
 from robomove.mapf.sipp import SearchTimeout, SippLimits, SippPolicy, SippQuery, sipp
 from robomove.mapf.tighten import retime, tighten, unloop
@@ -244,9 +244,11 @@ class _Lns:
         dist: npt.NDArray[np.int32],
         rng: np.random.Generator,
         options: RefineOptions,
+        *,
+        deadline: float | None = None,
     ) -> None:
         """`paths` the plan to start from; `options` give the search's expansion cap and
-        weights."""
+        weights; GraphTimeout once `deadline` passed while the reservation table is set up."""
         self.graph = graph
         self.rng = rng
         self.n = paths.shape[1]
@@ -264,7 +266,7 @@ class _Lns:
         self.starts: list[int] = paths[0].tolist()
         self.goals: list[int] = goals.tolist()
         self.goal_arr = goals
-        self.world = ReservationTable(graph, self.starts, set())
+        self.world = ReservationTable(graph, self.starts, set(), deadline=deadline)
         self.cost: list[int] = []
         self.soc = 0
         self.load(paths)
@@ -654,7 +656,11 @@ def refine_plan(
         stats.history.append((time.monotonic() - t0, soc))
         stats.retime_gain = initial - soc
         stats.retimes = 1
-    lns = _Lns(graph, tight, goals, dist, rng, opts)
+    try:
+        lns = _Lns(graph, tight, goals, dist, rng, opts, deadline=deadline)
+    except GraphTimeout:  # no time to set up on a large graph: the plan as tightened
+        stats.final_soc, stats.seconds = soc, time.monotonic() - t0
+        return RefineResult(tight, stats)
     stats.setup_seconds = time.monotonic() - t0
     run = _Refinement(lns, paths, opts, stats, (t0, deadline))
     run.progress = progress

@@ -11,7 +11,7 @@ from __future__ import annotations
 import bisect
 
 from robomove.mapf.conflict import follow_table
-from robomove.mapf.graph import GridGraph
+from robomove.mapf.graph import GridGraph, node_chunks
 
 INF = 1 << 60  # a step after every plan: "never"
 
@@ -25,11 +25,26 @@ class ReservationTable:
     ``row * (cols + 1) + col``, so that ``key[w] - key[v]`` names the direction of a move
     (`move_direction`); `follow` is the conflict rule's `follow_table` for the graph's rule."""
 
-    def __init__(self, graph: GridGraph, starts: list[int], static: set[int]) -> None:
+    def __init__(
+        self,
+        graph: GridGraph,
+        starts: list[int],
+        static: set[int],
+        *,
+        deadline: float | None = None,
+    ) -> None:
+        """With `deadline` (a time.monotonic() value), GraphTimeout once it has passed while the
+        per-node lists are built (looked at every `NODE_CHUNK` nodes)."""
         self.nv = graph.num_nodes
-        self.nbr: list[list[int]] = [[w for w in row if w >= 0] for row in graph.neighbors.tolist()]
         cols = graph.shape[1] + 1
-        self.key: list[int] = [int(r * cols + c) for c, r in graph.cells.tolist()]
+        self.nbr: list[list[int]] = []
+        self.key: list[int] = []
+        self.busy: list[list[int]] = []
+        doing = "the reservation table was set up"
+        for part in node_chunks(self.nv, deadline=deadline, doing=doing):
+            self.nbr.extend([w for w in row if w >= 0] for row in graph.neighbors[part].tolist())
+            self.key.extend([r * cols + c for c, r in graph.cells[part].tolist()])
+            self.busy.extend([] for _ in range(part.stop - part.start))
         # direction of a move by its key difference (E, W, S, N, and 0 for a wait: STAY)
         self.direction: dict[int, int] = {1: 0, -1: 1, cols: 2, -cols: 3, 0: 4}
         self.right_angle_follow = bool(graph.right_angle_follow)
@@ -40,7 +55,6 @@ class ReservationTable:
         self.pending: set[int] = set(starts)
         self.expanded = 0
         self.weight = 1.0  # the heuristic's weight in the robots' searches (prioritized's)
-        self.busy: list[list[int]] = [[] for _ in range(self.nv)]
         for k, s in enumerate(starts):
             self.busy[s].append(0)
             self.occ[s] = k  # t = 0: everyone is at its start

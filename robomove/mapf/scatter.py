@@ -25,7 +25,7 @@ from heapq import heappop, heappush
 
 import numpy as np
 
-from robomove.mapf.graph import IntArray
+from robomove.mapf.graph import GraphTimeout, IntArray, node_chunks
 from robomove.mapf.instance import Instance
 
 _BIG = 1 << 30
@@ -69,13 +69,19 @@ class Scatter:
 def build_scatter(
     inst: Instance, rng: np.random.Generator, deadline: float, settings: ScatterSettings
 ) -> Scatter:
-    """The scatter of the module docstring, ended at `deadline` (the paths so far are kept)."""
+    """The scatter of the module docstring, ended at `deadline` (the paths so far are kept).
+    Its per-node tables are set up until the instance's own deadline (the run's): when that
+    passes first, the scatter is empty."""
+    empty = np.zeros(0, dtype=np.int64)
     if settings.margin <= 0:
         table = shortest_scatter(inst, deadline, settings.goal_weight)
-        empty = np.zeros(0, dtype=np.int64)
         keys, dirs = table if table is not None else (empty, empty)
         return Scatter(keys, dirs, detours=False)
-    scatter = _DetourScatter(inst, rng, settings).run(deadline)
+    try:
+        detour = _DetourScatter(inst, rng, settings, deadline=inst.deadline)
+    except GraphTimeout:
+        return Scatter(empty, empty, detours=False, paths=[[] for _ in range(inst.n)])
+    scatter = detour.run(deadline)
     if not inst.right_angle_follow and (
         scatter.crowded or scatter.meetings > settings.crowded_strict * inst.n
     ):
@@ -135,11 +141,16 @@ class _Meetings:
     """The registered paths: ``body[v][t]`` the agents at node v at step t, ``rest[v]`` the
     arrival steps of the paths ending at v (they rest there from then on)."""
 
-    def __init__(self, inst: Instance) -> None:
+    def __init__(self, inst: Instance, *, deadline: float | None = None) -> None:
         self.nbr = inst.nbr
         self.strict = not inst.right_angle_follow
-        self.body: list[dict[int, list[int]]] = [{} for _ in range(inst.n_nodes)]
-        self.rest: list[list[int]] = [[] for _ in range(inst.n_nodes)]
+        self.body: list[dict[int, list[int]]] = []
+        self.rest: list[list[int]] = []
+        doing = "the scatter's meeting table was set up"
+        for part in node_chunks(inst.n_nodes, deadline=deadline, doing=doing):
+            count = part.stop - part.start
+            self.body.extend({} for _ in range(count))
+            self.rest.extend([] for _ in range(count))
         self.paths: list[list[int]] = [[] for _ in range(inst.n)]
 
     def came(self, v: int, t: int) -> tuple[list[int] | None, list[int] | None]:
@@ -223,12 +234,18 @@ class _PathSearch:
     (a meeting costs more than any detour allowed), the deepest first among equal keys, within
     `margin` of the shortest, no key above the cut."""
 
-    def __init__(self, inst: Instance, table: _Meetings, margin: int) -> None:
+    def __init__(
+        self, inst: Instance, table: _Meetings, margin: int, *, deadline: float | None = None
+    ) -> None:
         self.inst = inst
         self.table = table
         self.margin = margin
         self.weight = margin + 1
-        self.moves = [[(d, w) for d, w in enumerate(row[:4]) if w >= 0] for row in inst.nbr]
+        self.moves: list[list[tuple[int, int]]] = []
+        doing = "the scatter's moves were listed"
+        for part in node_chunks(inst.n_nodes, deadline=deadline, doing=doing):
+            rows = inst.nbr[part]
+            self.moves.extend([(d, w) for d, w in enumerate(row[:4]) if w >= 0] for row in rows)
         n_nodes = inst.n_nodes
         self.seen = [0] * n_nodes  # == stamp: closed in the current search
         self.pushed = [0] * n_nodes  # == stamp: queued in the current search, with best_key
@@ -296,12 +313,20 @@ class _PathSearch:
 class _DetourScatter:
     """The rounds of LaCAM3's scatter over one instance."""
 
-    def __init__(self, inst: Instance, rng: np.random.Generator, settings: ScatterSettings):
+    def __init__(
+        self,
+        inst: Instance,
+        rng: np.random.Generator,
+        settings: ScatterSettings,
+        *,
+        deadline: float | None = None,
+    ) -> None:
+        """GraphTimeout once `deadline` has passed while the per-node tables are set up."""
         self.inst = inst
         self.rng = rng
         self.settings = settings
-        self.table = _Meetings(inst)
-        self.search = _PathSearch(inst, self.table, settings.margin)
+        self.table = _Meetings(inst, deadline=deadline)
+        self.search = _PathSearch(inst, self.table, settings.margin, deadline=deadline)
         self.total = 0  # the meetings of the registered paths
 
     def run(self, deadline: float) -> Scatter:

@@ -6,12 +6,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from robomove.mapf.graph import node_chunks
 from robomove.mapf.instance import Instance
 
 
 class SwapTest:
     """The corridor tests of PIBT's swap, over the occupancy `occ_now` (node -> agent or -1)
-    that the generator keeps for the current configuration."""
+    that the generator keeps for the current configuration; GraphTimeout once the instance's
+    deadline has passed while its per-node tables are built."""
 
     def __init__(self, inst: Instance, occ_now: list[int]) -> None:
         graph = inst.graph
@@ -19,15 +21,21 @@ class SwapTest:
         self.goal_list = inst.goal_list
         self.nbr = inst.nbr
         self.occ_now = occ_now
-        self.degree: list[int] = (graph.neighbors >= 0).sum(axis=1).tolist()
+        nbr = graph.neighbors
+        deg_arr = np.append((nbr >= 0).sum(axis=1), 0)  # index -1 (no neighbour) reads the 0
+        self.degree: list[int] = deg_arr[:-1].tolist()
         # nodes with three neighbours that are no dead ends: a corridor test always finds a
         # branch there, whatever the occupancy
-        deg_arr = np.asarray([*self.degree, 0])  # index -1 (no neighbour) reads the 0
-        self.branchy: list[bool] = ((deg_arr[graph.neighbors] >= 2).sum(axis=1) >= 3).tolist()
-        self.adj: list[list[int]] = [[w for w in row[:4] if w >= 0] for row in inst.nbr]
-        self.near_dead_end: list[bool] = (
-            ((deg_arr[graph.neighbors] == 1) & (graph.neighbors >= 0)).any(axis=1).tolist()
-        )
+        self.branchy: list[bool] = []
+        self.adj: list[list[int]] = []
+        self.near_dead_end: list[bool] = []
+        doing = "the swap test's corridor tables were built"
+        for part in node_chunks(inst.n_nodes, deadline=inst.deadline, doing=doing):
+            around = deg_arr[nbr[part]]
+            self.branchy.extend(((around >= 2).sum(axis=1) >= 3).tolist())
+            self.adj.extend([w for w in row[:4] if w >= 0] for row in inst.nbr[part])
+            dead = (around == 1) & (nbr[part] >= 0)
+            self.near_dead_end.extend(dead.any(axis=1).tolist())
 
     def partner(self, i: int, u: int, best: int, dirs: list[int]) -> int:
         """The agent that i (at u, whose best next node is `best`) should swap with by

@@ -29,7 +29,7 @@ import numpy.typing as npt
 
 from robomove.errors import PlanningError
 from robomove.mapf.distances import DistanceTimeout, distance_table, lower_bound, path_visits
-from robomove.mapf.graph import GridGraph, IntArray, MapfResult
+from robomove.mapf.graph import NODE_CHUNK, GraphTimeout, GridGraph, IntArray, MapfResult
 from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
 from robomove.planners.base import PlanResult, Problem, Status
 from robomove.planners.execute import execute_plan
@@ -234,7 +234,12 @@ def prioritized_outlook(
 
 
 def _stand_aside(
-    graph: GridGraph, starts: IntArray, goals: IntArray, holders: list[int]
+    graph: GridGraph,
+    starts: IntArray,
+    goals: IntArray,
+    holders: list[int],
+    *,
+    deadline: float | None = None,
 ) -> IntArray:
     """`goals` with a new target for each robot of `holders` (which cannot reach its own).
 
@@ -244,6 +249,10 @@ def _stand_aside(
     (a spot on the way of the robot it makes room for would block that one instead). Without
     any such node it keeps its position, and the robot whose goal that is cannot arrive
     either (the solver then reports the two agents with one goal as infeasible).
+
+    With `deadline` (a time.monotonic() value), DistanceTimeout while the others' shortest
+    paths are computed and GraphTimeout while a place is searched, once it has passed (looked
+    at every `NODE_CHUNK` nodes visited).
     """
     out = goals.copy()
     holder_set = set(holders)
@@ -259,14 +268,18 @@ def _stand_aside(
     nbr = graph.neighbors
     avoid: set[int] = set()
     if others:  # the other robots' starts and one shortest path of each
-        table = distance_table(graph, goals[others])
+        table = distance_table(graph, goals[others], deadline=deadline)
         avoid = set(np.nonzero(path_visits(graph, starts[others], table))[0].tolist())
     for i in moving:
         here = int(starts[i])
         seen = {here}
         queue = deque([here])
         best = fallback = -1
+        popped = 0
         while queue and best < 0:
+            popped += 1
+            if popped % NODE_CHUNK == 0 and deadline is not None and time.monotonic() > deadline:
+                raise GraphTimeout("a place to stand aside was searched", graph.num_nodes)
             v = queue.popleft()
             if v not in taken:
                 if v not in avoid:
@@ -479,7 +492,10 @@ def solve_on_lattice(
     # infeasible
     unreachable = sorted(set(np.nonzero(comp[starts] != comp[goals])[0].tolist()) | set(covered))
     if unreachable:
-        goals = _stand_aside(graph, starts, goals, unreachable)
+        try:
+            goals = _stand_aside(graph, starts, goals, unreachable, deadline=deadline)
+        except (DistanceTimeout, GraphTimeout) as exc:
+            return _timed_out(problem, _with_hint(str(exc)), {"lattice_nodes": graph.num_nodes})
     # the decoupled solver needs the distance tables; LaCAM computes its own
     priorities = [st.robot.priority for st in states]
     try:
@@ -506,6 +522,8 @@ def solve_on_lattice(
         failed = [names[a] for a in result.failed] if result.failed else names
         status_none = _status(result.status)
         message_none = _named(result.message, result.failed, names)
+        if result.status == "timeout":
+            message_none = _with_hint(message_none)
         if unreachable:  # known before the search ran out: some goal cannot be reached at all
             status_none = "infeasible"
             message_none = _unreachable_message(message_none, [names[i] for i in unreachable])
@@ -583,6 +601,15 @@ def _timed_out(problem: Problem, message: str, stats: dict[str, float | int | st
     phase the time limit cut."""
     names = tuple(st.robot.name for st in problem.robots)
     return PlanResult("timeout", {}, unplanned=names, message=message, stats=stats)
+
+
+def _with_hint(message: str) -> str:
+    """A timeout's `message` with the hint to give more time, unless it has a hint already.
+
+    >>> _with_hint("the deadline passed")
+    'the deadline passed; hint: give more time (--time-limit)'
+    """
+    return message if "hint:" in message else f"{message}; hint: give more time (--time-limit)"
 
 
 def _int(value: float | int | str | None) -> int | None:

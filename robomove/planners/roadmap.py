@@ -31,7 +31,7 @@ import numpy.typing as npt
 
 from robomove import geometry
 from robomove.errors import PlanningError
-from robomove.mapf.graph import GridGraph, IntArray
+from robomove.mapf.graph import GraphTimeout, GridGraph, IntArray
 from robomove.model import Block, Point, Scenario, Wall
 
 FloatArray = npt.NDArray[np.float64]
@@ -311,9 +311,15 @@ def _build(
         blocked[:, :, direction + 1] = mirrored
 
     clock.check()
-    graph = GridGraph.from_free(
-        free, blocked_moves=blocked, right_angle_follow=right_angle_follow_is_safe(pitch, size)
-    )
+    try:
+        graph = GridGraph.from_free(
+            free,
+            blocked_moves=blocked,
+            right_angle_follow=right_angle_follow_is_safe(pitch, size),
+            deadline=deadline,
+        )
+    except GraphTimeout:
+        raise LatticeTimeout(rows * cols) from None
     cells: IntArray = graph.cells
     positions = np.stack([(kx0 + cells[:, 0]) * pitch, (ky0 + cells[:, 1]) * pitch], axis=1).astype(
         np.float64
