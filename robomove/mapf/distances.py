@@ -11,11 +11,12 @@ symmetric.
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 
 import numpy as np
 import numpy.typing as npt
 
-from robomove.mapf.graph import GridGraph, IntArray
+from robomove.mapf.graph import GraphTimeout, GridGraph, IntArray, node_chunks
 
 Int32Array = npt.NDArray[np.int32]
 
@@ -31,19 +32,32 @@ class DistanceTimeout(Exception):
         super().__init__("the deadline passed while the distance tables were computed")
 
 
-def reverse_neighbors(graph: GridGraph) -> IntArray:
-    """``rev[v, d]`` is the node u with ``neighbors[u, d] == v`` (or -1): the move into v."""
+def reverse_neighbors(graph: GridGraph, *, deadline: float | None = None) -> IntArray:
+    """``rev[v, d]`` is the node u with ``neighbors[u, d] == v`` (or -1): the move into v.
+    With `deadline`, DistanceTimeout once it has passed (looked at every `NODE_CHUNK` nodes);
+    only a finished table is cached."""
     key = "reverse_neighbors"
     cached = graph._cache.get(key)
     if isinstance(cached, np.ndarray):
         return cached
     nbr = graph.neighbors
     rev = np.full_like(nbr, -1)
-    for d in range(nbr.shape[1]):
-        src = np.nonzero(nbr[:, d] >= 0)[0]
-        rev[nbr[src, d], d] = src
+    for part in _pieces(len(nbr), deadline):
+        here = np.arange(part.start, part.stop)
+        for d in range(nbr.shape[1]):
+            to = nbr[part, d]
+            ok = to >= 0
+            rev[to[ok], d] = here[ok]
     graph._cache[key] = rev
     return rev
+
+
+def _pieces(n: int, deadline: float | None) -> Iterator[slice]:
+    """`node_chunks` whose GraphTimeout is this module's DistanceTimeout."""
+    try:
+        yield from node_chunks(n, deadline=deadline, doing="the distance tables were computed")
+    except GraphTimeout:
+        raise DistanceTimeout from None
 
 
 def distance_table(
@@ -59,7 +73,7 @@ def distance_table(
     out = np.empty((n_goals, n_nodes), dtype=np.int32)
     # goals in chunks whose table stays in cache (2M entries, 4 MB as int16), one BFS each
     chunk = max(1, min(n_goals, (1 << 21) // max(1, n_nodes)))
-    moves_in = _moves_in(graph)
+    moves_in = _moves_in(graph, deadline)
     if deadline is not None and time.monotonic() > deadline:
         raise DistanceTimeout
     for lo in range(0, n_goals, chunk):
@@ -67,16 +81,21 @@ def distance_table(
     return out
 
 
-def _moves_in(graph: GridGraph) -> list[IntArray]:
+def _moves_in(graph: GridGraph, deadline: float | None = None) -> list[IntArray]:
     """Per direction d, ``rev[:, d]`` with a missing move pointing at the sentinel node V (one
-    past the last): the BFS reads it as a node that is always reached already."""
+    past the last): the BFS reads it as a node that is always reached already. DistanceTimeout
+    once `deadline` has passed (see `reverse_neighbors`)."""
     key = "moves_in"
     cached = graph._cache.get(key)
     if isinstance(cached, list):
         return cached
-    rev = reverse_neighbors(graph)
+    rev = reverse_neighbors(graph, deadline=deadline)
     sentinel = graph.num_nodes
-    moves = [np.where(rev[:, d] >= 0, rev[:, d], sentinel) for d in range(rev.shape[1])]
+    moves = [np.empty(len(rev), dtype=rev.dtype) for _ in range(rev.shape[1])]
+    for part in _pieces(len(rev), deadline):
+        for d, out in enumerate(moves):
+            col = rev[part, d]
+            out[part] = np.where(col >= 0, col, sentinel)
     graph._cache[key] = moves
     return moves
 

@@ -39,7 +39,7 @@ from robomove.mapf.octile_prioritized import solve_octile_prioritized
 from robomove.model import Point
 from robomove.planners.base import Planner, PlanResult, Problem, RobotState
 from robomove.planners.execute import Execution, compress, execute_plan
-from robomove.planners.roadmap import Lattice, build_lattice
+from robomove.planners.roadmap import Lattice, LatticeTimeout, build_lattice
 from robomove.progress import ProgressEvent, tell
 
 FloatArray = npt.NDArray[np.float64]
@@ -112,7 +112,10 @@ def plan_diagonal(problem: Problem, *, deadline: float) -> tuple[PlanResult | No
     scenario = problem.scenario
     ticks = tick_counts([st.speed for st in states])
     tell(problem.progress, ProgressEvent("roadmap", problem.time, deadline=deadline))
-    lattice = build_lattice(scenario, problem.walls, problem.blocks)
+    try:
+        lattice = build_lattice(scenario, problem.walls, problem.blocks, deadline=deadline)
+    except LatticeTimeout:
+        return None, "failed: time limit"
     ratio = ratio_of(lattice.size, lattice.pitch)
     names = [st.robot.name for st in states]
     try:

@@ -399,7 +399,8 @@ def components(graph: GridGraph, *, deadline: float | None = None) -> IntArray:
 
     Min-label propagation with pointer jumping, all in numpy: a few dozen passes on a large map.
     With `deadline` (a time.monotonic() value), LatticeTimeout once it has passed (looked at
-    before every pass).
+    before every pass and every direction of a pass: a pass over 9 million nodes takes about
+    half a second).
     """
     cached = graph._cache.get("components")
     if isinstance(cached, np.ndarray):
@@ -407,10 +408,10 @@ def components(graph: GridGraph, *, deadline: float | None = None) -> IntArray:
     nbr = graph.neighbors
     labels = np.arange(graph.num_nodes, dtype=np.int64)
     while True:
-        if deadline is not None and time.monotonic() > deadline:
-            raise LatticeTimeout(graph.num_nodes, "split into its connected parts")
         new = labels.copy()
         for d in range(nbr.shape[1]):
+            if deadline is not None and time.monotonic() > deadline:
+                raise LatticeTimeout(graph.num_nodes, "split into its connected parts")
             ok = nbr[:, d] >= 0
             np.minimum.at(new, np.nonzero(ok)[0], new[nbr[ok, d]])
         new = new[new]  # pointer jumping: follow labels to their own labels
