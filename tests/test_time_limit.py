@@ -225,3 +225,17 @@ def test_a_plan_cut_in_the_planning_phase_is_an_honest_timeout(
     assert "hint: give more time (--time-limit)" in said
     data = validate_results(json.loads(json.dumps(run.results.to_json())))
     assert data["status"] == "timeout"
+
+
+@pytest.mark.usefixtures("small_chunks")
+def test_an_octile_reservation_table_set_up_past_the_deadline_raises() -> None:
+    from fractions import Fraction
+
+    from robomove.mapf.footprints import FootprintTable
+    from robomove.mapf.octile import octile_graph
+
+    graph = octile_graph(_open())
+    with pytest.raises(GraphTimeout, match="octile reservation table was set up"):
+        FootprintTable(graph, Fraction(1), [0, 1], 2, deadline=PAST)
+    table = FootprintTable(graph, Fraction(1), [0, 1], 2, deadline=time.monotonic() + 60.0)
+    assert len(table.moves) == graph.num_nodes

@@ -12,9 +12,10 @@ robomove.mapf.octile_conflict (the footprint is the broad phase, the table the n
 
 from __future__ import annotations
 
+import time
 from fractions import Fraction
 
-from robomove.mapf.graph import GridGraph
+from robomove.mapf.graph import NODE_CHUNK, GraphTimeout, GridGraph
 from robomove.mapf.octile import OCTILE, WAIT
 from robomove.mapf.octile_conflict import REACH, conflict_table
 
@@ -36,7 +37,16 @@ class FootprintTable:
     latest step index whose footprint covers v (-1: none).
     """
 
-    def __init__(self, graph: GridGraph, ratio: Fraction, starts: list[int], guard: int) -> None:
+    def __init__(
+        self,
+        graph: GridGraph,
+        ratio: Fraction,
+        starts: list[int],
+        guard: int,
+        *,
+        deadline: float | None = None,
+    ) -> None:
+        """GraphTimeout once `deadline` has passed while the moves are listed."""
         self.nv = graph.num_nodes
         cells = graph.cells.tolist()
         self.col: list[int] = [c for c, _ in cells]
@@ -45,6 +55,8 @@ class FootprintTable:
         nbr = graph.neighbors.tolist()
         self.moves: list[list[Move]] = []
         for v, row in enumerate(nbr):
+            if v % NODE_CHUNK == 0 and v and deadline is not None and time.monotonic() > deadline:
+                raise GraphTimeout("the octile reservation table was set up", self.nv)
             out: list[Move] = []
             c, r = cells[v]
             for d, w in enumerate(row):

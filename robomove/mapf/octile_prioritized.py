@@ -24,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from robomove.mapf.footprints import FootprintTable
-from robomove.mapf.graph import GridGraph, IntArray, MapfResult
+from robomove.mapf.graph import GraphTimeout, GridGraph, IntArray, MapfResult
 from robomove.mapf.octile_search import SearchTimeout, Work, octile_path
 from robomove.mapf.orders import shortest_first
 
@@ -87,7 +87,10 @@ def solve_octile_prioritized(
     work = Work(opts.work * (int(np.sum(d0 * np.asarray(span))) + 10 * n))
     failed = -1
     for _ in range(max(1, opts.attempts)):
-        table = FootprintTable(graph, ratio, s_list, opts.guard * max(span))
+        try:
+            table = FootprintTable(graph, ratio, s_list, opts.guard * max(span), deadline=deadline)
+        except GraphTimeout as exc:
+            return MapfResult("timeout", None, message=str(exc))
         paths: dict[int, list[int]] = {}
         failed = -1
         try:
