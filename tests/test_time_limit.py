@@ -13,6 +13,7 @@ from numpy.random import Generator
 from schema_check import validate_results
 
 from robomove import dsl
+from robomove.mapf import footprints
 from robomove.mapf import graph as graph_module
 from robomove.mapf.distances import (
     DistanceTimeout,
@@ -95,6 +96,7 @@ def test_a_limit_that_ends_while_the_lattice_is_laid_out_is_a_timeout_that_says_
 def small_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
     """Per-node set-up looks at the clock every 8 nodes, so that a small graph has pieces."""
     monkeypatch.setattr(graph_module, "NODE_CHUNK", 8)
+    monkeypatch.setattr(footprints, "NODE_CHUNK", 8)
 
 
 def _open(rows: int = 6, cols: int = 8) -> GridGraph:
@@ -231,11 +233,12 @@ def test_a_plan_cut_in_the_planning_phase_is_an_honest_timeout(
 def test_an_octile_reservation_table_set_up_past_the_deadline_raises() -> None:
     from fractions import Fraction
 
-    from robomove.mapf.footprints import FootprintTable
     from robomove.mapf.octile import octile_graph
 
     graph = octile_graph(_open())
     with pytest.raises(GraphTimeout, match="octile reservation table was set up"):
-        FootprintTable(graph, Fraction(1), [0, 1], 2, deadline=PAST)
-    table = FootprintTable(graph, Fraction(1), [0, 1], 2, deadline=time.monotonic() + 60.0)
+        footprints.FootprintTable(graph, Fraction(1), [0, 1], 2, deadline=PAST)
+    table = footprints.FootprintTable(
+        graph, Fraction(1), [0, 1], 2, deadline=time.monotonic() + 60.0
+    )
     assert len(table.moves) == graph.num_nodes
