@@ -12,9 +12,10 @@ robomove.mapf.octile_conflict (the footprint is the broad phase, the table the n
 
 from __future__ import annotations
 
+import time
 from fractions import Fraction
 
-from robomove.mapf.graph import GridGraph
+from robomove.mapf.graph import NODE_CHUNK, GraphTimeout, GridGraph
 from robomove.mapf.octile import OCTILE, WAIT
 from robomove.mapf.octile_conflict import REACH, conflict_table
 
@@ -36,12 +37,21 @@ class FootprintTable:
     latest step index whose footprint covers v (-1: none).
     """
 
-    def __init__(self, graph: GridGraph, ratio: Fraction, starts: list[int], guard: int) -> None:
+    def __init__(
+        self,
+        graph: GridGraph,
+        ratio: Fraction,
+        starts: list[int],
+        guard: int,
+        *,
+        deadline: float | None = None,
+    ) -> None:
+        """GraphTimeout once `deadline` has passed while the moves are listed."""
         self.nv = graph.num_nodes
         cells = _cells_of(graph)
         self.col: list[int] = [c for c, _ in cells]
         self.row: list[int] = [r for _, r in cells]
-        self.moves: list[list[Move]] = _moves_of(graph)
+        self.moves: list[list[Move]] = _moves_of(graph, deadline)
         self.rule = conflict_table(ratio)
         # t * nv + tile -> (agent, u, d, first tick, ticks) of each reserved step there
         self.steps: dict[int, list[tuple[int, int, int, int, int]]] = {}
@@ -151,9 +161,9 @@ def _cells_of(graph: GridGraph) -> list[list[int]]:
     return cached
 
 
-def _moves_of(graph: GridGraph) -> list[list[Move]]:
+def _moves_of(graph: GridGraph, deadline: float | None = None) -> list[list[Move]]:
     """Each node's moves (the wait last) with their footprints, cached on the graph (tables
-    only read them)."""
+    only read them); GraphTimeout once `deadline` has passed while they are listed."""
     cached = graph._cache.get("footprint_moves")
     if isinstance(cached, list):
         return cached
@@ -161,6 +171,8 @@ def _moves_of(graph: GridGraph) -> list[list[Move]]:
     index = graph.index
     moves: list[list[Move]] = []
     for v, row in enumerate(graph.neighbors.tolist()):
+        if v % NODE_CHUNK == 0 and v and deadline is not None and time.monotonic() > deadline:
+            raise GraphTimeout("the octile reservation table was set up", graph.num_nodes)
         out: list[Move] = []
         c, r = cells[v]
         for d, w in enumerate(row):

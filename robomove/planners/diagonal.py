@@ -51,7 +51,7 @@ from robomove.planners.diagonal_repair import (
     repair_diagonal,
 )
 from robomove.planners.execute import Execution, compress, execute_plan
-from robomove.planners.roadmap import Lattice, build_lattice
+from robomove.planners.roadmap import Lattice, LatticeTimeout, build_lattice
 from robomove.progress import ProgressEvent, tell
 
 FloatArray = npt.NDArray[np.float64]
@@ -211,7 +211,10 @@ def _plan_diagonal(
     scenario = problem.scenario
     ticks = tick_counts([st.speed for st in states])
     tell(problem.progress, ProgressEvent("roadmap", problem.time, deadline=deadline))
-    lattice = build_lattice(scenario, problem.walls, problem.blocks)
+    try:
+        lattice = build_lattice(scenario, problem.walls, problem.blocks, deadline=deadline)
+    except LatticeTimeout:
+        return None, "failed: time limit", None
     ratio = ratio_of(lattice.size, lattice.pitch)
     names = [st.robot.name for st in states]
     try:
