@@ -6,7 +6,7 @@ bench/views_bench.py (1200 x 800, 40 shelf blocks) with 300 robots. For each, a 
 (robomove.live.LiveSession) plays the run while the terminal view draws 160 x 50 screens at
 frames into memory, as `robomove play` does (10 a second while a change is replanned; one
 change is also measured at the full 30 and one with no screen at all); at a few playback
-times a change is asked for (a robot between random free places, or a block) and the bench
+times (5 %, 25 %, 50 %, 60 % and 70 % of the run) a change is asked for (a robot between random free places, or a block) and the bench
 measures, from the request to the first frame drawn from the new plan:
 
 - ``shown``: wall seconds from the request (the key press) to the end of that first frame;
@@ -172,6 +172,7 @@ def bench_floor(name: str, text: str, options: RunOptions, *, reuse: bool, targe
     end = run.trajectory.end_time
     shown_all: list[float] = []
     for kind, share, fps in (
+        ("robot", 0.05, BUSY_FPS),  # early: most robots still on their way
         ("robot", 0.25, BUSY_FPS),
         ("block", 0.5, BUSY_FPS),
         ("robot", 0.5, BUSY_FPS),

@@ -20,9 +20,11 @@ priorities stay honoured. The replanned robots stand where they are until the fi
 after the latest ``ready``, then are planned one after another (priorities first, then the
 shortest trips) by the space-time search of robomove.mapf.octile_search around the kept
 robots' remaining steps (robomove.mapf.footprints), under one count of work as in
-robomove.mapf.octile_prioritized. The repair gives up (the caller plans from scratch) when no
-robot keeps its plan, a state is off the rows, a replanned robot's standing meets a kept robot
-or a search finds no path.
+robomove.mapf.octile_prioritized. When a replanned robot finds no path, the kept robots with
+a step over a tile of its first moves (from the plan's start to the end of its guard) are
+replanned with it, at most `_ROUNDS` times. The repair gives up (the caller plans from scratch)
+when no robot keeps its plan, a state is off the rows, a replanned robot's standing meets a
+kept robot or a search still finds no path.
 
 The rule reads only the problem and the answer before, so a run from scratch, where the same
 answers come one after another, reaches the same plan.
@@ -58,6 +60,9 @@ __all__ = ["DiagonalAnswer", "RobotPlan", "answer_from_tracks", "answer_of", "re
 
 # how far (px, s, rows) a state may be from the earlier plan and still be on it
 _ON = 1e-6
+# how many times a failed repair lets the kept robots round the robot that found no path be
+# replanned with it before it gives up
+_ROUNDS = 8
 
 
 @dataclass(frozen=True, eq=False)
@@ -250,27 +255,58 @@ class _Repair:
             for v, p in zip(goals, targets, strict=True)
         ]
         kept = {i: p for i in range(self.n) if (p := self.kept_path(i)) is not None}
+        for _ in range(_ROUNDS):
+            settled = self._settle(kept, here, held)
+            if isinstance(settled, str):
+                return None, settled, None
+            fresh, table = settled
+            if not fresh:
+                return self._result(kept, dict(kept), targets, fresh)
+            found, failed = self._plan(fresh, here, goals, held, table)
+            if found is not None:
+                return self._result(kept, {**kept, **found}, targets, fresh)
+            # the kept robots round the one that found no path, as it starts, go with it
+            blockers = self._blockers(table, failed, here[failed]) & kept.keys()
+            if failed < 0 or not blockers:
+                break
+            for j in blockers:
+                del kept[j]
+        return None, "no repair: a replanned robot found no path", None
+
+    def _settle(
+        self, kept: dict[int, list[int]], here: list[int], held: list[tuple[int, ...]]
+    ) -> tuple[list[int], FootprintTable] | str:
+        """Drop from `kept` what priorities and the replanned robots' standing rule out; the
+        replanned robots and the table of the kept ones, or why there is no repair."""
         while True:
             fresh = self._honour_priorities(kept)
             if not kept:
-                return None, "no repair: no robot keeps its plan", None
+                return "no repair: no robot keeps its plan"
             table = self._table(kept, here, held)
             # the replanned robots stand where they are until the plan starts: a kept robot
             # whose steps meet one standing is replanned too
             met = {j for i in fresh for j in self._standing_meets(table, i, here[i])}
             if not met:
-                break
+                return fresh, table
             if not met <= kept.keys():
-                return None, "no repair: a replanned robot cannot stand where it is", None
+                return "no repair: a replanned robot cannot stand where it is"
             for j in met:
                 del kept[j]
-        paths = dict(kept)
-        if fresh:
-            found = self._plan(fresh, here, goals, held, table)
-            if found is None:
-                return None, "no repair: a replanned robot found no path", None
-            paths.update(found)
-        return self._result(kept, paths, targets, fresh)
+
+    def _blockers(self, table: FootprintTable, i: int, v: int) -> set[int]:
+        """The robots with a step over a tile of robot i's moves out of v (or parked there)
+        from the plan's start to the end of its guard."""
+        out: set[int] = set()
+        steps, nv = table.steps, table.nv
+        for _d, _w, tiles in table.moves[v]:
+            for tile in tiles:
+                for t in range(self.start, self.start + OctileOptions().guard + 1):
+                    out.update(e[0] for e in steps.get(t * nv + tile, ()))
+                pk = table.parked.get(tile)
+                if pk is not None:
+                    out.add(pk[0])
+        out.discard(i)
+        return out
 
     def _honour_priorities(self, kept: dict[int, list[int]]) -> list[int]:
         """Drop from `kept` every robot of lower priority than one not in it; the others."""
@@ -320,19 +356,20 @@ class _Repair:
         goals: list[int],
         held: list[tuple[int, ...]],
         table: FootprintTable,
-    ) -> dict[int, list[int]] | None:
-        """The replanned robots' paths from row 0, in priority order around the others."""
+    ) -> tuple[dict[int, list[int]] | None, int]:
+        """The replanned robots' paths from row 0, in priority order around the others; None
+        and the robot that found no path (-1: none in particular) when there is none."""
         from robomove.planners.diagonal import goal_distances
 
         opts = OctileOptions()
         try:
             dist = goal_distances(self.graph, [goals[i] for i in fresh], deadline=self.deadline)
         except DistanceTimeout:
-            return None
+            return None, -1
         starts = np.asarray([here[i] for i in fresh], dtype=np.int64)
         d0 = dist[np.arange(len(fresh)), starts]
         if np.any(d0 < 0):
-            return None
+            return None, -1
         prio = [self.states[i].robot.priority for i in fresh]
         order = shortest_first(starts, dist, prio)
         work = Work(opts.work * (int(d0.sum()) + 10 * len(fresh)))
@@ -354,13 +391,13 @@ class _Repair:
                     start_tick=self.start,
                 )
             except SearchTimeout:
-                return None
+                return None, -1
             if tail is None:
-                return None
+                return None, i
             path = [here[i]] * self.start + tail
             table.reserve(i, path, held[i])
             out[i] = path
-        return out
+        return out, -1
 
     def _result(
         self,
