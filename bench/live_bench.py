@@ -6,8 +6,9 @@ bench/views_bench.py (1200 x 800, 40 shelf blocks) with 300 robots. For each, a 
 (robomove.live.LiveSession) plays the run while the terminal view draws 160 x 50 screens at
 frames into memory, as `robomove play` does (10 a second while a change is replanned; one
 change is also measured at the full 30 and one with no screen at all); at a few playback
-times (5 %, 25 %, 50 %, 60 % and 70 % of the run) a change is asked for (a robot between random free places, or a block) and the bench
-measures, from the request to the first frame drawn from the new plan:
+times (5 %, 25 %, 50 %, 60 % and 70 % of the run) a change is asked for (a robot between
+random free places, or a block) and the bench measures, from the request to the first frame
+drawn from the new plan:
 
 - ``shown``: wall seconds from the request (the key press) to the end of that first frame;
 - ``replan``: wall and CPU seconds of the background replan (check, simulation from 0 with
