@@ -180,3 +180,21 @@ def test_a_live_session_of_two_changes_replays_track_by_track() -> None:
         seen = live.trajectory.tracks[name]
         assert track.times.tolist() == seen.times.tolist()
         assert track.xy.tolist() == seen.xy.tolist()
+
+
+@pytest.mark.slow
+def test_a_robot_boxed_in_at_the_repair_takes_its_neighbours_with_it() -> None:
+    from pathlib import Path
+
+    from robomove.dsl import load
+
+    # 300 robots; at 4.1 s one is added across the floor: a replanned robot finds every move
+    # and the wait blocked by kept robots as the plan starts, and the repair replans those
+    # robots with it instead of giving up
+    sc = load(Path(__file__).parent / "data" / "warehouse_early_change.rmv")
+    out = simulate(sc, get_planner("hybrid"), time_limit=60.0, rng=np.random.default_rng(0))
+    assert out.status == "solved" and verify(sc, out.trajectory) == []
+    assert out.last_plan_at == pytest.approx(4.1)
+    assert "diagonal_repair" not in out.stats  # the repair was made
+    kept, replanned = int(out.stats["diagonal_kept"]), int(out.stats["diagonal_replanned"])
+    assert kept + replanned == 301 and kept > replanned > 21
