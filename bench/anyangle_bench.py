@@ -40,7 +40,10 @@ from robomove.model import Scenario
 from robomove.planners import get_planner
 from robomove.planners.base import Planner, PlanResult, Problem
 from robomove.results import compute_results
-from robomove.simulate import simulate
+from robomove.simulate import RunOutcome, simulate
+
+Figures = dict[str, object]
+"""The figures of one run, by name."""
 
 S = 20
 
@@ -146,26 +149,60 @@ class _Figures:
         return result
 
 
-def run(
-    sc: Scenario, motion: str, time_limit: float, refine: float | None = None
-) -> dict[str, object]:
-    sc = dataclasses.replace(sc, motion_setting=motion)
-    planner = _Figures(get_planner(sc.planner, refine=refine))
+def measure(sc: Scenario, planner: Planner, time_limit: float) -> tuple[RunOutcome, Figures]:
+    """`sc` simulated with `planner` (seed 0) and the figures of the run: status, sum,
+    makespan, verified, cpu and wall seconds."""
     cpu0, wall0 = time.process_time(), time.monotonic()
     out = simulate(sc, planner, time_limit=time_limit, rng=np.random.default_rng(0))
     cpu, wall = time.process_time() - cpu0, time.monotonic() - wall0
     res = compute_results(sc, out.trajectory, status=out.status, stats=out.stats)
-    return {
+    return out, {
         "status": out.status,
         "sum": res.sum_of_arrival_times,
         "makespan": res.makespan,
         "verified": res.verified,
         "cpu": cpu,
         "wall": wall,
-        "plan": out.plan_seconds,
-        "anyangle": planner.wall,
-        "anyangle_cpu": planner.cpu if planner.cpu else None,
     }
+
+
+def figure_cells(r: Figures, bound: float) -> tuple[str, ...]:
+    """Status, sum, makespan, sum / `bound`, cpu s and wall s of one run, as table cells."""
+    total = r["sum"]
+    ratio = f"{total / bound:.3f}" if isinstance(total, float) and bound else "-"
+    return (
+        str(r["status"]),
+        f"{total:.1f}" if isinstance(total, float) else "-",
+        f"{r['makespan']:.1f}" if isinstance(r["makespan"], float) else "-",
+        ratio,
+        f"{r['cpu']:.2f}",
+        f"{r['wall']:.2f}",
+    )
+
+
+def print_header(cols: tuple[str, ...], *, markdown: bool) -> None:
+    """The table's header, as markdown or plain columns."""
+    if markdown:
+        print("| " + " | ".join(cols) + " |")
+        print("|" + "---|" * len(cols))
+    else:
+        print("  ".join(cols))
+
+
+def print_row(row: tuple[str, ...], *, markdown: bool) -> None:
+    print(("| " + " | ".join(row) + " |") if markdown else "  ".join(row), flush=True)
+
+
+def run(sc: Scenario, motion: str, time_limit: float, refine: float | None = None) -> Figures:
+    sc = dataclasses.replace(sc, motion_setting=motion)
+    planner = _Figures(get_planner(sc.planner, refine=refine))
+    out, figures = measure(sc, planner, time_limit)
+    figures.update(
+        plan=out.plan_seconds,
+        anyangle=planner.wall,
+        anyangle_cpu=planner.cpu if planner.cpu else None,
+    )
+    return figures
 
 
 def baseline(
@@ -229,11 +266,7 @@ def main(argv: list[str] | None = None) -> int:
         "checker",
         "load",
     )
-    if args.markdown:
-        print("| " + " | ".join(cols) + " |")
-        print("|" + "---|" * len(cols))
-    else:
-        print("  ".join(cols))
+    print_header(cols, markdown=args.markdown)
     for name, build in SUITE.items():
         if args.only not in name:
             continue
@@ -247,9 +280,7 @@ def main(argv: list[str] | None = None) -> int:
                 r = baseline(args.baseline, name, args.time_limit, args.refine)
             else:
                 r = run(sc, motion, args.time_limit, args.refine)
-            total = r["sum"]
             smooth_cpu = r.get("anyangle_cpu")
-            ratio = f"{total / lb.value:.3f}" if isinstance(total, float) and lb.value else "-"
             row = (
                 name,
                 str(len(sc.all_robots())),
@@ -257,18 +288,13 @@ def main(argv: list[str] | None = None) -> int:
                 f"{lb.value:.1f}",
                 f"{lb.method} ({lb_s:.2f} s)",
                 motion,
-                str(r["status"]),
-                f"{total:.1f}" if isinstance(total, float) else "-",
-                f"{r['makespan']:.1f}" if isinstance(r["makespan"], float) else "-",
-                ratio,
-                f"{r['cpu']:.2f}",
-                f"{r['wall']:.2f}",
+                *figure_cells(r, lb.value),
                 f"{smooth_cpu:.2f}" if isinstance(smooth_cpu, float) else "-",
                 f"{r['anyangle']:.2f}" if motion != "grid" else "-",
                 "clean" if r["verified"] else "VIOLATIONS",
                 f"{os.getloadavg()[0]:.1f}",
             )
-            print(("| " + " | ".join(row) + " |") if args.markdown else "  ".join(row), flush=True)
+            print_row(row, markdown=args.markdown)
     return 0
 
 

@@ -19,18 +19,14 @@ import argparse
 import dataclasses
 import os
 import sys
-import time
 
-import numpy as np
-from anyangle_bench import SUITE
+from anyangle_bench import SUITE, Figures, figure_cells, measure, print_header, print_row
 
 from robomove.anyangle.planner import AnyAnglePlanner
 from robomove.lowerbound import lower_bound
 from robomove.model import Scenario
 from robomove.planners import get_planner, lattice
 from robomove.planners.base import Planner
-from robomove.results import compute_results
-from robomove.simulate import simulate
 
 _INNER = {
     "prioritized": lattice.PrioritizedPlanner,
@@ -49,23 +45,14 @@ def _variant(sc: Scenario, name: str) -> tuple[Scenario, Planner]:
     return sc, get_planner(sc.planner)
 
 
-def run(sc: Scenario, name: str, time_limit: float) -> dict[str, object]:
-    sc, planner = _variant(sc, name)
-    cpu0, wall0 = time.process_time(), time.monotonic()
-    out = simulate(sc, planner, time_limit=time_limit, rng=np.random.default_rng(0))
-    cpu, wall = time.process_time() - cpu0, time.monotonic() - wall0
-    res = compute_results(sc, out.trajectory, status=out.status, stats=out.stats)
-    return {
-        "status": out.status,
-        "sum": res.sum_of_arrival_times,
-        "makespan": res.makespan,
-        "verified": res.verified,
-        "cpu": cpu,
-        "wall": wall,
-        "diagonal": str(out.stats.get("diagonal", "-")),
-        "diagonal_s": float(out.stats.get("diagonal_seconds", 0.0)),
-        "anyangle_s": float(out.stats.get("anyangle_seconds", 0.0)),
-    }
+def run(sc: Scenario, name: str, time_limit: float) -> Figures:
+    out, figures = measure(*_variant(sc, name), time_limit)
+    figures.update(
+        diagonal=str(out.stats.get("diagonal", "-")),
+        diagonal_s=float(out.stats.get("diagonal_seconds", 0.0)),
+        anyangle_s=float(out.stats.get("anyangle_seconds", 0.0)),
+    )
+    return figures
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -93,11 +80,7 @@ def main(argv: list[str] | None = None) -> int:
         "smooth s",
         "load",
     )
-    if args.markdown:
-        print("| " + " | ".join(cols) + " |")
-        print("|" + "---|" * len(cols))
-    else:
-        print("  ".join(cols))
+    print_header(cols, markdown=args.markdown)
     for name, build in SUITE.items():
         if args.only not in name:
             continue
@@ -105,26 +88,19 @@ def main(argv: list[str] | None = None) -> int:
         lb = lower_bound(sc)
         for variant in ("grid", "any-angle", "diagonal+any-angle"):
             r = run(sc, variant, args.time_limit)
-            total = r["sum"]
-            ratio = f"{total / lb.value:.3f}" if isinstance(total, float) and lb.value else "-"
             row = (
                 name,
                 str(len(sc.all_robots())),
                 f"{lb.value:.1f}",
                 variant,
-                str(r["status"]),
-                f"{total:.1f}" if isinstance(total, float) else "-",
-                f"{r['makespan']:.1f}" if isinstance(r["makespan"], float) else "-",
-                ratio,
-                f"{r['cpu']:.2f}",
-                f"{r['wall']:.2f}",
+                *figure_cells(r, lb.value),
                 "clean" if r["verified"] else "VIOLATIONS",
                 str(r["diagonal"]),
                 f"{r['diagonal_s']:.2f}",
                 f"{r['anyangle_s']:.2f}",
                 f"{os.getloadavg()[0]:.1f}",
             )
-            print(("| " + " | ".join(row) + " |") if args.markdown else "  ".join(row), flush=True)
+            print_row(row, markdown=args.markdown)
     return 0
 
 

@@ -71,14 +71,12 @@ def octile_path(
     given, also caps the expansions and is charged with them. The robot stands at `start` at
     tick `start_tick` (0 unless the path before it is already fixed); the path returned
     begins there, at that tick."""
-    args = (table, agent, start, goal, h)
     if work is not None:
         budget = min(budget, work.left)
-        spent = _search(*args, budget, deadline, held, ticks, start_tick)
-        if not work.take(spent[1]):
-            return None
-        return spent[0]
-    return _search(*args, budget, deadline, held, ticks, start_tick)[0]
+    path, spent = _search(table, agent, start, goal, h, budget, deadline, held, ticks, start_tick)
+    if work is not None and not work.take(spent):
+        return None
+    return path
 
 
 def _search(
