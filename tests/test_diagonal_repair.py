@@ -15,7 +15,7 @@ from robomove.dsl import parse
 from robomove.live import LiveSession, RunOptions
 from robomove.model import Scenario
 from robomove.planners import get_planner, lattice
-from robomove.planners.base import PlanResult, Problem
+from robomove.planners.base import Planner, PlanResult, Problem
 from robomove.planners.diagonal import DiagonalFirst
 from robomove.planners.diagonal_repair import DiagonalAnswer, RobotPlan
 from robomove.run import execute, parse_text
@@ -59,7 +59,9 @@ class _Watched:
 
 
 def _kept(before: DiagonalAnswer, after: DiagonalAnswer) -> set[str]:
-    return {n for n, plan in after.robots.items() if before.robots.get(n) is plan}
+    """The robots that kept their plans: their rows, or their tracks handed back (a plan
+    without rows after the repair)."""
+    return {n for n, plan in after.robots.items() if before.robots.get(n) is plan or not plan.cells}
 
 
 def _run(sc: Scenario, planner: object) -> RunOutcome:
@@ -139,7 +141,11 @@ def _check(generated: Generated) -> None:
         for name in _kept(before, after):
             st = next(s for s in problem.robots if s.robot.name == name)
             times, xy = result.tracks[name]
-            assert _same_after(before.robots[name], times, xy, st.ready)
+            handed = before.handed or {}
+            plan = before.robots.get(name)
+            if after.robots[name] is not plan:
+                plan = RobotPlan(0, (), handed[name])
+            assert plan is not None and _same_after(plan, times, xy, st.ready)
     full = _run(sc, get_planner("hybrid", refine=0.0))
     assert verify(sc, full.trajectory) == [], full.messages
 
@@ -190,11 +196,50 @@ def test_a_robot_boxed_in_at_the_repair_takes_its_neighbours_with_it() -> None:
 
     # 300 robots; at 4.1 s one is added across the floor: a replanned robot finds every move
     # and the wait blocked by kept robots as the plan starts, and the repair replans those
-    # robots with it instead of giving up
+    # robots with it in a second round instead of giving up
     sc = load(Path(__file__).parent / "data" / "warehouse_early_change.rmv")
     out = simulate(sc, get_planner("hybrid"), time_limit=60.0, rng=np.random.default_rng(0))
     assert out.status == "solved" and verify(sc, out.trajectory) == []
     assert out.last_plan_at == pytest.approx(4.1)
     assert "diagonal_repair" not in out.stats  # the repair was made
     kept, replanned = int(out.stats["diagonal_kept"]), int(out.stats["diagonal_replanned"])
-    assert kept + replanned == 301 and kept > replanned > 21
+    assert kept + replanned == 301 and kept > replanned > 1
+    assert int(out.stats["diagonal_rounds"]) > 1
+
+
+class _Recorded:
+    """A planner whose problems and answers (the tracks handed back) are recorded."""
+
+    def __init__(self, inner: Planner) -> None:
+        self.inner = inner
+        self.name = "recorded"
+        self.plans: list[tuple[Problem, PlanResult]] = []
+
+    def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
+        result = self.inner.plan(problem, deadline=deadline, rng=rng)
+        self.plans.append((problem, result))
+        return result
+
+
+def test_robots_the_any_angle_step_moved_off_their_rows_keep_their_tracks() -> None:
+    from pathlib import Path
+
+    from robomove.dsl import load
+
+    # the paper's floor: the any-angle step takes every robot off its diagonal rows, and at 6 s
+    # robot 5 is added (lowest priority): robots 0-4 keep the tracks handed back at 0 s, and
+    # only robot 5 is planned, around them
+    sc = load(Path(__file__).parent.parent / "scenarios" / "paper.rmv")
+    recorded = _Recorded(get_planner("hybrid", refine=0.0))
+    out = _run(sc, recorded)
+    assert out.status == "solved" and verify(sc, out.trajectory, goals=True) == []
+    [(_p0, first), (problem, event_plan)] = recorded.plans
+    assert problem.time == 6.0
+    stats = event_plan.stats
+    assert stats["diagonal_kept"] == 5 and stats["diagonal_replanned"] == 1
+    assert int(stats["diagonal_followed"]) >= 1  # kept off its rows
+    for st in problem.robots:
+        if st.robot.name == "5":
+            continue
+        handed = RobotPlan(0, (), first.tracks[st.robot.name])
+        assert _same_after(handed, *event_plan.tracks[st.robot.name], st.ready)

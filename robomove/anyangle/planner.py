@@ -116,6 +116,10 @@ class AnyAnglePlanner:
         result.tracks = improved
         result.stats.update(stats)
         self.observe(problem, result)
+        # the layer below hears what the robots follow (robomove.planners.diagonal)
+        handed_back = getattr(self.inner, "handed_back", None)
+        if handed_back is not None:
+            handed_back(problem, improved)
         return result
 
     def observe(self, problem: Problem, result: PlanResult) -> None:

@@ -29,6 +29,7 @@ attempt plans every robot from scratch.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import time
@@ -101,8 +102,20 @@ class DiagonalFirst:
         result, answer = self._plan(problem, deadline=deadline, rng=rng)
         if answer is None and result.status == "solved":
             answer = self._answer_of(problem, result)
+        if answer is not None:
+            answer = dataclasses.replace(answer, handed=dict(result.tracks))
         self._remember(problem, answer)
         return result
+
+    def handed_back(self, problem: Problem, tracks: Tracks) -> None:
+        """Hear that the plan just made for `problem` was handed back as `tracks` (a
+        wrapper improved it): those are what the robots follow, and what a later repair
+        keeps where they hold (robomove.planners.diagonal_repair)."""
+        at = self._before_of
+        if self._before is None or at is None or at[0] is not problem.scenario:
+            return
+        if at[1] == problem.time:
+            self._before = dataclasses.replace(self._before, handed=dict(tracks))
 
     @staticmethod
     def _answer_of(problem: Problem, result: PlanResult) -> DiagonalAnswer | None:
@@ -186,6 +199,10 @@ class DiagonalFirst:
                 plan = self._before.robots[name]
                 h.update(repr((name, plan.first, plan.cells)).encode())
                 for a in plan.track:
+                    h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+            for name in sorted(self._before.handed or {}):
+                h.update(name.encode())
+                for a in (self._before.handed or {})[name]:
                     h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
         return h.hexdigest()
 

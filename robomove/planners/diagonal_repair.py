@@ -76,18 +76,22 @@ class RobotPlan:
     track: Track
 
     def cell_at(self, row: int) -> Cell:
-        """The robot's cell at `row` (its first before, its last after the end)."""
+        """The robot's cell at `row` (its first before, its last after the end); a plan
+        without rows (`cells` empty: a kept track off the rows) has none."""
         k = min(max(row - self.first, 0), len(self.cells) - 1)
         return self.cells[k]
 
 
 @dataclass(frozen=True)
 class DiagonalAnswer:
-    """A diagonal plan made with one speed for everyone: row k at ``origin + k * row``."""
+    """A diagonal plan made with one speed for everyone: row k at ``origin + k * row``;
+    `handed` the tracks handed back for that plan (what the robots follow: a wrapper may
+    have improved them, robomove.anyangle; None: unknown, the robots' own tracks)."""
 
     origin: float
     row: float
     robots: dict[str, RobotPlan]
+    handed: dict[str, Track] | None = None
 
 
 def _row_of(answer: DiagonalAnswer, t: float) -> float:
@@ -199,6 +203,11 @@ class _Repair:
         self.k0 = math.floor(_row_of(before, problem.time) + _ON)
         t1 = max([problem.time, *(st.ready for st in self.states)])
         self.start = math.ceil(_row_of(before, t1) - _ON) - self.k0
+        # the robots kept off their rows: their tracks handed back, whole and from their ready
+        self.whole: dict[int, Track] = {}
+        self.follow: dict[int, Track] = {}
+        self.closed: dict[int, tuple[list[tuple[int, int, int]], list[int], int]] = {}
+        self.rounds = 0
 
     def node(self, cell: Cell) -> int:
         return self.lattice.node_of_cell(*cell)
@@ -207,7 +216,7 @@ class _Repair:
         """Robot i's remaining plan as nodes from row 0 of the frame, when it still holds."""
         st = self.states[i]
         plan = self.before.robots.get(st.robot.name)
-        if plan is None:
+        if plan is None or not plan.cells:
             return None
         ready_row = _row_of(self.before, st.ready)
         resting = st.ready <= self.problem.time + _ON
@@ -233,6 +242,62 @@ class _Repair:
             return False  # a goal on the lattice the plan does not end on
         return self.lattice.leg_clear(self.lattice.position(path[-1]), goal)
 
+    def _kept(self) -> dict[int, list[int] | None]:
+        """The robots that keep their plans: their remaining rows as nodes from row 0, or
+        None for a robot that follows its track handed back (`followed`) off its rows. When
+        the tracks handed back are known, a robot keeps only what it follows: its rows when
+        they are its track from its ready on, else that track when it holds."""
+        if self.before.handed is None:
+            return {i: p for i in range(self.n) if (p := self.kept_path(i)) is not None}
+        kept: dict[int, list[int] | None] = {}
+        for i, rest in self._followed().items():
+            path = self.kept_path(i)
+            kept[i] = path if path is not None and self._on_rows(i, rest) else None
+            if kept[i] is None:
+                self.follow[i] = rest
+        return kept
+
+    def _followed(self) -> dict[int, Track]:
+        """Each robot's track handed back before, from its ready on, where it still holds:
+        it passes through the problem's state and its sweep meets no wall or block standing
+        now (all judged in one go)."""
+        from robomove.anyangle.planner import _world
+
+        handed = self.before.handed
+        assert handed is not None
+        out: dict[int, Track] = {}
+        for i, st in enumerate(self.states):
+            track = handed.get(st.robot.name)
+            if track is None or float(track[0][0]) > st.ready + _ON:
+                continue
+            rest = _track_from(track, st.ready)
+            if math.dist((float(rest[1][0][0]), float(rest[1][0][1])), st.position) > _ON:
+                continue
+            out[i] = rest
+            self.whole[i] = track
+        moving = [i for i, (t, _xy) in out.items() if len(t) > 1]
+        if moving:
+            pb = self.problem
+            world = _world(pb.scenario, pb.walls, pb.blocks)
+            p0 = np.concatenate([out[i][1][:-1] for i in moving])
+            p1 = np.concatenate([out[i][1][1:] for i in moving])
+            ends = np.cumsum([len(out[i][1]) - 1 for i in moving])
+            clear = np.split(world.clear(p0, p1), ends[:-1])
+            for i, ok in zip(moving, clear, strict=True):
+                if not bool(ok.all()):
+                    del out[i]
+        return out
+
+    def _on_rows(self, i: int, rest: Track) -> bool:
+        """Whether robot i's track `rest` (handed back, from its ready on) is its rows'."""
+        st = self.states[i]
+        plan = self.before.robots[st.robot.name]
+        handed = self.before.handed
+        if handed is not None and handed.get(st.robot.name) is plan.track:
+            return True
+        rows = _track_from(plan.track, st.ready)
+        return bool(np.array_equal(rows[0], rest[0]) and np.array_equal(rows[1], rest[1]))
+
     def run(self) -> tuple[PlanResult | None, str, DiagonalAnswer | None]:
         from robomove.planners.diagonal import _base_speed, leg_tiles, tick_counts
 
@@ -247,19 +312,20 @@ class _Repair:
         except PlanningError:
             return None, "no repair: a goal the lattice cannot join", None
         here = [lattice.node_at(st.position) for st in states]
-        if min(here) < 0:
-            return None, "no repair: a robot off the lattice", None
         targets = [None if lattice.node_at(st.robot.goal) >= 0 else st.robot.goal for st in states]
         held = [
             () if p is None else leg_tiles(lattice, v, p)
             for v, p in zip(goals, targets, strict=True)
         ]
-        kept = {i: p for i in range(self.n) if (p := self.kept_path(i)) is not None}
-        for _ in range(_ROUNDS):
+        kept = self._kept()
+        for rounds in range(1, _ROUNDS + 1):
+            self.rounds = rounds
             settled = self._settle(kept, here, held)
             if isinstance(settled, str):
                 return None, settled, None
             fresh, table = settled
+            if any(here[i] < 0 for i in fresh):
+                return None, "no repair: a robot off the lattice", None
             if not fresh:
                 return self._result(kept, dict(kept), targets, fresh)
             found, failed = self._plan(fresh, here, goals, held, table)
@@ -274,7 +340,7 @@ class _Repair:
         return None, "no repair: a replanned robot found no path", None
 
     def _settle(
-        self, kept: dict[int, list[int]], here: list[int], held: list[tuple[int, ...]]
+        self, kept: dict[int, list[int] | None], here: list[int], held: list[tuple[int, ...]]
     ) -> tuple[list[int], FootprintTable] | str:
         """Drop from `kept` what priorities and the replanned robots' standing rule out; the
         replanned robots and the table of the kept ones, or why there is no repair."""
@@ -308,7 +374,7 @@ class _Repair:
         out.discard(i)
         return out
 
-    def _honour_priorities(self, kept: dict[int, list[int]]) -> list[int]:
+    def _honour_priorities(self, kept: dict[int, list[int] | None]) -> list[int]:
         """Drop from `kept` every robot of lower priority than one not in it; the others."""
         fresh = [i for i in range(self.n) if i not in kept]
         top = max((self.states[i].robot.priority for i in fresh), default=None)
@@ -319,11 +385,11 @@ class _Repair:
         return [i for i in range(self.n) if i not in kept]
 
     def _table(
-        self, kept: dict[int, list[int]], here: list[int], held: list[tuple[int, ...]]
+        self, kept: dict[int, list[int] | None], here: list[int], held: list[tuple[int, ...]]
     ) -> FootprintTable:
-        """The kept robots' remaining steps; a replanned robot's start stays closed to those
-        planned before it a little longer than it stands there (as
-        robomove.mapf.octile_prioritized guards the starts)."""
+        """The kept robots' remaining steps (`_reserve_track` for those off their rows); a
+        replanned robot's start stays closed to those planned before it a little longer than
+        it stands there (as robomove.mapf.octile_prioritized guards the starts)."""
         guard = self.start + OctileOptions().guard
         lattice = self.lattice
         table = FootprintTable(self.graph, ratio_of(lattice.size, lattice.pitch), here, guard)
@@ -331,8 +397,74 @@ class _Repair:
             gd = table.guard_until.get(here[i])
             if gd is not None and gd[0] == i:
                 del table.guard_until[here[i]]
-            table.reserve(i, path, held[i])
+            if path is None:
+                self._reserve_track(table, i)
+            else:
+                table.reserve(i, path, held[i])
         return table
+
+    def _reserve_track(self, table: FootprintTable, i: int) -> None:
+        """Enter robot i's track handed back, from T on, as tiles closed to every step: each
+        piece (between two breakpoints) closes the tiles its swept square reaches over every
+        row it overlaps, and the robot's square at its end closes its tiles from the row it
+        gets there on (`parked`, no exact rule). So a step of another robot over those rows
+        shares no tile with that piece: the squares cannot meet, nor when an event stops
+        each robot at the end of its piece, since the tiles of a step include where it ends
+        and the piece's end is closed over all of its rows."""
+        closed = self.closed.get(i)
+        if closed is None:
+            closed = self.closed[i] = self._closures(i)
+        spans, ends, end = closed
+        steps, last, nv = table.steps, table.last, table.nv
+        # any robot id but the stepping one's, at a start no step has: every step over the
+        # tile then conflicts (robomove.mapf.footprints.FootprintTable.blocked)
+        for tile, lo, hi in spans:
+            entry = (i, tile, 0, -1, 1)
+            for tau in range(lo, hi + 1):
+                steps.setdefault(tau * nv + tile, []).append(entry)
+            if hi > last[tile]:
+                last[tile] = hi
+        for tile in ends:
+            table.parked[tile] = (i, end, False)
+
+    def _closures(self, i: int) -> tuple[list[tuple[int, int, int]], list[int], int]:
+        """What `_reserve_track` enters for robot i: (tile, first row, last row) of each
+        piece's tiles, the tiles of its square at its end and the row from which they are
+        closed (rows from row 0 of the frame)."""
+        times, xy = self.whole[i]
+        t0 = self.before.origin + self.k0 * self.before.row
+        row, pitch, size = self.before.row, self.lattice.pitch, self.lattice.size
+        a = np.maximum(times[:-1], self.problem.time)
+        b = times[1:]
+        ok = b > a
+        lo = np.floor((a[ok] - t0) / row + _ON).astype(np.int64)
+        hi = np.maximum(lo, np.ceil((b[ok] - t0) / row - _ON).astype(np.int64) - 1)
+        p, q = xy[:-1][ok], xy[1:][ok]
+        box_lo = np.floor(np.minimum(p, q) / pitch + _ON).astype(np.int64)
+        box_hi = np.ceil((np.maximum(p, q) + size) / pitch - _ON).astype(np.int64)
+        spans: list[tuple[int, int, int]] = []
+        for k in range(len(lo)):
+            for tile in self._tiles(box_lo[k], box_hi[k]):
+                spans.append((tile, int(lo[k]), int(hi[k])))
+        last = xy[-1:]
+        ends = self._tiles(
+            np.floor(last[0] / pitch + _ON).astype(np.int64),
+            np.ceil((last[0] + size) / pitch - _ON).astype(np.int64),
+        )
+        end = max(0, math.floor((float(times[-1]) - t0) / row + _ON))
+        return spans, ends, end
+
+    def _tiles(self, lo: npt.NDArray[np.int64], hi: npt.NDArray[np.int64]) -> list[int]:
+        """The lattice nodes (kx, ky) with lo <= (kx, ky) < hi: the tiles (the pitch-squares
+        whose top-left corner is the node) that a box from lo to hi pitches reaches."""
+        lat = self.lattice
+        rows, cols = lat.graph.shape
+        c0, c1 = max(int(lo[0]) - lat.kx0, 0), min(int(hi[0]) - lat.kx0, cols)
+        r0, r1 = max(int(lo[1]) - lat.ky0, 0), min(int(hi[1]) - lat.ky0, rows)
+        if c0 >= c1 or r0 >= r1:
+            return []
+        block = lat.graph.index[r0:r1, c0:c1].ravel()
+        return [int(v) for v in block[block >= 0]]
 
     def _standing_meets(self, table: FootprintTable, i: int, v: int) -> set[int]:
         """The robots whose reserved steps meet robot i standing at v from row 0 until the
@@ -401,8 +533,8 @@ class _Repair:
 
     def _result(
         self,
-        kept: dict[int, list[int]],
-        paths: dict[int, list[int]],
+        kept: dict[int, list[int] | None],
+        paths: dict[int, list[int] | None],
         targets: list[Point | None],
         fresh: list[int],
     ) -> tuple[PlanResult, str, DiagonalAnswer]:
@@ -411,22 +543,29 @@ class _Repair:
         robots: dict[str, RobotPlan] = {}
         for i, st in enumerate(self.states):
             name = st.robot.name
-            if i in kept:
+            path = paths[i]
+            if path is None:
+                tracks[name] = self.follow[i]
+                robots[name] = RobotPlan(self.k0, (), self.follow[i])
+            elif i in kept:
                 old = before.robots[name]
                 tracks[name] = _track_from(old.track, st.ready)
                 robots[name] = old
-                continue
-            track = self._timed(i, paths[i], targets[i])
-            tracks[name] = track
-            robots[name] = RobotPlan(self.k0, _cells(lattice, paths[i]), track)
-        horizon = max(len(p) for p in paths.values())
+            else:
+                track = self._timed(i, path, targets[i])
+                tracks[name] = track
+                robots[name] = RobotPlan(self.k0, _cells(lattice, path), track)
+        ends = [self.k0 + len(p) - 1 for p in paths.values() if p is not None]
+        ends += [math.ceil(_row_of(before, float(t[-1])) - _ON) for t, _xy in self.follow.values()]
         stats: dict[str, float | int | str] = {
             "path": "diagonal",
             "lattice_nodes": self.graph.num_nodes,
-            "makespan": self.k0 + horizon - 1,
+            "makespan": max(ends),
             "step_seconds": before.row,
             "diagonal_kept": len(kept),
             "diagonal_replanned": len(fresh),
+            "diagonal_followed": sum(p is None for p in kept.values()),
+            "diagonal_rounds": self.rounds,
         }
         answer = DiagonalAnswer(before.origin, before.row, robots)
         return PlanResult("solved", tracks, stats=stats), "", answer
