@@ -55,6 +55,10 @@ from robomove.planners.roadmap import Lattice, build_lattice
 FloatArray = npt.NDArray[np.float64]
 Track = tuple[FloatArray, FloatArray]
 Cell = tuple[int, int]
+# a reserved step of robomove.mapf.footprints.FootprintTable (agent, node, direction, first
+# tick, ticks), and a parked tile's (agent, from step, exact rule)
+Entry = tuple[int, int, int, int, int]
+Park = tuple[int, int, bool]
 
 __all__ = ["DiagonalAnswer", "RobotPlan", "answer_from_tracks", "answer_of", "repair_diagonal"]
 
@@ -207,6 +211,12 @@ class _Repair:
         self.whole: dict[int, Track] = {}
         self.follow: dict[int, Track] = {}
         self.closed: dict[int, tuple[list[tuple[int, int, int]], list[int], int]] = {}
+        # what each kept robot enters in a table (`_entered`), and the table it is worked
+        # out in
+        self.entered: dict[
+            int, tuple[list[tuple[int, Entry]], list[tuple[int, Park]], list[tuple[int, int]]]
+        ] = {}
+        self.scratch: FootprintTable | None = None
         self.rounds = 0
 
     def node(self, cell: Cell) -> int:
@@ -393,15 +403,52 @@ class _Repair:
         guard = self.start + OctileOptions().guard
         lattice = self.lattice
         table = FootprintTable(self.graph, ratio_of(lattice.size, lattice.pitch), here, guard)
+        steps, last, parked = table.steps, table.last, table.parked
         for i, path in kept.items():
             gd = table.guard_until.get(here[i])
             if gd is not None and gd[0] == i:
                 del table.guard_until[here[i]]
-            if path is None:
-                self._reserve_track(table, i)
-            else:
-                table.reserve(i, path, held[i])
+            entries, parks, tops = self._entered(i, path, held[i])
+            for key, entry in entries:
+                steps.setdefault(key, []).append(entry)
+            for tile, top in tops:
+                if top > last[tile]:
+                    last[tile] = top
+            parked.update(parks)
         return table
+
+    def _entered(
+        self, i: int, path: list[int] | None, held: tuple[int, ...]
+    ) -> tuple[list[tuple[int, Entry]], list[tuple[int, Park]], list[tuple[int, int]]]:
+        """What reserving kept robot i enters in a table (its steps by key, its parked
+        tiles, the latest step over each tile), worked out once per repair: the rounds
+        build their tables again from these."""
+        cached = self.entered.get(i)
+        if cached is not None:
+            return cached
+        scratch = self.scratch
+        if scratch is None:
+            lattice = self.lattice
+            ratio = ratio_of(lattice.size, lattice.pitch)
+            scratch = self.scratch = FootprintTable(self.graph, ratio, [], 0)
+        scratch.steps, scratch.parked = {}, {}
+        if path is None:
+            self._reserve_track(scratch, i)
+        else:
+            scratch.reserve(i, path, held)
+        nv = scratch.nv
+        tops: dict[int, int] = {}
+        for key in scratch.steps:
+            tile, tau = key % nv, key // nv
+            if tau > tops.get(tile, -1):
+                tops[tile] = tau
+        cached = (
+            [(key, e) for key, es in scratch.steps.items() for e in es],
+            list(scratch.parked.items()),
+            list(tops.items()),
+        )
+        self.entered[i] = cached
+        return cached
 
     def _reserve_track(self, table: FootprintTable, i: int) -> None:
         """Enter robot i's track handed back, from T on, as tiles closed to every step: each
