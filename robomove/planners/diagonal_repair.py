@@ -26,16 +26,16 @@ neither meet it nor be met when an event stops each robot at the end of its piec
 
 The others (added robots, robots whose plan meets a new wall or block, robots that left the
 plan before and whose track no longer holds) are replanned; so is every kept robot of lower
-priority than one of them, so that priorities stay honoured. The replanned robots stand
-where they are until the first row at or after the latest ``ready``, then are planned one after another (priorities first, then the
-shortest trips) by the space-time search of robomove.mapf.octile_search around the kept
-robots' remaining steps (robomove.mapf.footprints), under one count of work as in
-robomove.mapf.octile_prioritized. When a replanned robot finds no path, the kept robots with
-a step over a tile of its first moves (from the plan's start to the end of its guard) are
-replanned with it, at most `_ROUNDS` times. The repair gives up (the caller plans from scratch)
-when no robot keeps its plan, the rows changed, a replanned robot cannot stand where it is
-(what meets it there is no kept robot's step), a replanned robot is off the lattice or a
-search still finds no path.
+priority than one of them, so that priorities stay honoured. The replanned robots stand where
+they are until the first row at or after the latest ``ready``, then are planned one after
+another (priorities first, then the shortest trips) by the space-time search of
+robomove.mapf.octile_search around the kept robots' remaining steps (robomove.mapf.footprints),
+under one count of work as in robomove.mapf.octile_prioritized. When a replanned robot finds no
+path, the kept robots with a step over a tile of its first moves (from the plan's start to the
+end of its guard) are replanned with it, at most `_ROUNDS` times. The repair gives up (the
+caller plans from scratch) when no robot keeps its plan, the rows changed, a replanned robot
+cannot stand where it is (what meets it there is no kept robot's step), a replanned robot is
+off the lattice or a search still finds no path.
 
 The rule reads only the problem and the answer before, so a run from scratch, where the same
 answers come one after another, reaches the same plan.
