@@ -251,11 +251,19 @@ class _Repair:
             return None
         if path[-1] != self.lattice.node_at(st.robot.goal) and not self._last_leg_clear(i, path):
             return None
-        nbr = self.graph.neighbors
+        nbr = self._neighbors()
         for u, w in itertools.pairwise(path):
-            if u != w and w not in nbr[u].tolist():
+            if u != w and w not in nbr[u]:
                 return None
         return path
+
+    def _neighbors(self) -> list[list[int]]:
+        """The octile graph's neighbour rows as lists, cached on the graph."""
+        cache = self.graph._cache
+        rows = cache.get("neighbors_list")
+        if not isinstance(rows, list):
+            rows = cache["neighbors_list"] = self.graph.neighbors.tolist()
+        return rows
 
     def _last_leg_clear(self, i: int, path: list[int]) -> bool:
         goal = self.states[i].robot.goal
@@ -272,8 +280,8 @@ class _Repair:
             return {i: p for i in range(self.n) if (p := self.kept_path(i)) is not None}
         kept: dict[int, list[int] | None] = {}
         for i, rest in self._followed().items():
-            path = self.kept_path(i)
-            kept[i] = path if path is not None and self._on_rows(i, rest) else None
+            path = self.kept_path(i) if self._on_rows(i, rest) else None
+            kept[i] = path
             if kept[i] is None:
                 self.follow[i] = rest
         return kept
@@ -312,7 +320,9 @@ class _Repair:
     def _on_rows(self, i: int, rest: Track) -> bool:
         """Whether robot i's track `rest` (handed back, from its ready on) is its rows'."""
         st = self.states[i]
-        plan = self.before.robots[st.robot.name]
+        plan = self.before.robots.get(st.robot.name)
+        if plan is None or not plan.cells:
+            return False
         handed = self.before.handed
         if handed is not None and handed.get(st.robot.name) is plan.track:
             return True
