@@ -304,15 +304,16 @@ class _Repair:
                 continue
             out[i] = rest
             self.whole[i] = track
-        moving = [i for i, (t, _xy) in out.items() if len(t) > 1]
-        if moving:
+        if out:
+            # each move, and the square where the track ends (a robot at rest has no move)
             pb = self.problem
             world = _world(pb.scenario, pb.walls, pb.blocks)
-            p0 = np.concatenate([out[i][1][:-1] for i in moving])
-            p1 = np.concatenate([out[i][1][1:] for i in moving])
-            ends = np.cumsum([len(out[i][1]) - 1 for i in moving])
+            ids = list(out)
+            p0 = np.concatenate([out[i][1] for i in ids])
+            p1 = np.concatenate([np.concatenate([out[i][1][1:], out[i][1][-1:]]) for i in ids])
+            ends = np.cumsum([len(out[i][1]) for i in ids])
             clear = np.split(world.clear(p0, p1), ends[:-1])
-            for i, ok in zip(moving, clear, strict=True):
+            for i, ok in zip(ids, clear, strict=True):
                 if not bool(ok.all()):
                     del out[i]
         return out
