@@ -243,3 +243,25 @@ def test_robots_the_any_angle_step_moved_off_their_rows_keep_their_tracks() -> N
             continue
         handed = RobotPlan(0, (), first.tracks[st.robot.name])
         assert _same_after(handed, *event_plan.tracks[st.robot.name], st.ready)
+
+
+def test_a_new_block_on_a_track_kept_off_the_rows_replans_that_robot() -> None:
+    from pathlib import Path
+
+    # on the paper's floor robot 3 is off its rows at 6 s and goes from (300,200) to
+    # (340,200) after 10 s; a block put between them at 6 s must not be run through
+    text = (Path(__file__).parent.parent / "scenarios" / "paper.rmv").read_text()
+    sc = parse(text + "at 6 add block nb (320,200) 20 x 20\n")
+    planner = get_planner("hybrid", refine=0.0)
+    recorded = _Recorded(planner)
+    out = _run(sc, recorded)
+    assert out.status == "solved" and verify(sc, out.trajectory, goals=True) == []
+    [(_p0, first), (problem, event_plan)] = recorded.plans
+    times, xy = first.tracks["3"]
+    later = xy[times > 6.0]
+    assert any(tuple(p) == (300.0, 200.0) for p in later)
+    assert any(tuple(p) == (340.0, 200.0) for p in later)
+    st = next(s for s in problem.robots if s.robot.name == "3")
+    handed = RobotPlan(0, (), first.tracks["3"])
+    assert not _same_after(handed, *event_plan.tracks["3"], st.ready)
+    assert int(event_plan.stats["diagonal_replanned"]) >= 2  # robot 5 and robot 3
