@@ -32,6 +32,7 @@ import numpy as np
 
 from robomove import geometry
 from robomove.errors import RobomoveError
+from robomove.fmt import format_event, format_number, format_text
 from robomove.model import (
     Action,
     AddBlock,
@@ -69,8 +70,6 @@ def event_time(t: float) -> float:
     >>> event_time(6.004), event_time(-0.2), event_time(2.346)
     (6.0, 0.0, 2.35)
     """
-    from robomove.fmt import format_number
-
     return float(format_number(round(max(0.0, t), 2)))
 
 
@@ -716,8 +715,6 @@ class LiveSession:
 
     def propose(self, action: Action, t: float) -> Change:
         """Ask for `action` at playback time `t` (made at `event_time(t)`)."""
-        from robomove.fmt import format_event
-
         event = Event(event_time(t), action)
         change = Change(event, format_event(event))
         self.refused = None
@@ -817,7 +814,6 @@ class LiveSession:
     def text_with(self, changes: Sequence[Change]) -> str:
         """The scenario's text with the lines of `changes`, formatted canonically (comments
         kept, robomove.fmt.format_text)."""
-        from robomove.fmt import format_text
 
         text = self.base_text.rstrip("\n")
         if changes:
