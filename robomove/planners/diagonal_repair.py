@@ -228,10 +228,16 @@ class _Repair:
             int, tuple[list[tuple[int, Entry]], list[tuple[int, Park]], list[tuple[int, int]]]
         ] = {}
         self.scratch: FootprintTable | None = None
+        self.built = False
         self.rounds = 0
 
     def node(self, cell: Cell) -> int:
-        return self.lattice.node_of_cell(*cell)
+        """The node at lattice multiples `cell`, or -1 (`Lattice.node_of_cell`)."""
+        index, lat = self._index(), self.lattice
+        r, c = cell[1] - lat.ky0, cell[0] - lat.kx0
+        if 0 <= r < len(index) and 0 <= c < len(index[r]):
+            return index[r][c]
+        return -1
 
     def kept_path(self, i: int) -> list[int] | None:
         """Robot i's remaining plan as nodes from row 0 of the frame, when it still holds."""
@@ -426,10 +432,19 @@ class _Repair:
         lattice = self.lattice
         table = FootprintTable(self.graph, ratio_of(lattice.size, lattice.pitch), here, guard)
         steps, last, parked = table.steps, table.last, table.parked
+        # the first table is entered directly (most repairs need no other); the later ones
+        # from what each robot enters, worked out once
+        first, self.built = not self.built, True
         for i, path in kept.items():
             gd = table.guard_until.get(here[i])
             if gd is not None and gd[0] == i:
                 del table.guard_until[here[i]]
+            if first:
+                if path is None:
+                    self._reserve_track(table, i)
+                else:
+                    table.reserve(i, path, held[i])
+                continue
             entries, parks, tops = self._entered(i, path, held[i])
             for key, entry in entries:
                 steps.setdefault(key, []).append(entry)
@@ -503,37 +518,43 @@ class _Repair:
         times, xy = self.whole[i]
         t0 = self.before.origin + self.k0 * self.before.row
         row, pitch, size = self.before.row, self.lattice.pitch, self.lattice.size
-        a = np.maximum(times[:-1], self.problem.time)
-        b = times[1:]
-        ok = b > a
-        lo = np.floor((a[ok] - t0) / row + _ON).astype(np.int64)
-        hi = np.maximum(lo, np.ceil((b[ok] - t0) / row - _ON).astype(np.int64) - 1)
-        p, q = xy[:-1][ok], xy[1:][ok]
-        box_lo = np.floor(np.minimum(p, q) / pitch + _ON).astype(np.int64)
-        box_hi = np.ceil((np.maximum(p, q) + size) / pitch - _ON).astype(np.int64)
+        now = self.problem.time
+        ts, ps = times.tolist(), xy.tolist()
         spans: list[tuple[int, int, int]] = []
-        for k in range(len(lo)):
-            for tile in self._tiles(box_lo[k], box_hi[k]):
-                spans.append((tile, int(lo[k]), int(hi[k])))
-        last = xy[-1:]
-        ends = self._tiles(
-            np.floor(last[0] / pitch + _ON).astype(np.int64),
-            np.ceil((last[0] + size) / pitch - _ON).astype(np.int64),
-        )
-        end = max(0, math.floor((float(times[-1]) - t0) / row + _ON))
+        for k in range(len(ts) - 1):
+            a, b = max(ts[k], now), ts[k + 1]
+            if b <= a:
+                continue
+            lo = math.floor((a - t0) / row + _ON)
+            hi = max(lo, math.ceil((b - t0) / row - _ON) - 1)
+            (x0, y0), (x1, y1) = ps[k], ps[k + 1]
+            box = (min(x0, x1), min(y0, y1), max(x0, x1) + size, max(y0, y1) + size)
+            for tile in self._tiles(box, pitch):
+                spans.append((tile, lo, hi))
+        x, y = ps[-1]
+        ends = self._tiles((x, y, x + size, y + size), pitch)
+        end = max(0, math.floor((ts[-1] - t0) / row + _ON))
         return spans, ends, end
 
-    def _tiles(self, lo: npt.NDArray[np.int64], hi: npt.NDArray[np.int64]) -> list[int]:
-        """The lattice nodes (kx, ky) with lo <= (kx, ky) < hi: the tiles (the pitch-squares
-        whose top-left corner is the node) that a box from lo to hi pitches reaches."""
+    def _tiles(self, box: tuple[float, float, float, float], pitch: float) -> list[int]:
+        """The lattice nodes whose tiles (the pitch-squares whose top-left corner is the
+        node) the box (x0, y0, x1, y1) reaches with positive area."""
         lat = self.lattice
-        rows, cols = lat.graph.shape
-        c0, c1 = max(int(lo[0]) - lat.kx0, 0), min(int(hi[0]) - lat.kx0, cols)
-        r0, r1 = max(int(lo[1]) - lat.ky0, 0), min(int(hi[1]) - lat.ky0, rows)
-        if c0 >= c1 or r0 >= r1:
-            return []
-        block = lat.graph.index[r0:r1, c0:c1].ravel()
-        return [int(v) for v in block[block >= 0]]
+        index = self._index()
+        rows, cols = len(index), len(index[0]) if index else 0
+        c0 = max(math.floor(box[0] / pitch + _ON) - lat.kx0, 0)
+        c1 = min(math.ceil(box[2] / pitch - _ON) - lat.kx0, cols)
+        r0 = max(math.floor(box[1] / pitch + _ON) - lat.ky0, 0)
+        r1 = min(math.ceil(box[3] / pitch - _ON) - lat.ky0, rows)
+        return [v for r in range(r0, r1) for v in index[r][c0:c1] if v >= 0]
+
+    def _index(self) -> list[list[int]]:
+        """The lattice's node index (row, column) as lists, cached on its graph."""
+        cache = self.lattice.graph._cache
+        index = cache.get("index_list")
+        if not isinstance(index, list):
+            index = cache["index_list"] = self.lattice.graph.index.tolist()
+        return index
 
     def _standing_meets(self, table: FootprintTable, i: int, v: int) -> set[int]:
         """The robots whose reserved steps meet robot i standing at v from row 0 until the
