@@ -682,3 +682,59 @@ def test_the_agent_based_heuristic_comes_back_to_the_most_delayed_after_its_shor
         lns.agent_based(4)
         chosen.append(lns.taboo_order[-1] if lns.taboo_order else -1)
     assert chosen == [0, 1, 2, 3, 4, 5, 0, 1, 2, 3, 4, 5]
+
+
+def _held_at_goal_plan() -> Case:
+    """Robot 0 goes from (0,0) to (1,2) (3 steps) but waits until robot 1, on its way along
+    row 1 from (1,5) to (1,0) (5 steps, after 3 steps of waiting), has passed (1,2) at step 6:
+    robot 0 arrives at step 8, held at its goal from step 3 to step 7."""
+    g = GridGraph.from_free(np.ones((3, 6), dtype=bool))
+
+    def at(r: int, c: int) -> int:
+        return int(g.index[r, c])
+
+    first = [at(0, 0)] * 6 + [at(0, 1), at(0, 2), at(1, 2)]
+    second = [at(1, 5)] * 4 + [at(1, c) for c in (4, 3, 2, 1, 0)]
+    paths = np.array([first, second], dtype=np.int64).T
+    return g, paths, paths[-1].copy()
+
+
+def test_the_goal_based_neighbourhood_is_the_robot_held_at_its_goal_and_those_there_after() -> None:
+    """`_Lns.held_at_goal` counts the steps from a robot's earliest arrival to one after the
+    last visit of its goal by another; `goal_based` takes the robot held longest, first, and
+    then the robots at its goal from its earliest arrival on, and passes over it next time
+    (its taboo) for the agent-based neighbourhood when nobody else is held."""
+    g, paths, goals = _held_at_goal_plan()
+    assert fast_plan_violations(g, paths) == []
+    lns = _Lns(g, paths, goals, distance_table(g, goals), np.random.default_rng(0), RefineOptions())
+    assert (lns.cost, lns.lb) == ([8, 8], [3, 5])
+    assert (lns.held_at_goal(0), lns.held_at_goal(1)) == (4, 0)
+    assert lns.goal_based(2) == [0, 1]
+    assert list(lns.goal_taboo) == [0]
+    assert sorted(lns.goal_based(2)) == [0, 1]  # robot 0 taboo: the agent-based neighbourhood
+    assert list(lns.goal_taboo) == [0]
+
+
+def test_a_goal_based_neighbourhood_is_replanned_with_its_held_robot_first() -> None:
+    """Far from the lower bound (16 vs 8) a neighbourhood is replanned least delayed first,
+    which would put robot 1 (delay 3) before robot 0 (delay 5); with `lead` the held robot is
+    searched first, parks at its goal at once, and the other goes round it."""
+    case = _held_at_goal_plan()
+    g, paths, goals = case
+    lns = _Lns(g, paths, goals, distance_table(g, goals), np.random.default_rng(0), RefineOptions())
+    assert lns.least_first()
+    searched: list[int] = []
+    real = sipp
+
+    def spy(table: ReservationTable, query: SippQuery, *args: Any) -> list[int] | None:
+        searched.append(query.agent)
+        return real(table, query, *args)
+
+    with mock.patch("robomove.mapf.refine.sipp", spy):
+        gain = lns.replan([0, 1], time.monotonic() + 5.0, 1.0, lead=True)
+    assert searched == [0, 1]
+    assert gain is not None and gain > 0
+    assert lns.cost[0] == 3  # at its goal in its distance
+    plan = lns.plan()
+    assert fast_plan_violations(g, plan) == []
+    assert sum_of_costs(plan, goals) == 16 - gain

@@ -21,6 +21,13 @@ Neighbourhoods (the paper's section 4.2, simplified):
   in its way: first those that pass its goal after it could
   first be there or park on its shortest path (they force it to finish late), then those on
   that path around the time it would pass; grown from those agents' paths when too few;
+- *goal-based*: the agent held longest at its goal by others (from the step it could first
+  be there to one after the last visit of another; not taboo among the latest `taboo_size`
+  goal-based turns), and the agents at its goal from that step on, at most the largest
+  neighbourhood size; replanned with that agent first and by the exact search (weight 1), so
+  that it parks in its distance and the others are routed round its goal. Its size is its own
+  and only its heuristic's weight adapts. On the 300-robot warehouse floor these are the
+  cheapest gains of the first iterations (docs/benchmarks.md);
 - *intersection-based*: a random node of degree three or more and the agents that pass through
   the nodes around it (breadth-first), so that robots crossing at one junction are replanned
   together;
@@ -100,7 +107,7 @@ StopReason = Literal[
     "deadline", "lower_bound", "stalled", "iterations", "effort", "no_agents", "interrupted"
 ]
 
-HEURISTICS: tuple[str, ...] = ("agent", "intersection", "random")
+HEURISTICS: tuple[str, ...] = ("agent", "goal", "intersection", "random")
 # the neighbourhood sizes (16 and 32 took two thirds of the search on the 300-robot warehouse
 # floor for a fifth of its gain: docs/planners.md)
 SIZES: tuple[int, ...] = (2, 4, 8)
@@ -281,6 +288,8 @@ class _Lns:
         # the agents chosen by the latest agent-based neighbourhoods, kept from the next ones
         self.taboo: set[int] = set()
         self.taboo_order: deque[int] = deque(maxlen=taboo_size(self.n))
+        # the agents chosen by the latest goal-based neighbourhoods, kept from the next ones
+        self.goal_taboo: deque[int] = deque(maxlen=taboo_size(self.n))
         self.h_weights = [1.0] * len(HEURISTICS)
         self.sizes = options.sizes
         self.s_weights = [1.0] * len(self.sizes)
@@ -407,6 +416,47 @@ class _Lns:
             self.blockers(seeds[int(self.rng.integers(len(seeds)))], out, size)
         return list(out)
 
+    def held_at_goal(self, a: int) -> int:
+        """The steps agent a waits for its goal: from its distance (its earliest possible
+        arrival) to one after the last step another agent is at its goal, at most its delay
+        (0 when nobody else is there after a could first arrive)."""
+        world = self.world
+        goal, nv, occ = self.goals[a], world.nv, world.occ
+        times = world.busy[goal]
+        k = len(times) - 1
+        while k >= 0 and occ.get(times[k] * nv + goal) == a:
+            k -= 1
+        if k < 0:
+            return 0
+        return max(0, min(times[k] + 1, self.cost[a]) - self.lb[a])
+
+    def goal_based(self, size: int) -> list[int]:
+        """The agent held longest at its goal by others (`held_at_goal`; not among the latest
+        `taboo_size` chosen here), first, then the agents at its goal from the step it could
+        first arrive, in the order of their visits, up to the largest neighbourhood size; the
+        agent-based neighbourhood of `size` when nobody is held. Replanned with that agent
+        first, the others must keep off its goal once it parks there."""
+        best, best_held = -1, 0
+        for a in range(self.n):
+            if self.cost[a] - self.lb[a] > best_held and a not in self.goal_taboo:
+                held = self.held_at_goal(a)
+                if held > best_held:
+                    best, best_held = a, held
+        if best < 0:
+            return self.agent_based(size)
+        self.goal_taboo.append(best)
+        world = self.world
+        goal, nv, start = self.goals[best], world.nv, self.lb[best]
+        out: dict[int, None] = {best: None}
+        largest = max(self.sizes)
+        for t in world.busy[goal]:
+            j = world.occ.get(t * nv + goal)
+            if t >= start and j is not None and j not in out:
+                out[j] = None
+                if len(out) >= largest:
+                    break
+        return list(out)
+
     def intersection_based(self, size: int) -> list[int]:
         """Agents through the nodes around a random junction, nearest nodes first."""
         world = self.world
@@ -441,6 +491,8 @@ class _Lns:
         """The agents of a neighbourhood of heuristic `name` (see the module docstring)."""
         if name == "agent":
             return self.agent_based(size)
+        if name == "goal":
+            return self.goal_based(size)
         if name == "intersection":
             return self.intersection_based(size)
         return self.random_agents(size)
@@ -459,10 +511,13 @@ class _Lns:
 
     # -- one iteration -------------------------------------------------------------------
 
-    def replan(self, agents: list[int], deadline: float, weight: float) -> int | None:
-        """Replan `agents` in the order of `least_first`; keep the new paths when their sum of
-        costs is no larger. Returns the gain (>= 0), or None when some agent found no path or
-        the partial sum exceeded the old one (the old paths are back)."""
+    def replan(
+        self, agents: list[int], deadline: float, weight: float, *, lead: bool = False
+    ) -> int | None:
+        """Replan `agents` in the order of `least_first` (with `lead`, ``agents[0]`` before
+        them all); keep the new paths when their sum of costs is no larger. Returns the gain
+        (>= 0), or None when some agent found no path or the partial sum exceeded the old one
+        (the old paths are back)."""
         world = self.world
         old = {i: world.unreserve(i) for i in agents}
         old_sum = sum(self.cost[i] for i in agents)
@@ -472,9 +527,12 @@ class _Lns:
         # in a crowd the least delayed first (ties in a random order): they mostly find their
         # old way again, and the delayed ones then search around them; near the lower bound a
         # random order (see `least_first`)
-        order = [agents[k] for k in self.rng.permutation(len(agents)).tolist()]
+        rest = agents[1:] if lead else agents
+        order = [rest[k] for k in self.rng.permutation(len(rest)).tolist()]
         if self.least_first():
             order.sort(key=lambda a: self.cost[a] - self.lb[a])
+        if lead:
+            order.insert(0, agents[0])
         # each agent's earliest final arrival: its distance, and the step after the last
         # visit of its goal by an agent outside the neighbourhood (more reservations can only
         # make it later); when these already add up to more than before, give up at once
@@ -817,15 +875,20 @@ class _Refinement:
 
     def _iterate(self) -> None:
         """One LNS iteration: choose heuristic, size and weight by their adaptive weights,
-        replan the neighbourhood, and reward the choices by the gain per unit of effort."""
+        replan the neighbourhood, and reward the choices by the gain per unit of effort. The
+        goal-based neighbourhood has its own size and is searched exactly (weight 1) with its
+        held agent first; only its heuristic's weight is rewarded."""
         lns, stats = self.lns, self.stats
         hk = lns.choose(lns.h_weights)
         sk = lns.choose(lns.s_weights)
         wk = lns.choose(lns.w_weights)
         size = min(lns.sizes[sk], lns.n)
         effort0 = lns.effort[0]
-        agents = lns.neighbourhood(HEURISTICS[hk], size)
-        gain = lns.replan(agents, self.deadline, lns.search_weights[wk])
+        name = HEURISTICS[hk]
+        agents = lns.neighbourhood(name, size)
+        goal = name == "goal"
+        weight = 1.0 if goal else lns.search_weights[wk]
+        gain = lns.replan(agents, self.deadline, weight, lead=goal)
         if gain is None:
             stats.failed += 1
             gain = 0
@@ -835,7 +898,16 @@ class _Refinement:
         # the reward is the gain per unit of effort (expansions and path steps): what a
         # budget of work buys, counted so that a seed always gives the same run
         reward = 1000.0 * gain / max(lns.effort[0] - effort0, 1)
-        for weights, k in ((lns.h_weights, hk), (lns.s_weights, sk), (lns.w_weights, wk)):
+        rewarded = (
+            ((lns.h_weights, hk),)
+            if goal
+            else (
+                (lns.h_weights, hk),
+                (lns.s_weights, sk),
+                (lns.w_weights, wk),
+            )
+        )
+        for weights, k in rewarded:
             _reward(weights, k, reward)
 
     def finish(self, reason: StopReason) -> RefineResult:
