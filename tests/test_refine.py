@@ -23,6 +23,7 @@ from robomove.mapf.graph import GridGraph
 from robomove.mapf.lacam import sum_of_costs
 from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
 from robomove.mapf.refine import (
+    HEURISTICS,
     RefineOptions,
     RefineStats,
     _fits,
@@ -738,3 +739,20 @@ def test_a_goal_based_neighbourhood_is_replanned_with_its_held_robot_first() -> 
     plan = lns.plan()
     assert fast_plan_violations(g, plan) == []
     assert sum_of_costs(plan, goals) == 16 - gain
+
+
+def test_the_goal_based_neighbourhood_is_not_drawn_while_the_crowd_order_is_used() -> None:
+    """`_Lns.heuristic_weights`: while neighbourhoods are replanned least delayed first (above
+    1.5 x LB, before a stall in that order) the goal-based heuristic has no weight; then its
+    adaptive weight like the others."""
+    g, paths, goals = _held_at_goal_plan()
+    lns = _Lns(g, paths, goals, distance_table(g, goals), np.random.default_rng(0), RefineOptions())
+    goal = HEURISTICS.index("goal")
+    assert lns.least_first()
+    weights = lns.heuristic_weights()
+    assert weights[goal] == 0.0
+    assert all(w > 0 for k, w in enumerate(weights) if k != goal)
+    assert all(lns.choose(weights) != goal for _ in range(50))
+    lns.random_phase = True
+    assert lns.heuristic_weights() == lns.h_weights
+    assert lns.h_weights[goal] > 0

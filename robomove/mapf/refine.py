@@ -23,10 +23,10 @@ Neighbourhoods (the paper's section 4.2, simplified):
   that path around the time it would pass; grown from those agents' paths when too few;
 - *goal-based*: the agent held longest at its goal by others (from the step it could first
   be there to one after the last visit of another; not taboo among the latest `taboo_size`
-  goal-based turns), and the agents at its goal from that step on, at most the largest
-  neighbourhood size; replanned with that agent first and by the exact search (weight 1), so
-  that it parks in its distance and the others are routed round its goal. Its size is its own
-  and only its heuristic's weight adapts. On the 300-robot warehouse floor these are the
+  goal-based turns), and the agents at its goal from that step on, up to the size drawn;
+  replanned with that agent first, searched exactly (weight 1), so that it parks as early as
+  it can and the others are routed round its goal. Not drawn while the crowd order is used
+  (`_Lns.heuristic_weights`, `least_first`). On the 300-robot warehouse floor these are the
   cheapest gains of the first iterations (docs/benchmarks.md);
 - *intersection-based*: a random node of degree three or more and the agents that pass through
   the nodes around it (breadth-first), so that robots crossing at one junction are replanned
@@ -448,12 +448,11 @@ class _Lns:
         world = self.world
         goal, nv, start = self.goals[best], world.nv, self.lb[best]
         out: dict[int, None] = {best: None}
-        largest = max(self.sizes)
         for t in world.busy[goal]:
             j = world.occ.get(t * nv + goal)
             if t >= start and j is not None and j not in out:
                 out[j] = None
-                if len(out) >= largest:
+                if len(out) >= size:
                     break
         return list(out)
 
@@ -541,7 +540,8 @@ class _Lns:
         new_sum: int | None = None
         try:
             if sum(floor.values()) <= old_sum:
-                new_sum = self._replan_in_order(order, old, floor, old_sum, done, deadline, weight)
+                search = (deadline, weight, lead)
+                new_sum = self._replan_in_order(order, old, floor, old_sum, done, search)
         finally:
             if new_sum is None:  # also on SearchTimeout: the old paths are back before it goes on
                 for i in done:
@@ -563,8 +563,7 @@ class _Lns:
         floor: dict[int, int],
         old_sum: int,
         done: list[int],
-        deadline: float,
-        weight: float,
+        search: tuple[float, float, bool],
     ) -> int | None:
         """Plan the agents of `order` one by one, each within what the neighbourhood can still
         afford (the old sum less the new paths so far and the floors of those to come); the new
@@ -572,7 +571,9 @@ class _Lns:
         world = self.world
         rest_lb = sum(floor.values())
         new_sum = 0
+        deadline, weight, lead = search
         policy = SippPolicy(ties="to_go", weight=weight)
+        exact = SippPolicy(ties="to_go", weight=1.0)
         for i in order:
             rest_lb -= floor[i]
             bound = old_sum - new_sum - rest_lb
@@ -589,7 +590,7 @@ class _Lns:
             query = SippQuery(i, self.starts[i], self.goals[i], self.heuristic(i))
             limits = SippLimits(deadline, self.search_budget(), bound)
             before = world.expanded
-            path = sipp(world, query, policy, limits)
+            path = sipp(world, query, exact if lead and i == order[0] else policy, limits)
             self.effort[0] += world.expanded - before
             if path is not None:
                 self.tally.append(world.expanded - before)
@@ -621,6 +622,14 @@ class _Lns:
             p90 = ranked[(9 * len(ranked)) // 10]
             self.cap = min(self.budget, max(_MIN_BUDGET, _BUDGET_FACTOR * p90))
         return self.cap
+
+    def heuristic_weights(self) -> list[float]:
+        """The weights the heuristic is drawn by: the adaptive ones, the goal-based one left out
+        while the neighbourhoods are replanned least delayed first (`least_first`: in a crowd
+        far above the lower bound, where the held agent first does not pay)."""
+        if not self.least_first():
+            return self.h_weights
+        return [0.0 if h == "goal" else w for h, w in zip(HEURISTICS, self.h_weights, strict=True)]
 
     def choose(self, weights: list[float]) -> int:
         total = sum(weights)
@@ -879,7 +888,7 @@ class _Refinement:
         goal-based neighbourhood has its own size and is searched exactly (weight 1) with its
         held agent first; only its heuristic's weight is rewarded."""
         lns, stats = self.lns, self.stats
-        hk = lns.choose(lns.h_weights)
+        hk = lns.choose(lns.heuristic_weights())
         sk = lns.choose(lns.s_weights)
         wk = lns.choose(lns.w_weights)
         size = min(lns.sizes[sk], lns.n)
@@ -887,8 +896,7 @@ class _Refinement:
         name = HEURISTICS[hk]
         agents = lns.neighbourhood(name, size)
         goal = name == "goal"
-        weight = 1.0 if goal else lns.search_weights[wk]
-        gain = lns.replan(agents, self.deadline, weight, lead=goal)
+        gain = lns.replan(agents, self.deadline, lns.search_weights[wk], lead=goal)
         if gain is None:
             stats.failed += 1
             gain = 0
