@@ -703,17 +703,22 @@ def _held_at_goal_plan() -> Case:
 def test_the_goal_based_neighbourhood_is_the_robot_held_at_its_goal_and_those_there_after() -> None:
     """`_Lns.held_at_goal` counts the steps from a robot's earliest arrival to one after the
     last visit of its goal by another; `goal_based` takes the robot held longest, first, and
-    then the robots at its goal from its earliest arrival on, and passes over it next time
-    (its taboo) for the agent-based neighbourhood when nobody else is held."""
+    then the robots at its goal from its earliest arrival on; it takes that robot again only
+    once its cost or the steps it is held have changed (until then, the agent-based
+    neighbourhood)."""
     g, paths, goals = _held_at_goal_plan()
     assert fast_plan_violations(g, paths) == []
     lns = _Lns(g, paths, goals, distance_table(g, goals), np.random.default_rng(0), RefineOptions())
     assert (lns.cost, lns.lb) == ([8, 8], [3, 5])
     assert (lns.held_at_goal(0), lns.held_at_goal(1)) == (4, 0)
+    assert lns.goal_candidate() == 0
     assert lns.goal_based(2) == [0, 1]
-    assert list(lns.goal_taboo) == [0]
-    assert sorted(lns.goal_based(2)) == [0, 1]  # robot 0 taboo: the agent-based neighbourhood
-    assert list(lns.goal_taboo) == [0]
+    assert lns.goal_tried == {0: (8, 4)}
+    assert lns.goal_candidate() == -1  # robot 0 taken in this situation, robot 1 not held
+    assert sorted(lns.goal_based(2)) == [0, 1]  # the agent-based neighbourhood
+    assert lns.goal_tried == {0: (8, 4)}
+    lns.cost[0] = 7  # a new situation: a candidate again
+    assert lns.goal_candidate() == 0
 
 
 def test_a_goal_based_neighbourhood_is_replanned_with_its_held_robot_first() -> None:
@@ -741,10 +746,10 @@ def test_a_goal_based_neighbourhood_is_replanned_with_its_held_robot_first() -> 
     assert sum_of_costs(plan, goals) == 16 - gain
 
 
-def test_the_goal_based_neighbourhood_is_not_drawn_while_the_crowd_order_is_used() -> None:
+def test_the_goal_based_neighbourhood_is_drawn_only_near_the_bound_and_with_a_candidate() -> None:
     """`_Lns.heuristic_weights`: while neighbourhoods are replanned least delayed first (above
-    1.5 x LB, before a stall in that order) the goal-based heuristic has no weight; then its
-    adaptive weight like the others."""
+    1.5 x LB, before a stall in that order) and while no held robot is left to take
+    (`goal_candidate`) the goal-based heuristic has no weight; else its adaptive one."""
     g, paths, goals = _held_at_goal_plan()
     lns = _Lns(g, paths, goals, distance_table(g, goals), np.random.default_rng(0), RefineOptions())
     goal = HEURISTICS.index("goal")
@@ -756,3 +761,5 @@ def test_the_goal_based_neighbourhood_is_not_drawn_while_the_crowd_order_is_used
     lns.random_phase = True
     assert lns.heuristic_weights() == lns.h_weights
     assert lns.h_weights[goal] > 0
+    assert lns.goal_based(2) == [0, 1]  # the candidate that `heuristic_weights` found
+    assert lns.heuristic_weights()[goal] == 0.0  # robot 0 taken, nobody else held

@@ -22,11 +22,12 @@ Neighbourhoods (the paper's section 4.2, simplified):
   first be there or park on its shortest path (they force it to finish late), then those on
   that path around the time it would pass; grown from those agents' paths when too few;
 - *goal-based*: the agent held longest at its goal by others (from the step it could first
-  be there to one after the last visit of another; not taboo among the latest `taboo_size`
-  goal-based turns), and the agents at its goal from that step on, up to the size drawn;
+  be there to one after the last visit of another; not taken before in the same situation:
+  `goal_candidate`), and the agents at its goal from that step on, up to the size drawn;
   replanned with that agent first, searched exactly (weight 1), so that it parks as early as
   it can and the others are routed round its goal. Not drawn while the crowd order is used
-  (`_Lns.heuristic_weights`, `least_first`). On the 300-robot warehouse floor these are the
+  (`least_first`) or nobody is left to take (`_Lns.heuristic_weights`), so its stock is
+  spent once, early. On the 300-robot warehouse floor these are the
   cheapest gains of the first iterations (docs/benchmarks.md);
 - *intersection-based*: a random node of degree three or more and the agents that pass through
   the nodes around it (breadth-first), so that robots crossing at one junction are replanned
@@ -288,8 +289,11 @@ class _Lns:
         # the agents chosen by the latest agent-based neighbourhoods, kept from the next ones
         self.taboo: set[int] = set()
         self.taboo_order: deque[int] = deque(maxlen=taboo_size(self.n))
-        # the agents chosen by the latest goal-based neighbourhoods, kept from the next ones
-        self.goal_taboo: deque[int] = deque(maxlen=taboo_size(self.n))
+        # per agent, its cost and the steps it was held at its goal when the goal-based
+        # neighbourhood last took it: it is taken again only once either has changed
+        self.goal_tried: dict[int, tuple[int, int]] = {}
+        # the latest `goal_candidate` of `heuristic_weights`, for the neighbourhood drawn next
+        self.goal_next = -1
         self.h_weights = [1.0] * len(HEURISTICS)
         self.sizes = options.sizes
         self.s_weights = [1.0] * len(self.sizes)
@@ -430,21 +434,29 @@ class _Lns:
             return 0
         return max(0, min(times[k] + 1, self.cost[a]) - self.lb[a])
 
-    def goal_based(self, size: int) -> list[int]:
-        """The agent held longest at its goal by others (`held_at_goal`; not among the latest
-        `taboo_size` chosen here), first, then the agents at its goal from the step it could
-        first arrive, in the order of their visits, up to the largest neighbourhood size; the
-        agent-based neighbourhood of `size` when nobody is held. Replanned with that agent
-        first, the others must keep off its goal once it parks there."""
+    def goal_candidate(self) -> int:
+        """The agent held longest at its goal (`held_at_goal` > 0) that the goal-based
+        neighbourhood has not taken in its present situation (its cost and the steps it is
+        held, see `goal_tried`); -1 when there is none."""
         best, best_held = -1, 0
+        cost, lb, tried = self.cost, self.lb, self.goal_tried
         for a in range(self.n):
-            if self.cost[a] - self.lb[a] > best_held and a not in self.goal_taboo:
+            if cost[a] - lb[a] > best_held:
                 held = self.held_at_goal(a)
-                if held > best_held:
+                if held > best_held and tried.get(a) != (cost[a], held):
                     best, best_held = a, held
+        return best
+
+    def goal_based(self, size: int) -> list[int]:
+        """`goal_candidate` first, then the agents at its goal from the step it could first
+        arrive, in the order of their visits, up to `size` agents (the agent-based
+        neighbourhood when there is no candidate). Replanned with that agent first, the others
+        must keep off its goal once it parks there."""
+        best = self.goal_next if self.goal_next >= 0 else self.goal_candidate()
+        self.goal_next = -1
         if best < 0:
             return self.agent_based(size)
-        self.goal_taboo.append(best)
+        self.goal_tried[best] = (self.cost[best], self.held_at_goal(best))
         world = self.world
         goal, nv, start = self.goals[best], world.nv, self.lb[best]
         out: dict[int, None] = {best: None}
@@ -626,8 +638,10 @@ class _Lns:
     def heuristic_weights(self) -> list[float]:
         """The weights the heuristic is drawn by: the adaptive ones, the goal-based one left out
         while the neighbourhoods are replanned least delayed first (`least_first`: in a crowd
-        far above the lower bound, where the held agent first does not pay)."""
-        if not self.least_first():
+        far above the lower bound, where the held agent first does not pay) and while it has
+        no candidate (`goal_candidate`: every held agent was taken in its present situation)."""
+        self.goal_next = -1 if self.least_first() else self.goal_candidate()
+        if self.goal_next >= 0:
             return self.h_weights
         return [0.0 if h == "goal" else w for h, w in zip(HEURISTICS, self.h_weights, strict=True)]
 
