@@ -26,8 +26,8 @@ Neighbourhoods (the paper's section 4.2, simplified):
   `goal_candidate`), and the agents at its goal from that step on, up to the size drawn;
   replanned with that agent first, searched exactly (weight 1), so that it parks as early as
   it can and the others are routed round its goal. Not drawn while the crowd order is used
-  (`least_first`) or nobody is left to take (`_Lns.heuristic_weights`), so its stock is
-  spent early and later only new situations are taken. On the 300-robot warehouse floor these are the
+  (`least_first`) or nobody is left to take (`_Lns.heuristic_weights`): its stock is spent
+  early, later only new situations are taken. On the 300-robot warehouse floor these are the
   cheapest gains of the first iterations (docs/benchmarks.md);
 - *intersection-based*: a random node of degree three or more and the agents that pass through
   the nodes around it (breadth-first), so that robots crossing at one junction are replanned
