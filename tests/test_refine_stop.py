@@ -162,7 +162,7 @@ def test_the_default_effort_cap_grows_with_the_first_plan() -> None:
     small = refine_options(30, forced=False, first_soc=10).max_effort
     large = refine_options(300, forced=False, first_soc=100_000).max_effort
     assert small is not None and large is not None and small < large
-    assert large == 12 * 100_000
+    assert large == 10 * 100_000
     assert refine_options(30, forced=True, first_soc=100_000).max_effort is None
 
 

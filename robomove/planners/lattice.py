@@ -80,9 +80,10 @@ _STOP_PER_AGENT = 1
 _STOP_MIN = 50
 # ... or once its counted effort (robomove.mapf.refine: expansions plus path steps) reaches
 # `_EFFORT_PER_STEP` per step of the first plan's sum of costs, at least `_EFFORT_FLOOR`: on
-# the 300-robot warehouse floor about what twice the first plan's time buys on a quiet machine,
-# and the floor about the 0.5 s the smallest clock budget bought (docs/benchmarks.md)
-_EFFORT_PER_STEP = 12
+# the 300-robot warehouse floor a little under twice the first plan's time (12 took 2.2-2.6
+# times it: the first plan and its refinement then took over three first plans), and the floor
+# about the 0.5 s the smallest clock budget bought (docs/benchmarks.md)
+_EFFORT_PER_STEP = 10
 _EFFORT_FLOOR = 100_000
 # the clock stays a safety only: the refinement ends at the latest after `_REFINE_TIMES` times
 # the seconds its first plan took (at least `_REFINE_FLOOR`), which the count reaches first
@@ -319,7 +320,7 @@ def refine_options(agents: int, *, forced: bool, first_soc: int = 0) -> RefineOp
     >>> refine_options(300, forced=False).stall_iterations, refine_options(3, forced=False).min_gain
     (300, 0.005)
     >>> refine_options(300, forced=False, first_soc=11459).max_effort
-    137508
+    114590
     >>> refine_options(30, forced=False, first_soc=1136).max_effort
     100000
     >>> refine_options(300, forced=True).min_gain, refine_options(300, forced=True).max_effort
