@@ -80,8 +80,8 @@ _STOP_PER_AGENT = 1
 _STOP_MIN = 50
 # ... or once its counted effort (robomove.mapf.refine: expansions plus path steps) reaches
 # `_EFFORT_PER_STEP` per step of the first plan's sum of costs, at least `_EFFORT_FLOOR`: on
-# the 300-robot warehouse floor a little under twice the first plan's time (12 took 2.2-2.6
-# times it: the first plan and its refinement then took over three first plans), and the floor
+# the 300-robot warehouse floor about twice the first plan's work (12 took 2.4 times it in
+# instructions: the first plan and its refinement then took 3.4 first plans), and the floor
 # about the 0.5 s the smallest clock budget bought (docs/benchmarks.md)
 _EFFORT_PER_STEP = 10
 _EFFORT_FLOOR = 100_000
