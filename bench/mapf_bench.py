@@ -15,6 +15,7 @@ counted as solved.
     .venv/bin/python bench/mapf_bench.py --standard-rules     # right-angle following allowed
     .venv/bin/python bench/mapf_bench.py --solver prioritized # the decoupled solver instead
     .venv/bin/python bench/mapf_bench.py --solver hybrid lacam # hybrid's first plan beside LaCAM
+    .venv/bin/python bench/mapf_bench.py --solver hybrid --candidate  # and its candidate after
     .venv/bin/python bench/mapf_bench.py --large --data DIR    # the larger maps (DIR: all .scen)
 """
 
@@ -39,7 +40,7 @@ from robomove.mapf.graph import GridGraph, IntArray, MapfResult
 from robomove.mapf.lacam import LacamSettings, solve_lacam, sum_of_costs
 from robomove.mapf.prioritized import solve_prioritized
 from robomove.planners import lattice
-from robomove.planners.lattice import hybrid_first_plan
+from robomove.planners.lattice import hybrid_candidate, hybrid_first_plan
 
 
 def _hybrid(
@@ -60,23 +61,6 @@ def _hybrid(
     )
     result.stats["path"] = path
     return result
-
-
-def _hybrid_always(
-    graph: GridGraph,
-    starts: IntArray,
-    goals: IntArray,
-    *,
-    deadline: float,
-    rng: np.random.Generator,
-) -> MapfResult:
-    """Hybrid's first plan without its outlook rule and effort cap: prioritized always first."""
-    saved = lattice.BLOCKING, lattice.EFFORT
-    lattice.BLOCKING, lattice.EFFORT = float("inf"), 0
-    try:
-        return _hybrid(graph, starts, goals, deadline=deadline, rng=rng)
-    finally:
-        lattice.BLOCKING, lattice.EFFORT = saved
 
 
 # first-solution CPU seconds of C++ LaCAM3, single-threaded, standard rules, on this machine
@@ -120,13 +104,13 @@ def run_one(
     graph, starts, goals = movingai.benchmark_instance(
         bench_dir, map_name, agents, standard_rules=args.standard_rules
     )
+    rng = np.random.default_rng(args.seed)
     t0 = time.monotonic()
     c0 = time.process_time()
     solvers: dict[str, Callable[..., MapfResult]] = {
         "lacam": solve_lacam,
         "prioritized": solve_prioritized,
         "hybrid": _hybrid,
-        "hybrid-always": _hybrid_always,
     }
     solve = solvers[solver]
     result = solve(
@@ -134,7 +118,7 @@ def run_one(
         starts,
         goals,
         deadline=t0 + args.time_limit,
-        rng=np.random.default_rng(args.seed),
+        rng=rng,
     )
     row: dict[str, object] = {
         "map": map_name,
@@ -152,6 +136,8 @@ def run_one(
             row["status"] = f"INVALID ({len(violations)} violations)"
         row["soc"] = sum_of_costs(result.paths, goals)
         row["makespan"] = len(result.paths) - 1
+        if args.candidate and solver == "hybrid" and result.status == "solved":
+            row.update(_candidate(graph, starts, goals, result.paths, t0 + args.time_limit, rng))
         if args.anytime > 0 and solver == "lacam":
             t1 = time.monotonic()
             refined = solve_lacam(
@@ -165,6 +151,43 @@ def run_one(
             if refined.paths is not None and not fast_plan_violations(graph, refined.paths):
                 row["refined_soc"] = sum_of_costs(refined.paths, goals)
     return row
+
+
+def _candidate(
+    graph: GridGraph,
+    starts: IntArray,
+    goals: IntArray,
+    first: IntArray,
+    deadline: float,
+    rng: np.random.Generator,
+) -> dict[str, object]:
+    """Hybrid's prioritized candidate after its first plan `first`, with the planner's clock
+    share of the time left (robomove.planners.lattice._candidate_share): the columns of
+    the candidate, `rng` the first plan's generator as the planner passes it on. The distance
+    tables are computed again outside the timing (the planner keeps those of the first plan)."""
+    dist = distance_table(graph, goals)
+    t0 = time.monotonic()
+    c0 = time.process_time()
+    share = lattice._candidate_share(len(starts), deadline, None, 0)
+    out = hybrid_candidate(
+        graph,
+        starts,
+        goals,
+        first,
+        deadline=t0 + share,
+        rng=rng,
+        distances=dist,
+    )
+    if fast_plan_violations(graph, out.paths) or not np.array_equal(out.paths[-1], goals):
+        raise AssertionError("the candidate's plan is not valid")
+    return {
+        "cand": out.verdict,
+        "cand_seconds": time.monotonic() - t0,
+        "cand_cpu": time.process_time() - c0,
+        "cand_expanded": out.expanded,
+        "cand_cap": out.cap,
+        "kept_soc": sum_of_costs(out.paths, goals),
+    }
 
 
 def movingai_lower_bound(graph: Any, starts: np.ndarray, goals: np.ndarray) -> int:
@@ -202,6 +225,12 @@ def _line(
     )
     if anytime:
         line += f"{row.get('refined_soc', '-')!s:>9}"
+    if "cand" in row:
+        line += (
+            f" {row['cand']!s:<8}{float(row['cand_seconds']):>8.2f}"  # type: ignore[arg-type]
+            f"{float(row['cand_cpu']):>8.2f}{row['cand_expanded']!s:>10}"  # type: ignore[arg-type]
+            f"{row['cand_cap']!s:>10}{row['kept_soc']!s:>9}"
+        )
     return line
 
 
@@ -236,11 +265,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--solver",
         nargs="+",
-        choices=("lacam", "prioritized", "hybrid", "hybrid-always"),
+        choices=("lacam", "prioritized", "hybrid"),
         default=["lacam"],
-        help="which solvers, each instance with each in turn (hybrid: its first plan,"
-        " prioritized or LaCAM, unrefined; hybrid-always: prioritized tried first whatever the"
-        " instance, no effort cap)",
+        help="which solvers, each instance with each in turn (hybrid: its first plan, LaCAM's,"
+        " unrefined)",
+    )
+    parser.add_argument(
+        "--candidate",
+        action="store_true",
+        help="after hybrid's first plan also its prioritized candidate (the improvement phase's"
+        " first step, within the planner's share of the time left): its verdict, CPU and wall"
+        " seconds, search states and the sum of costs of the plan kept",
     )
     parser.add_argument(
         "--standard-rules",
@@ -255,6 +290,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     if args.anytime > 0:
         header += f"{'refined':>9}"
+    if args.candidate:
+        header += (
+            f" {'cand':<8}{'cand s':>8}{'cand CPU':>8}{'states':>10}{'cap':>10}{'kept SoC':>9}"
+        )
     print(f"{' '.join(args.solver)}, {_load()}")
     print(header)
     print("-" * len(header))

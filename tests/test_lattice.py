@@ -208,7 +208,8 @@ def test_tracks_start_at_ready_and_stats_are_reported() -> None:
         times, xy = res.tracks[st_.robot.name]
         assert times[0] == st_.ready and tuple(xy[0]) == st_.position
         assert times[1] >= 2.0  # nobody moves before the last robot is ready
-    assert res.stats["path"] == "prioritized"
+    # LaCAM's first plan is optimal here: no candidate to try
+    assert res.stats["path"] == "lacam" and res.stats["prioritized"] == "skipped"
     assert int(res.stats["sum_of_costs"]) >= int(res.stats["lower_bound"]) == 26
     assert int(res.stats["makespan"]) >= 13
 
@@ -298,15 +299,16 @@ def test_only_hybrid_refines_by_default() -> None:
         assert out.stats["sum_of_costs"] == out.stats["first_sum_of_costs"]
 
 
-def test_hybrid_goes_to_lacam_at_once_when_goals_in_a_corridor_block_the_others() -> None:
-    """Robots in a row, each bound past the others' goals in a one-cell corridor: the outlook
-    rule sends hybrid to LaCAM without a prioritized attempt, and LaCAM solves it."""
+def test_hybrid_tries_no_candidate_when_goals_in_a_corridor_block_the_others() -> None:
+    """Robots in a row, each bound past the others' goals in a one-cell corridor: LaCAM plans
+    them, and the outlook rule rules the prioritized candidate out without a search."""
     robots = tuple(Robot(f"r{k}", (20.0 * k, 0.0), (20.0 * (k + 7), 0.0)) for k in range(7))
     sc = Scenario(workspace=((0, 0), (280, 0), (280, 20), (0, 20)), robots=robots)
     states = tuple(RobotState(r, r.start, 0.0, 20.0) for r in robots)
     pb = Problem(sc, 0.0, states, sc.walls, sc.blocks, 1e6)
-    res = lattice_planner("hybrid", refine=0.0).plan(
+    res = lattice_planner("hybrid").plan(
         pb, deadline=time.monotonic() + 10, rng=np.random.default_rng(0)
     )
     assert res.status == "solved"
-    assert res.stats["path"] == "lacam" and res.stats["prioritized_skipped"] == 1
+    assert res.stats["path"] == "lacam" and res.stats["prioritized"] == "skipped"
+    assert res.stats["prioritized_expanded"] == 0

@@ -152,6 +152,7 @@ class _Attempts:
             )
             paths, trials = polish_plan(self.problem, self.order, paths, rules, limits)
         res = _result("solved", paths, (), self.attempts, self.options.t0)
+        res.stats["expanded"] = sum(self.effort)
         if seconds > 0:
             res.stats["polish_trials"] = trials
             res.stats["unpolished_soc"] = unpolished
@@ -185,7 +186,7 @@ def _partial(problem: Problem, attempts: _Attempts, deadline: float) -> MapfResu
             None,
             failed=tuple(sorted(failed_set)),
             message=f"could not plan agent(s) {sorted(failed_set)}",
-            stats={"attempts": attempts.attempts},
+            stats={"attempts": attempts.attempts, "expanded": sum(attempts.effort)},
         )
     rules = AttemptRules(repair=REPAIR if attempts.options.repair else 0)
     while True:

@@ -8,13 +8,17 @@ robot that finished its move earlier waits on its node until then, which is safe
 snapshot configuration is conflict-free. Tracks start at (ready, position) as
 robomove.planners.base requires.
 
-`hybrid` runs the fast decoupled solver first and falls back to the complete LaCAM search for
-all robots when some robot could not be planned; ``stats["path"]`` says which answered. It then
-refines the plan by large neighbourhood search (robomove.mapf.refine) until it stops paying
-(`refine_options`, `_refine_budget`): by default once a window of iterations gained less than
-0.5 % or once its counted work reaches a multiple of the first plan's sum of costs (so that a
-seed gives the same plan on any machine), a clock cap of ten times the first plan's time
-staying only as a safety; a given `refine` budget runs to its end or the lower bound.
+`hybrid` plans everyone with the complete LaCAM search first, so its first plan is LaCAM's
+and comes as early (`hybrid_first_plan`). Its improvement phase then tries the decoupled solver
+as a candidate (`hybrid_candidate`): where a cheap outlook promises it (`prioritized_outlook`),
+prioritized planning runs with a cap on its search states counted from the lower bound and
+from how far LaCAM's plan lies above it, and its plan replaces LaCAM's when its sum of costs
+is lower; ``stats["path"]`` says which plan was kept. The kept plan is refined by large
+neighbourhood search (robomove.mapf.refine) until it stops paying (`refine_options`,
+`_refine_budget`): by default once a window of iterations gained less than 0.5 % or once its
+counted work reaches a multiple of the first plan's sum of costs (so that a seed gives the same
+plan on any machine), a clock cap of ten times the first plan's time staying only as a safety;
+a given `refine` budget runs to its end or the lower bound, and the candidate spends from it.
 """
 
 from __future__ import annotations
@@ -29,7 +33,14 @@ import numpy.typing as npt
 
 from robomove.errors import PlanningError
 from robomove.mapf.distances import DistanceTimeout, distance_table, lower_bound, path_visits
-from robomove.mapf.graph import NODE_CHUNK, GraphTimeout, GridGraph, IntArray, MapfResult
+from robomove.mapf.graph import (
+    NODE_CHUNK,
+    GraphTimeout,
+    GridGraph,
+    IntArray,
+    MapfResult,
+    arrivals,
+)
 from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
 from robomove.planners.base import PlanResult, Problem, Status
 from robomove.planners.execute import execute_plan
@@ -40,10 +51,13 @@ if TYPE_CHECKING:
     from robomove.mapf.refine import RefineOptions
 
 __all__ = [
+    "Candidate",
     "HybridPlanner",
     "LacamPlanner",
     "Outlook",
     "PrioritizedPlanner",
+    "candidate_cap",
+    "hybrid_candidate",
     "hybrid_first_plan",
     "prioritized_outlook",
     "solve_on_lattice",
@@ -51,19 +65,26 @@ __all__ = [
 
 PathName = Literal["prioritized", "lacam"]
 
-# the part of the time left that hybrid gives the decoupled solver (its attempts that fail
-# mostly give up early); LaCAM keeps half, which its scatter and search on a 256 x 256 map with
-# 1000 robots need under load (docs/benchmarks.md)
-_SHARE = 0.5
-# hybrid's prioritized attempts: shortest trips first (retried while the failures fall), then
-# the order that keeps goals out of the way, retried likewise
+# the part of the time left that hybrid's prioritized candidate may take at most (a safety:
+# its counted caps below end it first), and at most `_CANDIDATE_FLOOR` seconds plus
+# `_CANDIDATE_PER_ROBOT` per robot; with a given refinement budget, this part of that budget
+# at most
+_SHARE = 0.75
+_CANDIDATE_FLOOR = 0.5
+_CANDIDATE_PER_ROBOT = 0.025
+# the candidate's prioritized attempts: shortest trips first (retried while the failures
+# fall), then the order that keeps goals out of the way, retried likewise
 # (robomove.mapf.prioritized.solve_prioritized)
 ATTEMPTS = 4
-# hybrid's prioritized attempts expand at most this many search states per step of the lower
-# bound together (a count: the same on every machine); a solving run on an open map needs
-# about 2, a crowded 32 x 32 map about 8; LaCAM costs about as much time as 5
+# the candidate's attempts expand at most this many search states per step of the lower bound
+# together (a count: the same on every machine); a solving run on an open map needs about 2,
+# a crowded 32 x 32 map about 8
 EFFORT = 10
-# hybrid tries prioritized planning only when the robots' shortest paths cross fewer goals on
+# ... and at most this many per step that LaCAM's plan lies above the lower bound (what the
+# candidate could save at best): measured, 8-17 where prioritized paid on the reference and the
+# larger maps, 53-132 where it saved little or nothing for its time (docs/planners.md)
+GAIN_EFFORT = 25
+# hybrid tries the candidate only when the robots' shortest paths cross fewer goals on
 # narrow nodes than this per robot (`prioritized_outlook`): measured, about 1-2 where it solves
 # the reference instances, 3-9 where it fails
 BLOCKING = 2.5
@@ -146,49 +167,105 @@ def hybrid_first_plan(
     distances: npt.NDArray[np.int32] | None,
     priorities: list[int] | None = None,
 ) -> tuple[MapfResult, PathName]:
-    """Hybrid's first plan of all agents and which solver produced it (see the module
-    docstring); `distances` is ``distance_table(graph, goals)`` when known already."""
-    dist = distances
-    if dist is None:
-        try:
-            dist = distance_table(graph, goals, deadline=deadline)
-        except DistanceTimeout as exc:
-            return MapfResult("timeout", None, message=str(exc)), "prioritized"
-    outlook = prioritized_outlook(graph, starts, goals, dist)
+    """Hybrid's first plan of all agents and which solver produced it: LaCAM's, the same search
+    `lacam` runs (so it comes no later), with `distances` (``distance_table(graph, goals)``)
+    when known already. `priorities` are for the candidate (`hybrid_candidate`); LaCAM plans
+    every robot alike."""
+    del priorities  # the complete search has no order of robots
+    return _lacam(graph, starts, goals, deadline, rng, distances), "lacam"
+
+
+Verdict = Literal["better", "worse", "failed", "skipped"]
+
+
+class Candidate(NamedTuple):
+    """What hybrid's prioritized candidate made of a first plan (see `hybrid_candidate`)."""
+
+    paths: IntArray  # the kept plan: the candidate's when `verdict` is "better", else the first
+    verdict: Verdict  # "skipped" when the outlook or the caps ruled it out before any search
+    cap: int  # the search states its attempts could expand together (0 when skipped)
+    expanded: int  # the search states they expanded
+
+
+def candidate_cap(outlook: Outlook, first_soc: int) -> int:
+    """The most search states the candidate's attempts may expand together: `EFFORT` per step
+    of the lower bound, and `GAIN_EFFORT` per step that the first plan's sum of costs
+    `first_soc` lies above it; 0 (no candidate) when the outlook is not promising or the first
+    plan is optimal already.
+
+    >>> candidate_cap(Outlook(1.0, 1000, True), 1200)  # 200 steps to save: 25 each
+    5000
+    >>> candidate_cap(Outlook(1.0, 1000, True), 9000)  # the lower bound caps it
+    10000
+    >>> candidate_cap(Outlook(1.0, 1000, True), 1000)  # optimal already
+    0
+    >>> candidate_cap(Outlook(3.0, 1000, False), 2000)  # not promising
+    0
+    """
     if not outlook.promising:
-        res = _lacam(graph, starts, goals, deadline, rng, dist)
-        res.stats["prioritized_skipped"] = 1
-        return res, "lacam"
-    # hybrid: the decoupled solver gets `ATTEMPTS` tries (each stops early when it goes badly,
-    # or when its pace says it cannot finish in time; the retries end when an attempt in the
-    # last order fails many robots, no fewer than the one before, or took longer than the time
-    # left), at most `EFFORT` search states per step of the lower bound, and `_SHARE` of the
-    # time left, at most half a second plus 25 ms per robot; LaCAM, much faster in a crowd but
-    # with longer plans, the rest
-    now = time.monotonic()
-    share = min(max(0.0, deadline - now) * _SHARE, 0.5 + 0.025 * len(starts))
-    first = solve_prioritized(
+        return 0
+    gap = max(0, first_soc - outlook.lower_bound)
+    return min(EFFORT * max(1, outlook.lower_bound), GAIN_EFFORT * gap)
+
+
+def hybrid_candidate(
+    graph: GridGraph,
+    starts: IntArray,
+    goals: IntArray,
+    first: IntArray,
+    *,
+    deadline: float,
+    rng: np.random.Generator,
+    distances: npt.NDArray[np.int32],
+    priorities: list[int] | None = None,
+) -> Candidate:
+    """Hybrid's prioritized candidate for the first plan `first` (paths (T+1, n), solved).
+
+    Where `prioritized_outlook` promises and `candidate_cap` leaves room, prioritized planning
+    runs: `ATTEMPTS` attempts (each ends early when it goes badly; the retries end when an
+    attempt in the last order fails many robots, no fewer than the one before), together at
+    most `candidate_cap` search states (a count, so the verdict is the same on every machine),
+    and before `deadline` (a time.monotonic() value, the safety). Its plan is kept when its sum
+    of costs is lower than the first plan's ("better"; ties keep the first); `distances` is
+    ``distance_table(graph, goals)``, `priorities` the robots' own (higher planned first).
+
+    >>> g = GridGraph.from_free(np.ones((3, 3), dtype=bool))
+    >>> s, t = np.array([0, 6]), np.array([2, 8])  # two rows, side by side
+    >>> slow = np.array([[0, 6], [0, 6], [1, 7], [2, 8]])  # both wait a step first
+    >>> d = distance_table(g, t)
+    >>> out = hybrid_candidate(g, s, t, slow, deadline=1e18, rng=np.random.default_rng(0),
+    ...                        distances=d)
+    >>> out.verdict, _soc(out.paths, t), 0 < out.expanded <= out.cap
+    ('better', 4, True)
+    >>> hybrid_candidate(g, s, t, out.paths, deadline=1e18, rng=np.random.default_rng(0),
+    ...                  distances=d).verdict  # optimal already: no search at all
+    'skipped'
+    """
+    first_soc = _soc(first, goals)
+    cap = candidate_cap(prioritized_outlook(graph, starts, goals, distances), first_soc)
+    if cap <= 0:
+        return Candidate(first, "skipped", 0, 0)
+    res = solve_prioritized(
         graph,
         starts,
         goals,
-        deadline=now + share,
+        deadline=deadline,
         rng=rng,
-        distances=dist,
+        distances=distances,
         options=PrioritizedOptions(
             partial=False,
             max_attempts=ATTEMPTS,
             priorities=priorities,
             stop_when_stuck=True,
-            max_expanded=EFFORT * max(1, outlook.lower_bound),
+            max_expanded=cap,
         ),
     )
-    spent = time.monotonic() - now
-    if first.status in ("solved", "infeasible"):
-        first.stats["prioritized_seconds"] = spent
-        return first, "prioritized"
-    res = _lacam(graph, starts, goals, deadline, rng, dist)
-    res.stats["prioritized_seconds"] = spent
-    return res, "lacam"
+    expanded = _int(res.stats.get("expanded")) or 0
+    if res.status != "solved" or res.paths is None:
+        return Candidate(first, "failed", cap, expanded)
+    if _soc(res.paths, goals) < first_soc:
+        return Candidate(res.paths, "better", cap, expanded)
+    return Candidate(first, "worse", cap, expanded)
 
 
 class Outlook(NamedTuple):
@@ -203,15 +280,15 @@ class Outlook(NamedTuple):
 def prioritized_outlook(
     graph: GridGraph, starts: IntArray, goals: IntArray, dist: npt.NDArray[np.int32]
 ) -> Outlook:
-    """Whether hybrid tries prioritized planning before LaCAM, from signals that cost a few
-    array operations (one greedy shortest path per robot, robomove.mapf.distances.path_visits).
+    """Whether hybrid tries prioritized planning as a candidate after LaCAM's first plan
+    (`hybrid_candidate`), from signals that cost a few array operations (one greedy shortest
+    path per robot, robomove.mapf.distances.path_visits).
 
     Prioritized planning parks each robot at its goal for good. A goal on a narrow node (fewer
     than four free neighbours: a corridor, a doorway, a wall side) cannot be passed on both
     sides, so a robot parked there blocks the robots planned after it whose shortest paths
     cross it. `blocking` counts, per robot, the other robots' shortest paths that cross a goal
-    on a narrow node; prioritized planning is tried when it is below `BLOCKING`, otherwise
-    LaCAM plans at once.
+    on a narrow node; prioritized planning is tried when it is below `BLOCKING`.
 
     >>> g = GridGraph.from_free(np.ones((1, 6), dtype=bool))
     >>> d = distance_table(g, np.array([2, 5]))
@@ -507,9 +584,6 @@ def solve_on_lattice(
     else:
         result, path = _solve(method, graph, starts, goals, deadline, rng, dist, priorities)
     stats: dict[str, float | int | str] = {"path": path, "lattice_nodes": graph.num_nodes}
-    for name in ("prioritized_seconds", "prioritized_skipped"):  # how hybrid's first plan went
-        if name in result.stats:
-            stats[name] = result.stats[name]
     if dist is not None:
         stats["lower_bound"] = int(dist[np.arange(len(states)), starts].sum())
     elif "lower_bound" in result.stats:
@@ -538,10 +612,19 @@ def solve_on_lattice(
     if result.status == "solved":
         stats["first_plan_seconds"] = time.monotonic() - t_begin
         stats["first_sum_of_costs"] = stats["sum_of_costs"]
+        first = float(stats["first_plan_seconds"])
+        if method == "hybrid" and len(states) > 1 and (refine is None or refine > 0.0):
+            later = len({e.time for e in scenario.events if e.time > problem.time})
+            share = _candidate_share(len(states), deadline, refine, later)
+            paths = _improve_by_candidate(
+                graph, starts, goals, paths, share, rng, dist, priorities, stats
+            )
+            stats["sum_of_costs"] = _soc(paths, goals)
         budget = refine
         if budget is None:
-            first = float(stats["first_plan_seconds"])
             budget = _refine_budget(problem, deadline, first) if method == "hybrid" else 0.0
+        else:  # a given budget: the candidate spent from it
+            budget = max(0.0, budget - float(stats.get("prioritized_seconds", 0.0)))
         if budget > 0.0 and len(states) > 1:
             forced = refine is not None
             lb = stats.get("lower_bound")
@@ -597,6 +680,62 @@ def solve_on_lattice(
     )
 
 
+def _candidate_share(agents: int, deadline: float, refine: float | None, later: int) -> float:
+    """The seconds hybrid's prioritized candidate may take at most (a safety; its counted cap
+    ends it first): `_SHARE` of the time left until `deadline`, shared with the replans of the
+    `later` event times still to come, at most `_CANDIDATE_FLOOR` plus `_CANDIDATE_PER_ROBOT`
+    seconds per robot, and at most `_SHARE` of a given refinement budget `refine`.
+
+    >>> now = time.monotonic()
+    >>> round(_candidate_share(100, now + 1e6, None, 0), 6)  # 0.5 s + 25 ms per robot
+    3.0
+    >>> round(_candidate_share(100, now + 1e6, 2.0, 0), 6)  # of the given budget
+    1.5
+    >>> _candidate_share(100, now + 4.0, None, 3) < 0.75  # a quarter of 0.75 of 4 s
+    True
+    """
+    left = max(0.0, deadline - time.monotonic())
+    share = min(_SHARE * left / (1 + later), _CANDIDATE_FLOOR + _CANDIDATE_PER_ROBOT * agents)
+    return share if refine is None else min(share, _SHARE * refine)
+
+
+def _improve_by_candidate(
+    graph: GridGraph,
+    starts: IntArray,
+    goals: IntArray,
+    paths: IntArray,
+    share: float,
+    rng: np.random.Generator,
+    dist: npt.NDArray[np.int32] | None,
+    priorities: list[int],
+    stats: dict[str, float | int | str],
+) -> IntArray:
+    """`paths` (hybrid's first plan), or the prioritized candidate's plan where that is better
+    (`hybrid_candidate`), within `share` seconds (`_candidate_share`); `stats` get
+    ``prioritized`` (the verdict), ``prioritized_seconds``, ``prioritized_expanded`` and, for a
+    better plan, ``path`` ``prioritized`` and ``candidate_sum_of_costs``."""
+    if dist is None:
+        return paths
+    now = time.monotonic()
+    out = hybrid_candidate(
+        graph,
+        starts,
+        goals,
+        paths,
+        deadline=now + share,
+        rng=rng,
+        distances=dist,
+        priorities=priorities,
+    )
+    stats["prioritized"] = out.verdict
+    stats["prioritized_seconds"] = time.monotonic() - now
+    stats["prioritized_expanded"] = out.expanded
+    if out.verdict == "better":
+        stats["path"] = "prioritized"
+        stats["candidate_sum_of_costs"] = _soc(out.paths, goals)
+    return out.paths
+
+
 def _timed_out(problem: Problem, message: str, stats: dict[str, float | int | str]) -> PlanResult:
     """Status ``timeout`` for every robot of `problem`, before any plan: `message` says which
     phase the time limit cut."""
@@ -611,6 +750,11 @@ def _with_hint(message: str) -> str:
     'the deadline passed; hint: give more time (--time-limit)'
     """
     return message if "hint:" in message else f"{message}; hint: give more time (--time-limit)"
+
+
+def _soc(paths: IntArray, goals: IntArray) -> int:
+    """The sum of costs of `paths` (robomove.mapf.lacam.sum_of_costs, without loading LaCAM)."""
+    return int(arrivals(paths, goals).sum())
 
 
 def _int(value: float | int | str | None) -> int | None:
@@ -673,7 +817,7 @@ class LacamPlanner(_LatticePlanner):
 
 
 class HybridPlanner(_LatticePlanner):
-    """Prioritized first; LaCAM for everyone when some robot could not be planned; then the
-    plan is refined (large neighbourhood search) while it keeps improving."""
+    """LaCAM first; then prioritized planning as a candidate that replaces LaCAM's plan when
+    shorter, and the plan kept refined (large neighbourhood search) while it keeps improving."""
 
     name = "hybrid"
