@@ -68,8 +68,9 @@ PathName = Literal["prioritized", "lacam"]
 # the part of the time left that hybrid's prioritized candidate may take at most (a safety:
 # its counted caps below end it first), and at most `_CANDIDATE_FLOOR` seconds plus
 # `_CANDIDATE_PER_ROBOT` per robot; with a given refinement budget, this part of that budget
-# at most
-_SHARE = 0.75
+# at most. Most of what is left: where it solves, the candidate's plan is 7-36 % shorter than
+# LaCAM's, far more than the refinement gains in that time (docs/benchmarks.md)
+_SHARE = 0.9
 _CANDIDATE_FLOOR = 0.5
 _CANDIDATE_PER_ROBOT = 0.025
 # the candidate's prioritized attempts: shortest trips first (retried while the failures
@@ -82,7 +83,8 @@ ATTEMPTS = 4
 EFFORT = 10
 # ... and at most this many per step that LaCAM's plan lies above the lower bound (what the
 # candidate could save at best): measured, 8-17 where prioritized paid on the reference and the
-# larger maps, 53-132 where it saved little or nothing for its time (docs/planners.md)
+# larger maps, 53-132 where it saved little (Paris_1_256 500: 1.4 %, Berlin_1_256 500: nothing),
+# 77 where it took 12.4 CPU s (Berlin_1_256 1000; docs/planners.md)
 GAIN_EFFORT = 25
 # hybrid tries the candidate only when the robots' shortest paths cross fewer goals on
 # narrow nodes than this per robot (`prioritized_outlook`): measured, about 1-2 where it solves
@@ -690,8 +692,8 @@ def _candidate_share(agents: int, deadline: float, refine: float | None, later: 
     >>> round(_candidate_share(100, now + 1e6, None, 0), 6)  # 0.5 s + 25 ms per robot
     3.0
     >>> round(_candidate_share(100, now + 1e6, 2.0, 0), 6)  # of the given budget
-    1.5
-    >>> _candidate_share(100, now + 4.0, None, 3) < 0.75  # a quarter of 0.75 of 4 s
+    1.8
+    >>> _candidate_share(100, now + 4.0, None, 3) <= 0.9  # a quarter of 0.9 of 4 s
     True
     """
     left = max(0.0, deadline - time.monotonic())
