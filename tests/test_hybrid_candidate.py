@@ -175,15 +175,18 @@ class _TickingClock:
         return self.now
 
 
-@pytest.mark.parametrize("agents", [100, 200])
+@pytest.mark.parametrize("standard", [False, True])
 def test_the_candidate_gives_one_plan_on_any_clock(
-    monkeypatch: pytest.MonkeyPatch, agents: int
+    monkeypatch: pytest.MonkeyPatch, standard: bool
 ) -> None:
-    """random-32-32-10 with 100 robots (the candidate solves) and 200 (it runs into its count
-    cap): the same verdict, counted search states and plan on the real clock and on a clock that
+    """random-32-32-10 with 100 robots, strict rule (the candidate solves) and standard rules
+    (LaCAM's plan is 5 % above the lower bound, and the candidate runs into its count cap):
+    the same verdict, counted search states and plan on the real clock and on a clock that
     ticks one second at every look (the attempts' pace included), the deadline far enough
     for the count to decide."""
-    graph, starts, goals = _random(agents)
+    graph, starts, goals = movingai.benchmark_instance(
+        MOVINGAI, "random-32-32-10", 100, standard_rules=standard
+    )
     dist = distance_table(graph, goals)
     first = _lacam_plan(graph, starts, goals)
 
@@ -206,10 +209,12 @@ def test_the_candidate_gives_one_plan_on_any_clock(
         m.setattr(attempt_module, "_clock", clock)
         ticked = run()
         ticks = clock.now - clock_start
-    share = lattice._CANDIDATE_FLOOR + lattice._CANDIDATE_PER_ROBOT * agents
+    share = lattice._CANDIDATE_FLOOR + lattice._CANDIDATE_PER_ROBOT * 100
     assert ticks > 10 * share  # it did tick, far past the seconds the planner would give
     assert (ticked.verdict, ticked.cap, ticked.expanded) == (real.verdict, real.cap, real.expanded)
     assert np.array_equal(ticked.paths, real.paths)
+    assert real.verdict == ("failed" if standard else "better")
+    assert real.expanded >= real.cap if standard else real.expanded <= real.cap
 
 
 @pytest.mark.slow
