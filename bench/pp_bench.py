@@ -1,4 +1,7 @@
-"""Benchmark of `solve_prioritized` as hybrid calls it, on the nine MovingAI reference instances.
+"""Benchmark of `solve_prioritized` as hybrid's candidate calls it, on the nine MovingAI instances.
+
+The candidate's count cap is left out: it depends on LaCAM's plan
+(robomove.planners.lattice.candidate_cap).
 
 Prints, per instance (SPEED_CARD, scenario 1, first N agents): status, seconds
 (distance tables excluded, as hybrid computes them before), sum of costs, the lower bound,
@@ -39,14 +42,14 @@ def run_one(
     seed: int,
     standard_rules: bool,
 ) -> dict[str, object]:
-    """Solve one instance as hybrid's first try does; the returned row holds the figures."""
+    """Solve one instance as hybrid's candidate does; the returned row holds the figures."""
     graph, starts, goals = movingai.benchmark_instance(
         bench_dir, map_name, agents, standard_rules=standard_rules
     )
     dist = distance_table(graph, goals)
     lb = int(dist[np.arange(len(starts)), starts].sum())
-    # hybrid's share under `robomove bench -t 20` (about a second goes to the lattice and the
-    # distance tables first)
+    # the clock share hybrid's candidate would get with 19 s left (under `robomove bench -t 20`
+    # it starts after the lattice, the distance tables and LaCAM's first plan, so it gets less)
     limit = min(lattice._SHARE * 19.0, 0.5 + 0.025 * agents) if share is None else share
     t0 = time.monotonic()
     res = solve_prioritized(
