@@ -715,10 +715,13 @@ def test_the_goal_based_neighbourhood_is_the_robot_held_at_its_goal_and_those_th
     assert lns.goal_based(2) == [0, 1]
     assert lns.goal_tried == {0: (8, 4)}
     assert lns.goal_candidate() == -1  # robot 0 taken in this situation, robot 1 not held
-    assert sorted(lns.goal_based(2)) == [0, 1]  # the agent-based neighbourhood
+    with mock.patch.object(lns, "agent_based", return_value=[1, 0]) as agent_based:
+        assert lns.goal_based(2) == [1, 0]  # the agent-based neighbourhood
+    agent_based.assert_called_once_with(2)
     assert lns.goal_tried == {0: (8, 4)}
     lns.cost[0] = 7  # a new situation: a candidate again
     assert lns.goal_candidate() == 0
+    assert lns.goal_based(1) == [0]  # a neighbourhood of one: the held robot alone
 
 
 def test_a_goal_based_neighbourhood_is_replanned_with_its_held_robot_first() -> None:
@@ -729,16 +732,19 @@ def test_a_goal_based_neighbourhood_is_replanned_with_its_held_robot_first() -> 
     g, paths, goals = case
     lns = _Lns(g, paths, goals, distance_table(g, goals), np.random.default_rng(0), RefineOptions())
     assert lns.least_first()
-    searched: list[int] = []
+    searched: list[tuple[int, float]] = []
     real = sipp
 
-    def spy(table: ReservationTable, query: SippQuery, *args: Any) -> list[int] | None:
-        searched.append(query.agent)
-        return real(table, query, *args)
+    def spy(
+        table: ReservationTable, query: SippQuery, policy: SippPolicy, limits: SippLimits
+    ) -> list[int] | None:
+        searched.append((query.agent, policy.weight))
+        return real(table, query, policy, limits)
 
     with mock.patch("robomove.mapf.refine.sipp", spy):
-        gain = lns.replan([0, 1], time.monotonic() + 5.0, 1.0, lead=True)
-    assert searched == [0, 1]
+        gain = lns.replan([0, 1], time.monotonic() + 5.0, 2.0, lead=True)
+    # the held robot first and exactly, the other with the weight drawn
+    assert searched == [(0, 1.0), (1, 2.0)]
     assert gain is not None and gain > 0
     assert lns.cost[0] == 3  # at its goal in its distance
     plan = lns.plan()

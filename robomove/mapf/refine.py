@@ -460,6 +460,8 @@ class _Lns:
         world = self.world
         goal, nv, start = self.goals[best], world.nv, self.lb[best]
         out: dict[int, None] = {best: None}
+        if size <= 1:
+            return list(out)
         for t in world.busy[goal]:
             j = world.occ.get(t * nv + goal)
             if t >= start and j is not None and j not in out:
@@ -899,8 +901,8 @@ class _Refinement:
     def _iterate(self) -> None:
         """One LNS iteration: choose heuristic, size and weight by their adaptive weights,
         replan the neighbourhood, and reward the choices by the gain per unit of effort. The
-        goal-based neighbourhood has its own size and is searched exactly (weight 1) with its
-        held agent first; only its heuristic's weight is rewarded."""
+        goal-based neighbourhood takes the size drawn, its held agent first and searched
+        exactly (weight 1); only its heuristic's weight is rewarded."""
         lns, stats = self.lns, self.stats
         hk = lns.choose(lns.heuristic_weights())
         sk = lns.choose(lns.s_weights)
