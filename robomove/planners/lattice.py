@@ -102,10 +102,10 @@ _STOP_GAIN = 0.005
 _STOP_PER_AGENT = 1
 _STOP_MIN = 50
 # ... or once its counted effort (robomove.mapf.refine: expansions plus path steps) reaches
-# `_EFFORT_PER_STEP` per step of the first plan's sum of costs, at least `_EFFORT_FLOOR`: on
-# the 300-robot warehouse floor about twice the first plan's work (12 took 2.4 times it in
-# instructions: the first plan and its refinement then took 3.4 first plans), and the floor
-# about the 0.5 s the smallest clock budget bought (docs/benchmarks.md)
+# `_EFFORT_PER_STEP` per step of the sum of costs of the plan it starts from, at least
+# `_EFFORT_FLOOR`: on the 300-robot warehouse floor about twice the work of a prioritized
+# first plan, and the floor about the 0.5 s the smallest clock budget bought
+# (docs/benchmarks.md)
 _EFFORT_PER_STEP = 10
 _EFFORT_FLOOR = 100_000
 # the clock stays a safety only: the refinement ends at the latest after `_REFINE_TIMES` times
