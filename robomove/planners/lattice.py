@@ -44,7 +44,7 @@ from robomove.mapf.graph import (
 from robomove.mapf.prioritized import PrioritizedOptions, solve_prioritized
 from robomove.planners.base import PlanResult, Problem, Status
 from robomove.planners.execute import execute_plan
-from robomove.planners.roadmap import LatticeTimeout, build_lattice
+from robomove.planners.roadmap import Lattice, LatticeTimeout, build_lattice
 from robomove.progress import ProgressEvent, ProgressSink, tell
 
 if TYPE_CHECKING:
@@ -517,20 +517,63 @@ def solve_on_lattice(
     `_refine_budget`) and no refinement for the others; 0 never.
     """
     t_begin = time.monotonic()
-    scenario = problem.scenario
     states = problem.robots
     if not states:
         return PlanResult(
             "solved", {}, stats={"path": method if method != "hybrid" else "prioritized"}
         )
-    sink = problem.progress
-    tell(sink, ProgressEvent("roadmap", problem.time, deadline=deadline))
+    tell(problem.progress, ProgressEvent("roadmap", problem.time, deadline=deadline))
     try:
-        lattice = build_lattice(scenario, problem.walls, problem.blocks, deadline=deadline)
+        lattice = build_lattice(problem.scenario, problem.walls, problem.blocks, deadline=deadline)
         comp = components(lattice.graph, deadline=deadline)
     except LatticeTimeout as exc:
         return _timed_out(problem, str(exc), {"lattice_positions": exc.cells})
-    tell(sink, ProgressEvent("planning", problem.time, deadline=deadline))
+    tell(problem.progress, ProgressEvent("planning", problem.time, deadline=deadline))
+    names = [st.robot.name for st in states]
+    starts, goals, covered = _anchors(lattice, problem)
+    graph = lattice.graph
+    # a robot that cannot reach its goal even alone (a closed door, a sealed room) stays out
+    # of the way: it holds its place, or steps to the nearest node nobody needs when its place
+    # is another robot's goal, and the others are planned around it; the answer says it is
+    # infeasible
+    unreachable = sorted(set(np.nonzero(comp[starts] != comp[goals])[0].tolist()) | set(covered))
+    if unreachable:
+        try:
+            goals = _stand_aside(graph, starts, goals, unreachable, deadline=deadline)
+        except (DistanceTimeout, GraphTimeout) as exc:
+            return _timed_out(problem, _with_hint(str(exc)), {"lattice_nodes": graph.num_nodes})
+    # the decoupled solver needs the distance tables; LaCAM computes its own
+    priorities = [st.robot.priority for st in states]
+    try:
+        dist = distance_table(graph, goals, deadline=deadline) if method != "lacam" else None
+    except DistanceTimeout as exc:
+        message = str(exc)
+        result, path, dist = MapfResult("timeout", None, message=message), "prioritized", None
+    else:
+        result, path = _solve(method, graph, starts, goals, deadline, rng, dist, priorities)
+    stats: dict[str, float | int | str] = {"path": path, "lattice_nodes": graph.num_nodes}
+    _bound_stats(stats, result, graph, starts, goals, dist, deadline)
+    if unreachable:
+        stats["unreachable"] = len(unreachable)
+    if result.paths is None:
+        return _no_plan(result, names, [names[i] for i in unreachable], stats)
+    paths = result.paths
+    stats["sum_of_costs"] = _soc(paths, goals)
+    if result.status == "solved":
+        stats["first_plan_seconds"] = time.monotonic() - t_begin
+        stats["first_sum_of_costs"] = stats["sum_of_costs"]
+        step = _Improvement(problem, method, graph, starts, goals, deadline, rng, dist, stats)
+        paths = step.run(paths, priorities, refine)
+    stats["makespan"] = len(paths) - 1
+    return _answer(problem, lattice, paths, result, unreachable, stats)
+
+
+def _anchors(lattice: Lattice, problem: Problem) -> tuple[IntArray, IntArray, list[int]]:
+    """The robots' lattice nodes: where they are, their goals, and the robots whose goal the
+    lattice cannot hold (only after an event, a wall or block raised over it: their goal node
+    is their start, and they are reported infeasible); a clear error for two robots joining one
+    node, or an unreachable goal before the run starts."""
+    states = problem.robots
     names = [st.robot.name for st in states]
     starts = np.asarray(
         [
@@ -541,9 +584,6 @@ def solve_on_lattice(
         ],
         dtype=np.int64,
     )
-    # a goal the lattice cannot reach is a clear error before the run starts; after an event
-    # (a wall or block raised over it) the robot steps aside (`_stand_aside`) and is reported
-    # infeasible
     covered: list[int] = []
     goal_nodes: list[int] = []
     for i, st in enumerate(states):
@@ -566,86 +606,135 @@ def solve_on_lattice(
                     f"{lattice.position(v)}; hint: move one of them, or make `grid` smaller"
                 )
             seen[v] = name
-    graph = lattice.graph
-    # a robot that cannot reach its goal even alone (a closed door, a sealed room) stays out
-    # of the way: it holds its place, or steps to the nearest node nobody needs when its place
-    # is another robot's goal, and the others are planned around it; the answer says it is
-    # infeasible
-    unreachable = sorted(set(np.nonzero(comp[starts] != comp[goals])[0].tolist()) | set(covered))
-    if unreachable:
-        try:
-            goals = _stand_aside(graph, starts, goals, unreachable, deadline=deadline)
-        except (DistanceTimeout, GraphTimeout) as exc:
-            return _timed_out(problem, _with_hint(str(exc)), {"lattice_nodes": graph.num_nodes})
-    # the decoupled solver needs the distance tables; LaCAM computes its own
-    priorities = [st.robot.priority for st in states]
-    try:
-        dist = distance_table(graph, goals, deadline=deadline) if method != "lacam" else None
-    except DistanceTimeout as exc:
-        message = str(exc)
-        result, path, dist = MapfResult("timeout", None, message=message), "prioritized", None
-    else:
-        result, path = _solve(method, graph, starts, goals, deadline, rng, dist, priorities)
-    stats: dict[str, float | int | str] = {"path": path, "lattice_nodes": graph.num_nodes}
+    return starts, goals, covered
+
+
+def _bound_stats(
+    stats: dict[str, float | int | str],
+    result: MapfResult,
+    graph: GridGraph,
+    starts: IntArray,
+    goals: IntArray,
+    dist: npt.NDArray[np.int32] | None,
+    deadline: float,
+) -> None:
+    """``stats["lower_bound"]``: the sum of the robots' distances, from the tables at hand,
+    else from the search's figures, else computed (not after a timeout: another table would
+    only overrun more)."""
     if dist is not None:
-        stats["lower_bound"] = int(dist[np.arange(len(states)), starts].sum())
+        stats["lower_bound"] = int(dist[np.arange(len(starts)), starts].sum())
     elif "lower_bound" in result.stats:
         stats["lower_bound"] = result.stats["lower_bound"]
-    elif result.status != "timeout":  # after a timeout, another table would only overrun more
+    elif result.status != "timeout":
         with contextlib.suppress(DistanceTimeout):
             stats["lower_bound"] = lower_bound(graph, starts, goals, deadline=deadline)
-    if unreachable:
-        stats["unreachable"] = len(unreachable)
-    if result.paths is None:
-        failed = [names[a] for a in result.failed] if result.failed else names
-        status_none = _status(result.status)
-        message_none = _named(result.message, result.failed, names)
-        if result.status == "timeout":
-            message_none = _with_hint(message_none)
-        if unreachable:  # known before the search ran out: some goal cannot be reached at all
-            status_none = "infeasible"
-            message_none = _unreachable_message(message_none, [names[i] for i in unreachable])
-        return PlanResult(
-            status_none, {}, unplanned=tuple(failed), message=message_none, stats=stats
-        )
-    paths = result.paths
-    from robomove.mapf.lacam import sum_of_costs
 
-    stats["sum_of_costs"] = sum_of_costs(paths, goals)
-    if result.status == "solved":
-        stats["first_plan_seconds"] = time.monotonic() - t_begin
-        stats["first_sum_of_costs"] = stats["sum_of_costs"]
-        first = float(stats["first_plan_seconds"])
-        if method == "hybrid" and len(states) > 1 and (refine is None or refine > 0.0):
-            later = len({e.time for e in scenario.events if e.time > problem.time})
-            share = _candidate_share(len(states), deadline, refine, later)
-            paths = _improve_by_candidate(
-                graph, starts, goals, paths, share, rng, dist, priorities, stats
-            )
-            stats["sum_of_costs"] = _soc(paths, goals)
-        budget = refine
-        if budget is None:
-            budget = _refine_budget(problem, deadline, first) if method == "hybrid" else 0.0
-        else:  # a given budget: the candidate spent from it
-            budget = max(0.0, budget - float(stats.get("prioritized_seconds", 0.0)))
-        if budget > 0.0 and len(states) > 1:
-            forced = refine is not None
-            lb = stats.get("lower_bound")
-            told = None if sink is None else _RefineProgress(sink, problem.time, _int(lb))
-            paths = _refine(
-                graph,
-                paths,
-                goals,
-                budget,
-                deadline,
-                rng,
-                dist,
-                stats,
-                forced=forced,
-                progress=told,
-            )
-            stats["sum_of_costs"] = sum_of_costs(paths, goals)
-    stats["makespan"] = len(paths) - 1
+
+def _no_plan(
+    result: MapfResult,
+    names: list[str],
+    unreachable: list[str],
+    stats: dict[str, float | int | str],
+) -> PlanResult:
+    """The answer when the search found no plan: its status and message, `infeasible` when
+    some goal cannot be reached at all (known before the search ran out)."""
+    failed = [names[a] for a in result.failed] if result.failed else names
+    status = _status(result.status)
+    message = _named(result.message, result.failed, names)
+    if result.status == "timeout":
+        message = _with_hint(message)
+    if unreachable:
+        status = "infeasible"
+        message = _unreachable_message(message, unreachable)
+    return PlanResult(status, {}, unplanned=tuple(failed), message=message, stats=stats)
+
+
+class _Improvement:
+    """What follows a complete first plan: hybrid's prioritized candidate, then the
+    refinement (its budget from `refine` or the default rule), both writing their figures
+    into `stats`."""
+
+    def __init__(
+        self,
+        problem: Problem,
+        method: str,
+        graph: GridGraph,
+        starts: IntArray,
+        goals: IntArray,
+        deadline: float,
+        rng: np.random.Generator,
+        dist: npt.NDArray[np.int32] | None,
+        stats: dict[str, float | int | str],
+    ) -> None:
+        self.problem, self.method, self.graph = problem, method, graph
+        self.starts, self.goals, self.deadline = starts, goals, deadline
+        self.rng, self.dist, self.stats = rng, dist, stats
+
+    def run(self, paths: IntArray, priorities: list[int], refine: float | None) -> IntArray:
+        """`paths` improved by the candidate (hybrid) and the refinement."""
+        if self.method == "hybrid" and len(self.starts) > 1 and (refine is None or refine > 0.0):
+            paths = self._candidate(paths, priorities, refine)
+        budget = self._budget(refine)
+        if budget > 0.0 and len(self.starts) > 1:
+            paths = self._refined(paths, budget, forced=refine is not None)
+        return paths
+
+    def _candidate(self, paths: IntArray, priorities: list[int], refine: float | None) -> IntArray:
+        """Hybrid's prioritized candidate, taken when shorter (`_improve_by_candidate`)."""
+        problem, stats = self.problem, self.stats
+        later = len({e.time for e in problem.scenario.events if e.time > problem.time})
+        share = _candidate_share(len(self.starts), self.deadline, refine, later)
+        graph, starts, goals = self.graph, self.starts, self.goals
+        paths = _improve_by_candidate(
+            graph, starts, goals, paths, share, self.rng, self.dist, priorities, stats
+        )
+        stats["sum_of_costs"] = _soc(paths, self.goals)
+        return paths
+
+    def _budget(self, refine: float | None) -> float:
+        """The refinement's seconds: a given budget less what the candidate spent of it, else
+        hybrid's default (`_refine_budget`), else none."""
+        stats = self.stats
+        if refine is not None:
+            return max(0.0, refine - float(stats.get("prioritized_seconds", 0.0)))
+        if self.method != "hybrid":
+            return 0.0
+        return _refine_budget(self.problem, self.deadline, float(stats["first_plan_seconds"]))
+
+    def _refined(self, paths: IntArray, budget: float, *, forced: bool) -> IntArray:
+        """`paths` refined for at most `budget` seconds (`_refine`), progress told."""
+        problem, stats = self.problem, self.stats
+        sink = problem.progress
+        lb = stats.get("lower_bound")
+        told = None if sink is None else _RefineProgress(sink, problem.time, _int(lb))
+        paths = _refine(
+            self.graph,
+            paths,
+            self.goals,
+            budget,
+            self.deadline,
+            self.rng,
+            self.dist,
+            stats,
+            forced=forced,
+            progress=told,
+        )
+        stats["sum_of_costs"] = _soc(paths, self.goals)
+        return paths
+
+
+def _answer(
+    problem: Problem,
+    lattice: Lattice,
+    paths: IntArray,
+    result: MapfResult,
+    unreachable: list[int],
+    stats: dict[str, float | int | str],
+) -> PlanResult:
+    """The plan carried out in the plane (`execute_plan`): tracks from each robot's ready
+    time, the robots not planned or stuck before an off-lattice goal, status and message."""
+    states = problem.robots
+    names = [st.robot.name for st in states]
     failed_set = set(result.failed) | set(unreachable)
     targets = [
         None if i in failed_set or lattice.node_at(st.robot.goal) >= 0 else st.robot.goal
