@@ -19,7 +19,7 @@ from robomove.mapf.graph import NODE_CHUNK, GraphTimeout, GridGraph
 from robomove.mapf.octile import OCTILE, WAIT
 from robomove.mapf.octile_conflict import REACH, conflict_table
 
-__all__ = ["NEVER", "FootprintTable", "Move"]
+__all__ = ["NEVER", "SHARED", "FootprintTable", "Move"]
 
 Move = tuple[int, int, tuple[int, ...]]
 """A move out of a node: (direction, target node, the footprint's tiles as node ids)."""
@@ -27,6 +27,10 @@ Move = tuple[int, int, tuple[int, ...]]
 _SPAN = 2 * REACH + 1
 NEVER = 1 << 60
 """A step after every plan: the floor of a goal that can never be held."""
+SHARED = -1
+"""The agent of a tile parked by several agents (`FootprintTable.park`): no agent's own."""
+# the first tick of the entries that close a tile (`FootprintTable.close`): no step starts there
+_CLOSED_AT = -1
 
 
 class FootprintTable:
@@ -57,7 +61,9 @@ class FootprintTable:
         self.steps: dict[int, list[tuple[int, int, int, int, int]]] = {}
         # tile -> (agent, from step, whether the agent stands on that tile: the exact rule;
         # else it holds the tile for a last leg off the lattice, and every step there conflicts)
+        # (`park`: the agent SHARED for a tile several agents park on, `owners` names them)
         self.parked: dict[int, tuple[int, int, bool]] = {}
+        self.owners: dict[int, tuple[int, ...]] = {}
         self.last: list[int] = [-1] * self.nv
         self.guard_until: dict[int, tuple[int, int]] = {  # start tile -> (agent, until step)
             s: (k, guard) for k, s in enumerate(starts)
@@ -128,12 +134,80 @@ class FootprintTable:
                 self._enter(i, path[tau], WAIT, (path[tau],), tau, 1)
         # off the lattice (`held`) the robot does not stand on its tile's position: no exact
         # rule there, its goal tile is held like the others
-        self.parked[path[-1]] = (i, len(path) - 1, not held)
+        self.park(i, path[-1], len(path) - 1, exact=not held)
         for tile in held:
-            self.parked[tile] = (i, len(path) - 1, False)
+            self.park(i, tile, len(path) - 1, exact=False)
         gd = self.guard_until.get(path[0])
         if gd is not None and gd[0] == i:
             del self.guard_until[path[0]]
+
+    def park(self, i: int, tile: int, step: int, *, exact: bool) -> None:
+        """Agent i holds `tile` for good from `step` on (`exact`: it stands on the tile's node,
+        the exact rule of a wait applies; else every step over the tile conflicts). A tile
+        already parked keeps one conservative entry: the earlier step, and the exact rule
+        only when both are exact; parked by several agents it is SHARED (every agent's step
+        there is judged against the entry, `parked_by` names them).
+
+        >>> import numpy as np
+        >>> from robomove.mapf.octile import octile_graph
+        >>> g = octile_graph(GridGraph.from_free(np.ones((1, 3), dtype=bool)))
+        >>> t = FootprintTable(g, Fraction(1), [], 0)
+        >>> t.park(1, 1, 4, exact=False)  # holds tile 1 for a last leg from step 4
+        >>> t.park(0, 1, 9, exact=True)  # stands on it from step 9: the earlier entry stays
+        >>> t.parked[1], t.parked_by(1)
+        ((-1, 4, False), (1, 0))
+        >>> d, tiles = t.move(2, 0, 1)
+        >>> t.blocked(2, 0, d, tiles, 3), t.blocked(2, 0, d, tiles, 5)
+        (False, True)
+        """
+        pk = self.parked.get(tile)
+        if pk is None:
+            self.parked[tile] = (i, step, exact)
+            return
+        who = self.parked_by(tile)
+        if i not in who:
+            who = (*who, i)
+            self.owners[tile] = who
+        agent = who[0] if len(who) == 1 else SHARED
+        self.parked[tile] = (agent, min(pk[1], step), pk[2] and exact)
+
+    def parked_by(self, tile: int) -> tuple[int, ...]:
+        """The agents parked on `tile` (`park`), in the order they were entered."""
+        pk = self.parked.get(tile)
+        if pk is None:
+            return ()
+        return self.owners.get(tile, (pk[0],))
+
+    def close(self, i: int, tile: int, first: int, last: int) -> None:
+        """Close `tile` to every other agent's step over ticks `first` .. `last`: the wait on
+        it and every move onto, off or through it. The entry is agent i's move out of `tile`
+        (direction 0, not a wait) from tick `_CLOSED_AT`, where no step starts: a move over
+        the tile then differs in timing from it (a conflict when footprints share a tile),
+        and a wait covers only its own node, so a wait there is at `tile` itself, which the
+        exact rule never lets stand where a move starts.
+
+        >>> import numpy as np
+        >>> from robomove.mapf.octile import octile_graph
+        >>> g = octile_graph(GridGraph.from_free(np.ones((2, 3), dtype=bool)))
+        >>> t = FootprintTable(g, Fraction(1), [], 0)
+        >>> t.close(9, 1, 2, 3)
+        >>> steps = [(u, d, tiles) for u in range(t.nv) for d, _w, tiles in t.moves[u]]
+        >>> over = [s for s in steps if 1 in s[2]]  # onto, off, through tile 1, or waiting on it
+        >>> sorted({t.blocked(0, u, d, tiles, tau) for u, d, tiles in over for tau in (2, 3)})
+        [True]
+        >>> any(t.blocked(0, u, d, tiles, tau) for u, d, tiles in over for tau in (1, 4))
+        False
+        >>> any(t.blocked(0, u, d, tiles, 2) for u, d, tiles in steps if 1 not in tiles)
+        False
+        >>> t.blocked(9, 1, WAIT, (1,), 2)  # not to its own agent
+        False
+        """
+        entry = (i, tile, 0, _CLOSED_AT, 1)
+        steps, nv = self.steps, self.nv
+        for tau in range(first, last + 1):
+            steps.setdefault(tau * nv + tile, []).append(entry)
+        if last > self.last[tile]:
+            self.last[tile] = last
 
     def _enter(self, i: int, u: int, d: int, tiles: tuple[int, ...], t: int, k: int) -> None:
         """Enter agent i's step from u in direction d over ticks t .. t + k - 1."""

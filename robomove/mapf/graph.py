@@ -10,15 +10,16 @@ robomove.mapf.conflict's; the graph carries which variant holds (`right_angle_fo
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 
 IntArray = npt.NDArray[np.int64]
 BoolArray = npt.NDArray[np.bool_]
+_Built = TypeVar("_Built")
 
 E, W, S, N = 0, 1, 2, 3
 STAY = 4  # the direction code of a wait
@@ -89,6 +90,24 @@ class GridGraph:
     @property
     def num_nodes(self) -> int:
         return len(self.cells)
+
+    def cached(self, key: str, kind: type[_Built], build: Callable[[], _Built]) -> _Built:
+        """The structure derived from the graph under `key`, built by `build` the first time
+        (or when what is stored there is no `kind`) and kept on the graph: the graph does not
+        change, so neither does what is derived from it.
+
+        >>> g = GridGraph.from_free(np.ones((1, 2), dtype=bool))
+        >>> g.cached("rows", list, g.neighbors.tolist)
+        [[1, -1, -1, -1], [-1, 0, -1, -1]]
+        >>> g.cached("rows", list, lambda: [])  # kept: not built again
+        [[1, -1, -1, -1], [-1, 0, -1, -1]]
+        """
+        found = self._cache.get(key)
+        if isinstance(found, kind):
+            return found
+        built = build()
+        self._cache[key] = built
+        return built
 
     @property
     def shape(self) -> tuple[int, int]:

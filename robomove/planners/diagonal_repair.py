@@ -265,10 +265,8 @@ class _Repair:
 
     def _neighbors(self) -> list[list[int]]:
         """The octile graph's neighbour rows as lists, cached on the graph."""
-        cache = self.graph._cache
-        rows = cache.get("neighbors_list")
-        if not isinstance(rows, list):
-            rows = cache["neighbors_list"] = self.graph.neighbors.tolist()
+        graph = self.graph
+        rows: list[list[int]] = graph.cached("neighbors_list", list, graph.neighbors.tolist)
         return rows
 
     def _last_leg_clear(self, i: int, path: list[int]) -> bool:
@@ -362,8 +360,6 @@ class _Repair:
             if isinstance(settled, str):
                 return None, settled, None
             fresh, table = settled
-            if any(here[i] < 0 for i in fresh):
-                return None, "no repair: a robot off the lattice", None
             if not fresh:
                 return self._result(kept, dict(kept), targets, fresh)
             found, failed = self._plan(fresh, here, goals, held, table)
@@ -386,6 +382,9 @@ class _Repair:
             fresh = self._honour_priorities(kept)
             if not kept:
                 return "no repair: no robot keeps its plan"
+            # a replanned robot must stand on a node (before its standing is judged there)
+            if any(here[i] < 0 for i in fresh):
+                return "no repair: a robot off the lattice"
             table = self._table(kept, here, held)
             # the replanned robots stand where they are until the plan starts: a kept robot
             # whose steps meet one standing is replanned too
@@ -406,9 +405,7 @@ class _Repair:
             for tile in tiles:
                 for t in range(self.start, self.start + OctileOptions().guard + 1):
                     out.update(e[0] for e in steps.get(t * nv + tile, ()))
-                pk = table.parked.get(tile)
-                if pk is not None:
-                    out.add(pk[0])
+                out.update(table.parked_by(tile))
         out.discard(i)
         return out
 
@@ -431,7 +428,7 @@ class _Repair:
         guard = self.start + OctileOptions().guard
         lattice = self.lattice
         table = FootprintTable(self.graph, ratio_of(lattice.size, lattice.pitch), here, guard)
-        steps, last, parked = table.steps, table.last, table.parked
+        steps, last = table.steps, table.last
         # the first table is entered directly (most repairs need no other); the later ones
         # from what each robot enters, worked out once
         first, self.built = not self.built, True
@@ -451,7 +448,9 @@ class _Repair:
             for tile, top in tops:
                 if top > last[tile]:
                     last[tile] = top
-            parked.update(parks)
+            # merged with what the others park there (`FootprintTable.park`)
+            for tile, (j, step, exact) in parks:
+                table.park(j, tile, step, exact=exact)
         return table
 
     def _entered(
@@ -468,7 +467,7 @@ class _Repair:
             lattice = self.lattice
             ratio = ratio_of(lattice.size, lattice.pitch)
             scratch = self.scratch = FootprintTable(self.graph, ratio, [], 0)
-        scratch.steps, scratch.parked = {}, {}
+        scratch.steps, scratch.parked, scratch.owners = {}, {}, {}
         if path is None:
             self._reserve_track(scratch, i)
         else:
@@ -499,17 +498,11 @@ class _Repair:
         if closed is None:
             closed = self.closed[i] = self._closures(i)
         spans, ends, end = closed
-        steps, last, nv = table.steps, table.last, table.nv
-        # any robot id but the stepping one's, at a start no step has: every step over the
-        # tile then conflicts (robomove.mapf.footprints.FootprintTable.blocked)
         for tile, lo, hi in spans:
-            entry = (i, tile, 0, -1, 1)
-            for tau in range(lo, hi + 1):
-                steps.setdefault(tau * nv + tile, []).append(entry)
-            if hi > last[tile]:
-                last[tile] = hi
+            table.close(i, tile, lo, hi)
+        # merged with another robot's goal protection on the same tile, never replacing it
         for tile in ends:
-            table.parked[tile] = (i, end, False)
+            table.park(i, tile, end, exact=False)
 
     def _closures(self, i: int) -> tuple[list[tuple[int, int, int]], list[int], int]:
         """What `_reserve_track` enters for robot i: (tile, first row, last row) of each
@@ -550,10 +543,8 @@ class _Repair:
 
     def _index(self) -> list[list[int]]:
         """The lattice's node index (row, column) as lists, cached on its graph."""
-        cache = self.lattice.graph._cache
-        index = cache.get("index_list")
-        if not isinstance(index, list):
-            index = cache["index_list"] = self.lattice.graph.index.tolist()
+        graph = self.lattice.graph
+        index: list[list[int]] = graph.cached("index_list", list, graph.index.tolist)
         return index
 
     def _standing_meets(self, table: FootprintTable, i: int, v: int) -> set[int]:
@@ -564,9 +555,7 @@ class _Repair:
         for t in range(self.start):
             if table.blocked(i, v, WAIT, (v,), t):
                 found = {e[0] for e in table.steps.get(t * table.nv + v, ())}
-                pk = table.parked.get(v)
-                if pk is not None:
-                    found.add(pk[0])
+                found.update(table.parked_by(v))
                 found.discard(i)
                 out |= found or {-1}
         return out
