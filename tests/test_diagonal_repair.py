@@ -5,6 +5,7 @@ the independent checker, and a recorded live session replays track by track."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -12,12 +13,13 @@ from hypothesis import event, given, settings
 from strategies_mapf import Generated, solvable_scenarios
 
 from robomove.dsl import parse
+from robomove.mapf.footprints import NEVER, FootprintTable
 from robomove.live import LiveSession, RunOptions
 from robomove.model import Scenario
 from robomove.planners import get_planner, lattice
 from robomove.planners.base import Planner, PlanResult, Problem
 from robomove.planners.diagonal import DiagonalFirst
-from robomove.planners.diagonal_repair import DiagonalAnswer, RobotPlan
+from robomove.planners.diagonal_repair import DiagonalAnswer, RobotPlan, _Repair
 from robomove.run import execute, parse_text
 from robomove.simulate import RunOutcome, simulate
 from robomove.verify import verify
@@ -208,14 +210,19 @@ def test_a_robot_boxed_in_at_the_repair_takes_its_neighbours_with_it() -> None:
 
 
 class _Recorded:
-    """A planner whose problems and answers (the tracks handed back) are recorded."""
+    """A planner whose problems and answers (the tracks handed back) are recorded, with the
+    diagonal answer remembered before each plan (the any-angle wrapper's `DiagonalFirst`)."""
 
     def __init__(self, inner: Planner) -> None:
         self.inner = inner
         self.name = "recorded"
         self.plans: list[tuple[Problem, PlanResult]] = []
+        self.memos: list[DiagonalAnswer | None] = []
 
     def plan(self, problem: Problem, *, deadline: float, rng: np.random.Generator) -> PlanResult:
+        diagonal = getattr(self.inner, "inner", None)
+        assert isinstance(diagonal, DiagonalFirst)
+        self.memos.append(diagonal.memo())
         result = self.inner.plan(problem, deadline=deadline, rng=rng)
         self.plans.append((problem, result))
         return result
@@ -262,6 +269,74 @@ def test_a_new_block_on_a_track_kept_off_the_rows_replans_that_robot() -> None:
     assert any(tuple(p) == (300.0, 200.0) for p in later)
     assert any(tuple(p) == (340.0, 200.0) for p in later)
     st = next(s for s in problem.robots if s.robot.name == "3")
+    # the premise: at 6 s robot 3 follows its track handed back, which is not its rows
+    answer = recorded.memos[1]
+    assert answer is not None and answer.handed is not None
+    assert answer.handed["3"] is first.tracks["3"] or _same_after(
+        RobotPlan(0, (), answer.handed["3"]), times, xy, 0.0
+    )
+    assert not _same_after(answer.robots["3"], times, xy, st.ready)
     handed = RobotPlan(0, (), first.tracks["3"])
     assert not _same_after(handed, *event_plan.tracks["3"], st.ready)
     assert int(event_plan.stats["diagonal_replanned"]) >= 2  # robot 5 and robot 3
+
+
+# grid pitch above the robot size, both goals off the lattice: a's square at (62,80) and b's
+# at (100,80) both reach the tile of the node (80,80), a arriving long before b
+SHARED_TILE = """\
+workspace 400 x 200
+robot_size 20
+grid 40
+speed 20
+robot a (0,0) -> (62,80)
+robot b (360,0) -> (100,80)
+at 2 add robot e (360,160) -> (300,160)
+"""
+
+
+def _repairs_made(watched: _Watched) -> list[tuple[Problem, DiagonalAnswer]]:
+    """The problems a repair was tried on (an answer was remembered) and that answer."""
+    return [(p, b) for p, b, _a in watched.steps if b is not None]
+
+
+def _protections_hold(repair: _Repair, table: FootprintTable, kept: dict[int, list[int] | None]) -> None:
+    """Every kept robot's own goal protection holds in `table`: each tile it parks on stays
+    parked from its step on (or earlier), by the exact rule only when its own is exact."""
+    _goals, _here, _targets, held = _frame(repair)
+    for j, path in kept.items():
+        _entries, parks, _tops = repair._entered(j, path, held[j])
+        for tile, (owner, step, exact) in parks:
+            assert owner == j and j in table.parked_by(tile)
+            _who, merged_step, merged_exact = table.parked[tile]
+            assert merged_step <= step and (exact or not merged_exact)
+
+
+def _frame(repair: _Repair) -> tuple[list[int], list[int], list[object], list[tuple[int, ...]]]:
+    frame = repair.frame()
+    assert not isinstance(frame, str), frame
+    goals, here, targets, held = frame
+    return goals, here, list(targets), held
+
+
+def test_two_kept_goals_on_one_tile_keep_both_protections() -> None:
+    sc = parse(SHARED_TILE)
+    watched = _Watched()
+    out = _run(sc, watched)
+    assert out.status == "solved" and verify(sc, out.trajectory, goals=True) == []
+    [(problem, before)] = _repairs_made(watched)
+    repair = _Repair(problem, before, math.inf)
+    _goals, here, _targets, held = _frame(repair)
+    kept = repair.kept()
+    assert set(kept) == {0, 1}
+    shared = set(held[0]) & set(held[1])
+    assert shared  # the premise: both goals reach one tile
+    for _round in range(2):  # the first table, then one built again as a later round does
+        table = repair.table(kept, here, held)
+        _protections_hold(repair, table, kept)
+        for tile in shared:
+            assert set(table.parked_by(tile)) == {0, 1}
+            # a step onto the tile from the earlier robot's arrival on is refused
+            step = min(table.parked[tile][1], NEVER)
+            u = next(w for _d, w, tiles in table.moves[tile] if w != tile)
+            d, tiles = table.move(2, u, tile)
+            assert table.blocked(2, u, d, tiles, step)

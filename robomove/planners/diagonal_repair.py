@@ -70,6 +70,8 @@ Cell = tuple[int, int]
 # tick, ticks), and a parked tile's (agent, from step, exact rule)
 Entry = tuple[int, int, int, int, int]
 Park = tuple[int, int, bool]
+# each robot's goal node, node at its ready, off-lattice goal and tiles held (`_Repair.frame`)
+_Frame = tuple[list[int], list[int], list[Point | None], list[tuple[int, ...]]]
 
 __all__ = ["DiagonalAnswer", "RobotPlan", "answer_from_tracks", "answer_of", "repair_diagonal"]
 
@@ -275,7 +277,7 @@ class _Repair:
             return False  # a goal on the lattice the plan does not end on
         return self.lattice.leg_clear(self.lattice.position(path[-1]), goal)
 
-    def _kept(self) -> dict[int, list[int] | None]:
+    def kept(self) -> dict[int, list[int] | None]:
         """The robots that keep their plans: their remaining rows as nodes from row 0, or
         None for a robot that follows its track handed back (`followed`) off its rows. When
         the tracks handed back are known, a robot keeps only what it follows: its rows when
@@ -334,26 +336,36 @@ class _Repair:
         rows = _track_from(plan.track, st.ready)
         return bool(np.array_equal(rows[0], rest[0]) and np.array_equal(rows[1], rest[1]))
 
-    def run(self) -> tuple[PlanResult | None, str, DiagonalAnswer | None]:
+    def frame(self) -> _Frame | str:
+        """Each robot's goal node, the node it stands on at its ready (-1: off the lattice),
+        its off-lattice goal (None: on the lattice) and the tiles its last leg holds; or why
+        there is no repair."""
         from robomove.planners.diagonal import _base_speed, leg_tiles, tick_counts
 
         states, lattice = self.states, self.lattice
         speeds = [st.speed for st in states]
         if max(tick_counts(speeds)) != 1:
-            return None, "no repair: robots of several speeds", None
+            return "no repair: robots of several speeds"
         if abs(lattice.pitch / _base_speed(speeds) - self.before.row) > _ON or self.k0 < 0:
-            return None, "no repair: the rows changed", None
+            return "no repair: the rows changed"
         try:
             goals = [lattice.anchor(st.robot.name, st.robot.goal, "goal") for st in states]
         except PlanningError:
-            return None, "no repair: a goal the lattice cannot join", None
+            return "no repair: a goal the lattice cannot join"
         here = [lattice.node_at(st.position) for st in states]
         targets = [None if lattice.node_at(st.robot.goal) >= 0 else st.robot.goal for st in states]
         held = [
             () if p is None else leg_tiles(lattice, v, p)
             for v, p in zip(goals, targets, strict=True)
         ]
-        kept = self._kept()
+        return goals, here, targets, held
+
+    def run(self) -> tuple[PlanResult | None, str, DiagonalAnswer | None]:
+        frame = self.frame()
+        if isinstance(frame, str):
+            return None, frame, None
+        goals, here, targets, held = frame
+        kept = self.kept()
         for rounds in range(1, _ROUNDS + 1):
             self.rounds = rounds
             settled = self._settle(kept, here, held)
@@ -385,7 +397,7 @@ class _Repair:
             # a replanned robot must stand on a node (before its standing is judged there)
             if any(here[i] < 0 for i in fresh):
                 return "no repair: a robot off the lattice"
-            table = self._table(kept, here, held)
+            table = self.table(kept, here, held)
             # the replanned robots stand where they are until the plan starts: a kept robot
             # whose steps meet one standing is replanned too
             met = {j for i in fresh for j in self._standing_meets(table, i, here[i])}
@@ -419,7 +431,7 @@ class _Repair:
                     del kept[i]
         return [i for i in range(self.n) if i not in kept]
 
-    def _table(
+    def table(
         self, kept: dict[int, list[int] | None], here: list[int], held: list[tuple[int, ...]]
     ) -> FootprintTable:
         """The kept robots' remaining steps (`_reserve_track` for those off their rows); a
