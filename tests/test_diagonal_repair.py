@@ -13,8 +13,8 @@ from hypothesis import event, given, settings
 from strategies_mapf import Generated, solvable_scenarios
 
 from robomove.dsl import parse
-from robomove.mapf.footprints import NEVER, FootprintTable
 from robomove.live import LiveSession, RunOptions
+from robomove.mapf.footprints import NEVER, FootprintTable
 from robomove.model import Scenario
 from robomove.planners import get_planner, lattice
 from robomove.planners.base import Planner, PlanResult, Problem
@@ -299,7 +299,9 @@ def _repairs_made(watched: _Watched) -> list[tuple[Problem, DiagonalAnswer]]:
     return [(p, b) for p, b, _a in watched.steps if b is not None]
 
 
-def _protections_hold(repair: _Repair, table: FootprintTable, kept: dict[int, list[int] | None]) -> None:
+def _protections_hold(
+    repair: _Repair, table: FootprintTable, kept: dict[int, list[int] | None]
+) -> None:
     """Every kept robot's own goal protection holds in `table`: each tile it parks on stays
     parked from its step on (or earlier), by the exact rule only when its own is exact."""
     _goals, _here, _targets, held = _frame(repair)
@@ -340,3 +342,100 @@ def test_two_kept_goals_on_one_tile_keep_both_protections() -> None:
             u = next(w for _d, w, tiles in table.moves[tile] if w != tile)
             d, tiles = table.move(2, u, tile)
             assert table.blocked(2, u, d, tiles, step)
+
+
+def _repair_at_three() -> _Repair:
+    """The repair of ROOM at 3 s (a robot added far away), to try `_closures` on."""
+    watched = _Watched()
+    _run(parse(ROOM + "at 3 add robot e (380,200) -> (300,200)\n"), watched)
+    [(problem, before, _after, _result)] = watched.repairs()
+    return _Repair(problem, before, math.inf)
+
+
+Closed = tuple[set[tuple[tuple[float, float], int, int]], set[tuple[float, float]], int]
+
+
+def _closures_of(repair: _Repair, times: list[float], xy: list[tuple[float, float]]) -> Closed:
+    """`_closures` of a track handed to robot 0, with the tiles as positions."""
+    repair.closed.pop(0, None)
+    repair.whole[0] = (np.asarray(times), np.asarray(xy, dtype=np.float64))
+    spans, ends, end = repair._closures(0)
+    pos = repair.lattice.position
+    return {(pos(t), lo, hi) for t, lo, hi in spans}, {pos(t) for t in ends}, end
+
+
+def test_a_piece_ending_on_a_row_boundary_closes_only_the_rows_it_overlaps() -> None:
+    repair = _repair_at_three()
+    t0 = repair.before.origin + repair.k0 * repair.before.row
+    r = repair.before.row
+    spans, ends, end = _closures_of(repair, [t0 + r, t0 + 3 * r], [(200, 200), (240, 200)])
+    assert spans == {((x, 200.0), 1, 2) for x in (200.0, 220.0, 240.0)}  # rows 1 and 2, not 3
+    assert ends == {(240.0, 200.0)} and end == 3  # parked from the row it arrives at
+
+
+def test_the_end_square_is_parked_from_the_row_the_robot_gets_there_in() -> None:
+    repair = _repair_at_three()
+    t0 = repair.before.origin + repair.k0 * repair.before.row
+    r = repair.before.row
+    spans, _ends, end = _closures_of(repair, [t0 + r, t0 + 2.5 * r], [(200, 200), (230, 200)])
+    assert end == 2  # in the middle of row 2, which the piece closes too
+    assert {(lo, hi) for _p, lo, hi in spans} == {(1, 2)}
+    # an off-lattice end square reaches both tiles it overlaps
+    assert {p for p, _lo, _hi in spans} == {(200.0, 200.0), (220.0, 200.0), (240.0, 200.0)}
+
+
+def test_a_piece_begun_before_the_event_closes_from_the_row_of_the_event() -> None:
+    repair = _repair_at_three()
+    t0 = repair.before.origin + repair.k0 * repair.before.row
+    now, r = repair.problem.time, repair.before.row
+    times = [now - 3 * r, now - 2 * r, t0 + 2 * r]  # the first piece ends before the event
+    spans, ends, end = _closures_of(repair, times, [(0, 0), (200, 200), (260, 200)])
+    assert {(lo, hi) for _p, lo, hi in spans} == {(0, 1)}
+    assert (0.0, 0.0) not in {p for p, _lo, _hi in spans}
+    assert ends == {(260.0, 200.0)} and end == 2
+
+
+@pytest.mark.slow
+@settings(max_examples=30)
+@given(solvable_scenarios(max_robots=8, speeds=False, events="any"))
+def test_generated_events_on_the_default_stack_are_clean(generated: Generated) -> None:
+    # any-angle round the diagonal attempt, as get_planner builds it: kept robots off their
+    # rows (the any-angle step moved them) and replanned ones together
+    sc = dataclasses.replace(generated.scenario, motion_setting="any-angle")
+    recorded = _Recorded(get_planner(sc.planner))
+    out = _run(sc, recorded)
+    followed = any(int(r.stats.get("diagonal_followed", 0)) > 0 for _p, r in recorded.plans)
+    event(f"diagonal_followed: {followed}")
+    assert verify(sc, out.trajectory) == [], out.messages
+
+
+# at 2.5 s (a0 enters) r7 is still on a long any-angle piece from (0,40) to (20,0) until
+# 4.2 s, and r4, replanned, stands on its goal's node (0,0) until the plan starts: its last
+# leg to (8,8) must wait for that row, not start at once into r7's sweep
+FINISHING_MOVE = """\
+workspace 100 x 140
+robot_size 10
+grid 20
+speed 20
+robot r0 (60,100) -> (6,60) priority 1
+robot r1 (80,100) -> (0,40) priority 2
+robot r2 (0,60) -> (20,60) priority 2
+robot r3 (83,41) -> (40,0) priority 1
+robot r4 (20,40) -> (8,8)
+robot r5 (80,0) -> (60,100)
+robot r6 (40,80) -> (20,40)
+robot r7 (9,84) -> (40,20) priority 1
+robot r8 (24,86) -> (85,64)
+at 1.5 add robot a0 (20,100) -> (60,0)
+"""
+
+
+def test_a_replanned_last_leg_waits_for_the_plan_while_others_finish_their_moves() -> None:
+    sc = parse(FINISHING_MOVE)
+    recorded = _Recorded(get_planner("hybrid"))
+    out = _run(sc, recorded)
+    [_first, (problem, plan)] = recorded.plans
+    r7 = next(st for st in problem.robots if st.robot.name == "r7")
+    assert r7.ready > problem.time + 1.0  # the premise: r7 finishes a long move
+    assert int(plan.stats["diagonal_replanned"]) >= 1
+    assert verify(sc, out.trajectory) == [], out.messages

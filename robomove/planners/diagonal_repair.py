@@ -51,6 +51,7 @@ import numpy as np
 import numpy.typing as npt
 
 from robomove.errors import PlanningError
+from robomove.geometry import swept_square_meets_rect
 from robomove.mapf.distances import DistanceTimeout
 from robomove.mapf.footprints import FootprintTable
 from robomove.mapf.octile import WAIT
@@ -397,6 +398,9 @@ class _Repair:
             # a replanned robot must stand on a node (before its standing is judged there)
             if any(here[i] < 0 for i in fresh):
                 return "no repair: a robot off the lattice"
+            flights = self._flights_meet(fresh)
+            if flights:
+                return flights
             table = self.table(kept, here, held)
             # the replanned robots stand where they are until the plan starts: a kept robot
             # whose steps meet one standing is replanned too
@@ -407,6 +411,42 @@ class _Repair:
                 return "no repair: a replanned robot cannot stand where it is"
             for j in met:
                 del kept[j]
+
+    def _flight(self, i: int) -> Track | None:
+        """The track robot i follows until its ready (handed back, else its rows'), when it
+        is known and ends its piece where the problem says."""
+        st = self.states[i]
+        handed = self.before.handed or {}
+        plan = self.before.robots.get(st.robot.name)
+        track = handed.get(st.robot.name) or (plan.track if plan is not None else None)
+        if track is None or math.dist(_position(track, st.ready), st.position) > _ON:
+            return None
+        return track
+
+    def _flights_meet(self, fresh: list[int]) -> str:
+        """Why the replanned robots cannot stand where they are, judged among themselves: one
+        still finishing its move (from T to its ready, a single piece) must not sweep over
+        another standing at its ready position (from that ready on, until the plan starts,
+        after every ready). The kept robots are judged by the table (`_standing_meets`); two
+        moves before the readies are the earlier plan's, clean. "" when none meets."""
+        now, size = self.problem.time, self.lattice.size
+        for i in fresh:
+            st = self.states[i]
+            if st.ready <= now + _ON:
+                continue
+            track = self._flight(i)
+            if track is None:
+                return "no repair: a replanned robot finishes a move the answer does not know"
+            for j in fresh:
+                other = self.states[j]
+                since = max(now, other.ready)
+                if j == i or since >= st.ready - _ON:
+                    continue
+                x, y = other.position
+                box = (x, y, x + size, y + size)
+                if swept_square_meets_rect(_position(track, since), st.position, size, box):
+                    return "no repair: a replanned robot's move meets another standing"
+        return ""
 
     def _blockers(self, table: FootprintTable, i: int, v: int) -> set[int]:
         """The robots with a step over a tile of robot i's moves out of v (or parked there)
@@ -675,6 +715,12 @@ class _Repair:
                 tb.append(t0 + before.row)
                 pb.append(lattice.position(path[c]))
         if target is not None:
+            # the last leg from the row the table holds its tiles from (the path's end, never
+            # before the plan starts: robots may still be finishing their moves until then)
+            leg = before.origin + (self.k0 + len(path) - 1) * before.row
+            if leg > tb[-1] + _ON:
+                tb.append(leg)
+                pb.append(pb[-1])
             x, y = pb[-1]
             tb.append(tb[-1] + max(abs(target[0] - x), abs(target[1] - y)) / st.speed)
             pb.append(target)
