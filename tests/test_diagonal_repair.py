@@ -439,3 +439,36 @@ def test_a_replanned_last_leg_waits_for_the_plan_while_others_finish_their_moves
     assert r7.ready > problem.time + 1.0  # the premise: r7 finishes a long move
     assert int(plan.stats["diagonal_replanned"]) >= 1
     assert verify(sc, out.trajectory) == [], out.messages
+
+
+def _finishing(standing: tuple[float, float], ready: float, *, known: bool = True) -> str:
+    """`_flights_meet` of robot a finishing a move from (100,100) to (160,100) over the
+    event's 3 s to 5 s (a piece begun at 2 s) and robot b standing at `standing` from `ready`
+    (coming from below, its move `known` to the answer or not), both replanned."""
+    from robomove.model import Robot
+    from robomove.planners.base import RobotState
+
+    repair = _repair_at_three()
+    now = repair.problem.time
+    a = Robot("a", (80.0, 100.0), (300.0, 100.0))
+    b = Robot("b", standing, (300.0, 300.0))
+    states = (RobotState(a, (160.0, 100.0), now + 2.0, 20.0), RobotState(b, standing, ready, 20.0))
+    track = (np.asarray([now - 1.0, now + 2.0]), np.asarray([[100.0, 100.0], [160.0, 100.0]]))
+    robots = {"a": RobotPlan(0, (), track)}
+    if known:
+        come = np.asarray([[standing[0], 300.0], list(standing)])
+        robots["b"] = RobotPlan(0, (), (np.asarray([now - 1.0, ready]), come))
+    repair.problem = dataclasses.replace(repair.problem, robots=states)
+    repair.states = states
+    repair.before = dataclasses.replace(repair.before, robots=robots, handed=None)
+    return repair._flights_meet([0, 1])
+
+
+def test_a_replanned_robot_finishing_its_move_must_not_sweep_over_one_standing() -> None:
+    now = 3.0
+    assert "meets another standing" in _finishing((140.0, 100.0), now)
+    assert "meets another standing" in _finishing((150.0, 100.0), now + 1.0)  # stands later
+    assert _finishing((140.0, 120.0), now) == ""  # beside the sweep, edge to edge
+    assert _finishing((140.0, 100.0), now + 2.0) == ""  # it gets there as the move ends
+    assert _finishing((115.0, 100.0), now + 1.0) == ""  # a has passed by then (at 140)
+    assert "does not know" in _finishing((115.0, 100.0), now + 1.0, known=False)

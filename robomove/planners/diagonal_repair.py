@@ -22,7 +22,8 @@ the problem's state and its swept square meets no wall or block standing now). A
 off its rows closes to every other robot's step the tiles each piece of its track (between
 two breakpoints) sweeps, over every row the piece overlaps, and the tiles of its square at
 its end from the row it gets there on (`_Repair._reserve_track`), so a replanned robot can
-neither meet it nor be met when an event stops each robot at the end of its piece.
+neither meet it nor be met when an event stops each robot at the end of its piece. Two
+robots' goal protections on one tile merge (robomove.mapf.footprints.FootprintTable.park).
 
 The others (added robots, robots whose plan meets a new wall or block, robots that left the
 plan before and whose track no longer holds) are replanned; so is every kept robot of lower
@@ -30,12 +31,18 @@ priority than one of them, so that priorities stay honoured. The replanned robot
 they are until the first row at or after the latest ``ready``, then are planned one after
 another (priorities first, then the shortest trips) by the space-time search of
 robomove.mapf.octile_search around the kept robots' remaining steps (robomove.mapf.footprints),
-under one count of work as in robomove.mapf.octile_prioritized. When a replanned robot finds no
-path, the kept robots with a step over a tile of its first moves (from the plan's start to the
-end of its guard) are replanned with it, at most `_ROUNDS` times. The repair gives up (the
+under one count of work as in robomove.mapf.octile_prioritized; a last leg to an off-lattice
+goal starts at the row the table holds its tiles from. Until their ready the robots finish
+the piece they are on: a kept robot's steps must not meet a replanned one standing, and a
+replanned robot finishing its move must not sweep over another replanned one standing
+(`_Repair._flights_meet`); the moves until the readies are the earlier plan's, clean. When a
+replanned robot finds no path, the kept robots with a step over a tile of its first moves
+(from the plan's start to the end of its guard) are replanned with it, at most `_ROUNDS`
+times. The repair gives up (the
 caller plans from scratch) when no robot keeps its plan, the rows changed, a replanned robot
-cannot stand where it is (what meets it there is no kept robot's step), a replanned robot is
-off the lattice or a search still finds no path.
+cannot stand where it is (what meets it there is no kept robot's step, or another replanned
+robot finishing its move, or a move the answer does not know), a replanned robot is off the
+lattice or a search still finds no path.
 
 The rule reads only the problem and the answer before, so a run from scratch, where the same
 answers come one after another, reaches the same plan.
