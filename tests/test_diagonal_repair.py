@@ -472,3 +472,27 @@ def test_a_replanned_robot_finishing_its_move_must_not_sweep_over_one_standing()
     assert _finishing((140.0, 100.0), now + 2.0) == ""  # it gets there as the move ends
     assert _finishing((115.0, 100.0), now + 1.0) == ""  # a has passed by then (at 140)
     assert "does not know" in _finishing((115.0, 100.0), now + 1.0, known=False)
+
+
+def test_a_replanned_robot_off_the_lattice_is_refused_before_its_standing_is_judged() -> None:
+    from robomove.model import Robot
+    from robomove.planners.base import RobotState
+
+    repair = _repair_at_three()
+    now = repair.problem.time
+    z = Robot("z", (305.0, 300.0), (300.0, 300.0))  # 5 px off its node
+    states = (*repair.states, RobotState(z, (305.0, 300.0), now, 20.0))
+    repair.problem = dataclasses.replace(repair.problem, robots=states)
+    repair.states, repair.n = states, len(states)
+    _goals, here, _targets, held = _frame(repair)
+    assert here[-1] < 0
+    judged: list[int] = []
+    standing = repair._standing_meets
+
+    def watched(table: FootprintTable, i: int, v: int) -> set[int]:
+        judged.append(v)
+        return standing(table, i, v)
+
+    repair._standing_meets = watched  # type: ignore[method-assign]
+    assert repair._settle(repair.kept(), here, held) == "no repair: a robot off the lattice"
+    assert -1 not in judged

@@ -228,19 +228,21 @@ class FootprintTable:
 
 def _cells_of(graph: GridGraph) -> list[list[int]]:
     """The graph's cells as lists, cached on the graph."""
-    cached = graph._cache.get("cells_list")
-    if not isinstance(cached, list):
-        cached = graph.cells.tolist()
-        graph._cache["cells_list"] = cached
-    return cached
+    cells: list[list[int]] = graph.cached("cells_list", list, graph.cells.tolist)
+    return cells
 
 
 def _moves_of(graph: GridGraph, deadline: float | None = None) -> list[list[Move]]:
     """Each node's moves (the wait last) with their footprints, cached on the graph (tables
     only read them); GraphTimeout once `deadline` has passed while they are listed."""
-    cached = graph._cache.get("footprint_moves")
-    if isinstance(cached, list):
-        return cached
+    moves: list[list[Move]] = graph.cached(
+        "footprint_moves", list, lambda: _list_moves(graph, deadline)
+    )
+    return moves
+
+
+def _list_moves(graph: GridGraph, deadline: float | None) -> list[list[Move]]:
+    """`_moves_of` built."""
     cells = _cells_of(graph)
     index = graph.index
     moves: list[list[Move]] = []
@@ -259,5 +261,4 @@ def _moves_of(graph: GridGraph, deadline: float | None = None) -> list[list[Move
             out.append((d, w, tiles))
         out.append((WAIT, v, (v,)))
         moves.append(out)
-    graph._cache["footprint_moves"] = moves
     return moves

@@ -403,18 +403,15 @@ def leg_tiles(lattice: Lattice, node: int, goal: Point) -> tuple[int, ...]:
 def _octile(lattice: Lattice) -> GridGraph:
     """The lattice's graph with its diagonal moves, cached on the graph. When the pitch
     exceeds the robot size each diagonal is also checked exactly (`Lattice.leg_clear`)."""
-    cache = lattice.graph._cache
-    cached = cache.get("octile")
-    if isinstance(cached, GridGraph):
-        return cached
     exact = lattice.pitch > lattice.size
 
     def clear(u: int, v: int) -> bool:
         return lattice.leg_clear(lattice.position(u), lattice.position(v))
 
-    graph = octile_graph(lattice.graph, clear=clear if exact else None)
-    cache["octile"] = graph
-    return graph
+    def build() -> GridGraph:
+        return octile_graph(lattice.graph, clear=clear if exact else None)
+
+    return lattice.graph.cached("octile", GridGraph, build)
 
 
 def grid_floor(problem: Problem, *, deadline: float | None = None) -> float | None:
@@ -449,8 +446,7 @@ def goal_distances(
 ) -> npt.NDArray[np.int32]:
     """``distance_table(graph, goals)``, each goal's row computed once per graph (cached on
     it, up to `_ROWS_KEPT` entries: the replans of a run ask for the same goals again)."""
-    rows = graph._cache.setdefault("goal_rows", {})
-    assert isinstance(rows, dict)
+    rows: dict[int, npt.NDArray[np.int32]] = graph.cached("goal_rows", dict, dict)
     if (len(rows) + len(goals)) * graph.num_nodes > _ROWS_KEPT:
         rows.clear()
     missing = sorted({g for g in goals if g not in rows})
