@@ -22,7 +22,8 @@ the problem's state and its swept square meets no wall or block standing now). A
 off its rows closes to every other robot's step the tiles each piece of its track (between
 two breakpoints) sweeps, over every row the piece overlaps, and the tiles of its square at
 its end from the row it gets there on (`_Repair._reserve_track`), so a replanned robot can
-neither meet it nor be met when an event stops each robot at the end of its piece.
+neither meet it nor be met when an event stops each robot at the end of its piece. Two
+robots' goal protections on one tile merge (robomove.mapf.footprints.FootprintTable.park).
 
 The others (added robots, robots whose plan meets a new wall or block, robots that left the
 plan before and whose track no longer holds) are replanned; so is every kept robot of lower
@@ -30,12 +31,18 @@ priority than one of them, so that priorities stay honoured. The replanned robot
 they are until the first row at or after the latest ``ready``, then are planned one after
 another (priorities first, then the shortest trips) by the space-time search of
 robomove.mapf.octile_search around the kept robots' remaining steps (robomove.mapf.footprints),
-under one count of work as in robomove.mapf.octile_prioritized. When a replanned robot finds no
-path, the kept robots with a step over a tile of its first moves (from the plan's start to the
-end of its guard) are replanned with it, at most `_ROUNDS` times. The repair gives up (the
+under one count of work as in robomove.mapf.octile_prioritized; a last leg to an off-lattice
+goal starts at the row the table holds its tiles from. Until their ready the robots finish
+the piece they are on: a kept robot's steps must not meet a replanned one standing, and a
+replanned robot finishing its move must not sweep over another replanned one standing
+(`_Repair._flights_meet`); the moves until the readies are the earlier plan's, clean. When a
+replanned robot finds no path, the kept robots with a step over a tile of its first moves
+(from the plan's start to the end of its guard) are replanned with it, at most `_ROUNDS`
+times. The repair gives up (the
 caller plans from scratch) when no robot keeps its plan, the rows changed, a replanned robot
-cannot stand where it is (what meets it there is no kept robot's step), a replanned robot is
-off the lattice or a search still finds no path.
+cannot stand where it is (what meets it there is no kept robot's step, or another replanned
+robot finishing its move, or a move the answer does not know), a replanned robot is off the
+lattice or a search still finds no path.
 
 The rule reads only the problem and the answer before, so a run from scratch, where the same
 answers come one after another, reaches the same plan.
@@ -51,6 +58,7 @@ import numpy as np
 import numpy.typing as npt
 
 from robomove.errors import PlanningError
+from robomove.geometry import swept_square_meets_rect
 from robomove.mapf.distances import DistanceTimeout
 from robomove.mapf.footprints import FootprintTable
 from robomove.mapf.octile import WAIT
@@ -70,6 +78,8 @@ Cell = tuple[int, int]
 # tick, ticks), and a parked tile's (agent, from step, exact rule)
 Entry = tuple[int, int, int, int, int]
 Park = tuple[int, int, bool]
+# each robot's goal node, node at its ready, off-lattice goal and tiles held (`_Repair.frame`)
+_Frame = tuple[list[int], list[int], list[Point | None], list[tuple[int, ...]]]
 
 __all__ = ["DiagonalAnswer", "RobotPlan", "answer_from_tracks", "answer_of", "repair_diagonal"]
 
@@ -265,10 +275,8 @@ class _Repair:
 
     def _neighbors(self) -> list[list[int]]:
         """The octile graph's neighbour rows as lists, cached on the graph."""
-        cache = self.graph._cache
-        rows = cache.get("neighbors_list")
-        if not isinstance(rows, list):
-            rows = cache["neighbors_list"] = self.graph.neighbors.tolist()
+        graph = self.graph
+        rows: list[list[int]] = graph.cached("neighbors_list", list, graph.neighbors.tolist)
         return rows
 
     def _last_leg_clear(self, i: int, path: list[int]) -> bool:
@@ -277,7 +285,7 @@ class _Repair:
             return False  # a goal on the lattice the plan does not end on
         return self.lattice.leg_clear(self.lattice.position(path[-1]), goal)
 
-    def _kept(self) -> dict[int, list[int] | None]:
+    def kept(self) -> dict[int, list[int] | None]:
         """The robots that keep their plans: their remaining rows as nodes from row 0, or
         None for a robot that follows its track handed back (`followed`) off its rows. When
         the tracks handed back are known, a robot keeps only what it follows: its rows when
@@ -336,34 +344,42 @@ class _Repair:
         rows = _track_from(plan.track, st.ready)
         return bool(np.array_equal(rows[0], rest[0]) and np.array_equal(rows[1], rest[1]))
 
-    def run(self) -> tuple[PlanResult | None, str, DiagonalAnswer | None]:
+    def frame(self) -> _Frame | str:
+        """Each robot's goal node, the node it stands on at its ready (-1: off the lattice),
+        its off-lattice goal (None: on the lattice) and the tiles its last leg holds; or why
+        there is no repair."""
         from robomove.planners.diagonal import _base_speed, leg_tiles, tick_counts
 
         states, lattice = self.states, self.lattice
         speeds = [st.speed for st in states]
         if max(tick_counts(speeds)) != 1:
-            return None, "no repair: robots of several speeds", None
+            return "no repair: robots of several speeds"
         if abs(lattice.pitch / _base_speed(speeds) - self.before.row) > _ON or self.k0 < 0:
-            return None, "no repair: the rows changed", None
+            return "no repair: the rows changed"
         try:
             goals = [lattice.anchor(st.robot.name, st.robot.goal, "goal") for st in states]
         except PlanningError:
-            return None, "no repair: a goal the lattice cannot join", None
+            return "no repair: a goal the lattice cannot join"
         here = [lattice.node_at(st.position) for st in states]
         targets = [None if lattice.node_at(st.robot.goal) >= 0 else st.robot.goal for st in states]
         held = [
             () if p is None else leg_tiles(lattice, v, p)
             for v, p in zip(goals, targets, strict=True)
         ]
-        kept = self._kept()
+        return goals, here, targets, held
+
+    def run(self) -> tuple[PlanResult | None, str, DiagonalAnswer | None]:
+        frame = self.frame()
+        if isinstance(frame, str):
+            return None, frame, None
+        goals, here, targets, held = frame
+        kept = self.kept()
         for rounds in range(1, _ROUNDS + 1):
             self.rounds = rounds
             settled = self._settle(kept, here, held)
             if isinstance(settled, str):
                 return None, settled, None
             fresh, table = settled
-            if any(here[i] < 0 for i in fresh):
-                return None, "no repair: a robot off the lattice", None
             if not fresh:
                 return self._result(kept, dict(kept), targets, fresh)
             found, failed = self._plan(fresh, here, goals, held, table)
@@ -386,7 +402,13 @@ class _Repair:
             fresh = self._honour_priorities(kept)
             if not kept:
                 return "no repair: no robot keeps its plan"
-            table = self._table(kept, here, held)
+            # a replanned robot must stand on a node (before its standing is judged there)
+            if any(here[i] < 0 for i in fresh):
+                return "no repair: a robot off the lattice"
+            flights = self._flights_meet(fresh)
+            if flights:
+                return flights
+            table = self.table(kept, here, held)
             # the replanned robots stand where they are until the plan starts: a kept robot
             # whose steps meet one standing is replanned too
             met = {j for i in fresh for j in self._standing_meets(table, i, here[i])}
@@ -397,6 +419,42 @@ class _Repair:
             for j in met:
                 del kept[j]
 
+    def _flight(self, i: int) -> Track | None:
+        """The track robot i follows until its ready (handed back, else its rows'), when it
+        is known and ends its piece where the problem says."""
+        st = self.states[i]
+        handed = self.before.handed or {}
+        plan = self.before.robots.get(st.robot.name)
+        track = handed.get(st.robot.name) or (plan.track if plan is not None else None)
+        if track is None or math.dist(_position(track, st.ready), st.position) > _ON:
+            return None
+        return track
+
+    def _flights_meet(self, fresh: list[int]) -> str:
+        """Why the replanned robots cannot stand where they are, judged among themselves: one
+        still finishing its move (from T to its ready, a single piece) must not sweep over
+        another standing at its ready position (from that ready on, until the plan starts,
+        after every ready). The kept robots are judged by the table (`_standing_meets`); two
+        moves before the readies are the earlier plan's, clean. "" when none meets."""
+        now, size = self.problem.time, self.lattice.size
+        for i in fresh:
+            st = self.states[i]
+            if st.ready <= now + _ON:
+                continue
+            track = self._flight(i)
+            if track is None:
+                return "no repair: a replanned robot finishes a move the answer does not know"
+            for j in fresh:
+                other = self.states[j]
+                since = max(now, other.ready)
+                if j == i or since >= st.ready - _ON:
+                    continue
+                x, y = other.position
+                box = (x, y, x + size, y + size)
+                if swept_square_meets_rect(_position(track, since), st.position, size, box):
+                    return "no repair: a replanned robot's move meets another standing"
+        return ""
+
     def _blockers(self, table: FootprintTable, i: int, v: int) -> set[int]:
         """The robots with a step over a tile of robot i's moves out of v (or parked there)
         from the plan's start to the end of its guard."""
@@ -406,9 +464,7 @@ class _Repair:
             for tile in tiles:
                 for t in range(self.start, self.start + OctileOptions().guard + 1):
                     out.update(e[0] for e in steps.get(t * nv + tile, ()))
-                pk = table.parked.get(tile)
-                if pk is not None:
-                    out.add(pk[0])
+                out.update(table.parked_by(tile))
         out.discard(i)
         return out
 
@@ -422,7 +478,7 @@ class _Repair:
                     del kept[i]
         return [i for i in range(self.n) if i not in kept]
 
-    def _table(
+    def table(
         self, kept: dict[int, list[int] | None], here: list[int], held: list[tuple[int, ...]]
     ) -> FootprintTable:
         """The kept robots' remaining steps (`_reserve_track` for those off their rows); a
@@ -431,7 +487,7 @@ class _Repair:
         guard = self.start + OctileOptions().guard
         lattice = self.lattice
         table = FootprintTable(self.graph, ratio_of(lattice.size, lattice.pitch), here, guard)
-        steps, last, parked = table.steps, table.last, table.parked
+        steps, last = table.steps, table.last
         # the first table is entered directly (most repairs need no other); the later ones
         # from what each robot enters, worked out once
         first, self.built = not self.built, True
@@ -451,7 +507,9 @@ class _Repair:
             for tile, top in tops:
                 if top > last[tile]:
                     last[tile] = top
-            parked.update(parks)
+            # merged with what the others park there (`FootprintTable.park`)
+            for tile, (j, step, exact) in parks:
+                table.park(j, tile, step, exact=exact)
         return table
 
     def _entered(
@@ -468,7 +526,7 @@ class _Repair:
             lattice = self.lattice
             ratio = ratio_of(lattice.size, lattice.pitch)
             scratch = self.scratch = FootprintTable(self.graph, ratio, [], 0)
-        scratch.steps, scratch.parked = {}, {}
+        scratch.steps, scratch.parked, scratch.owners = {}, {}, {}
         if path is None:
             self._reserve_track(scratch, i)
         else:
@@ -499,17 +557,11 @@ class _Repair:
         if closed is None:
             closed = self.closed[i] = self._closures(i)
         spans, ends, end = closed
-        steps, last, nv = table.steps, table.last, table.nv
-        # any robot id but the stepping one's, at a start no step has: every step over the
-        # tile then conflicts (robomove.mapf.footprints.FootprintTable.blocked)
         for tile, lo, hi in spans:
-            entry = (i, tile, 0, -1, 1)
-            for tau in range(lo, hi + 1):
-                steps.setdefault(tau * nv + tile, []).append(entry)
-            if hi > last[tile]:
-                last[tile] = hi
+            table.close(i, tile, lo, hi)
+        # merged with another robot's goal protection on the same tile, never replacing it
         for tile in ends:
-            table.parked[tile] = (i, end, False)
+            table.park(i, tile, end, exact=False)
 
     def _closures(self, i: int) -> tuple[list[tuple[int, int, int]], list[int], int]:
         """What `_reserve_track` enters for robot i: (tile, first row, last row) of each
@@ -550,10 +602,8 @@ class _Repair:
 
     def _index(self) -> list[list[int]]:
         """The lattice's node index (row, column) as lists, cached on its graph."""
-        cache = self.lattice.graph._cache
-        index = cache.get("index_list")
-        if not isinstance(index, list):
-            index = cache["index_list"] = self.lattice.graph.index.tolist()
+        graph = self.lattice.graph
+        index: list[list[int]] = graph.cached("index_list", list, graph.index.tolist)
         return index
 
     def _standing_meets(self, table: FootprintTable, i: int, v: int) -> set[int]:
@@ -564,9 +614,7 @@ class _Repair:
         for t in range(self.start):
             if table.blocked(i, v, WAIT, (v,), t):
                 found = {e[0] for e in table.steps.get(t * table.nv + v, ())}
-                pk = table.parked.get(v)
-                if pk is not None:
-                    found.add(pk[0])
+                found.update(table.parked_by(v))
                 found.discard(i)
                 out |= found or {-1}
         return out
@@ -674,6 +722,12 @@ class _Repair:
                 tb.append(t0 + before.row)
                 pb.append(lattice.position(path[c]))
         if target is not None:
+            # the last leg from the row the table holds its tiles from (the path's end, never
+            # before the plan starts: robots may still be finishing their moves until then)
+            leg = before.origin + (self.k0 + len(path) - 1) * before.row
+            if leg > tb[-1] + _ON:
+                tb.append(leg)
+                pb.append(pb[-1])
             x, y = pb[-1]
             tb.append(tb[-1] + max(abs(target[0] - x), abs(target[1] - y)) / st.speed)
             pb.append(target)
