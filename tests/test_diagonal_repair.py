@@ -65,7 +65,7 @@ def _kept(before: DiagonalAnswer, after: DiagonalAnswer) -> set[str]:
 
 
 def _run(sc: Scenario, planner: object) -> RunOutcome:
-    return simulate(sc, planner, time_limit=20.0, rng=np.random.default_rng(3))  # type: ignore[arg-type]
+    return simulate(sc, planner, time_limit=20.0, rng=np.random.default_rng(3))
 
 
 def _same_after(plan: RobotPlan, times: np.ndarray, xy: np.ndarray, t: float) -> bool:
@@ -265,3 +265,37 @@ def test_a_new_block_on_a_track_kept_off_the_rows_replans_that_robot() -> None:
     handed = RobotPlan(0, (), first.tracks["3"])
     assert not _same_after(handed, *event_plan.tracks["3"], st.ready)
     assert int(event_plan.stats["diagonal_replanned"]) >= 2  # robot 5 and robot 3
+
+
+def _arrivals(sc: Scenario, out: RunOutcome) -> dict[str, float]:
+    """Each robot's arrival time (every robot arrived)."""
+    goals = {r.name: r.goal for r in sc.all_robots()}
+    arrived: dict[str, float] = {}
+    for name, track in out.trajectory.tracks.items():
+        t = track.arrival(goals[name])
+        assert t is not None, name
+        arrived[name] = t
+    return arrived
+
+
+@pytest.mark.slow
+def test_a_kept_robot_crossing_a_replanned_robots_goal_later_is_replanned_with_it() -> None:
+    from pathlib import Path
+    from unittest import mock
+
+    from robomove.dsl import load
+    from robomove.planners.diagonal_repair import _Repair
+
+    # r18, added at 8 s, reaches its goal (120,340) at 13 s; r17, kept from the plan of 4 s,
+    # passes over that goal at about 21 s, so with r17 kept r18 steps aside and comes back at
+    # 22 s; replanned with r18, r17 goes round and r18 stays
+    sc = load(Path(__file__).parent / "data" / "gate_opens.rmv")
+    out = simulate(sc, get_planner(sc.planner), time_limit=20.0, rng=np.random.default_rng(0))
+    assert out.status == "solved" and verify(sc, out.trajectory, goals=True) == []
+    with mock.patch.object(_Repair, "_goal_passers", return_value=set()):
+        alone = simulate(sc, get_planner(sc.planner), time_limit=20.0, rng=np.random.default_rng(0))
+    assert alone.status == "solved" and verify(sc, alone.trajectory, goals=True) == []
+    new, old = _arrivals(sc, out), _arrivals(sc, alone)
+    assert old["r18"] == pytest.approx(22.0)
+    assert new["r18"] < old["r18"]
+    assert sum(new.values()) < sum(old.values())

@@ -46,6 +46,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -198,6 +199,15 @@ def _track_from(track: Track, t: float) -> Track:
     k = int(np.searchsorted(times, t + _ON, side="right"))
     p = np.asarray([_position(track, t)], dtype=np.float64)
     return np.concatenate([[t], times[k:]]), np.concatenate([p, xy[k:]])
+
+
+class _Repaired(NamedTuple):
+    """A repair made: the answer `_Repair.run` gives, its sum of arrival times, and the other
+    robots whose steps made a replanned robot leave its goal (`_Repair._goal_passers`)."""
+
+    answer: tuple[PlanResult | None, str, DiagonalAnswer | None]
+    total: float
+    passers: set[int]
 
 
 class _Repair:
@@ -356,26 +366,82 @@ class _Repair:
             for v, p in zip(goals, targets, strict=True)
         ]
         kept = self._kept()
+        first = self._rounds(kept, here, goals, held, targets)
+        if isinstance(first, str):
+            return None, first, None
+        passers = first.passers & kept.keys()
+        if not passers:
+            return first.answer
+        # kept robots that cross a replanned robot's goal after it got there are replanned
+        # with it once; the repair with the lower sum of arrival times is taken (ties: the
+        # first)
+        second = self._rounds(
+            {i: p for i, p in kept.items() if i not in passers}, here, goals, held, targets
+        )
+        if isinstance(second, str) or second.total >= first.total:
+            return first.answer
+        return second.answer
+
+    def _rounds(
+        self,
+        kept: dict[int, list[int] | None],
+        here: list[int],
+        goals: list[int],
+        held: list[tuple[int, ...]],
+        targets: list[Point | None],
+    ) -> _Repaired | str:
+        """The repair keeping at most `kept` (the dict is changed), with up to `_ROUNDS`
+        rounds; or why there is none."""
+        from robomove.planners.diagonal import arrival_sum
+
+        self.built = False
         for rounds in range(1, _ROUNDS + 1):
             self.rounds = rounds
             settled = self._settle(kept, here, held)
             if isinstance(settled, str):
-                return None, settled, None
+                return settled
             fresh, table = settled
             if any(here[i] < 0 for i in fresh):
-                return None, "no repair: a robot off the lattice", None
+                return "no repair: a robot off the lattice"
             if not fresh:
-                return self._result(kept, dict(kept), targets, fresh)
+                answer = self._result(kept, dict(kept), targets, fresh)
+                return _Repaired(answer, arrival_sum(self.problem, answer[0].tracks), set())
             found, failed = self._plan(fresh, here, goals, held, table)
             if found is not None:
-                return self._result(kept, {**kept, **found}, targets, fresh)
+                answer = self._result(kept, {**kept, **found}, targets, fresh)
+                passers = self._goal_passers(found, goals, held, table)
+                return _Repaired(answer, arrival_sum(self.problem, answer[0].tracks), passers)
             # the kept robots round the one that found no path, as it starts, go with it
             blockers = self._blockers(table, failed, here[failed]) & kept.keys()
             if failed < 0 or not blockers:
                 break
             for j in blockers:
                 del kept[j]
-        return None, "no repair: a replanned robot found no path", None
+        return "no repair: a replanned robot found no path"
+
+    def _goal_passers(
+        self,
+        found: dict[int, list[int]],
+        goals: list[int],
+        held: list[tuple[int, ...]],
+        table: FootprintTable,
+    ) -> set[int]:
+        """The robots with a step over a replanned robot's goal tiles between the row it first
+        gets to its goal and the row it gets there to stay (it had to leave for them)."""
+        nv, steps = table.nv, table.steps
+        out: set[int] = set()
+        for i, path in found.items():
+            goal = goals[i]
+            if goal not in path:
+                continue
+            first = path.index(goal)
+            final = len(path) - 1
+            while final > 0 and path[final - 1] == goal:
+                final -= 1
+            for t in range(first, final):
+                for tile in (goal, *held[i]):
+                    out.update(e[0] for e in steps.get(t * nv + tile, ()) if e[0] != i)
+        return out
 
     def _settle(
         self, kept: dict[int, list[int] | None], here: list[int], held: list[tuple[int, ...]]
