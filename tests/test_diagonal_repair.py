@@ -66,8 +66,8 @@ def _kept(before: DiagonalAnswer, after: DiagonalAnswer) -> set[str]:
     return {n for n, plan in after.robots.items() if before.robots.get(n) is plan or not plan.cells}
 
 
-def _run(sc: Scenario, planner: object) -> RunOutcome:
-    return simulate(sc, planner, time_limit=20.0, rng=np.random.default_rng(3))  # type: ignore[arg-type]
+def _run(sc: Scenario, planner: Planner) -> RunOutcome:
+    return simulate(sc, planner, time_limit=20.0, rng=np.random.default_rng(3))
 
 
 def _same_after(plan: RobotPlan, times: np.ndarray, xy: np.ndarray, t: float) -> bool:
@@ -496,3 +496,37 @@ def test_a_replanned_robot_off_the_lattice_is_refused_before_its_standing_is_jud
     repair._standing_meets = watched  # type: ignore[method-assign]
     assert repair._settle(repair.kept(), here, held) == "no repair: a robot off the lattice"
     assert -1 not in judged
+
+
+def _arrivals(sc: Scenario, out: RunOutcome) -> dict[str, float]:
+    """Each robot's arrival time (every robot arrived)."""
+    goals = {r.name: r.goal for r in sc.all_robots()}
+    arrived: dict[str, float] = {}
+    for name, track in out.trajectory.tracks.items():
+        t = track.arrival(goals[name])
+        assert t is not None, name
+        arrived[name] = t
+    return arrived
+
+
+@pytest.mark.slow
+def test_a_kept_robot_crossing_a_replanned_robots_goal_later_is_replanned_with_it() -> None:
+    from pathlib import Path
+    from unittest import mock
+
+    from robomove.dsl import load
+    from robomove.planners.diagonal_repair import _Repair
+
+    # r18, added at 8 s, reaches its goal (120,340) at 13 s; r17, kept from the plan of 4 s,
+    # passes over that goal at about 21 s, so with r17 kept r18 steps aside and comes back at
+    # 22 s; replanned with r18, r17 goes round and r18 stays
+    sc = load(Path(__file__).parent / "data" / "gate_opens.rmv")
+    out = simulate(sc, get_planner(sc.planner), time_limit=20.0, rng=np.random.default_rng(0))
+    assert out.status == "solved" and verify(sc, out.trajectory, goals=True) == []
+    with mock.patch.object(_Repair, "_goal_passers", return_value=set()):
+        alone = simulate(sc, get_planner(sc.planner), time_limit=20.0, rng=np.random.default_rng(0))
+    assert alone.status == "solved" and verify(sc, alone.trajectory, goals=True) == []
+    new, old = _arrivals(sc, out), _arrivals(sc, alone)
+    assert old["r18"] == pytest.approx(22.0)
+    assert new["r18"] < old["r18"]
+    assert sum(new.values()) < sum(old.values())
