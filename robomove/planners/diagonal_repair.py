@@ -38,8 +38,10 @@ replanned robot finishing its move must not sweep over another replanned one sta
 (`_Repair._flights_meet`); the moves until the readies are the earlier plan's, clean. When a
 replanned robot finds no path, the kept robots with a step over a tile of its first moves
 (from the plan's start to the end of its guard) are replanned with it, at most `_ROUNDS`
-times. The repair gives up (the
-caller plans from scratch) when no robot keeps its plan, the rows changed, a replanned robot
+times. When a replanned robot gets to its goal and must leave it again for kept robots
+whose steps cross its goal later, a second repair replans those robots too, from the robots
+the first kept, and the one with the lower sum of arrival times is taken (`_Repair.run`).
+The repair gives up (the caller plans from scratch) when no robot keeps its plan, the rows changed, a replanned robot
 cannot stand where it is (what meets it there is no kept robot's step, or another replanned
 robot finishing its move, or a move the answer does not know), a replanned robot is off the
 lattice or a search still finds no path.
