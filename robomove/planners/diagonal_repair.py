@@ -42,9 +42,9 @@ times. When a replanned robot gets to its goal and must leave it again for kept 
 whose steps cross its goal later, a second repair replans those robots too, from the robots
 the first kept, and the one with the lower sum of arrival times is taken (`_Repair.run`).
 The repair gives up (the caller plans from scratch) when no robot keeps its plan, the rows
-changed, a replanned robot cannot stand where it is (what meets it there is no kept robot's step, or another replanned
-robot finishing its move, or a move the answer does not know), a replanned robot is off the
-lattice or a search still finds no path.
+changed, a replanned robot cannot stand where it is (what meets it there is no kept robot's
+step, or another replanned robot finishing its move, or a move the answer does not know), a
+replanned robot is off the lattice or a search still finds no path.
 
 The rule reads only the problem and the answer before, so a run from scratch, where the same
 answers come one after another, reaches the same plan.
