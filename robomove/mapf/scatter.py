@@ -202,15 +202,54 @@ class _Meetings:
     def of_path(self, path: list[int]) -> tuple[int, int]:
         """The meetings of an unregistered `path`: of its moves (what the search counts), and
         all, with those of agents passing its goal after it arrived."""
+        c = self._moves_met(path) if self.strict else self._moves_met_following(path)
+        last = len(path) - 1
+        after = sum(len(at) for t, at in self.body[path[-1]].items() if t > last)
+        return c, c + after
+
+    def of_own_path(self, path: list[int]) -> tuple[int, int]:
+        """With right-angle following, `of_path` of a registered `path` with the others':
+        a scatter path never waits nor comes back to a node, so the only meeting with itself
+        is its own presence at each node it enters."""
+        moves_met, met = self.of_path(path)
+        return moves_met - (len(path) - 1), met - (len(path) - 1)
+
+    def _moves_met(self, path: list[int]) -> int:
+        """The meetings of `path`'s moves, by `move`."""
         c = 0
         nbr = self.nbr
         for t in range(len(path) - 1):
             u, w = path[t], path[t + 1]
             back, came = self.came(u, t)
             c += self.move(u, w, nbr[u].index(w), t, back, came)
-        last = len(path) - 1
-        after = sum(len(at) for t, at in self.body[path[-1]].items() if t > last)
-        return c, c + after
+        return c
+
+    def _moves_met_following(self, path: list[int]) -> int:
+        """`_moves_met` with right-angle following: `move` inlined, without its checks of the
+        turns (the same count, fewer calls)."""
+        c = 0
+        body, rest = self.body, self.rest
+        u = path[0]
+        for t in range(len(path) - 1):
+            w = path[t + 1]
+            bw = body[w]
+            if bw:
+                t1 = t + 1
+                at = bw.get(t1)
+                if at:
+                    c += len(at)
+                fore = bw.get(t)
+                if fore:
+                    back = body[u].get(t1)
+                    if back:
+                        for j in back:
+                            if j in fore:
+                                c += 1  # a swap
+                for arrival in rest[w]:
+                    if t1 > arrival:
+                        c += 1
+            u = w
+        return c
 
     def enroll(self, i: int, path: list[int]) -> None:
         for t, v in enumerate(path):
@@ -271,6 +310,10 @@ class _PathSearch:
         return path
 
     def _search(self, row: memoryview, s: int, goal: int, bound: int, cut: int) -> bool:
+        """One search from s to goal within `bound` steps and `cut`; True when it reached
+        the goal (``parent`` then holds the path)."""
+        if not self.table.strict:
+            return self._search_following(row, s, goal, bound, cut)
         self.stamp += 1
         stamp, seen, pushed = self.stamp, self.seen, self.pushed
         best_key, parent, moves = self.best_key, self.parent, self.moves
@@ -301,6 +344,59 @@ class _PathSearch:
                 if dw + g1 > bound:
                     continue
                 k = c + move(v, w, d, gv, back, came) if body[w] or came else c
+                key = weight * k + g1 + dw
+                if key > cut or (pushed[w] == stamp and best_key[w] < key):
+                    continue  # beyond the old path, or w waits with a better key
+                pushed[w] = stamp
+                best_key[w] = key
+                heappush(heap, (key, -g1, w, v, k))
+        return False
+
+
+    def _search_following(self, row: memoryview, s: int, goal: int, bound: int, cut: int) -> bool:
+        """`_search` with right-angle following, `_Meetings.move` inlined without its checks of
+        the turns: the same pops in the same order, fewer calls."""
+        self.stamp += 1
+        stamp, seen, pushed = self.stamp, self.seen, self.pushed
+        best_key, parent, moves = self.best_key, self.parent, self.moves
+        body, rest, weight = self.table.body, self.table.rest, self.weight
+        heap: list[tuple[int, int, int, int, int]] = [(0, 0, s, -1, 0)]
+        best_key[s] = 0
+        pushed[s] = stamp
+        while heap:
+            _key, neg_g, v, par, c = heappop(heap)
+            if seen[v] == stamp:
+                continue
+            seen[v] = stamp
+            parent[v] = par
+            if v == goal:
+                return True
+            gv = -neg_g
+            g1 = gv + 1
+            room = bound - g1  # the largest distance left a neighbour may have
+            bv = body[v]
+            back = bv.get(g1) if bv else None  # the agents at v next step
+            for d, w in moves[v]:
+                if seen[w] == stamp:  # (the start is closed first)
+                    continue
+                dw = row[w]
+                if dw > room:
+                    continue
+                k = c
+                bw = body[w]
+                if bw:  # `_Meetings.move`
+                    at = bw.get(g1)
+                    if at:
+                        k += len(at)
+                    if back:
+                        fore = bw.get(gv)
+                        if fore:
+                            for j in back:
+                                if j in fore:
+                                    k += 1  # a swap
+                    for arrival in rest[w]:
+                        if g1 > arrival:
+                            k += 1
                 key = weight * k + g1 + dw
                 if key > cut or (pushed[w] == stamp and best_key[w] < key):
                     continue  # beyond the old path, or w waits with a better key
@@ -377,11 +473,17 @@ class _DetourScatter:
         # found: they are not queued (and if none is, the search runs again without)
         cut = _BIG
         if old:
-            table.clear(i, old)
-            moves_met, met = table.of_path(old)
-            if met == 0:
-                table.enroll(i, old)  # it meets nobody: leave it as it is
-                return
+            if table.strict:
+                table.clear(i, old)
+                moves_met, met = table.of_path(old)
+                if met == 0:
+                    table.enroll(i, old)  # it meets nobody: leave it as it is
+                    return
+            else:
+                moves_met, met = table.of_own_path(old)
+                if met == 0:
+                    return  # it meets nobody: leave it as it is
+                table.clear(i, old)
             self.total -= met
             cut = self.search.weight * moves_met + len(old) - 1
         path = self.search.path(i, cut)

@@ -17,7 +17,10 @@ class SwapTest:
 
     def __init__(self, inst: Instance, occ_now: list[int]) -> None:
         graph = inst.graph
-        self.dist = inst.dist
+        # each agent's distance table as a memoryview: its items index as Python ints, fast
+        self.dist_rows: list[memoryview] = [
+            np.ascontiguousarray(inst.dist[i]).data for i in range(inst.n)
+        ]
         self.goal_list = inst.goal_list
         self.nbr = inst.nbr
         self.occ_now = occ_now
@@ -51,8 +54,8 @@ class SwapTest:
         ):
             return j
         if best != u:
-            for w in self.nbr[u][:4]:
-                if w < 0 or w == best:
+            for w in self.adj[u]:
+                if w == best:
                     continue
                 k = occ_now[w]
                 if k >= 0 and self.required(k, i, u, best) and self.possible(best, u):
@@ -84,7 +87,7 @@ class SwapTest:
     def required(self, pusher: int, puller: int, v_pusher: int, v_puller: int) -> bool:
         """Whether pushing the puller back is hopeless: behind it a corridor without branches
         runs the way the pusher must go."""
-        dp = self.dist[pusher]
+        dp = self.dist_rows[pusher]
         branchy = self.branchy
         while dp[v_puller] < dp[v_pusher]:
             if branchy[v_puller]:
@@ -95,7 +98,7 @@ class SwapTest:
             if count == 0:
                 break
             v_pusher, v_puller = v_puller, nxt
-        dq = self.dist[puller]
+        dq = self.dist_rows[puller]
         return bool(
             dq[v_pusher] < dq[v_puller] and (dp[v_pusher] == 0 or dp[v_puller] < dp[v_pusher])
         )
