@@ -281,10 +281,12 @@ class _PathSearch:
         self.margin = margin
         self.weight = margin + 1
         self.moves: list[list[tuple[int, int]]] = []
+        self.ends: list[list[int]] = []  # the nodes of `moves`, in the same order
         doing = "the scatter's moves were listed"
         for part in node_chunks(inst.n_nodes, deadline=deadline, doing=doing):
             rows = inst.nbr[part]
             self.moves.extend([(d, w) for d, w in enumerate(row[:4]) if w >= 0] for row in rows)
+            self.ends.extend([w for w in row[:4] if w >= 0] for row in rows)
         n_nodes = inst.n_nodes
         self.seen = [0] * n_nodes  # == stamp: closed in the current search
         self.pushed = [0] * n_nodes  # == stamp: queued in the current search, with best_key
@@ -352,13 +354,12 @@ class _PathSearch:
                 heappush(heap, (key, -g1, w, v, k))
         return False
 
-
     def _search_following(self, row: memoryview, s: int, goal: int, bound: int, cut: int) -> bool:
         """`_search` with right-angle following, `_Meetings.move` inlined without its checks of
         the turns: the same pops in the same order, fewer calls."""
         self.stamp += 1
         stamp, seen, pushed = self.stamp, self.seen, self.pushed
-        best_key, parent, moves = self.best_key, self.parent, self.moves
+        best_key, parent, ends = self.best_key, self.parent, self.ends
         body, rest, weight = self.table.body, self.table.rest, self.weight
         heap: list[tuple[int, int, int, int, int]] = [(0, 0, s, -1, 0)]
         best_key[s] = 0
@@ -376,7 +377,7 @@ class _PathSearch:
             room = bound - g1  # the largest distance left a neighbour may have
             bv = body[v]
             back = bv.get(g1) if bv else None  # the agents at v next step
-            for d, w in moves[v]:
+            for w in ends[v]:
                 if seen[w] == stamp:  # (the start is closed first)
                     continue
                 dw = row[w]
