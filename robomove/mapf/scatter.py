@@ -252,8 +252,14 @@ class _Meetings:
         return c
 
     def enroll(self, i: int, path: list[int]) -> None:
+        body = self.body
         for t, v in enumerate(path):
-            self.body[v].setdefault(t, []).append(i)
+            there = body[v]
+            agents = there.get(t)
+            if agents is None:
+                there[t] = [i]
+            else:
+                agents.append(i)
         self.rest[path[-1]].append(len(path) - 1)
         self.paths[i] = path
 
@@ -374,7 +380,9 @@ class _PathSearch:
                 return True
             gv = -neg_g
             g1 = gv + 1
+            neg_g1 = neg_g - 1
             room = bound - g1  # the largest distance left a neighbour may have
+            met = weight * c + g1  # the key without meetings on the move, nor distance
             bv = body[v]
             back = bv.get(g1) if bv else None  # the agents at v next step
             for w in ends[v]:
@@ -383,9 +391,11 @@ class _PathSearch:
                 dw = row[w]
                 if dw > room:
                     continue
-                k = c
                 bw = body[w]
-                if bw:  # `_Meetings.move`
+                k = c
+                if not bw:  # nobody passes w: no meetings on this move
+                    key = met + dw
+                else:  # `_Meetings.move`
                     at = bw.get(g1)
                     if at:
                         k += len(at)
@@ -398,12 +408,12 @@ class _PathSearch:
                     for arrival in rest[w]:
                         if g1 > arrival:
                             k += 1
-                key = weight * k + g1 + dw
+                    key = weight * k + g1 + dw
                 if key > cut or (pushed[w] == stamp and best_key[w] < key):
                     continue  # beyond the old path, or w waits with a better key
                 pushed[w] = stamp
                 best_key[w] = key
-                heappush(heap, (key, -g1, w, v, k))
+                heappush(heap, (key, neg_g1, w, v, k))
         return False
 
 
