@@ -203,9 +203,12 @@ class _Meetings:
         """The meetings of an unregistered `path`: of its moves (what the search counts), and
         all, with those of agents passing its goal after it arrived."""
         c = self._moves_met(path) if self.strict else self._moves_met_following(path)
+        return c, c + self.after(path)
+
+    def after(self, path: list[int]) -> int:
+        """The meetings of agents passing the goal of an unregistered `path` after it arrived."""
         last = len(path) - 1
-        after = sum(len(at) for t, at in self.body[path[-1]].items() if t > last)
-        return c, c + after
+        return sum(len(at) for t, at in self.body[path[-1]].items() if t > last)
 
     def of_own_path(self, path: list[int]) -> tuple[int, int]:
         """With right-angle following, `of_path` of a registered `path` with the others':
@@ -301,25 +304,28 @@ class _PathSearch:
         self.stamp = 0
         self.retried = 0
 
-    def path(self, i: int, cut: int) -> list[int]:
-        """Agent i's path; when no path within `cut` exists, searched again without it."""
+    def path(self, i: int, cut: int) -> tuple[list[int], int]:
+        """Agent i's path and the meetings of its moves; when no path within `cut` exists,
+        searched again without it."""
         row = np.ascontiguousarray(self.inst.dist[i]).data  # fast int indexing
         s, goal = self.inst.start_list[i], self.inst.goal_list[i]
         bound = row[s] + self.margin
-        while not self._search(row, s, goal, bound, cut) and cut != _BIG:
+        met = self._search(row, s, goal, bound, cut)
+        while met < 0 and cut != _BIG:
             cut = _BIG
             self.retried += 1
+            met = self._search(row, s, goal, bound, cut)
         # the goal is always reached: the closed node nearest to it has a neighbour nearer
         # still within the bound, and that one is queued
         path = [goal]
         while path[-1] != s:
             path.append(self.parent[path[-1]])
         path.reverse()
-        return path
+        return path, met
 
-    def _search(self, row: memoryview, s: int, goal: int, bound: int, cut: int) -> bool:
-        """One search from s to goal within `bound` steps and `cut`; True when it reached
-        the goal (``parent`` then holds the path)."""
+    def _search(self, row: memoryview, s: int, goal: int, bound: int, cut: int) -> int:
+        """One search from s to goal within `bound` steps and `cut`: the meetings of the moves
+        of the path found (``parent`` then holds it), the `_Meetings.of_path` count, or -1."""
         if not self.table.strict:
             return self._search_following(row, s, goal, bound, cut)
         self.stamp += 1
@@ -338,7 +344,7 @@ class _PathSearch:
             seen[v] = stamp
             parent[v] = par
             if v == goal:
-                return True
+                return c
             gv = -neg_g
             g1 = gv + 1
             # `_Meetings.came`, inlined: the agents at v next step and where they come from
@@ -358,9 +364,9 @@ class _PathSearch:
                 pushed[w] = stamp
                 best_key[w] = key
                 heappush(heap, (key, -g1, w, v, k))
-        return False
+        return -1
 
-    def _search_following(self, row: memoryview, s: int, goal: int, bound: int, cut: int) -> bool:
+    def _search_following(self, row: memoryview, s: int, goal: int, bound: int, cut: int) -> int:
         """`_search` with right-angle following, `_Meetings.move` inlined without its checks of
         the turns: the same pops in the same order, fewer calls."""
         self.stamp += 1
@@ -377,7 +383,7 @@ class _PathSearch:
             seen[v] = stamp
             parent[v] = par
             if v == goal:
-                return True
+                return c
             gv = -neg_g
             g1 = gv + 1
             neg_g1 = neg_g - 1
@@ -414,7 +420,7 @@ class _PathSearch:
                 pushed[w] = stamp
                 best_key[w] = key
                 heappush(heap, (key, neg_g1, w, v, k))
-        return False
+        return -1
 
 
 class _DetourScatter:
@@ -497,8 +503,8 @@ class _DetourScatter:
                 table.clear(i, old)
             self.total -= met
             cut = self.search.weight * moves_met + len(old) - 1
-        path = self.search.path(i, cut)
-        self.total += table.of_path(path)[1]
+        path, moves_met = self.search.path(i, cut)
+        self.total += moves_met + table.after(path)
         table.enroll(i, path)
 
     def _crowded(self, rounds: int, history: list[int]) -> Scatter:
