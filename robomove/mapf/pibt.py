@@ -204,16 +204,17 @@ class Pibt:
     def _order(self, i: int, u: int, nu: list[int], forced: int) -> tuple[list[int], int]:
         """Agent i's candidates in the order tried, and its swap partner (or -1): a pull due
         this step goes first; a swap partner reverses the order (i retreats)."""
-        cands = self.cand[i] if forced < 0 else [forced]
-        target = self.node_pulls.get(i, -1) if forced < 0 else -1
+        if forced >= 0:
+            return [forced], -1
+        cands = self.cand[i]
+        target = self.node_pulls.get(i, -1) if self.node_pulls else -1
         if target >= 0 and target in nu:
             # the second half of a swap whose retreat stepped aside: enter its node
             dt = nu.index(target)
             return [dt] + [c for c in cands if c != dt], -1
-        if forced < 0:
-            partner = self.swap.partner(i, u, nu[cands[0]], self.dirs)
-            if partner >= 0:
-                return cands[::-1], partner
+        partner = self.swap.partner(i, u, nu[cands[0]], self.dirs)
+        if partner >= 0:
+            return cands[::-1], partner
         return cands, -1
 
     def _may_enter(self, i: int, u: int, v: int, d: int) -> bool:
