@@ -22,7 +22,7 @@ from robomove.mapf.graph import GridGraph
 from robomove.mapf.instance import Instance
 from robomove.mapf.lacam import LacamSettings, _Search, solve_lacam, sum_of_costs
 from robomove.mapf.prioritized import solve_prioritized
-from robomove.mapf.scatter import Scatter, ScatterSettings, build_scatter
+from robomove.mapf.scatter import Scatter, ScatterSettings, _DetourScatter, build_scatter
 
 
 def solve(
@@ -631,3 +631,34 @@ def test_lacam_is_complete_and_prioritized_honest_on_tiny_graphs(
         assert not truth, pri.message
     if pri.paths is not None:
         assert plan_violations(graph, pri.paths) == []
+
+
+@settings(max_examples=60)
+@given(solvable(), st.integers(1, 6), st.integers(0, 3))
+def test_scatter_counts_under_following_match_the_general_meeting_count(
+    case: tuple[GridGraph, list[int], list[int]], margin: int, seed: int
+) -> None:
+    """Under the standard rules the inlined counts equal `_Meetings.move`'s: a registered
+    path's own count, a path's move count, and the path search's path and meetings."""
+    g, starts, goals = case
+    inst = _instance(dataclasses.replace(g, right_angle_follow=True), starts, goals)
+    detour = _DetourScatter(inst, np.random.default_rng(seed), ScatterSettings(margin=margin))
+    detour.run(time.monotonic() + 30)
+    table, search = detour.table, detour.search
+    for i, path in enumerate(list(table.paths)):
+        own = table.of_own_path(path)
+        table.clear(i, path)
+        assert own == table.of_path(path)
+        assert table._moves_met_following(path) == table._moves_met(path)
+        row = np.ascontiguousarray(inst.dist[i]).data
+        bound = row[starts[i]] + margin
+        found = []
+        for run in (search._search_following, search._search_general):
+            met = run(row, starts[i], goals[i], bound, 1 << 30)
+            walk = [goals[i]]
+            while walk[-1] != starts[i]:
+                walk.append(search.parent[walk[-1]])
+            found.append((walk[::-1], met))
+        assert found[0] == found[1]
+        assert found[0][1] == table._moves_met(found[0][0])
+        table.enroll(i, path)

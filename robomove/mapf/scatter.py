@@ -326,8 +326,12 @@ class _PathSearch:
     def _search(self, row: memoryview, s: int, goal: int, bound: int, cut: int) -> int:
         """One search from s to goal within `bound` steps and `cut`: the meetings of the moves
         of the path found (``parent`` then holds it), the `_Meetings.of_path` count, or -1."""
-        if not self.table.strict:
-            return self._search_following(row, s, goal, bound, cut)
+        if self.table.strict:
+            return self._search_general(row, s, goal, bound, cut)
+        return self._search_following(row, s, goal, bound, cut)
+
+    def _search_general(self, row: memoryview, s: int, goal: int, bound: int, cut: int) -> int:
+        """`_search` by `_Meetings.move`, under either rule."""
         self.stamp += 1
         stamp, seen, pushed = self.stamp, self.seen, self.pushed
         best_key, parent, moves = self.best_key, self.parent, self.moves
