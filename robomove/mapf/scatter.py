@@ -202,19 +202,67 @@ class _Meetings:
     def of_path(self, path: list[int]) -> tuple[int, int]:
         """The meetings of an unregistered `path`: of its moves (what the search counts), and
         all, with those of agents passing its goal after it arrived."""
+        c = self._moves_met(path) if self.strict else self._moves_met_following(path)
+        return c, c + self.after(path)
+
+    def after(self, path: list[int]) -> int:
+        """The meetings of agents passing the goal of an unregistered `path` after it arrived."""
+        last = len(path) - 1
+        return sum(len(at) for t, at in self.body[path[-1]].items() if t > last)
+
+    def of_own_path(self, path: list[int]) -> tuple[int, int]:
+        """With right-angle following, `of_path` of a registered `path` with the others':
+        a scatter path never waits nor comes back to a node, so the only meeting with itself
+        is its own presence at each node it enters."""
+        moves_met, met = self.of_path(path)
+        return moves_met - (len(path) - 1), met - (len(path) - 1)
+
+    def _moves_met(self, path: list[int]) -> int:
+        """The meetings of `path`'s moves, by `move`."""
         c = 0
         nbr = self.nbr
         for t in range(len(path) - 1):
             u, w = path[t], path[t + 1]
             back, came = self.came(u, t)
             c += self.move(u, w, nbr[u].index(w), t, back, came)
-        last = len(path) - 1
-        after = sum(len(at) for t, at in self.body[path[-1]].items() if t > last)
-        return c, c + after
+        return c
+
+    def _moves_met_following(self, path: list[int]) -> int:
+        """`_moves_met` with right-angle following: `move` inlined, without its checks of the
+        turns (the same count, fewer calls)."""
+        c = 0
+        body, rest = self.body, self.rest
+        u = path[0]
+        for t in range(len(path) - 1):
+            w = path[t + 1]
+            bw = body[w]
+            if bw:
+                t1 = t + 1
+                at = bw.get(t1)
+                if at:
+                    c += len(at)
+                fore = bw.get(t)
+                if fore:
+                    back = body[u].get(t1)
+                    if back:
+                        for j in back:
+                            if j in fore:
+                                c += 1  # a swap
+                for arrival in rest[w]:
+                    if t1 > arrival:
+                        c += 1
+            u = w
+        return c
 
     def enroll(self, i: int, path: list[int]) -> None:
+        body = self.body
         for t, v in enumerate(path):
-            self.body[v].setdefault(t, []).append(i)
+            there = body[v]
+            agents = there.get(t)
+            if agents is None:
+                there[t] = [i]
+            else:
+                agents.append(i)
         self.rest[path[-1]].append(len(path) - 1)
         self.paths[i] = path
 
@@ -242,10 +290,12 @@ class _PathSearch:
         self.margin = margin
         self.weight = margin + 1
         self.moves: list[list[tuple[int, int]]] = []
+        self.ends: list[list[int]] = []  # the nodes of `moves`, in the same order
         doing = "the scatter's moves were listed"
         for part in node_chunks(inst.n_nodes, deadline=deadline, doing=doing):
             rows = inst.nbr[part]
             self.moves.extend([(d, w) for d, w in enumerate(row[:4]) if w >= 0] for row in rows)
+            self.ends.extend([w for w in row[:4] if w >= 0] for row in rows)
         n_nodes = inst.n_nodes
         self.seen = [0] * n_nodes  # == stamp: closed in the current search
         self.pushed = [0] * n_nodes  # == stamp: queued in the current search, with best_key
@@ -254,23 +304,34 @@ class _PathSearch:
         self.stamp = 0
         self.retried = 0
 
-    def path(self, i: int, cut: int) -> list[int]:
-        """Agent i's path; when no path within `cut` exists, searched again without it."""
+    def path(self, i: int, cut: int) -> tuple[list[int], int]:
+        """Agent i's path and the meetings of its moves; when no path within `cut` exists,
+        searched again without it."""
         row = np.ascontiguousarray(self.inst.dist[i]).data  # fast int indexing
         s, goal = self.inst.start_list[i], self.inst.goal_list[i]
         bound = row[s] + self.margin
-        while not self._search(row, s, goal, bound, cut) and cut != _BIG:
+        met = self._search(row, s, goal, bound, cut)
+        while met < 0 and cut != _BIG:
             cut = _BIG
             self.retried += 1
+            met = self._search(row, s, goal, bound, cut)
         # the goal is always reached: the closed node nearest to it has a neighbour nearer
         # still within the bound, and that one is queued
         path = [goal]
         while path[-1] != s:
             path.append(self.parent[path[-1]])
         path.reverse()
-        return path
+        return path, met
 
-    def _search(self, row: memoryview, s: int, goal: int, bound: int, cut: int) -> bool:
+    def _search(self, row: memoryview, s: int, goal: int, bound: int, cut: int) -> int:
+        """One search from s to goal within `bound` steps and `cut`: the meetings of the moves
+        of the path found (``parent`` then holds it), the `_Meetings.of_path` count, or -1."""
+        if self.table.strict:
+            return self._search_general(row, s, goal, bound, cut)
+        return self._search_following(row, s, goal, bound, cut)
+
+    def _search_general(self, row: memoryview, s: int, goal: int, bound: int, cut: int) -> int:
+        """`_search` by `_Meetings.move`, under either rule."""
         self.stamp += 1
         stamp, seen, pushed = self.stamp, self.seen, self.pushed
         best_key, parent, moves = self.best_key, self.parent, self.moves
@@ -287,7 +348,7 @@ class _PathSearch:
             seen[v] = stamp
             parent[v] = par
             if v == goal:
-                return True
+                return c
             gv = -neg_g
             g1 = gv + 1
             # `_Meetings.came`, inlined: the agents at v next step and where they come from
@@ -307,7 +368,63 @@ class _PathSearch:
                 pushed[w] = stamp
                 best_key[w] = key
                 heappush(heap, (key, -g1, w, v, k))
-        return False
+        return -1
+
+    def _search_following(self, row: memoryview, s: int, goal: int, bound: int, cut: int) -> int:
+        """`_search` with right-angle following, `_Meetings.move` inlined without its checks of
+        the turns: the same pops in the same order, fewer calls."""
+        self.stamp += 1
+        stamp, seen, pushed = self.stamp, self.seen, self.pushed
+        best_key, parent, ends = self.best_key, self.parent, self.ends
+        body, rest, weight = self.table.body, self.table.rest, self.weight
+        heap: list[tuple[int, int, int, int, int]] = [(0, 0, s, -1, 0)]
+        best_key[s] = 0
+        pushed[s] = stamp
+        while heap:
+            _key, neg_g, v, par, c = heappop(heap)
+            if seen[v] == stamp:
+                continue
+            seen[v] = stamp
+            parent[v] = par
+            if v == goal:
+                return c
+            gv = -neg_g
+            g1 = gv + 1
+            neg_g1 = neg_g - 1
+            room = bound - g1  # the largest distance left a neighbour may have
+            met = weight * c + g1  # the key without meetings on the move, nor distance
+            bv = body[v]
+            back = bv.get(g1) if bv else None  # the agents at v next step
+            for w in ends[v]:
+                if seen[w] == stamp:  # (the start is closed first)
+                    continue
+                dw = row[w]
+                if dw > room:
+                    continue
+                bw = body[w]
+                k = c
+                if not bw:  # nobody passes w: no meetings on this move
+                    key = met + dw
+                else:  # `_Meetings.move`
+                    at = bw.get(g1)
+                    if at:
+                        k += len(at)
+                    if back:
+                        fore = bw.get(gv)
+                        if fore:
+                            for j in back:
+                                if j in fore:
+                                    k += 1  # a swap
+                    for arrival in rest[w]:
+                        if g1 > arrival:
+                            k += 1
+                    key = weight * k + g1 + dw
+                if key > cut or (pushed[w] == stamp and best_key[w] < key):
+                    continue  # beyond the old path, or w waits with a better key
+                pushed[w] = stamp
+                best_key[w] = key
+                heappush(heap, (key, neg_g1, w, v, k))
+        return -1
 
 
 class _DetourScatter:
@@ -377,15 +494,21 @@ class _DetourScatter:
         # found: they are not queued (and if none is, the search runs again without)
         cut = _BIG
         if old:
-            table.clear(i, old)
-            moves_met, met = table.of_path(old)
-            if met == 0:
-                table.enroll(i, old)  # it meets nobody: leave it as it is
-                return
+            if table.strict:
+                table.clear(i, old)
+                moves_met, met = table.of_path(old)
+                if met == 0:
+                    table.enroll(i, old)  # it meets nobody: leave it as it is
+                    return
+            else:
+                moves_met, met = table.of_own_path(old)
+                if met == 0:
+                    return  # it meets nobody: leave it as it is
+                table.clear(i, old)
             self.total -= met
             cut = self.search.weight * moves_met + len(old) - 1
-        path = self.search.path(i, cut)
-        self.total += table.of_path(path)[1]
+        path, moves_met = self.search.path(i, cut)
+        self.total += moves_met + table.after(path)
         table.enroll(i, path)
 
     def _crowded(self, rounds: int, history: list[int]) -> Scatter:
