@@ -7,9 +7,10 @@ same on every machine and under any load:
 
 - the nine MovingAI reference instances (scenario 1) under the strict rules, and the five
   32 x 32 ones under the standard rules (right-angle following): `solve_prioritized` (two
-  attempts, then the partial plan), `solve_lacam` (the first plan), the hybrid chain
-  (prioritized that gives up when stuck, LaCAM when it fails) and that plan refined by
-  `refine_plan` for a fixed number of iterations;
+  attempts, then the partial plan), `solve_lacam` (the first plan), a fixed chain
+  labelled "hybrid" (prioritized that gives up when stuck, LaCAM when it fails: a plan of
+  both solvers' code to hash; the hybrid planner's own first plan is LaCAM's) and that plan
+  refined by `refine_plan` for a fixed number of iterations;
 - the bundled scenarios/ through `simulate` with the lattice planners prioritized, lacam and
   hybrid, hybrid's refinement with its default rule, which ends on counts (its stall rule or
   its count of effort) under a time limit no run reaches.
@@ -98,7 +99,7 @@ def _lacam(graph: GridGraph, starts: IntArray, goals: IntArray) -> MapfResult:
 
 
 def _hybrid(graph: GridGraph, starts: IntArray, goals: IntArray) -> MapfResult:
-    """Hybrid's chain with no clock in it: prioritized as hybrid calls it, LaCAM on failure."""
+    """A chain with no clock in it: prioritized that gives up when stuck, LaCAM on failure."""
     rng = np.random.default_rng(SEED)
     first = solve_prioritized(
         graph,

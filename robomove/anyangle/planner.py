@@ -48,7 +48,7 @@ from robomove.progress import ProgressEvent, tell
 FloatArray = npt.NDArray[np.float64]
 Track = tuple[FloatArray, FloatArray]
 
-__all__ = ["PIECE_STEPS", "AnyAnglePlanner", "improve_plan", "plan_work"]
+__all__ = ["PIECE_STEPS", "AnyAnglePlanner", "improve_plan", "plan_work", "standing_world"]
 
 # the most passes over the robots
 _PASSES = 4
@@ -102,7 +102,7 @@ class AnyAnglePlanner:
         tell(problem.progress, ProgressEvent("smoothing", problem.time, deadline=deadline))
         started, started_cpu = time.monotonic(), time.thread_time()
         sc = problem.scenario
-        world = _world(sc, problem.walls, problem.blocks)
+        world = standing_world(sc, problem.walls, problem.blocks)
         before = self._before if self._follows(problem) else {}
         tracks, changed = keep_tracks(problem, result.tracks, before, world)
         work = _EVENT_WORK if before else plan_work(len(problem.robots))
@@ -197,7 +197,7 @@ def improve_plan(
             current.append((np.asarray(t, dtype=np.float64), np.asarray(xy, dtype=np.float64)))
         else:
             current.append((np.array([st.ready]), np.array([st.position], dtype=np.float64)))
-    world = _world(sc, problem.walls, problem.blocks)
+    world = standing_world(sc, problem.walls, problem.blocks)
     table = MotionTable(current, sc.robot_size)
     graph = _graph(sc, problem.walls, problem.blocks)
     # ways round through the free space cost most; in a crowd they mostly meet someone
@@ -264,7 +264,9 @@ def _world_cached(
     return StaticWorld(polygon, walls, blocks, size)
 
 
-def _world(scenario: Scenario, walls: Sequence[Wall], blocks: Sequence[Block]) -> StaticWorld:
+def standing_world(
+    scenario: Scenario, walls: Sequence[Wall], blocks: Sequence[Block]
+) -> StaticWorld:
     """The standing world of a problem, cached per world with the moves judged in it."""
     return _world_cached(
         tuple(scenario.workspace), tuple(walls), tuple(blocks), scenario.robot_size

@@ -316,7 +316,7 @@ class _Repair:
         """Each robot's track handed back before, from its ready on, where it still holds:
         it passes through the problem's state and its sweep meets no wall or block standing
         now (all judged in one go)."""
-        from robomove.anyangle.planner import _world
+        from robomove.anyangle.planner import standing_world
 
         handed = self.before.handed
         assert handed is not None
@@ -333,7 +333,7 @@ class _Repair:
         if out:
             # each move, and the square where the track ends (a robot at rest has no move)
             pb = self.problem
-            world = _world(pb.scenario, pb.walls, pb.blocks)
+            world = standing_world(pb.scenario, pb.walls, pb.blocks)
             ids = list(out)
             p0 = np.concatenate([out[i][1] for i in ids])
             p1 = np.concatenate([np.concatenate([out[i][1][1:], out[i][1][-1:]]) for i in ids])
