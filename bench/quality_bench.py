@@ -85,7 +85,8 @@ def run_one(lattice: ModuleType, args: argparse.Namespace, map_name: str, agents
     kept = sum_of_costs(paths, goals)
     if args.default:
         options = lattice.refine_options(agents, forced=False, first_soc=kept)
-        until = min(deadline, time.monotonic() + max(2.5, 10 * first_seconds))
+        cap = max(lattice._REFINE_FLOOR, lattice._REFINE_TIMES * first_seconds)
+        until = min(deadline, time.monotonic() + cap)
     else:
         options, until = RefineOptions(min_gain=0.0), deadline
     out_r = refine_plan(

@@ -554,8 +554,9 @@ class _Lns:
         new_sum: int | None = None
         try:
             if sum(floor.values()) <= old_sum:
-                search = (deadline, weight, lead)
-                new_sum = self._replan_in_order(order, old, floor, old_sum, done, search)
+                new_sum = self._replan_in_order(
+                    order, old, floor, old_sum, done, deadline, weight, lead=lead
+                )
         finally:
             if new_sum is None:  # also on SearchTimeout: the old paths are back before it goes on
                 for i in done:
@@ -577,15 +578,18 @@ class _Lns:
         floor: dict[int, int],
         old_sum: int,
         done: list[int],
-        search: tuple[float, float, bool],
+        deadline: float,
+        weight: float,
+        *,
+        lead: bool,
     ) -> int | None:
         """Plan the agents of `order` one by one, each within what the neighbourhood can still
         afford (the old sum less the new paths so far and the floors of those to come); the new
-        sum of costs, or None when an agent found no path (`done` lists those reserved)."""
+        sum of costs, or None when an agent found no path (`done` lists those reserved). The
+        searches use `weight`; with `lead` the first of `order` is searched exactly."""
         world = self.world
         rest_lb = sum(floor.values())
         new_sum = 0
-        deadline, weight, lead = search
         policy = SippPolicy(ties="to_go", weight=weight)
         exact = SippPolicy(ties="to_go", weight=1.0)
         for i in order:
@@ -922,15 +926,9 @@ class _Refinement:
         # the reward is the gain per unit of effort (expansions and path steps): what a
         # budget of work buys, counted so that a seed always gives the same run
         reward = 1000.0 * gain / max(lns.effort[0] - effort0, 1)
-        rewarded = (
-            ((lns.h_weights, hk),)
-            if goal
-            else (
-                (lns.h_weights, hk),
-                (lns.s_weights, sk),
-                (lns.w_weights, wk),
-            )
-        )
+        rewarded = [(lns.h_weights, hk)]
+        if not goal:
+            rewarded += [(lns.s_weights, sk), (lns.w_weights, wk)]
         for weights, k in rewarded:
             _reward(weights, k, reward)
 

@@ -200,9 +200,10 @@ class DiagonalFirst:
                 h.update(repr((name, plan.first, plan.cells)).encode())
                 for a in plan.track:
                     h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
-            for name in sorted(self._before.handed or {}):
+            handed = self._before.handed or {}
+            for name in sorted(handed):
                 h.update(name.encode())
-                for a in (self._before.handed or {})[name]:
+                for a in handed[name]:
                     h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
         return h.hexdigest()
 

@@ -214,11 +214,10 @@ def _track_from(track: Track, t: float) -> Track:
 
 
 class _Repaired(NamedTuple):
-    """A repair made: the answer `_Repair.run` gives, its sum of arrival times, and the other
-    robots whose steps made a replanned robot leave its goal (`_Repair._goal_passers`)."""
+    """A repair made: the answer `_Repair.run` gives, and the other robots whose steps made a
+    replanned robot leave its goal (`_Repair._goal_passers`)."""
 
-    answer: tuple[PlanResult | None, str, DiagonalAnswer | None]
-    total: float
+    answer: tuple[PlanResult, str, DiagonalAnswer]
     passers: set[int]
 
 
@@ -308,7 +307,7 @@ class _Repair:
         for i, rest in self._followed().items():
             path = self.kept_path(i) if self._on_rows(i, rest) else None
             kept[i] = path
-            if kept[i] is None:
+            if path is None:
                 self.follow[i] = rest
         return kept
 
@@ -398,9 +397,15 @@ class _Repair:
         second = self._rounds(
             {i: p for i, p in kept.items() if i not in passers}, here, goals, held, targets
         )
-        if isinstance(second, str) or second.total >= first.total:
+        if isinstance(second, str) or self._total(second) >= self._total(first):
             return first.answer
         return second.answer
+
+    def _total(self, repaired: _Repaired) -> float:
+        """The sum of arrival times of a repair's plan."""
+        from robomove.planners.diagonal import arrival_sum
+
+        return arrival_sum(self.problem, repaired.answer[0].tracks)
 
     def _rounds(
         self,
@@ -412,8 +417,6 @@ class _Repair:
     ) -> _Repaired | str:
         """The repair keeping at most `kept` (the dict is changed), with up to `_ROUNDS`
         rounds; or why there is none."""
-        from robomove.planners.diagonal import arrival_sum
-
         self.built = False
         for rounds in range(1, _ROUNDS + 1):
             self.rounds = rounds
@@ -422,13 +425,11 @@ class _Repair:
                 return settled
             fresh, table = settled
             if not fresh:
-                answer = self._result(kept, dict(kept), targets, fresh)
-                return _Repaired(answer, arrival_sum(self.problem, answer[0].tracks), set())
+                return _Repaired(self._result(kept, dict(kept), targets, fresh), set())
             found, failed = self._plan(fresh, here, goals, held, table)
             if found is not None:
                 answer = self._result(kept, {**kept, **found}, targets, fresh)
-                passers = self._goal_passers(found, goals, held, table)
-                return _Repaired(answer, arrival_sum(self.problem, answer[0].tracks), passers)
+                return _Repaired(answer, self._goal_passers(found, goals, held, table))
             # the kept robots round the one that found no path, as it starts, go with it
             blockers = self._blockers(table, failed, here[failed]) & kept.keys()
             if failed < 0 or not blockers:

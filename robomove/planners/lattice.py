@@ -680,16 +680,34 @@ class _Improvement:
         return paths
 
     def _candidate(self, paths: IntArray, priorities: list[int], refine: float | None) -> IntArray:
-        """Hybrid's prioritized candidate, taken when shorter (`_improve_by_candidate`)."""
-        problem, stats = self.problem, self.stats
+        """`paths` (hybrid's first plan), or the prioritized candidate's plan where that is
+        better (`hybrid_candidate`), within the seconds of `_candidate_share`; `stats` get
+        ``prioritized`` (the verdict), ``prioritized_seconds``, ``prioritized_expanded`` and,
+        for a better plan, ``path`` ``prioritized`` and ``candidate_sum_of_costs``."""
+        if self.dist is None:
+            return paths
+        problem, stats, goals = self.problem, self.stats, self.goals
         later = len({e.time for e in problem.scenario.events if e.time > problem.time})
         share = _candidate_share(len(self.starts), self.deadline, refine, later)
-        graph, starts, goals = self.graph, self.starts, self.goals
-        paths = _improve_by_candidate(
-            graph, starts, goals, paths, share, self.rng, self.dist, priorities, stats
+        now = time.monotonic()
+        out = hybrid_candidate(
+            self.graph,
+            self.starts,
+            goals,
+            paths,
+            deadline=now + share,
+            rng=self.rng,
+            distances=self.dist,
+            priorities=priorities,
         )
-        stats["sum_of_costs"] = _soc(paths, self.goals)
-        return paths
+        stats["prioritized"] = out.verdict
+        stats["prioritized_seconds"] = time.monotonic() - now
+        stats["prioritized_expanded"] = out.expanded
+        if out.verdict == "better":
+            stats["path"] = "prioritized"
+            stats["candidate_sum_of_costs"] = _soc(out.paths, goals)
+        stats["sum_of_costs"] = _soc(out.paths, goals)
+        return out.paths
 
     def _budget(self, refine: float | None) -> float:
         """The refinement's seconds: a given budget less what the candidate spent of it, else
@@ -789,43 +807,6 @@ def _candidate_share(agents: int, deadline: float, refine: float | None, later: 
     left = max(0.0, deadline - time.monotonic())
     share = min(_SHARE * left / (1 + later), _CANDIDATE_FLOOR + _CANDIDATE_PER_ROBOT * agents)
     return share if refine is None else min(share, _SHARE * refine)
-
-
-def _improve_by_candidate(
-    graph: GridGraph,
-    starts: IntArray,
-    goals: IntArray,
-    paths: IntArray,
-    share: float,
-    rng: np.random.Generator,
-    dist: npt.NDArray[np.int32] | None,
-    priorities: list[int],
-    stats: dict[str, float | int | str],
-) -> IntArray:
-    """`paths` (hybrid's first plan), or the prioritized candidate's plan where that is better
-    (`hybrid_candidate`), within `share` seconds (`_candidate_share`); `stats` get
-    ``prioritized`` (the verdict), ``prioritized_seconds``, ``prioritized_expanded`` and, for a
-    better plan, ``path`` ``prioritized`` and ``candidate_sum_of_costs``."""
-    if dist is None:
-        return paths
-    now = time.monotonic()
-    out = hybrid_candidate(
-        graph,
-        starts,
-        goals,
-        paths,
-        deadline=now + share,
-        rng=rng,
-        distances=dist,
-        priorities=priorities,
-    )
-    stats["prioritized"] = out.verdict
-    stats["prioritized_seconds"] = time.monotonic() - now
-    stats["prioritized_expanded"] = out.expanded
-    if out.verdict == "better":
-        stats["path"] = "prioritized"
-        stats["candidate_sum_of_costs"] = _soc(out.paths, goals)
-    return out.paths
 
 
 def _timed_out(problem: Problem, message: str, stats: dict[str, float | int | str]) -> PlanResult:
