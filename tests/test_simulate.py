@@ -26,6 +26,7 @@ from robomove.model import (
     Robot,
     Scenario,
     Wall,
+    overlap_tolerance,
 )
 from robomove.planners.base import PlanResult, Problem, Status
 from robomove.simulate import default_horizon, obstacle_key, simulate
@@ -427,8 +428,11 @@ def test_runs_keep_their_invariants(sc: Scenario, which: str) -> None:
             k = int(np.searchsorted(tr.times, t, side="right"))
             if k < len(tr.times) and tr.times[k - 1] < t:
                 end = (float(tr.xy[k][0]), float(tr.xy[k][1]))
+                # an overlap counts when deeper than the checker's tolerance (corner to corner
+                # at an interpolated position is touching)
+                inner = size - overlap_tolerance(size)
                 assert (
-                    geometry.moving_squares_overlap(pos, end, robot.start, robot.start, size)
+                    geometry.moving_squares_overlap(pos, end, robot.start, robot.start, inner)
                     is None
                 )
     # with planners that ignore each other, solved means every entered robot got home
