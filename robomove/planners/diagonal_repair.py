@@ -763,7 +763,13 @@ class _Repair:
                 tracks[name] = track
                 robots[name] = RobotPlan(self.k0, _cells(lattice, path), track)
         ends = [self.k0 + len(p) - 1 for p in paths.values() if p is not None]
-        ends += [math.ceil(_row_of(before, float(t[-1])) - _ON) for t, _xy in self.follow.values()]
+        # the kept robots off their rows end where their tracks end (a robot dropped from
+        # the kept ones since is planned and counted above)
+        ends += [
+            math.ceil(_row_of(before, float(self.follow[i][0][-1])) - _ON)
+            for i, p in paths.items()
+            if p is None
+        ]
         stats: dict[str, float | int | str] = {
             "path": "diagonal",
             "lattice_nodes": self.graph.num_nodes,
