@@ -128,6 +128,11 @@ def _lacam(
     return solve_lacam(graph, starts, goals, deadline=deadline, rng=rng, distances=dist)
 
 
+def _first_solver(method: str) -> PathName:
+    """The solver that makes `method`'s first plan (hybrid's is LaCAM's)."""
+    return "prioritized" if method == "prioritized" else "lacam"
+
+
 def _solve(
     method: str,
     graph: GridGraph,
@@ -519,9 +524,7 @@ def solve_on_lattice(
     t_begin = time.monotonic()
     states = problem.robots
     if not states:
-        return PlanResult(
-            "solved", {}, stats={"path": method if method != "hybrid" else "prioritized"}
-        )
+        return PlanResult("solved", {}, stats={"path": _first_solver(method)})
     tell(problem.progress, ProgressEvent("roadmap", problem.time, deadline=deadline))
     try:
         lattice = build_lattice(problem.scenario, problem.walls, problem.blocks, deadline=deadline)
@@ -548,7 +551,8 @@ def solve_on_lattice(
         dist = distance_table(graph, goals, deadline=deadline) if method != "lacam" else None
     except DistanceTimeout as exc:
         message = str(exc)
-        result, path, dist = MapfResult("timeout", None, message=message), "prioritized", None
+        result, dist = MapfResult("timeout", None, message=message), None
+        path = _first_solver(method)
     else:
         result, path = _solve(method, graph, starts, goals, deadline, rng, dist, priorities)
     stats: dict[str, float | int | str] = {"path": path, "lattice_nodes": graph.num_nodes}
